@@ -1,0 +1,205 @@
+"""The offline sub-commands: ``train``, ``inspect``, ``plot``, ``evaluate``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from primitives.errors import PrimitivesError
+from primitives.model import Vocabulary
+from primitives.progress import ProgressBar
+from primitives.trainer import TrainerConfig
+
+__all__ = ["evaluate_command", "inspect_command", "plot_command", "train_command"]
+
+
+def add_trainer_options(parser: argparse.ArgumentParser) -> None:
+    """One ``--option`` per :class:`TrainerConfig` field, defaults shown in ``--help``."""
+    group = parser.add_argument_group("method settings (defaults are the documented choices)")
+    for name, field in TrainerConfig.model_fields.items():
+        flag = "--" + name.replace("_", "-")
+        default = field.default
+        help_text = (field.description + "; " if field.description else "") + f"default: {default}"
+        annotation = str(field.annotation)
+        if "Literal" in annotation:
+            choices = list(field.annotation.__args__) if hasattr(field.annotation, "__args__") else None
+            group.add_argument(flag, dest=name, choices=choices, default=None, help=help_text)
+        elif "float" in annotation:
+            group.add_argument(flag, dest=name, type=float, default=None, help=help_text)
+        elif "int" in annotation:
+            group.add_argument(flag, dest=name, type=int, default=None, help=help_text)
+        else:
+            group.add_argument(flag, dest=name, default=None, help=help_text)
+
+
+def trainer_config(args: argparse.Namespace) -> TrainerConfig:
+    """The :class:`TrainerConfig` of the given options (unset ones keep their defaults)."""
+    given = {name: getattr(args, name) for name in TrainerConfig.model_fields if getattr(args, name, None) is not None}
+    try:
+        return TrainerConfig(**given)
+    except ValueError as error:
+        raise PrimitivesError(f"invalid method settings: {error}") from None
+
+
+def _load_training(data: list[str]) -> tuple[list[Any], list[Any] | None]:
+    from primitives.dataset import load_labeled, load_motions
+
+    csvs = [d for d in data if d.lower().endswith(".csv") and _is_labels_csv(Path(d))]
+    if csvs:
+        if len(csvs) != len(data):
+            raise PrimitivesError("give either labels CSV files or motion files/folders, not both")
+        motions: list[Any] = []
+        ranges: list[Any] = []
+        from primitives.trainer import TrainingRange
+
+        for csv_path in csvs:
+            part = load_labeled(csv_path)
+            offset = len(motions)
+            motions.extend(part.motions)
+            ranges.extend(TrainingRange(r.motion + offset, r.start, r.stop, r.label) for r in part.ranges)
+        return motions, ranges
+    return load_motions(list(data)), None
+
+
+def _is_labels_csv(path: Path) -> bool:
+    try:
+        with path.open("rb") as handle:
+            header = handle.readline().decode("latin-1").lower()
+    except OSError:
+        raise PrimitivesError(f"{path}: cannot be read") from None
+    columns = [c.strip() for c in header.split(",")]
+    return "file" in columns and "label" in columns
+
+
+def train_command(parser: argparse.ArgumentParser) -> Any:
+    """Derive action units from motion capture and write a vocabulary file.
+
+    DATA are labels CSV files (file,label[,start,end]), motion files (.amc, .bvh, .csv) or
+    folders of them. Without DATA the built-in synthetic performance is used.
+    """
+    parser.add_argument("data", nargs="*", metavar="DATA", help="labels CSVs, motion files or folders")
+    parser.add_argument("--out", "-o", default="vocabulary.vocab", help="vocabulary file to write (default: %(default)s)")
+    parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar or summary")
+    add_trainer_options(parser)
+
+    def run(args: argparse.Namespace) -> int:
+        import time
+
+        from primitives.trainer import train
+
+        config = trainer_config(args)
+        bar = ProgressBar(enabled=None if not args.quiet else False)
+        t0 = time.perf_counter()
+        if args.data:
+            motions, ranges = _load_training(args.data)
+        else:
+            from primitives.synthetic import default_training_set
+
+            motions, ranges = default_training_set()
+        vocab = train(motions, ranges, config, bar)
+        bar.close()
+        path = vocab.save(args.out)
+        if not args.quiet:
+            print(
+                f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): {vocab.n_units} action units from "
+                f"{vocab.manifest.n_points} segments of {len(motions)} motions in {time.perf_counter() - t0:.1f} s"
+            )
+        return 0
+
+    return run
+
+
+def describe(vocab: Vocabulary) -> dict[str, Any]:
+    """A JSON-able summary of a vocabulary."""
+    m = vocab.manifest
+    return {
+        "format_version": m.format_version,
+        "created": m.created,
+        "fps": m.fps,
+        "channels": len(m.channels),
+        "segmentation": m.segmentation,
+        "window_frames": m.window_frames,
+        "points": m.n_points,
+        "motions": [e.name for e in m.motions],
+        "substructures": [
+            {"name": s.name, "bones": s.bones, "pca": s.pca_components, "graph": s.graph,
+             "eigenvalues": [round(v, 4) for v in s.eigenvalues]}
+            for s in m.substructures
+        ],
+        "clustering": m.clustering,
+        "units": [{"id": u.id, "name": u.name, "size": u.size, "purity": u.purity} for u in m.units],
+        **{k: v for k, v in m.extra.items() if k in ("primitives", "behaviors")},
+    }
+
+
+def inspect_command(parser: argparse.ArgumentParser) -> Any:
+    """Summarize a vocabulary file: substructures, embeddings, action units (and primitives, behaviors)."""
+    parser.add_argument("file", help="vocabulary file")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+    def run(args: argparse.Namespace) -> int:
+        vocab = Vocabulary.load(args.file)
+        info = describe(vocab)
+        if args.json:
+            print(json.dumps(info, indent=2))
+            return 0
+        print(f"{args.file}: vocabulary format {info['format_version']}, created {info['created']}")
+        print(f"  {info['points']} training points ({info['segmentation']}, window {info['window_frames']} frames "
+              f"at {info['fps']:g} fps) from {len(info['motions'])} motions, {info['channels']} channels")
+        for s in info["substructures"]:
+            print(f"  substructure {s['name']:<10} {len(s['bones'])} bones, PCA {s['pca']}, graph {s['graph']}")
+        print(f"  clustering: {info['clustering']}")
+        print(f"  {len(info['units'])} action units:")
+        for u in info["units"]:
+            purity = "" if u["purity"] is None else f" purity {u['purity']:.2f}"
+            print(f"    {u['id']:>3} {u['name']:<32} {u['size']:>5} segments{purity}")
+        for key in ("primitives", "behaviors"):
+            if key in info:
+                print(f"  {key}: {json.dumps(info[key])[:2000]}")
+        return 0
+
+    return run
+
+
+def plot_command(parser: argparse.ArgumentParser) -> Any:
+    """Draw a vocabulary's embeddings coloured by action unit, and its data-pair weight matrix."""
+    parser.add_argument("file", help="vocabulary file")
+    parser.add_argument("--out", "-o", default="vocabulary.png", help="PNG to write (default: %(default)s)")
+
+    def run(args: argparse.Namespace) -> int:
+        from primitives.plotting import plot_vocabulary
+
+        path = plot_vocabulary(Vocabulary.load(args.file), args.out)
+        print(f"wrote {path}")
+        return 0
+
+    return run
+
+
+def evaluate_command(parser: argparse.ArgumentParser) -> Any:
+    """Train on one labels CSV and score on another (the evaluation contract; --json for one object)."""
+    parser.add_argument("--train", required=True, help="labels CSV of the training data")
+    parser.add_argument("--test", required=True, help="labels CSV of the test data")
+    parser.add_argument("--stream", action="store_true", help="feed test files frame by frame through the online recognizer")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    add_trainer_options(parser)
+
+    def run(args: argparse.Namespace) -> int:
+        from primitives.evaluation import evaluate
+
+        bar = ProgressBar(enabled=False if args.json else None)
+        result = evaluate(args.train, args.test, args.stream, trainer_config(args), bar)
+        bar.close()
+        clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.items()}
+        if args.json:
+            print(json.dumps(clean))
+        else:
+            for key, value in clean.items():
+                print(f"{key:>24}: {value:.4f}" if isinstance(value, float) else f"{key:>24}: {value}")
+        return 0
+
+    return run
+

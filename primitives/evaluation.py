@@ -1,0 +1,119 @@
+"""The evaluation contract: ``primitives evaluate --train A.csv --test B.csv [--stream] --json``.
+
+Training derives units from the training motions without their labels; the labels only name
+the units. Segment mode classifies each test segment; stream mode feeds each test file frame by
+frame through :class:`~primitives.recognizer.OnlineRecognizer` and scores every labelled frame.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from primitives.dataset import load_labeled
+from primitives.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information
+from primitives.model import UNKNOWN, Vocabulary
+from primitives.recognizer import OnlineRecognizer, classify_segment
+from primitives.trainer import Progress, TrainerConfig, train
+
+__all__ = ["evaluate", "evaluate_vocabulary", "unit_agreement"]
+
+
+def _base_name(label: str) -> str:
+    # Units that share a majority label are named "Jog", "Jog#2", ...: both mean Jog.
+    return label.split("#", 1)[0]
+
+
+def unit_agreement(vocab: Vocabulary) -> dict[str, float]:
+    """ARI and NMI of the derived units against the training labels (labelled points only)."""
+    labelled = vocab.point_labels >= 0
+    truth = vocab.point_labels[labelled]
+    units = vocab.units[labelled]
+    if truth.size == 0:
+        return {"ari": float("nan"), "nmi": float("nan")}
+    return {
+        "ari": adjusted_rand_index(truth, units),
+        "nmi": normalized_mutual_information(truth, units),
+    }
+
+
+def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path, stream: bool = False) -> dict[str, Any]:
+    """Score a trained vocabulary on a labels CSV."""
+    test = load_labeled(test_csv)
+    known = set(vocab.manifest.labels)
+    result: dict[str, Any] = {"n_test": len(test.ranges)}
+    if not stream:
+        truth, predicted, seconds = [], [], []
+        for r in test.ranges:
+            m = test.motions[r.motion]
+            start, stop = r.start or 0, r.stop if r.stop is not None else m.n_frames
+            t0 = time.perf_counter()
+            decision = classify_segment(vocab, m.values[start:stop])
+            seconds.append(time.perf_counter() - t0)
+            truth.append(r.label)
+            predicted.append(_base_name(decision.label))
+        truth_a, pred_a = np.array(truth), np.array(predicted)
+        result.update(
+            accuracy=float(np.mean(truth_a == pred_a)),
+            macro_f1=macro_f1(truth, predicted),
+            predict_ms_per_segment=1000.0 * float(np.mean(seconds)),
+        )
+        return result
+    frame_truth: list[str] = []
+    frame_pred: list[str] = []
+    latencies: list[float] = []
+    labels_per_motion: dict[int, np.ndarray] = {}
+    for r in test.ranges:
+        m = test.motions[r.motion]
+        lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
+        lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
+    for index, lab in labels_per_motion.items():
+        recognizer = OnlineRecognizer(vocab)
+        for frame, truth_label in zip(test.motions[index].values, lab, strict=True):
+            t0 = time.perf_counter()
+            decision = recognizer.push(frame)
+            latencies.append(time.perf_counter() - t0)
+            if truth_label:
+                frame_truth.append(truth_label)
+                frame_pred.append(_base_name(decision.label))
+    truth_a, pred_a = np.array(frame_truth), np.array(frame_pred)
+    is_known = np.isin(truth_a, list(known))
+    lat = np.array(latencies) * 1000.0
+    result.update(
+        accuracy=float(np.mean(truth_a == pred_a)),
+        accuracy_known=float(np.mean(truth_a[is_known] == pred_a[is_known])) if is_known.any() else None,
+        unknown_recall=float(np.mean(pred_a[~is_known] == UNKNOWN)) if (~is_known).any() else None,
+        macro_f1=macro_f1(frame_truth, frame_pred),
+        n_test_frames=int(truth_a.size),
+        n_unknown_frames=int((~is_known).sum()),
+        latency_ms_p50=float(np.percentile(lat, 50)),
+        latency_ms_p99=float(np.percentile(lat, 99)),
+    )
+    return result
+
+
+def evaluate(
+    train_csv: str | Path,
+    test_csv: str | Path,
+    stream: bool = False,
+    config: TrainerConfig | None = None,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Train on ``train_csv`` and score on ``test_csv``; the output of ``primitives evaluate``."""
+    data = load_labeled(train_csv)
+    t0 = time.perf_counter()
+    vocab = train(data.motions, data.ranges, config, progress)
+    fit_seconds = time.perf_counter() - t0
+    result: dict[str, Any] = {
+        "n_train": len(data.ranges),
+        "n_train_points": vocab.manifest.n_points,
+        "n_units": vocab.n_units,
+        **unit_agreement(vocab),
+        "fit_seconds": fit_seconds,
+        "stream": stream,
+    }
+    result.update(evaluate_vocabulary(vocab, test_csv, stream))
+    return result

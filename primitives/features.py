@@ -1,0 +1,171 @@
+"""Joint angles to features under which Euclidean distance means something.
+
+Euler angles make poor coordinates: the same pose has many angle triples (whole-turn offsets,
+HDM05 carries channels of +-3000 degrees; the other Euler branch, ``(a+180, 180-b, c+180)``), and
+equal angle steps are unequal rotations near gimbal lock. Each bone's rotation is therefore
+turned into its rotation matrix, and the matrix entries that can vary become features: the
+squared distance between two poses of a bone is then ``4 (1 - cos theta)`` for the angle
+``theta`` of the relative rotation, whatever the Euler representation. Root translation and
+heading (rotation about the vertical axis) are dropped, as they say where the performer stands,
+not what they do; the root keeps its tilt (the world's up direction in the root frame).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from primitives.motion import Motion, split_channel
+
+__all__ = ["BoneFeature", "FeatureLayout", "euler_matrices", "frame_features"]
+
+_AXES = {"rx": 0, "ry": 1, "rz": 2}
+#: The vertical axis of ASF/AMC and BVH data (y up).
+UP_AXIS = 1
+
+
+def _axis_rotation(axis: int, radians: np.ndarray) -> np.ndarray:
+    c, s = np.cos(radians), np.sin(radians)
+    out = np.zeros((*radians.shape, 3, 3))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    out[..., axis, axis] = 1.0
+    out[..., i, i] = c
+    out[..., j, j] = c
+    out[..., i, j] = -s
+    out[..., j, i] = s
+    return out
+
+
+def euler_matrices(degrees: np.ndarray, axes: tuple[int, ...], convention: str) -> np.ndarray:
+    """Rotation matrices of Euler angles.
+
+    Parameters
+    ----------
+    degrees : ndarray of shape (n_frames, n_axes)
+        Angles in the order listed.
+    axes : tuple of int
+        0, 1, 2 for x, y, z, per column.
+    convention : {"acclaim", "bvh"}
+        ``"acclaim"``: ``R = R_last ... R_first``; ``"bvh"``: ``R = R_first ... R_last``.
+
+    Returns
+    -------
+    ndarray of shape (n_frames, 3, 3)
+    """
+    radians = np.deg2rad(degrees)
+    r = np.broadcast_to(np.eye(3), (degrees.shape[0], 3, 3)).copy()
+    for col, axis in enumerate(axes):
+        m = _axis_rotation(axis, radians[:, col])
+        r = m @ r if convention == "acclaim" else r @ m
+    return r
+
+
+@dataclass(frozen=True)
+class BoneFeature:
+    """How one bone's channels become features.
+
+    Attributes
+    ----------
+    bone : str
+    columns : tuple of int
+        The bone's rotation channels in the motion.
+    axes : tuple of int
+        Their axes (0, 1, 2 = x, y, z).
+    entries : tuple of int
+        Which of the 9 flattened matrix entries vary (the features), or for the root, the
+        three components of the up direction.
+    """
+
+    bone: str
+    columns: tuple[int, ...]
+    axes: tuple[int, ...]
+    entries: tuple[int, ...]
+
+    @property
+    def size(self) -> int:
+        """Number of features."""
+        return len(self.entries)
+
+
+def _varying_entries(axes: tuple[int, ...], convention: str) -> tuple[int, ...]:
+    # Entries that change under random angles; a deterministic probe.
+    angles = np.random.default_rng(7).uniform(-170, 170, size=(8, len(axes)))
+    flat = euler_matrices(angles, axes, convention).reshape(8, 9)
+    return tuple(int(e) for e in np.flatnonzero(flat.std(axis=0) > 1e-9))
+
+
+@dataclass(frozen=True)
+class FeatureLayout:
+    """The features of one set of bones of a channel layout.
+
+    Build with :meth:`from_channels`; apply with :meth:`transform`.
+    """
+
+    channels: tuple[str, ...]
+    convention: str
+    bones: tuple[BoneFeature, ...]
+
+    @classmethod
+    def from_channels(
+        cls, channels: tuple[str, ...], bones: tuple[str, ...] | None = None, convention: str = "acclaim"
+    ) -> FeatureLayout:
+        """Features for ``bones`` (all bones with rotation channels by default).
+
+        The bone named ``root`` contributes its tilt (3 features) only.
+        """
+        by_bone: dict[str, list[tuple[int, int]]] = {}
+        for col, channel in enumerate(channels):
+            bone, dof = split_channel(channel)
+            if dof in _AXES:
+                by_bone.setdefault(bone, []).append((col, _AXES[dof]))
+        wanted = tuple(by_bone) if bones is None else bones
+        missing = [b for b in wanted if b not in by_bone]
+        if missing:
+            raise ValueError(f"no rotation channels for bone(s) {missing} in the channel layout")
+        features = []
+        for bone in wanted:
+            cols = tuple(c for c, _ in by_bone[bone])
+            axes = tuple(a for _, a in by_bone[bone])
+            entries = (0, 1, 2) if bone == "root" else _varying_entries(axes, convention)
+            features.append(BoneFeature(bone, cols, axes, entries))
+        return cls(tuple(channels), convention, tuple(features))
+
+    @property
+    def size(self) -> int:
+        """Features per frame."""
+        return sum(b.size for b in self.bones)
+
+    def transform(self, values: np.ndarray) -> np.ndarray:
+        """Features of frames.
+
+        Parameters
+        ----------
+        values : ndarray of shape (n_frames, n_channels)
+            Joint angles in degrees, columns as in :attr:`channels`.
+
+        Returns
+        -------
+        ndarray of shape (n_frames, size)
+        """
+        values = np.atleast_2d(values)
+        if values.shape[1] != len(self.channels):
+            raise ValueError(
+                f"values has {values.shape[1]} channels, the feature layout expects {len(self.channels)}"
+            )
+        parts = []
+        for bone in self.bones:
+            r = euler_matrices(values[:, list(bone.columns)], bone.axes, self.convention)
+            if bone.bone == "root":
+                # World up in the root frame: R^T e_up, invariant to heading. Scaled by
+                # sqrt(2) so a tilt counts like a bone rotation of the same angle.
+                parts.append(np.sqrt(2.0) * r[:, UP_AXIS, :])
+            else:
+                parts.append(r.reshape(-1, 9)[:, list(bone.entries)])
+        return np.hstack(parts)
+
+
+def frame_features(motion: Motion, bones: tuple[str, ...] | None = None) -> np.ndarray:
+    """Per-frame features of ``motion`` (see :class:`FeatureLayout`), shape (n_frames, n_features)."""
+    layout = FeatureLayout.from_channels(motion.channels, bones, motion.euler)
+    return layout.transform(motion.values)

@@ -1,0 +1,132 @@
+"""Biovision BVH reader (joint hierarchy with per-joint channels, then one line per frame)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from primitives.errors import MotionFormatError
+from primitives.motion import Motion
+
+__all__ = ["read_bvh"]
+
+_CHANNEL_NAMES = {
+    "xposition": "tx",
+    "yposition": "ty",
+    "zposition": "tz",
+    "xrotation": "rx",
+    "yrotation": "ry",
+    "zrotation": "rz",
+}
+
+
+def read_bvh(path: str | Path) -> Motion:
+    """Read a BVH file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.bvh`` file.
+
+    Returns
+    -------
+    Motion
+        Channels ``"<joint> <dof>"`` in file order; ``euler="bvh"`` (a joint's rotation is the
+        product of its rotation channels in the order listed).
+    """
+    path = Path(path)
+    try:
+        lines = path.read_bytes().decode("latin-1").splitlines()
+    except OSError as error:
+        raise MotionFormatError(path, f"cannot be read ({error.strerror})") from None
+    channels: list[str] = []
+    joint_stack: list[str] = []
+    pending: str | None = None
+    number = 0
+    motion_at: int | None = None
+    for number, raw in enumerate(lines, start=1):
+        words = raw.split()
+        if not words:
+            continue
+        key = words[0].upper()
+        if key in ("ROOT", "JOINT"):
+            if len(words) < 2:
+                raise MotionFormatError(path, f"{key} without a name", number)
+            pending = words[1]
+        elif key == "END":
+            pending = "__end__"
+        elif key == "{":
+            joint_stack.append(pending if pending is not None else "__end__")
+            pending = None
+        elif key == "}":
+            if not joint_stack:
+                raise MotionFormatError(path, "unbalanced '}'", number)
+            joint_stack.pop()
+        elif key == "CHANNELS":
+            if not joint_stack or joint_stack[-1] == "__end__":
+                raise MotionFormatError(path, "CHANNELS outside a joint", number)
+            try:
+                count = int(words[1])
+            except (IndexError, ValueError):
+                raise MotionFormatError(path, "CHANNELS without a count", number) from None
+            names = words[2:]
+            if len(names) != count:
+                raise MotionFormatError(
+                    path, f"CHANNELS announces {count} channels but names {len(names)}", number
+                )
+            for name in names:
+                dof = _CHANNEL_NAMES.get(name.lower())
+                if dof is None:
+                    raise MotionFormatError(path, f"unknown channel {name!r}", number)
+                channels.append(f"{joint_stack[-1]} {dof}")
+        elif key == "MOTION":
+            motion_at = number
+            break
+    if motion_at is None:
+        raise MotionFormatError(path, "no MOTION section", number)
+    if joint_stack:
+        raise MotionFormatError(path, "hierarchy not closed before MOTION", motion_at)
+    if not channels:
+        raise MotionFormatError(path, "the hierarchy declares no channels", motion_at)
+    header: dict[str, str] = {}
+    row = motion_at
+    while row < len(lines) and len(header) < 2:
+        text = lines[row].strip()
+        row += 1
+        if not text:
+            continue
+        key, _, value = text.partition(":")
+        header[key.strip().lower()] = value.strip()
+    try:
+        n_frames = int(header["frames"])
+        frame_time = float(header["frame time"])
+    except (KeyError, ValueError):
+        raise MotionFormatError(path, "expected 'Frames:' and 'Frame Time:' after MOTION", row) from None
+    if frame_time <= 0:
+        raise MotionFormatError(path, f"Frame Time must be positive, got {frame_time}", row)
+    values = np.empty((n_frames, len(channels)))
+    frame = 0
+    for number in range(row + 1, len(lines) + 1):
+        words = lines[number - 1].split()
+        if not words:
+            continue
+        if frame >= n_frames:
+            raise MotionFormatError(path, f"more frame lines than the {n_frames} announced", number)
+        if len(words) != len(channels):
+            raise MotionFormatError(
+                path,
+                f"frame {frame + 1} has {len(words)} values, the hierarchy declares "
+                f"{len(channels)} channels",
+                number,
+            )
+        try:
+            values[frame] = [float(w) for w in words]
+        except ValueError:
+            raise MotionFormatError(path, f"not a number in frame {frame + 1}", number) from None
+        if not np.all(np.isfinite(values[frame])):
+            raise MotionFormatError(path, f"non-finite value in frame {frame + 1}", number)
+        frame += 1
+    if frame != n_frames:
+        raise MotionFormatError(path, f"{frame} frame lines, {n_frames} announced (truncated?)", len(lines))
+    return Motion(values, tuple(channels), 1.0 / frame_time, name=str(path), euler="bvh")

@@ -1,0 +1,197 @@
+"""The spatio-temporal neighbourhood graph of ST-Isomap and its geodesic distances.
+
+Edges are the (non-trivial) k-nearest-neighbour pairs plus the adjacent temporal neighbours
+(ATN: consecutive points of one sequence). An edge between common temporal neighbours (CTN:
+``j`` is a neighbour of ``i`` and the successor of ``j`` is a neighbour of the successor of ``i``,
+or likewise for predecessors) is divided by ``c_ctn``; an ATN edge is divided by ``c_atn``.
+With both constants 1 and no ATN edges this is the plain Isomap graph.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from primitives.isomap.neighbors import pairwise_sq_distances
+
+__all__ = [
+    "DisconnectedGraphWarning",
+    "connect_components",
+    "geodesics",
+    "phase_space",
+    "successors",
+    "temporal_graph",
+]
+
+
+class DisconnectedGraphWarning(UserWarning):
+    """The neighbourhood graph had several components; they were joined by their closest pairs."""
+
+
+def successors(sequence: np.ndarray) -> np.ndarray:
+    """Index of each point's temporal successor within its sequence, ``-1`` at a sequence's end.
+
+    Points of one sequence must be contiguous and in temporal order.
+    """
+    sequence = np.asarray(sequence)
+    nxt = np.arange(1, len(sequence) + 1)
+    same = np.zeros(len(sequence), dtype=bool)
+    same[:-1] = sequence[1:] == sequence[:-1]
+    return np.where(same, nxt, -1)
+
+
+def phase_space(x: np.ndarray, velocity: np.ndarray, w_vel: float, w_cross: float = 0.0) -> np.ndarray:
+    """Points in phase space under which Euclidean distance is ``d^2 = z^T W z``.
+
+    With ``z = [x - y, xdot - ydot]`` and ``W = [[I, w_cross I], [w_cross I, w_vel I]]``
+    (Jenkins & Matarić 2002, eq. 1-3), ``W = L^T L`` with ``L = [[I, w_cross I], [0, s I]]``,
+    ``s = sqrt(w_vel - w_cross^2)``, so the map is ``[x + w_cross xdot, s xdot]``.
+
+    Parameters
+    ----------
+    x, velocity : ndarray of shape (n, n_features)
+    w_vel : float
+        Weight of velocity differences (``W22``); must exceed ``w_cross ** 2``.
+    w_cross : float, default=0.0
+        Position-velocity coupling (``W12 = W21``).
+    """
+    if x.shape != velocity.shape:
+        raise ValueError(f"velocity has shape {velocity.shape}, expected {x.shape} like x")
+    if w_vel <= w_cross**2:
+        raise ValueError(f"W must be positive definite: w_vel={w_vel} <= w_cross**2={w_cross**2}")
+    return np.hstack([x + w_cross * velocity, np.sqrt(w_vel - w_cross**2) * velocity])
+
+
+def temporal_graph(
+    x: np.ndarray,
+    indices: np.ndarray,
+    distances: np.ndarray,
+    sequence: np.ndarray | None,
+    c_ctn: float = 1.0,
+    c_atn: float = 1.0,
+) -> tuple[sp.csr_matrix, dict[str, int]]:
+    """The weighted, symmetric ST-Isomap graph.
+
+    Parameters
+    ----------
+    x : ndarray of shape (n, n_features)
+        The points (for the lengths of ATN edges).
+    indices, distances : ndarray of shape (n, k)
+        Neighbours from :func:`~primitives.isomap.neighbors.nontrivial_knn` (``-1`` = none).
+    sequence : ndarray of shape (n,), optional
+        Sequence id per point (contiguous, in time order); ``None``: no temporal structure.
+    c_ctn, c_atn : float, default=1.0
+        Divisors of CTN and ATN edges (>= 1 strengthens them).
+
+    Returns
+    -------
+    graph : csr_matrix of shape (n, n)
+        Edge lengths; symmetric.
+    counts : dict
+        ``knn_edges``, ``ctn_edges``, ``atn_edges`` (undirected counts).
+    """
+    n = x.shape[0]
+    if c_ctn <= 0 or c_atn <= 0:
+        raise ValueError(f"c_ctn and c_atn must be positive, got {c_ctn} and {c_atn}")
+    rows = np.repeat(np.arange(n), indices.shape[1])
+    cols = indices.ravel()
+    vals = distances.ravel()
+    keep = cols >= 0
+    rows, cols, vals = rows[keep], cols[keep], vals[keep]
+    # Tiny positive floor: scipy treats explicit zeros as missing edges.
+    vals = np.maximum(vals, 1e-12)
+    knn_graph = sp.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
+    knn_graph = knn_graph.maximum(knn_graph.T).tocsr()
+    counts = {"knn_edges": int(knn_graph.nnz // 2), "ctn_edges": 0, "atn_edges": 0}
+    if sequence is None:
+        return knn_graph, counts
+    succ = successors(sequence)
+    has = succ >= 0
+    src = np.flatnonzero(has)
+    dst = succ[has]
+    adjacency = (knn_graph > 0).astype(np.int8).tocsr()
+    if c_ctn != 1.0:
+        # S[i, succ(i)] = 1: (S A S^T)[i, j] = A[succ i, succ j]; S^T A S for predecessors.
+        shift = sp.coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n, n)).tocsr()
+        succ_adj = shift @ adjacency @ shift.T
+        pred_adj = shift.T @ adjacency @ shift
+        ctn = adjacency.multiply((succ_adj + pred_adj) > 0).tocsr()
+        ctn.eliminate_zeros()
+        counts["ctn_edges"] = int(ctn.nnz // 2)
+        # CTN edges are divided by c_ctn; the others keep their length.
+        knn_graph = knn_graph + knn_graph.multiply(ctn.astype(np.float64) * (1.0 / c_ctn - 1.0))
+        knn_graph = sp.csr_matrix(knn_graph)
+    atn_len = np.sqrt(np.einsum("ij,ij->i", x[src] - x[dst], x[src] - x[dst]))
+    atn_len = np.maximum(atn_len / c_atn, 1e-12)
+    counts["atn_edges"] = len(src)
+    # An ATN pair that is also a neighbour pair keeps the shorter of its two lengths.
+    merged = _min_union(knn_graph.tocoo(), src, dst, atn_len, n)
+    return merged, counts
+
+
+def _min_union(
+    graph: sp.coo_matrix, src: np.ndarray, dst: np.ndarray, lengths: np.ndarray, n: int
+) -> sp.csr_matrix:
+    """``graph`` plus the symmetric edges ``src - dst``, the shorter length where both exist."""
+    rows = np.concatenate([graph.row, src, dst])
+    cols = np.concatenate([graph.col, dst, src])
+    vals = np.concatenate([graph.data, lengths, lengths])
+    order = np.lexsort((vals, cols, rows))
+    rows, cols, vals = rows[order], cols[order], vals[order]
+    first = np.ones(len(rows), dtype=bool)
+    first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
+    return sp.csr_matrix((vals[first], (rows[first], cols[first])), shape=(n, n))
+
+
+def connect_components(graph: sp.csr_matrix, x: np.ndarray) -> tuple[sp.csr_matrix, int]:
+    """Join a disconnected graph's components by their closest point pairs.
+
+    Warns with :class:`DisconnectedGraphWarning` when there was more than one component.
+
+    Returns
+    -------
+    graph : csr_matrix
+        Connected.
+    n_components : int
+        How many components the input had.
+    """
+    n_comp, labels = connected_components(graph, directed=False)
+    if n_comp == 1:
+        return graph, 1
+    warnings.warn(
+        f"the neighbourhood graph has {n_comp} connected components; joining them by their "
+        "closest point pairs (consider a larger n_neighbors)",
+        DisconnectedGraphWarning,
+        stacklevel=3,
+    )
+    graph = graph.tolil()
+    x_sq = np.einsum("ij,ij->i", x, x)
+    current, labels = n_comp, labels.copy()
+    while current > 1:
+        sizes = np.bincount(labels)
+        smallest = int(np.argmin(np.where(sizes > 0, sizes, np.iinfo(np.int64).max)))
+        inside = np.flatnonzero(labels == smallest)
+        outside = np.flatnonzero(labels != smallest)
+        d = pairwise_sq_distances(x[inside], x[outside], x_sq[outside])
+        a, b = np.unravel_index(int(np.argmin(d)), d.shape)
+        i, j = int(inside[a]), int(outside[b])
+        length = max(float(np.sqrt(d[a, b])), 1e-12)
+        graph[i, j] = length
+        graph[j, i] = length
+        labels[labels == smallest] = labels[j]
+        current -= 1
+    return graph.tocsr(), n_comp
+
+
+def geodesics(graph: sp.csr_matrix, sources: np.ndarray | None = None) -> np.ndarray:
+    """Shortest-path lengths from ``sources`` (all points by default) to every point (Dijkstra).
+
+    Returns
+    -------
+    ndarray of shape (n_sources, n)
+    """
+    # The graph is symmetric: directed=True gives the same paths without a symmetrized copy.
+    return dijkstra(graph, directed=True, indices=sources)

@@ -1,0 +1,99 @@
+"""Classical (Torgerson) MDS of a geodesic distance matrix, exact and with landmarks."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import eigh
+from scipy.sparse.linalg import eigsh
+
+__all__ = ["classical_mds", "landmark_mds", "top_eigen"]
+
+# Below this size a dense eigendecomposition is faster than ARPACK.
+_DENSE_LIMIT = 400
+
+
+def top_eigen(b: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` largest eigenpairs of the symmetric matrix ``b``, descending.
+
+    Returns
+    -------
+    values : ndarray of shape (k,)
+    vectors : ndarray of shape (n, k)
+    """
+    n = b.shape[0]
+    if k >= n:
+        raise ValueError(f"cannot take {k} components from {n} points")
+    if n <= _DENSE_LIMIT:
+        values, vectors = eigh(b, subset_by_index=(n - k, n - 1))
+    else:
+        v0 = np.random.default_rng(seed).uniform(-1.0, 1.0, n)
+        values, vectors = eigsh(b, k=k, which="LA", v0=v0)
+    order = np.argsort(values)[::-1]
+    values, vectors = values[order], vectors[:, order]
+    # A deterministic sign: the largest-magnitude entry of each vector is positive.
+    signs = np.sign(vectors[np.argmax(np.abs(vectors), axis=0), np.arange(k)])
+    signs[signs == 0] = 1.0
+    return values, vectors * signs
+
+
+def _double_centre_sq(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``B = -1/2 J D^2 J`` and the column means of ``D^2``, computed in place on a copy."""
+    b = np.square(d)
+    col_mean = b.mean(axis=0)
+    row_mean = b.mean(axis=1)
+    total = col_mean.mean()
+    b -= col_mean[None, :]
+    b -= row_mean[:, None]
+    b += total
+    b *= -0.5
+    return b, col_mean
+
+
+def classical_mds(d: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray]:
+    """Embed a full distance matrix.
+
+    Parameters
+    ----------
+    d : ndarray of shape (n, n)
+        Symmetric distances (geodesics).
+    n_components : int
+
+    Returns
+    -------
+    embedding : ndarray of shape (n, n_components)
+    eigenvalues : ndarray of shape (n_components,)
+        Non-positive ones are kept as reported; their coordinates are zero.
+    """
+    b, _ = _double_centre_sq(d)
+    values, vectors = top_eigen(b, n_components)
+    return vectors * np.sqrt(np.maximum(values, 0.0)), values
+
+
+def landmark_mds(
+    d_landmarks: np.ndarray, landmarks: np.ndarray, n_components: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Landmark MDS (de Silva & Tenenbaum 2003).
+
+    Parameters
+    ----------
+    d_landmarks : ndarray of shape (n_landmarks, n)
+        Geodesics from each landmark to every point.
+    landmarks : ndarray of shape (n_landmarks,) of int
+        The landmarks' point indices.
+    n_components : int
+
+    Returns
+    -------
+    embedding : ndarray of shape (n, n_components)
+    eigenvalues : ndarray of shape (n_components,)
+    """
+    among = d_landmarks[:, landmarks]
+    b, col_mean = _double_centre_sq(among)
+    values, vectors = top_eigen(b, n_components)
+    positive = np.maximum(values, 1e-12)
+    # Triangulation: y = -1/2 L# (delta_x - delta_mu), L# rows v_k / sqrt(lambda_k).
+    pinv = (vectors / np.sqrt(positive)).T
+    delta = np.square(d_landmarks) - col_mean[:, None]
+    embedding = (-0.5 * pinv @ delta).T
+    embedding[:, values <= 0] = 0.0
+    return embedding, values

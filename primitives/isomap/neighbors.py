@@ -1,0 +1,133 @@
+"""Nearest neighbours for (spatio-temporal) Isomap, including the non-trivial neighbour test.
+
+A neighbour ``j`` of point ``i`` is *trivial* when it lies on the same sequence within
+``window`` points of ``i``: it is close only because it is close in time. Excluding trivial
+neighbours, and taking at most one match per stretch of ``2 * window + 1`` points of another
+trajectory piece, is what lets separate repetitions of one motion find each other
+(Jenkins & Matarić, ICML 2004).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["pairwise_sq_distances", "knn", "nontrivial_knn"]
+
+# Rows of the distance matrix computed at once: bounds the temporary to _BLOCK x n floats.
+_BLOCK = 1024
+
+
+def pairwise_sq_distances(a: np.ndarray, b: np.ndarray, b_sq: np.ndarray | None = None) -> np.ndarray:
+    """Squared Euclidean distances between the rows of ``a`` and of ``b``.
+
+    Parameters
+    ----------
+    a : ndarray of shape (n_a, n_features)
+    b : ndarray of shape (n_b, n_features)
+    b_sq : ndarray of shape (n_b,), optional
+        Precomputed ``(b ** 2).sum(1)``.
+
+    Returns
+    -------
+    ndarray of shape (n_a, n_b)
+        Clipped at zero (the expansion ``|a|^2 - 2ab + |b|^2`` can round below it).
+    """
+    if b_sq is None:
+        b_sq = np.einsum("ij,ij->i", b, b)
+    d = a @ b.T
+    d *= -2.0
+    d += np.einsum("ij,ij->i", a, a)[:, None]
+    d += b_sq[None, :]
+    np.maximum(d, 0.0, out=d)
+    return d
+
+
+def knn(x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` nearest other points of every point (plain Isomap neighbourhoods).
+
+    Returns
+    -------
+    indices : ndarray of shape (n, k) of int
+    distances : ndarray of shape (n, k)
+        Euclidean distances, ascending per row.
+    """
+    return nontrivial_knn(x, k, sequence=None, position=None, window=0)
+
+
+def nontrivial_knn(
+    x: np.ndarray,
+    k: int,
+    sequence: np.ndarray | None,
+    position: np.ndarray | None,
+    window: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The ``k`` nearest non-trivial neighbours of every point.
+
+    Parameters
+    ----------
+    x : ndarray of shape (n, n_features)
+    k : int
+        Neighbours per point.
+    sequence : ndarray of shape (n,) of int, optional
+        Which sequence (trajectory) each point belongs to.
+    position : ndarray of shape (n,) of int, optional
+        Each point's index along its sequence.
+    window : int
+        Points of the same sequence within ``window`` positions of ``i`` are trivial neighbours
+        of ``i``; of the remaining candidates, one chosen neighbour excludes the others within
+        ``window`` positions of it on its own sequence. ``0`` gives plain k-nearest neighbours.
+
+    Returns
+    -------
+    indices : ndarray of shape (n, k) of int
+        ``-1`` where fewer than ``k`` non-trivial neighbours exist.
+    distances : ndarray of shape (n, k)
+        ``inf`` where ``indices`` is ``-1``.
+    """
+    n = x.shape[0]
+    k_eff = min(k, n - 1)
+    if k_eff < 1:
+        raise ValueError(f"need at least 2 points for neighbourhoods, got {n}")
+    temporal = window > 0 and sequence is not None and position is not None
+    # Candidates per row: enough that k survive the exclusions in the common case.
+    m = min(n, (k_eff + 1) * (2 * window + 1) + 1) if temporal else min(n, k_eff + 1)
+    indices = np.full((n, k), -1, dtype=np.int64)
+    distances = np.full((n, k), np.inf)
+    x_sq = np.einsum("ij,ij->i", x, x)
+    for start in range(0, n, _BLOCK):
+        stop = min(n, start + _BLOCK)
+        d = pairwise_sq_distances(x[start:stop], x, x_sq)
+        rows = np.arange(stop - start)
+        d[rows, np.arange(start, stop)] = np.inf  # a point is not its own neighbour
+        if m < n:
+            cand = np.argpartition(d, m - 1, axis=1)[:, :m]
+        else:
+            cand = np.tile(np.arange(n), (stop - start, 1))
+        cand_d = np.take_along_axis(d, cand, axis=1)
+        order = np.argsort(cand_d, axis=1)
+        cand = np.take_along_axis(cand, order, axis=1)
+        cand_d = np.take_along_axis(cand_d, order, axis=1)
+        if not temporal:
+            indices[start:stop, :k_eff] = cand[:, :k_eff]
+            distances[start:stop, :k_eff] = np.sqrt(cand_d[:, :k_eff])
+            continue
+        assert sequence is not None and position is not None
+        for r in range(stop - start):
+            i = start + r
+            taken_seq: list[int] = [int(sequence[i])]
+            taken_pos: list[int] = [int(position[i])]
+            count = 0
+            for j, dj in zip(cand[r], cand_d[r], strict=True):
+                if not np.isfinite(dj):
+                    break
+                sj, pj = int(sequence[j]), int(position[j])
+                if any(s == sj and abs(p - pj) <= window for s, p in zip(taken_seq, taken_pos, strict=True)):
+                    continue
+                indices[i, count] = j
+                distances[i, count] = np.sqrt(dj)
+                taken_seq.append(sj)
+                taken_pos.append(pj)
+                count += 1
+                if count == k_eff:
+                    break
+    return indices, distances

@@ -1,0 +1,91 @@
+"""Labels CSV files: ``file,label[,start,end]`` rows naming motion files and segments.
+
+``file`` is relative to the CSV's folder (an absolute path is taken as is); ``start`` and
+``end`` are 1-based inclusive frame numbers; without them the whole file is one segment. Extra
+columns are ignored. Header lines may carry Latin-1 bytes.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+from primitives.errors import MotionFormatError
+from primitives.io import MOTION_SUFFIXES
+
+__all__ = ["LabeledSegment", "read_labels"]
+
+
+@dataclass(frozen=True)
+class LabeledSegment:
+    """One row of a labels file.
+
+    Attributes
+    ----------
+    path : Path
+        The motion file.
+    label : str
+    start, stop : int or None
+        0-based half-open frame range (``None``: the whole file).
+    line : int
+        Line in the CSV, for messages.
+    """
+
+    path: Path
+    label: str
+    start: int | None
+    stop: int | None
+    line: int
+
+
+def read_labels(csv_path: str | Path) -> list[LabeledSegment]:
+    """Read a labels CSV file.
+
+    Raises
+    ------
+    MotionFormatError
+        Naming the CSV and line: missing columns, a missing motion file, a bad frame range.
+    """
+    csv_path = Path(csv_path)
+    try:
+        text = csv_path.read_bytes().decode("latin-1")
+    except OSError as error:
+        raise MotionFormatError(csv_path, f"cannot be read ({error.strerror})") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise MotionFormatError(csv_path, "empty labels file")
+    header = [h.strip().lower() for h in rows[0]]
+    for needed in ("file", "label"):
+        if needed not in header:
+            raise MotionFormatError(csv_path, f"header has no {needed!r} column: {rows[0]}", 1)
+    has_range = "start" in header and "end" in header
+    col = {name: header.index(name) for name in header}
+    out: list[LabeledSegment] = []
+    folder = csv_path.parent
+    for number, row in enumerate(rows[1:], start=2):
+        if not row or not "".join(row).strip():
+            continue
+        if len(row) < len(header):
+            raise MotionFormatError(csv_path, f"row has {len(row)} columns, header has {len(header)}", number)
+        path = folder / row[col["file"]].strip()
+        if not path.exists():
+            raise MotionFormatError(csv_path, f"motion file {str(path)!r} does not exist", number)
+        if path.suffix.lower() not in MOTION_SUFFIXES:
+            raise MotionFormatError(csv_path, f"{path.name!r} is not a motion file {MOTION_SUFFIXES}", number)
+        start = stop = None
+        if has_range and row[col["start"]].strip():
+            try:
+                first, last = int(row[col["start"]]), int(row[col["end"]])
+            except ValueError:
+                raise MotionFormatError(csv_path, "start and end must be integers", number) from None
+            if not 1 <= first <= last:
+                raise MotionFormatError(csv_path, f"bad frame range {first}..{last}", number)
+            start, stop = first - 1, last
+        label = row[col["label"]].strip()
+        if not label:
+            raise MotionFormatError(csv_path, "empty label", number)
+        out.append(LabeledSegment(path, label, start, stop, number))
+    if not out:
+        raise MotionFormatError(csv_path, "no rows")
+    return out

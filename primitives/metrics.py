@@ -1,0 +1,66 @@
+"""Agreement between a partition and labels: adjusted Rand index, normalized mutual information."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = ["adjusted_rand_index", "contingency", "macro_f1", "normalized_mutual_information"]
+
+
+def contingency(a: Sequence[object], b: Sequence[object]) -> np.ndarray:
+    """Counts of each (a, b) value pair, shape (n_values_a, n_values_b)."""
+    if len(a) != len(b):
+        raise ValueError(f"a and b differ in length: {len(a)} vs {len(b)}")
+    _, ai = np.unique(np.asarray(a, dtype=str), return_inverse=True)
+    _, bi = np.unique(np.asarray(b, dtype=str), return_inverse=True)
+    table = np.zeros((ai.max() + 1 if len(ai) else 0, bi.max() + 1 if len(bi) else 0))
+    np.add.at(table, (ai, bi), 1)
+    return table
+
+
+def adjusted_rand_index(a: Sequence[object], b: Sequence[object]) -> float:
+    """Adjusted Rand index (Hubert & Arabie 1985): 1 for identical partitions, ~0 for chance."""
+    table = contingency(a, b)
+    n = table.sum()
+    if n < 2:
+        return 1.0
+
+    def pairs(x: np.ndarray) -> float:
+        return float(np.sum(x * (x - 1) / 2))
+
+    index = pairs(table)
+    rows, cols = pairs(table.sum(axis=1)), pairs(table.sum(axis=0))
+    expected = rows * cols / (n * (n - 1) / 2)
+    maximum = (rows + cols) / 2
+    if maximum == expected:
+        return 1.0
+    return (index - expected) / (maximum - expected)
+
+
+def normalized_mutual_information(a: Sequence[object], b: Sequence[object]) -> float:
+    """Mutual information over the arithmetic mean of the entropies (scikit-learn's default)."""
+    table = contingency(a, b)
+    n = table.sum()
+    p = table / n
+    pa, pb = p.sum(axis=1), p.sum(axis=0)
+    nz = p > 0
+    mi = float(np.sum(p[nz] * np.log(p[nz] / np.outer(pa, pb)[nz])))
+    ha = -float(np.sum(pa[pa > 0] * np.log(pa[pa > 0])))
+    hb = -float(np.sum(pb[pb > 0] * np.log(pb[pb > 0])))
+    if ha == 0 and hb == 0:
+        return 1.0
+    return mi / max((ha + hb) / 2, 1e-300)
+
+
+def macro_f1(truth: Sequence[str], predicted: Sequence[str]) -> float:
+    """Unweighted mean F1 over the true classes."""
+    truth_a, pred_a = np.asarray(truth, dtype=str), np.asarray(predicted, dtype=str)
+    scores = []
+    for label in np.unique(truth_a):
+        tp = float(np.sum((truth_a == label) & (pred_a == label)))
+        fp = float(np.sum((truth_a != label) & (pred_a == label)))
+        fn = float(np.sum((truth_a == label) & (pred_a != label)))
+        scores.append(0.0 if tp == 0 else 2 * tp / (2 * tp + fp + fn))
+    return float(np.mean(scores)) if scores else 0.0

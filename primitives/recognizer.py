@@ -1,0 +1,187 @@
+"""Recognizing actions in new motion: segments at once, or frames one at a time.
+
+Assignment follows the paper's section 7: a new window or segment is described like the
+training segments, its neighbourhood among the training points is found as in spatio-temporal
+Isomap, and those distances pick the closest action unit (a distance-weighted vote of the
+``recognize_neighbors`` nearest training points). Motion farther from every training point than
+the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.model.UNKNOWN`. Each
+decision also carries the point's out-of-sample projection into every substructure's embedding:
+the action's coordinates, which parameterize its primitive.
+"""
+
+from __future__ import annotations
+
+from collections import Counter, deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from primitives.descriptors import segment_descriptor
+from primitives.isomap.neighbors import pairwise_sq_distances
+from primitives.model import UNKNOWN, Vocabulary
+
+__all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment"]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the recognizer says about one window or segment.
+
+    Attributes
+    ----------
+    label : str
+        Unit name, or ``"unknown"``.
+    unit : int
+        Unit id, ``-1`` for unknown.
+    confidence : float
+        Vote share of the unit among the nearest training points, times 0 when unknown.
+    distance : float
+        Distance to the nearest training point, in units of ``unknown_distance``.
+    embedding : ndarray of shape (n_substructures * n_components,)
+        Out-of-sample projection, body level.
+    """
+
+    label: str
+    unit: int
+    confidence: float
+    distance: float
+    embedding: np.ndarray
+
+
+def assign(vocab: Vocabulary, reduced: list[np.ndarray]) -> list[Decision]:
+    """Decide for points given as reduced descriptors, one (m, p_s) array per substructure."""
+    body = np.hstack(reduced)
+    d2 = pairwise_sq_distances(body, vocab.body_train, vocab.body_sq)
+    k = min(int(vocab.manifest.trainer.get("recognize_neighbors", 1)), d2.shape[1])
+    nn = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.argsort(d2, axis=1)
+    nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
+    embeddings = np.hstack(
+        [s.projector.project(r)[0] / s.scale for s, r in zip(vocab.substructures, reduced, strict=True)]
+    )
+    threshold = vocab.manifest.unknown_distance
+    names = vocab.unit_names
+    out = []
+    for row in range(body.shape[0]):
+        weights = 1.0 / (nn_d[row] + 1e-9 * threshold)
+        votes: dict[int, float] = {}
+        for j, w in zip(nn[row], weights, strict=True):
+            unit = int(vocab.units[j])
+            votes[unit] = votes.get(unit, 0.0) + float(w)
+        unit = max(votes, key=lambda u: votes[u])
+        confidence = votes[unit] / sum(votes.values())
+        nearest = float(nn_d[row].min()) / threshold
+        if nearest > 1.0:
+            out.append(Decision(UNKNOWN, -1, 0.0, nearest, embeddings[row]))
+        else:
+            out.append(Decision(names[unit], unit, confidence, nearest, embeddings[row]))
+    return out
+
+
+def classify_segment(vocab: Vocabulary, values: np.ndarray) -> Decision:
+    """The action of a whole segment of joint-angle frames (n_frames, n_channels).
+
+    A vocabulary of whole segments describes the segment at once; a vocabulary of windows
+    decides every window over the segment and takes the majority (confidence: its share).
+    """
+    values = _check_frames(vocab, values)
+    feats = vocab.frame_features(values)
+    if vocab.manifest.segmentation != "windows":
+        spec = vocab.descriptor
+        reduced = [s.reduce(segment_descriptor(f, spec)[None, :]) for s, f in zip(vocab.substructures, feats, strict=True)]
+        return assign(vocab, reduced)[0]
+    length, hop = vocab.manifest.window_frames, vocab.manifest.hop_frames
+    n = values.shape[0]
+    ends = np.arange(min(length, n) - 1, n, hop)
+    decisions = assign(vocab, vocab.window_points(feats, ends, length))
+    counts = Counter(d.label for d in decisions)
+    label, count = counts.most_common(1)[0]
+    chosen = [d for d in decisions if d.label == label]
+    return Decision(
+        label,
+        chosen[0].unit,
+        count / len(decisions),
+        float(np.median([d.distance for d in decisions])),
+        np.mean([d.embedding for d in chosen], axis=0),
+    )
+
+
+def _check_frames(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim != 2 or values.shape[1] != len(vocab.channels):
+        raise ValueError(
+            f"frames have shape {values.shape}, the vocabulary expects (n_frames, {len(vocab.channels)})"
+        )
+    if not np.all(np.isfinite(values)):
+        raise ValueError("frames contain NaN or infinity")
+    return values
+
+
+class OnlineRecognizer:
+    """Frame-by-frame recognition with a causal sliding window.
+
+    Every ``every`` frames the window of the vocabulary's ``window_frames`` frames ending at the
+    newest frame is described, projected and assigned; the reported label is the majority of
+    the decisions of the last ``smooth_seconds`` (a causal filter against flicker).
+
+    Parameters
+    ----------
+    vocab : Vocabulary
+    every : int, optional
+        Frames between decisions; default the vocabulary's hop, at most 12.
+    smooth_seconds : float, default=0.3
+
+    Examples
+    --------
+    >>> rec = OnlineRecognizer(vocab)               # doctest: +SKIP
+    >>> for frame in motion.values:                 # doctest: +SKIP
+    ...     decision = rec.push(frame)
+    """
+
+    def __init__(self, vocab: Vocabulary, every: int | None = None, smooth_seconds: float = 0.3) -> None:
+        self.vocab = vocab
+        self.length = vocab.manifest.window_frames
+        self.every = every if every is not None else max(1, min(vocab.manifest.hop_frames, 12))
+        if self.every < 1:
+            raise ValueError(f"every must be >= 1, got {every}")
+        n_smooth = max(1, int(round(smooth_seconds * vocab.manifest.fps / self.every)))
+        self._features: deque[list[np.ndarray]] = deque(maxlen=self.length)
+        self._recent: deque[Decision] = deque(maxlen=n_smooth)
+        self._count = 0
+        self._current: Decision | None = None
+
+    def reset(self) -> None:
+        """Forget the stream so far."""
+        self._features.clear()
+        self._recent.clear()
+        self._count = 0
+        self._current = None
+
+    @property
+    def frames_seen(self) -> int:
+        """Frames pushed since the last reset."""
+        return self._count
+
+    def push(self, frame: np.ndarray) -> Decision:
+        """Add one frame (n_channels,) of joint angles; return the current decision."""
+        frame = np.asarray(frame, dtype=np.float64)
+        if frame.shape != (len(self.vocab.channels),):
+            raise ValueError(f"frame has shape {frame.shape}, expected ({len(self.vocab.channels)},)")
+        if not np.all(np.isfinite(frame)):
+            raise ValueError("frame contains NaN or infinity")
+        self._features.append([s.layout.transform(frame[None, :])[0] for s in self.vocab.substructures])
+        self._count += 1
+        if self._current is None or self._count % self.every == 0:
+            feats = [np.array([f[k] for f in self._features]) for k in range(len(self.vocab.substructures))]
+            end = np.array([len(self._features) - 1])
+            decision = assign(self.vocab, self.vocab.window_points(feats, end, self.length))[0]
+            self._recent.append(decision)
+            self._current = self._smoothed(decision)
+        return self._current
+
+    def _smoothed(self, newest: Decision) -> Decision:
+        counts = Counter(d.label for d in self._recent)
+        label, count = counts.most_common(1)[0]
+        if label == newest.label:
+            return Decision(newest.label, newest.unit, newest.confidence * count / len(self._recent), newest.distance, newest.embedding)
+        last = next(d for d in reversed(self._recent) if d.label == label)
+        return Decision(last.label, last.unit, last.confidence * count / len(self._recent), newest.distance, newest.embedding)

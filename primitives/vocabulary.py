@@ -1,0 +1,182 @@
+"""The vocabulary file: everything the online service needs, in one versioned file.
+
+A vocabulary file is a NumPy ``.npz`` archive written with ``allow_pickle=False`` semantics:
+numeric arrays, plus ``__manifest__`` (the UTF-8 JSON manifest, validated with pydantic on load)
+and ``__checksum__`` (SHA-256 over the manifest and every array's name, dtype, shape and bytes).
+Nothing in it is a pickle. Loading refuses, with an error naming the file: a missing or
+unreadable file, a damaged archive, a manifest that does not validate, a format version newer
+than this code, and any change to manifest or arrays (checksum mismatch).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import zipfile
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from primitives.errors import VocabularyError
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "Manifest",
+    "SubstructureEntry",
+    "UnitEntry",
+    "load_arrays",
+    "save_arrays",
+]
+
+FORMAT_NAME = "motion-primitives-vocabulary"
+FORMAT_VERSION = 1
+
+_MANIFEST_KEY = "__manifest__"
+_CHECKSUM_KEY = "__checksum__"
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SubstructureEntry(_Model):
+    """One kinematic substructure and its embedding's summary."""
+
+    name: str
+    bones: list[str] = Field(min_length=1)
+    pca_components: int = Field(ge=1)
+    n_components: int = Field(ge=1)
+    n_neighbors: int = Field(ge=1)
+    eigenvalues: list[float]
+    scale: float = Field(gt=0)
+    graph: dict[str, int]
+
+
+class UnitEntry(_Model):
+    """An action unit: a cluster of training segments."""
+
+    id: int = Field(ge=0)
+    name: str
+    size: int = Field(ge=1)
+    purity: float | None = Field(default=None, ge=0, le=1)
+    label_counts: dict[str, int] = Field(default_factory=dict)
+
+
+class MotionEntry(_Model):
+    """A training motion."""
+
+    name: str
+    n_frames: int = Field(ge=1)
+
+
+class Manifest(_Model):
+    """The validated JSON part of a vocabulary file."""
+
+    format: Literal["motion-primitives-vocabulary"] = FORMAT_NAME
+    format_version: int = Field(ge=1)
+    created: str
+    trainer: dict[str, Any]
+    fps: float = Field(gt=0)
+    channels: list[str] = Field(min_length=1)
+    euler: Literal["acclaim", "bvh"]
+    substructures: list[SubstructureEntry] = Field(min_length=1)
+    descriptor_samples: int = Field(ge=2)
+    descriptor_spread: float = Field(ge=0)
+    segmentation: str
+    window_frames: int = Field(ge=1)
+    hop_frames: int = Field(ge=1)
+    motions: list[MotionEntry]
+    labels: list[str]
+    units: list[UnitEntry] = Field(min_length=1)
+    unknown_distance: float = Field(gt=0)
+    n_points: int = Field(ge=2)
+    clustering: dict[str, Any]
+    extra: dict[str, Any] = Field(default_factory=dict)
+
+
+def _checksum(manifest_bytes: bytes, arrays: dict[str, np.ndarray]) -> str:
+    digest = hashlib.sha256()
+    digest.update(manifest_bytes)
+    for name in sorted(arrays):
+        array = np.ascontiguousarray(arrays[name])
+        digest.update(name.encode())
+        digest.update(str(array.dtype.str).encode())
+        digest.update(str(array.shape).encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+def save_arrays(path: str | Path, manifest: Manifest, arrays: dict[str, np.ndarray]) -> Path:
+    """Write a vocabulary file (atomically: a temporary file, then a rename).
+
+    Parameters
+    ----------
+    path : str or Path
+    manifest : Manifest
+    arrays : dict of str to ndarray
+        Numeric arrays only (no object dtype).
+    """
+    path = Path(path)
+    for name, array in arrays.items():
+        if name.startswith("__"):
+            raise ValueError(f"array name {name!r} is reserved")
+        if np.asarray(array).dtype.hasobject:
+            raise ValueError(f"array {name!r} has object dtype; vocabulary files hold numbers only")
+    manifest_bytes = manifest.model_dump_json().encode("utf-8")
+    payload = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
+    checksum = _checksum(manifest_bytes, {n: payload[n] for n in arrays})
+    payload[_MANIFEST_KEY] = np.frombuffer(manifest_bytes, dtype=np.uint8)
+    payload[_CHECKSUM_KEY] = np.frombuffer(checksum.encode("ascii"), dtype=np.uint8)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("wb") as handle:
+        np.savez_compressed(handle, **payload)
+    tmp.replace(path)
+    return path
+
+
+def load_arrays(path: str | Path) -> tuple[Manifest, dict[str, np.ndarray]]:
+    """Read and verify a vocabulary file.
+
+    Raises
+    ------
+    VocabularyError
+        Naming the file, for every way the file can be wrong.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as error:
+        raise VocabularyError(path, f"cannot be read ({error.strerror})") from None
+    try:
+        with np.load(io.BytesIO(raw), allow_pickle=False) as archive:
+            arrays = {name: archive[name] for name in archive.files}
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as error:
+        raise VocabularyError(path, f"not a readable vocabulary file ({error})") from None
+    except Exception as error:  # zlib.error and friends on damaged members
+        raise VocabularyError(path, f"damaged vocabulary file ({type(error).__name__}: {error})") from None
+    if _MANIFEST_KEY not in arrays or _CHECKSUM_KEY not in arrays:
+        raise VocabularyError(path, "not a vocabulary file (no manifest or checksum)")
+    manifest_bytes = arrays.pop(_MANIFEST_KEY).tobytes()
+    stored = arrays.pop(_CHECKSUM_KEY).tobytes().decode("ascii", errors="replace")
+    try:
+        header = json.loads(manifest_bytes.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise VocabularyError(path, f"manifest is not JSON ({error})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+        raise VocabularyError(path, "not a vocabulary file (wrong format name)")
+    version = header.get("format_version")
+    if not isinstance(version, int) or version > FORMAT_VERSION:
+        raise VocabularyError(
+            path, f"format version {version} is newer than this program reads ({FORMAT_VERSION})"
+        )
+    if _checksum(manifest_bytes, arrays) != stored:
+        raise VocabularyError(path, "checksum mismatch: the file was changed or damaged")
+    try:
+        manifest = Manifest.model_validate(header)
+    except ValidationError as error:
+        raise VocabularyError(path, f"invalid manifest: {error}") from None
+    return manifest, arrays

@@ -1,0 +1,43 @@
+"""Shared fixtures: the real motion capture beside the checkout, small generated motions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
+CMU = MOCAP / "cmu_mocap6_exercises"
+HDM05 = MOCAP / "hdm05_cut_subset"
+
+
+def need(path: Path) -> Path:
+    """Skip the calling test, saying why, when ``path`` (real data) is absent."""
+    if not path.exists():
+        pytest.skip(f"real motion capture not found at {path} (see shared/mocap/README.md)")
+    return path
+
+
+@pytest.fixture
+def cmu() -> Path:
+    return need(CMU)
+
+
+@pytest.fixture
+def hdm05() -> Path:
+    return need(HDM05)
+
+
+def write_amc(path: Path, frames: np.ndarray, bones: list[tuple[str, int]], crlf: bool = True) -> Path:
+    """Write a small AMC file: ``frames`` (n, total dofs) over ``bones`` [(name, n_dofs)]."""
+    nl = "\r\n" if crlf else "\n"
+    lines = ["# generated for a test", ":FULLY-SPECIFIED", ":DEGREES"]
+    for i, row in enumerate(frames, start=1):
+        lines.append(str(i))
+        col = 0
+        for name, n in bones:
+            lines.append(name + " " + " ".join(f"{v:.6f}" for v in row[col : col + n]))
+            col += n
+    path.write_bytes((nl.join(lines) + nl).encode("latin-1"))
+    return path

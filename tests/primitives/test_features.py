@@ -1,0 +1,52 @@
+"""Features are invariant to Euler ambiguities and to where the performer stands and faces."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from primitives.features import FeatureLayout, euler_matrices
+
+CHANNELS = ("root tx", "root ty", "root tz", "root rx", "root ry", "root rz", "arm rx", "arm ry", "arm rz", "elbow rx")
+
+
+def test_euler_branch_and_whole_turns_give_the_same_features() -> None:
+    layout = FeatureLayout.from_channels(CHANNELS)
+    a = np.array([[0, 0, 0, 5, 10, 3, 30.0, 50.0, -70.0, 20.0]])
+    b = a.copy()
+    b[0, 6:9] = [30 + 180, 180 - 50, -70 + 180]  # the other Euler branch
+    c = a.copy()
+    c[0, 6:10] += [720, -360, 1080, 360]  # whole-turn offsets, as HDM05 has
+    np.testing.assert_allclose(layout.transform(a), layout.transform(b), atol=1e-12)
+    np.testing.assert_allclose(layout.transform(a), layout.transform(c), atol=1e-12)
+
+
+def test_root_translation_and_heading_do_not_matter_tilt_does() -> None:
+    layout = FeatureLayout.from_channels(CHANNELS)
+    a = np.array([[0, 0, 0, 5, 10, 3, 30.0, 50.0, -70.0, 20.0]])
+    moved = a.copy()
+    moved[0, :3] = [100, 5, -40]
+    # A heading change: rotate the root about the vertical axis, in matrix form.
+    r = euler_matrices(a[:, 3:6], (0, 1, 2), "acclaim")[0]
+    yaw = euler_matrices(np.array([[0.0, 77.0, 0.0]]), (0, 1, 2), "acclaim")[0]
+    turned = yaw @ r
+    # Recover Euler angles of turned (R = Rz Ry Rx) to feed as channels.
+    ry = np.degrees(-np.arcsin(turned[2, 0]))
+    rx = np.degrees(np.arctan2(turned[2, 1], turned[2, 2]))
+    rz = np.degrees(np.arctan2(turned[1, 0], turned[0, 0]))
+    headed = a.copy()
+    headed[0, 3:6] = [rx, ry, rz]
+    np.testing.assert_allclose(euler_matrices(headed[:, 3:6], (0, 1, 2), "acclaim")[0], turned, atol=1e-9)
+    np.testing.assert_allclose(layout.transform(a), layout.transform(moved), atol=1e-12)
+    np.testing.assert_allclose(layout.transform(a), layout.transform(headed), atol=1e-9)
+    tilted = a.copy()
+    tilted[0, 3] += 30
+    assert np.linalg.norm(layout.transform(tilted) - layout.transform(a)) > 0.3
+
+
+def test_bone_distance_is_the_rotation_angle() -> None:
+    layout = FeatureLayout.from_channels(CHANNELS, ("elbow",))
+    a = layout.transform(np.zeros((1, 10)))
+    b = layout.transform(np.r_[np.zeros(9), 60.0][None, :])
+    # ||R1 - R2||_F^2 = 4 (1 - cos theta)
+    assert np.isclose(np.sum((a - b) ** 2), 4 * (1 - np.cos(np.radians(60))))
+    assert layout.size == 4  # a hinge varies 4 of 9 matrix entries
