@@ -61,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handlers: dict[str, Handler] = {}
     for name, ep in found.items():
         if wanted is not None and wanted in found and name != wanted:
-            sub.add_parser(name, help="(see 'primitives %s --help')" % name)  # type: ignore[attr-defined]
+            sub.add_parser(name, help=f"(see 'primitives {name} --help')")  # type: ignore[attr-defined]
             continue
         factory = ep.load() if hasattr(ep, "load") else ep
         doc = (factory.__doc__ or "").strip().splitlines()

@@ -142,6 +142,7 @@ def sweep_and_prune_clusters(
     min_size: int | None = None,
     max_units: int = 40,
     n_candidates: int = 40,
+    split_silhouette: float | None = 0.25,
 ) -> SweepPruneResult:
     """Bounding-box clustering of an embedding (paper section 4).
 
@@ -163,6 +164,10 @@ def sweep_and_prune_clusters(
         Default ``max(2, n // 100)``.
     min_size : int, optional
         Default ``max(2, n // 50)``.
+    split_silhouette : float or None, default=0.25
+        Divisive refinement: each unit of at least ``2 * min_size`` points is clustered again
+        the same way, and the split is kept when its silhouette reaches this value (a unit
+        that hides distinct groups at a finer scale). ``None``: no refinement.
 
     Returns
     -------
@@ -175,7 +180,66 @@ def sweep_and_prune_clusters(
     min_core = max(2, n // 100) if min_core is None else min_core
     min_size = max(2, n // 50) if min_size is None else min_size
     if radius is not None:
-        return SweepPruneResult(_partition(y, radius, min_core, min_size), radius, min_core)
+        labels = _partition(y, radius, min_core, min_size)
+    else:
+        labels, radius = _best_partition(y, min_core, min_size, max_units, n_candidates)
+    if split_silhouette is not None:
+        labels = _refine(y, labels, min_size, max_units, n_candidates, split_silhouette)
+    return SweepPruneResult(labels, radius, min_core)
+
+
+def _refine(
+    y: np.ndarray, labels: np.ndarray, min_size: int, max_units: int, n_candidates: int, threshold: float
+) -> np.ndarray:
+    labels = labels.copy()
+    queue = list(range(int(labels.max()) + 1))
+    next_label = int(labels.max()) + 1
+    while queue:
+        unit = queue.pop()
+        members = np.flatnonzero(labels == unit)
+        if len(members) < 2 * min_size:
+            continue
+        core = max(1, len(members) // 100)
+        inner, _ = _best_partition(y[members], core, min_size, max_units, n_candidates)
+        if inner.max() < 1:
+            continue
+        score = silhouette(y[members], inner)
+        if score < threshold or score <= _reference_silhouette(y[members], core, min_size, max_units, n_candidates):
+            continue
+        for part in range(1, int(inner.max()) + 1):
+            labels[members[inner == part]] = next_label
+            queue.append(next_label)
+            next_label += 1
+        queue.append(unit)
+    return _relabel_by_size(labels)
+
+
+# Gaussian reference samples a split must beat.
+_N_REFERENCES = 5
+
+
+def _reference_silhouette(y: np.ndarray, min_core: int, min_size: int, max_units: int, n_candidates: int) -> float:
+    """Best silhouette the same partitioning reaches on Gaussians of ``y``'s mean and covariance.
+
+    A split is real structure only if it beats what single unimodal groups of the same shape
+    give (the idea of the gap statistic, Tibshirani, Walther & Hastie 2001).
+    """
+    rng = np.random.default_rng(len(y))
+    cov = np.cov(y, rowvar=False) + 1e-12 * np.eye(y.shape[1])
+    best = -1.0
+    for _ in range(_N_REFERENCES):
+        reference = rng.multivariate_normal(y.mean(axis=0), cov, size=len(y))
+        labels, _ = _best_partition(reference, min_core, min_size, max_units, n_candidates)
+        if labels.max() >= 1:
+            best = max(best, silhouette(reference, labels))
+    return best
+
+
+def _best_partition(
+    y: np.ndarray, min_core: int, min_size: int, max_units: int, n_candidates: int
+) -> tuple[np.ndarray, float]:
+    """The candidate radius whose partition has the best silhouette."""
+    n = y.shape[0]
     best: tuple[float, float, np.ndarray] | None = None
     for r in _candidate_radii(y, n_candidates):
         labels = _partition(y, r, min_core, min_size)
@@ -186,8 +250,8 @@ def sweep_and_prune_clusters(
         if best is None or score > best[0]:
             best = (score, r, labels)
     if best is None:
-        return SweepPruneResult(np.zeros(n, dtype=np.int64), float("inf"), min_core)
-    return SweepPruneResult(best[2], best[1], min_core)
+        return np.zeros(n, dtype=np.int64), float("inf")
+    return best[2], best[1]
 
 
 def _candidate_radii(y: np.ndarray, n_candidates: int) -> np.ndarray:

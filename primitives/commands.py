@@ -81,7 +81,9 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
     folders of them. Without DATA the built-in synthetic performance is used.
     """
     parser.add_argument("data", nargs="*", metavar="DATA", help="labels CSVs, motion files or folders")
-    parser.add_argument("--out", "-o", default="vocabulary.vocab", help="vocabulary file to write (default: %(default)s)")
+    parser.add_argument(
+        "--out", "-o", default="vocabulary.vocab", help="vocabulary file to write (default: %(default)s)"
+    )
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar or summary")
     add_trainer_options(parser)
 
@@ -125,8 +127,13 @@ def describe(vocab: Vocabulary) -> dict[str, Any]:
         "points": m.n_points,
         "motions": [e.name for e in m.motions],
         "substructures": [
-            {"name": s.name, "bones": s.bones, "pca": s.pca_components, "graph": s.graph,
-             "eigenvalues": [round(v, 4) for v in s.eigenvalues]}
+            {
+                "name": s.name,
+                "bones": s.bones,
+                "pca": s.pca_components,
+                "graph": s.graph,
+                "eigenvalues": [round(v, 4) for v in s.eigenvalues],
+            }
             for s in m.substructures
         ],
         "clustering": m.clustering,
@@ -147,8 +154,10 @@ def inspect_command(parser: argparse.ArgumentParser) -> Any:
             print(json.dumps(info, indent=2))
             return 0
         print(f"{args.file}: vocabulary format {info['format_version']}, created {info['created']}")
-        print(f"  {info['points']} training points ({info['segmentation']}, window {info['window_frames']} frames "
-              f"at {info['fps']:g} fps) from {len(info['motions'])} motions, {info['channels']} channels")
+        print(
+            f"  {info['points']} training points ({info['segmentation']}, window {info['window_frames']} frames "
+            f"at {info['fps']:g} fps) from {len(info['motions'])} motions, {info['channels']} channels"
+        )
         for s in info["substructures"]:
             print(f"  substructure {s['name']:<10} {len(s['bones'])} bones, PCA {s['pca']}, graph {s['graph']}")
         print(f"  clustering: {info['clustering']}")
@@ -183,7 +192,9 @@ def evaluate_command(parser: argparse.ArgumentParser) -> Any:
     """Train on one labels CSV and score on another (the evaluation contract; --json for one object)."""
     parser.add_argument("--train", required=True, help="labels CSV of the training data")
     parser.add_argument("--test", required=True, help="labels CSV of the test data")
-    parser.add_argument("--stream", action="store_true", help="feed test files frame by frame through the online recognizer")
+    parser.add_argument(
+        "--stream", action="store_true", help="feed test files frame by frame through the online recognizer"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     add_trainer_options(parser)
 
@@ -202,4 +213,3 @@ def evaluate_command(parser: argparse.ArgumentParser) -> Any:
         return 0
 
     return run
-

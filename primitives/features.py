@@ -150,9 +150,7 @@ class FeatureLayout:
         """
         values = np.atleast_2d(values)
         if values.shape[1] != len(self.channels):
-            raise ValueError(
-                f"values has {values.shape[1]} channels, the feature layout expects {len(self.channels)}"
-            )
+            raise ValueError(f"values has {values.shape[1]} channels, the feature layout expects {len(self.channels)}")
         parts = []
         for bone in self.bones:
             r = euler_matrices(values[:, list(bone.columns)], bone.axes, self.convention)

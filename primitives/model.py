@@ -120,7 +120,10 @@ class Vocabulary:
     def window_points(self, features: list[np.ndarray], ends: np.ndarray, length: int) -> list[np.ndarray]:
         """Reduced descriptors, per substructure, of the windows ending at ``ends``."""
         spec = self.descriptor
-        return [s.reduce(window_descriptors(f, ends, length, spec)) for s, f in zip(self.substructures, features, strict=True)]
+        return [
+            s.reduce(window_descriptors(f, ends, length, spec))
+            for s, f in zip(self.substructures, features, strict=True)
+        ]
 
     # -- file -----------------------------------------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -190,10 +193,21 @@ class Vocabulary:
             graph = sp.csr_matrix((a["graph_data"], a["graph_indices"], a["graph_indptr"]), shape=(n, n))
             subs.append(
                 SubstructureModel(
-                    entry.name, layout, a["pca_mean"], a["pca_components"], projector, a["embedding"], entry.scale, graph
+                    entry.name,
+                    layout,
+                    a["pca_mean"],
+                    a["pca_components"],
+                    projector,
+                    a["embedding"],
+                    entry.scale,
+                    graph,
                 )
             )
-        known = {k for k in arrays if k.startswith("points/") or k.split("/", 1)[0] in {e.name for e in manifest.substructures}}
+        known = {
+            k
+            for k in arrays
+            if k.startswith("points/") or k.split("/", 1)[0] in {e.name for e in manifest.substructures}
+        }
         n = manifest.n_points
         segments = arrays["points/segments"]
         if segments.shape != (n, 3):

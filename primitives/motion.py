@@ -30,9 +30,7 @@ def split_channel(channel: str) -> tuple[str, str]:
     """
     parts = channel.split()
     if len(parts) != 2 or parts[1] not in DOF_NAMES:
-        raise ValueError(
-            f"channel {channel!r} is not of the form '<bone> <dof>' with dof in {DOF_NAMES}"
-        )
+        raise ValueError(f"channel {channel!r} is not of the form '<bone> <dof>' with dof in {DOF_NAMES}")
     return parts[0], parts[1]
 
 
@@ -68,9 +66,7 @@ class Motion:
         if values.ndim != 2:
             raise ValueError(f"values must be 2-D (n_frames, n_channels), got shape {values.shape}")
         if values.shape[1] != len(self.channels):
-            raise ValueError(
-                f"values has {values.shape[1]} columns but {len(self.channels)} channels are named"
-            )
+            raise ValueError(f"values has {values.shape[1]} columns but {len(self.channels)} channels are named")
         if not np.all(np.isfinite(values)):
             bad = int(np.argwhere(~np.isfinite(values))[0, 0])
             raise ValueError(f"values has a non-finite entry at frame {bad}")
@@ -101,9 +97,7 @@ class Motion:
     def slice(self, start: int, stop: int) -> Motion:
         """Frames ``start`` (inclusive) to ``stop`` (exclusive), 0-based."""
         if not 0 <= start < stop <= self.n_frames:
-            raise ValueError(
-                f"slice [{start}, {stop}) is outside the motion's {self.n_frames} frames"
-            )
+            raise ValueError(f"slice [{start}, {stop}) is outside the motion's {self.n_frames} frames")
         return Motion(self.values[start:stop], self.channels, self.fps, self.name, self.euler)
 
     def select(self, channels: tuple[str, ...] | list[str]) -> Motion:

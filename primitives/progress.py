@@ -30,8 +30,9 @@ class ProgressBar:
         if not self.enabled:
             return
         width = 30
-        done = int(round(width * max(0.0, min(1.0, fraction))))
-        line = f"\r{stage:<18} [{'#' * done}{'.' * (width - done)}] {100 * fraction:5.1f}% {time.monotonic() - self.start:6.1f}s"
+        done = round(width * max(0.0, min(1.0, fraction)))
+        bar = "#" * done + "." * (width - done)
+        line = f"\r{stage:<18} [{bar}] {100 * fraction:5.1f}% {time.monotonic() - self.start:6.1f}s"
         if line != self._last:
             self.stream.write(line)
             self.stream.flush()

@@ -87,7 +87,9 @@ def classify_segment(vocab: Vocabulary, values: np.ndarray) -> Decision:
     feats = vocab.frame_features(values)
     if vocab.manifest.segmentation != "windows":
         spec = vocab.descriptor
-        reduced = [s.reduce(segment_descriptor(f, spec)[None, :]) for s, f in zip(vocab.substructures, feats, strict=True)]
+        reduced = [
+            s.reduce(segment_descriptor(f, spec)[None, :]) for s, f in zip(vocab.substructures, feats, strict=True)
+        ]
         return assign(vocab, reduced)[0]
     length, hop = vocab.manifest.window_frames, vocab.manifest.hop_frames
     n = values.shape[0]
@@ -108,9 +110,7 @@ def classify_segment(vocab: Vocabulary, values: np.ndarray) -> Decision:
 def _check_frames(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
     values = np.asarray(values, dtype=np.float64)
     if values.ndim != 2 or values.shape[1] != len(vocab.channels):
-        raise ValueError(
-            f"frames have shape {values.shape}, the vocabulary expects (n_frames, {len(vocab.channels)})"
-        )
+        raise ValueError(f"frames have shape {values.shape}, the vocabulary expects (n_frames, {len(vocab.channels)})")
     if not np.all(np.isfinite(values)):
         raise ValueError("frames contain NaN or infinity")
     return values
@@ -143,7 +143,7 @@ class OnlineRecognizer:
         self.every = every if every is not None else max(1, min(vocab.manifest.hop_frames, 12))
         if self.every < 1:
             raise ValueError(f"every must be >= 1, got {every}")
-        n_smooth = max(1, int(round(smooth_seconds * vocab.manifest.fps / self.every)))
+        n_smooth = max(1, round(smooth_seconds * vocab.manifest.fps / self.every))
         self._features: deque[list[np.ndarray]] = deque(maxlen=self.length)
         self._recent: deque[Decision] = deque(maxlen=n_smooth)
         self._count = 0
@@ -182,6 +182,14 @@ class OnlineRecognizer:
         counts = Counter(d.label for d in self._recent)
         label, count = counts.most_common(1)[0]
         if label == newest.label:
-            return Decision(newest.label, newest.unit, newest.confidence * count / len(self._recent), newest.distance, newest.embedding)
+            return Decision(
+                newest.label,
+                newest.unit,
+                newest.confidence * count / len(self._recent),
+                newest.distance,
+                newest.embedding,
+            )
         last = next(d for d in reversed(self._recent) if d.label == label)
-        return Decision(last.label, last.unit, last.confidence * count / len(self._recent), newest.distance, newest.embedding)
+        return Decision(
+            last.label, last.unit, last.confidence * count / len(self._recent), newest.distance, newest.embedding
+        )

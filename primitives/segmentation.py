@@ -8,6 +8,8 @@ one length, for the continuous variant of ST-Isomap.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
@@ -22,7 +24,7 @@ def summed_squared_velocity(features: np.ndarray, fps: float, smooth_seconds: fl
         return np.zeros(features.shape[0])
     v = np.gradient(features, axis=0) * fps
     ssv = np.einsum("ij,ij->i", v, v)
-    width = max(1, int(round(smooth_seconds * fps)))
+    width = max(1, round(smooth_seconds * fps))
     return uniform_filter1d(ssv, width, mode="nearest")
 
 
@@ -32,7 +34,7 @@ def velocity_cuts(ssv: np.ndarray, fps: float, min_seconds: float = 0.4) -> np.n
     if n < 3:
         return np.zeros(0, dtype=np.int64)
     interior = np.flatnonzero((ssv[1:-1] <= ssv[:-2]) & (ssv[1:-1] < ssv[2:])) + 1
-    gap = max(1, int(round(min_seconds * fps)))
+    gap = max(1, round(min_seconds * fps))
     chosen: list[int] = []
     for frame in interior[np.argsort(ssv[interior], kind="stable")]:
         if frame < gap or frame > n - gap:
@@ -53,7 +55,7 @@ def velocity_segments(
     """Cut ``features`` (one motion's frames from ``start``) at velocity minima."""
     cuts = velocity_cuts(summed_squared_velocity(features, fps), fps, min_seconds)
     edges = [0, *cuts.tolist(), features.shape[0]]
-    return [Segment(motion, start + a, start + b, label) for a, b in zip(edges[:-1], edges[1:], strict=True) if b > a]
+    return [Segment(motion, start + a, start + b, label) for a, b in itertools.pairwise(edges) if b > a]
 
 
 def fixed_windows(

@@ -74,9 +74,7 @@ def parse_substructures(text: str) -> tuple[Substructure, ...]:
     for part in filter(None, (p.strip() for p in text.split(";"))):
         name, sep, bones = part.partition("=")
         if not sep:
-            raise ValueError(
-                f"substructures: {part!r} is neither a preset ({', '.join(PRESETS)}) nor 'name=bone,...'"
-            )
+            raise ValueError(f"substructures: {part!r} is neither a preset ({', '.join(PRESETS)}) nor 'name=bone,...'")
         groups.append(Substructure(name.strip(), tuple(b.strip() for b in bones.split(",") if b.strip())))
     if not groups:
         raise ValueError("substructures: none given")

@@ -30,8 +30,19 @@ from primitives.motion import Motion
 from primitives.pca import fit_pca
 from primitives.segmentation import fixed_windows, velocity_segments
 from primitives.segments import Segment
-from primitives.substructures import Substructure, default_substructures, parse_substructures, resolve
-from primitives.vocabulary import FORMAT_VERSION, Manifest, MotionEntry, SubstructureEntry, UnitEntry
+from primitives.substructures import (
+    Substructure,
+    default_substructures,
+    parse_substructures,
+    resolve,
+)
+from primitives.vocabulary import (
+    FORMAT_VERSION,
+    Manifest,
+    MotionEntry,
+    SubstructureEntry,
+    UnitEntry,
+)
 
 __all__ = ["Progress", "TrainerConfig", "TrainingRange", "train"]
 
@@ -76,7 +87,7 @@ class TrainerConfig(BaseModel):
     cluster_min_core: int | None = Field(default=None, ge=1)
     recognize_neighbors: int = Field(default=1, ge=1)
     unknown_quantile: float = Field(default=0.95, gt=0, le=1)
-    unknown_factor: float = Field(default=1.5, gt=0)
+    unknown_factor: float = Field(default=1.0, gt=0)
     seed: int = 0
 
 
@@ -110,14 +121,18 @@ def _check_motions(motions: Sequence[Motion]) -> None:
 
 
 def _segments(
-    motions: Sequence[Motion], ranges: Sequence[TrainingRange], config: TrainerConfig, mode: str, feats: list[list[np.ndarray]]
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    mode: str,
+    feats: list[list[np.ndarray]],
 ) -> tuple[list[Segment], int, int]:
     fps = motions[0].fps
-    length = max(2, int(round(config.window_seconds * fps)))
-    hop = max(1, int(round(config.hop_seconds * fps)))
+    length = max(2, round(config.window_seconds * fps))
+    hop = max(1, round(config.hop_seconds * fps))
     total = sum(((r.stop or motions[r.motion].n_frames) - (r.start or 0)) for r in ranges)
     if mode == "windows" and total / hop > config.max_points:
-        hop = int(math.ceil(total / config.max_points))
+        hop = math.ceil(total / config.max_points)
     out: list[Segment] = []
     for r in ranges:
         start = r.start or 0
@@ -129,17 +144,40 @@ def _segments(
             )
         if mode == "labels":
             out.append(Segment(r.motion, start, stop, r.label))
-        elif mode == "windows":
-            out.extend(fixed_windows(stop - start, length, hop, r.motion, start, r.label))
-        else:
+        elif mode == "velocity":
             body = np.hstack([f[start:stop] for f in feats[r.motion]])
             out.extend(velocity_segments(body, fps, r.motion, start, r.label))
+    if mode == "windows":
+        out = _span_windows(motions, ranges, length, hop)
     out.sort(key=lambda s: (s.motion, s.start))
     if mode == "labels":
         length = int(np.median([s.length for s in out]))
     elif mode == "velocity":
         length = int(np.median([s.length for s in out]))
     return out, length, hop
+
+
+def _span_windows(motions: Sequence[Motion], ranges: Sequence[TrainingRange], length: int, hop: int) -> list[Segment]:
+    """Windows sliding over each contiguous span of labelled frames, labelled at their centre.
+
+    Adjacent ranges of one motion form one span, so a performance stays one sequence across its
+    label changes and the windows over transitions are kept.
+    """
+    out: list[Segment] = []
+    for motion in sorted({r.motion for r in ranges}):
+        n = motions[motion].n_frames
+        labels = np.full(n, None, dtype=object)
+        covered = np.zeros(n, dtype=bool)
+        for r in ranges:
+            if r.motion == motion:
+                a, b = r.start or 0, r.stop if r.stop is not None else n
+                labels[a:b] = r.label
+                covered[a:b] = True
+        edges = np.flatnonzero(np.diff(np.r_[0, covered.astype(np.int8), 0]))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            for w in fixed_windows(int(b - a), length, hop, motion, int(a)):
+                out.append(Segment(motion, w.start, w.stop, labels[(w.start + w.stop - 1) // 2]))
+    return out
 
 
 def _sequences(segments: list[Segment]) -> np.ndarray:
@@ -215,14 +253,12 @@ def train(
         mode = "labels" if whole else "windows"
     segments, length, hop = _segments(motions, ranges, config, mode, feats)
     if len(segments) < max(3, config.n_components + 2):
-        raise ValueError(
-            f"only {len(segments)} training segments; need at least {max(3, config.n_components + 2)}"
-        )
+        raise ValueError(f"only {len(segments)} training segments; need at least {max(3, config.n_components + 2)}")
     sequence = _sequences(segments)
     spec = DescriptorSpec(config.descriptor_samples, config.descriptor_spread)
     window = config.nontrivial_window
     if window is None:
-        window = int(math.ceil(length / hop)) if mode == "windows" else 0
+        window = math.ceil(length / hop) if mode == "windows" else 0
     models: list[SubstructureModel] = []
     entries: list[SubstructureEntry] = []
     n = len(segments)
@@ -330,19 +366,28 @@ def _name_units(units: np.ndarray, segments: list[Segment]) -> list[UnitEntry]:
             purity: float | None = top_count / len(members)
         else:
             name, purity = f"unit-{unit}", None
-        entries.append(
-            UnitEntry(id=unit, name=name, size=len(members), purity=purity, label_counts=dict(counts))
-        )
+        entries.append(UnitEntry(id=unit, name=name, size=len(members), purity=purity, label_counts=dict(counts)))
     return entries
 
 
 def _unknown_distance(
     body: np.ndarray, sequence: np.ndarray, segments: list[Segment], window: int, config: TrainerConfig
 ) -> float:
-    # Each training point's distance to its nearest non-trivial neighbour: how far new motion of
-    # a known action typically lies from the training set.
-    position = np.array([i for i in range(len(segments))]) - np.searchsorted(sequence, sequence)
-    _, dist = nontrivial_knn(body, 1, sequence, position, window)
+    """How far from the training points new motion of a known action typically lies.
+
+    With several training motions: each point's distance to the nearest point of another
+    motion (a new performance of a known action is like another training motion). With one:
+    its nearest non-trivial neighbour. The threshold is ``unknown_factor`` times the
+    ``unknown_quantile`` of those distances.
+    """
+    motion = np.array([s.motion for s in segments])
+    if len(np.unique(motion)) > 1:
+        # Neighbours "trivial" when in the same motion: sequence = motion, window = every point.
+        order = np.argsort(motion, kind="stable")
+        _, dist = nontrivial_knn(body[order], 1, motion[order], np.zeros(len(order), dtype=np.int64), 1)
+    else:
+        position = np.arange(len(segments)) - np.searchsorted(sequence, sequence)
+        _, dist = nontrivial_knn(body, 1, sequence, position, window)
     finite = dist[:, 0][np.isfinite(dist[:, 0])]
     if finite.size == 0:
         return 1.0

@@ -170,9 +170,7 @@ def load_arrays(path: str | Path) -> tuple[Manifest, dict[str, np.ndarray]]:
         raise VocabularyError(path, "not a vocabulary file (wrong format name)")
     version = header.get("format_version")
     if not isinstance(version, int) or version > FORMAT_VERSION:
-        raise VocabularyError(
-            path, f"format version {version} is newer than this program reads ({FORMAT_VERSION})"
-        )
+        raise VocabularyError(path, f"format version {version} is newer than this program reads ({FORMAT_VERSION})")
     if _checksum(manifest_bytes, arrays) != stored:
         raise VocabularyError(path, "checksum mismatch: the file was changed or damaged")
     try:

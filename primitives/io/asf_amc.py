@@ -197,9 +197,7 @@ def read_amc(path: str | Path, skeleton: Skeleton | None = None, fps: float = AM
             if frame_line:
                 close_frame(frame_line)
             if int(words[0]) != expected_frame:
-                raise MotionFormatError(
-                    path, f"frame number {words[0]} where {expected_frame} was expected", number
-                )
+                raise MotionFormatError(path, f"frame number {words[0]} where {expected_frame} was expected", number)
             expected_frame += 1
             current, seen, frame_line = [], [], number
             continue

@@ -72,9 +72,7 @@ def read_bvh(path: str | Path) -> Motion:
                 raise MotionFormatError(path, "CHANNELS without a count", number) from None
             names = words[2:]
             if len(names) != count:
-                raise MotionFormatError(
-                    path, f"CHANNELS announces {count} channels but names {len(names)}", number
-                )
+                raise MotionFormatError(path, f"CHANNELS announces {count} channels but names {len(names)}", number)
             for name in names:
                 dof = _CHANNEL_NAMES.get(name.lower())
                 if dof is None:
@@ -116,8 +114,7 @@ def read_bvh(path: str | Path) -> Motion:
         if len(words) != len(channels):
             raise MotionFormatError(
                 path,
-                f"frame {frame + 1} has {len(words)} values, the hierarchy declares "
-                f"{len(channels)} channels",
+                f"frame {frame + 1} has {len(words)} values, the hierarchy declares {len(channels)} channels",
                 number,
             )
         try:

@@ -65,9 +65,7 @@ def read_csv_motion(path: str | Path, fps: float | None = None) -> Motion:
                     raise MotionFormatError(path, str(error), number) from None
             continue
         if len(row) != len(header):
-            raise MotionFormatError(
-                path, f"row has {len(row)} values, the header names {len(header)} columns", number
-            )
+            raise MotionFormatError(path, f"row has {len(row)} values, the header names {len(header)} columns", number)
         try:
             values = [float(v) for v in row]
         except ValueError:

@@ -127,9 +127,7 @@ class STIsomap:
         if self.c_ctn <= 0 or self.c_atn <= 0:
             raise ValueError(f"c_ctn and c_atn must be positive, got {self.c_ctn}, {self.c_atn}")
         if self.n_landmarks is not None and not self.n_components < self.n_landmarks:
-            raise ValueError(
-                f"n_landmarks must exceed n_components={self.n_components}, got {self.n_landmarks}"
-            )
+            raise ValueError(f"n_landmarks must exceed n_components={self.n_components}, got {self.n_landmarks}")
 
     def _space(self, x: np.ndarray, velocity: np.ndarray | None, sequence: np.ndarray | None) -> np.ndarray:
         if self.phase_velocity_weight is None:
@@ -180,9 +178,7 @@ class STIsomap:
         space = self._space(x, velocity, seq)
         position = None
         if seq is not None:
-            position = np.arange(n) - np.maximum.accumulate(
-                np.where(np.r_[True, seq[1:] != seq[:-1]], np.arange(n), 0)
-            )
+            position = np.arange(n) - np.maximum.accumulate(np.where(np.r_[True, seq[1:] != seq[:-1]], np.arange(n), 0))
         idx, dist = nontrivial_knn(space, self.n_neighbors, seq, position, self.nontrivial_window)
         graph, counts = temporal_graph(space, idx, dist, seq, self.c_ctn, self.c_atn)
         graph, n_comp = connect_components(graph, space)
@@ -232,8 +228,7 @@ class STIsomap:
         x = np.atleast_2d(np.asarray(x, dtype=np.float64))
         if x.shape[1] != self.n_features_in_:
             raise ValueError(
-                f"x has {x.shape[1]} features, but STIsomap is expecting "
-                f"{self.n_features_in_} features as input"
+                f"x has {x.shape[1]} features, but STIsomap is expecting {self.n_features_in_} features as input"
             )
         if self.phase_velocity_weight is not None:
             if velocity is None:

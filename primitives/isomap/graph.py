@@ -132,9 +132,7 @@ def temporal_graph(
     return merged, counts
 
 
-def _min_union(
-    graph: sp.coo_matrix, src: np.ndarray, dst: np.ndarray, lengths: np.ndarray, n: int
-) -> sp.csr_matrix:
+def _min_union(graph: sp.coo_matrix, src: np.ndarray, dst: np.ndarray, lengths: np.ndarray, n: int) -> sp.csr_matrix:
     """``graph`` plus the symmetric edges ``src - dst``, the shorter length where both exist."""
     rows = np.concatenate([graph.row, src, dst])
     cols = np.concatenate([graph.col, dst, src])

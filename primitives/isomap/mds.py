@@ -69,9 +69,7 @@ def classical_mds(d: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndar
     return vectors * np.sqrt(np.maximum(values, 0.0)), values
 
 
-def landmark_mds(
-    d_landmarks: np.ndarray, landmarks: np.ndarray, n_components: int
-) -> tuple[np.ndarray, np.ndarray]:
+def landmark_mds(d_landmarks: np.ndarray, landmarks: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray]:
     """Landmark MDS (de Silva & Tenenbaum 2003).
 
     Parameters

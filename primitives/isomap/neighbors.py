@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["pairwise_sq_distances", "knn", "nontrivial_knn"]
+__all__ = ["knn", "nontrivial_knn", "pairwise_sq_distances"]
 
 # Rows of the distance matrix computed at once: bounds the temporary to _BLOCK x n floats.
 _BLOCK = 1024

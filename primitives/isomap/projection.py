@@ -68,9 +68,7 @@ class Projector:
             Euclidean distance of each point to its nearest training point.
         """
         if x.ndim != 2 or x.shape[1] != self.train.shape[1]:
-            raise ValueError(
-                f"x has shape {x.shape}, but the projector expects (m, {self.train.shape[1]})"
-            )
+            raise ValueError(f"x has shape {x.shape}, but the projector expects (m, {self.train.shape[1]})")
         k = min(self.n_neighbors, self.train.shape[0])
         d2 = pairwise_sq_distances(x, self.train, self.train_sq)
         nn = np.argpartition(d2, k - 1, axis=1)[:, :k]

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from primitives.errors import MotionFormatError
-from primitives.io import read_amc, read_asf, read_bvh, read_csv_motion, read_motion, write_csv_motion
+from primitives.io import (
+    read_amc,
+    read_asf,
+    read_bvh,
+    read_csv_motion,
+    read_motion,
+    write_csv_motion,
+)
 from primitives.labels import read_labels
 from primitives.motion import Motion
 from tests.conftest import write_amc
@@ -28,7 +35,9 @@ def test_truncated_amc_names_file_and_line(tmp_path: Path) -> None:
     path = write_amc(tmp_path / "t.amc", np.zeros((3, 10)), BONES)
     text = path.read_bytes().decode("latin-1").splitlines()
     path.write_bytes("\r\n".join(text[:-1]).encode("latin-1"))  # last frame loses a bone
-    with pytest.raises(MotionFormatError, match=r"t\.amc, line \d+: frame 3 is incomplete: missing bone\(s\) \['lradius'\]"):
+    with pytest.raises(
+        MotionFormatError, match=r"t\.amc, line \d+: frame 3 is incomplete: missing bone\(s\) \['lradius'\]"
+    ):
         read_amc(path)
 
 
@@ -83,7 +92,17 @@ def test_bvh_reads_hierarchy_channels(tmp_path: Path) -> None:
     path = tmp_path / "a.bvh"
     path.write_text(BVH)
     m = read_bvh(path)
-    assert m.channels == ("Hips tx", "Hips ty", "Hips tz", "Hips rz", "Hips rx", "Hips ry", "Arm rz", "Arm rx", "Arm ry")
+    assert m.channels == (
+        "Hips tx",
+        "Hips ty",
+        "Hips tz",
+        "Hips rz",
+        "Hips rx",
+        "Hips ry",
+        "Arm rz",
+        "Arm rx",
+        "Arm ry",
+    )
     assert m.euler == "bvh" and m.fps == pytest.approx(30.0, rel=1e-4)
 
 

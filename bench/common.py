@@ -1,0 +1,60 @@
+"""Shared helpers of the benchmarks: data location, label CSV splits, thread settings."""
+
+from __future__ import annotations
+
+import csv
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
+CMU = MOCAP / "cmu_mocap6_exercises"
+HDM05 = MOCAP / "hdm05_cut_subset"
+
+
+def single_thread() -> None:
+    """One BLAS thread: what the service runs with (see README, "Numerics")."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:
+        pass
+
+
+def need(path: Path) -> Path:
+    if not path.exists():
+        sys.exit(f"real motion capture not found at {path} (see shared/mocap/README.md)")
+    return path
+
+
+def cmu_rows() -> list[dict[str, str]]:
+    with (need(CMU) / "segments.csv").open(encoding="latin-1") as handle:
+        return list(csv.DictReader(handle))
+
+
+def write_split(rows: list[dict[str, str]], folder: Path, name: str) -> Path:
+    """A labels CSV with absolute paths into the CMU folder."""
+    path = folder / f"{name}.csv"
+    with path.open("w") as handle:
+        handle.write("file,label,start,end\n")
+        for r in rows:
+            handle.write(f"{CMU / r['file']},{r['label']},{r['start']},{r['end']}\n")
+    return path
+
+
+def cmu_folds(trials: list[str] | None = None) -> list[tuple[str, Path, Path]]:
+    """Leave-one-trial-out splits of the CMU exercises as (trial, train CSV, test CSV)."""
+    rows = cmu_rows()
+    names = trials or sorted({r["file"] for r in rows})
+    folder = Path(tempfile.mkdtemp(prefix="cmu-folds-"))
+    out = []
+    for trial in names:
+        stem = Path(trial).stem
+        train = write_split([r for r in rows if r["file"] != trial and r["file"] in names], folder, f"train-{stem}")
+        test = write_split([r for r in rows if r["file"] == trial], folder, f"test-{stem}")
+        out.append((stem, train, test))
+    return out

@@ -1,0 +1,67 @@
+"""Recognition of new motion: segments, frame-by-frame streams, unknown motion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from primitives.model import UNKNOWN, Vocabulary
+from primitives.recognizer import OnlineRecognizer, classify_segment
+from primitives.synthetic import PROGRAM, perform
+from primitives.trainer import TrainerConfig, train
+
+
+@pytest.fixture(scope="module")
+def vocab() -> Vocabulary:
+    p = perform(seed=0)
+    return train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
+
+
+def test_segments_of_a_new_performance_are_recognized(vocab: Vocabulary) -> None:
+    test = perform(seed=11)
+    hits = [
+        classify_segment(vocab, test.motion.values[a:b]).label.split("#")[0] == label
+        for a, b, label, _, _ in test.segments
+    ]
+    assert np.mean(hits) > 0.8
+
+
+def test_stream_decisions_follow_the_performance(vocab: Vocabulary) -> None:
+    test = perform(seed=12)
+    truth = test.frame_labels()
+    rec = OnlineRecognizer(vocab)
+    predicted = np.array([rec.push(frame).label.split("#")[0] for frame in test.motion.values])
+    assert rec.frames_seen == test.motion.n_frames
+    # A causal window lags: a decision is right when it names an action of the last window.
+    window = vocab.manifest.window_frames
+    recent = [predicted[t] in set(truth[max(0, t - window) : t + 1]) for t in range(len(truth))]
+    assert np.mean(recent) > 0.8
+    assert np.mean(predicted == truth) > 0.4  # 20 actions: chance is about 0.05
+    rec.reset()
+    assert rec.frames_seen == 0
+
+
+def test_motion_unlike_any_training_is_unknown() -> None:
+    without_waves = tuple((b, r) for b, r in PROGRAM if not b.startswith("wave"))
+    p, q = perform(program=without_waves, seed=0), perform(program=without_waves, seed=1)
+    vocab = train([p.motion, q.motion], p.ranges(0) + q.ranges(1), TrainerConfig(segmentation="labels"))
+    waves = perform(program=(("wave_both", 4),), seed=3)
+    rec = OnlineRecognizer(vocab)
+    labels = [rec.push(f).label for f in waves.motion.values]
+    assert np.mean(np.array(labels[60:]) == UNKNOWN) > 0.5
+    known = perform(program=(("punch_left", 4),), seed=3)
+    rec = OnlineRecognizer(vocab)
+    labels = [rec.push(f).label for f in known.motion.values]
+    assert np.mean(np.array(labels[60:]) == UNKNOWN) < 0.2
+
+
+def test_bad_frames_are_refused(vocab: Vocabulary) -> None:
+    rec = OnlineRecognizer(vocab)
+    with pytest.raises(ValueError, match=r"frame has shape \(19,\), expected \(20,\)"):
+        rec.push(np.zeros(19))
+    with pytest.raises(ValueError, match="NaN or infinity"):
+        rec.push(np.full(20, np.nan))
+    with pytest.raises(ValueError, match=r"frames have shape \(5, 3\), the vocabulary expects \(n_frames, 20\)"):
+        classify_segment(vocab, np.zeros((5, 3)))
+    rec.push(np.zeros(20))  # still working after the refusals
+    assert rec.frames_seen == 1

@@ -1,0 +1,68 @@
+"""Deriving units: on the synthetic performance, and input validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from primitives.evaluation import unit_agreement
+from primitives.motion import Motion
+from primitives.synthetic import ADONIS_CHANNELS, perform
+from primitives.trainer import TrainerConfig, TrainingRange, train
+
+
+@pytest.fixture(scope="module")
+def performance():  # type: ignore[no-untyped-def]
+    return perform(seed=0)
+
+
+def test_units_of_the_synthetic_performance_follow_its_actions(performance) -> None:  # type: ignore[no-untyped-def]
+    vocab = train([performance.motion], performance.ranges(), TrainerConfig(segmentation="labels"))
+    agreement = unit_agreement(vocab)
+    assert agreement["ari"] > 0.5 and agreement["nmi"] > 0.75
+    names = {u.name.split("#")[0] for u in vocab.manifest.units}
+    assert {"punch_left", "punch_right", "reach_back_left", "reach_back_right"} <= names
+    # Every training point belongs to a unit; units are numbered by size.
+    sizes = [u.size for u in vocab.manifest.units]
+    assert sum(sizes) == vocab.manifest.n_points and sizes == sorted(sizes, reverse=True)
+
+
+def test_labels_do_not_change_the_units(performance) -> None:  # type: ignore[no-untyped-def]
+    labelled = train([performance.motion], performance.ranges(), TrainerConfig(segmentation="labels"))
+    blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in performance.ranges()]
+    unlabelled = train([performance.motion], blank, TrainerConfig(segmentation="labels"))
+    assert np.array_equal(labelled.units, unlabelled.units)
+    assert all(u.name.startswith("unit-") for u in unlabelled.manifest.units)
+
+
+def test_windows_mode_makes_overlapping_points_in_sequence(performance) -> None:  # type: ignore[no-untyped-def]
+    vocab = train([performance.motion], performance.ranges(), TrainerConfig(segmentation="windows"))
+    assert vocab.manifest.segmentation == "windows"
+    assert vocab.manifest.window_frames == 30 and vocab.manifest.hop_frames == 6
+    assert np.all(vocab.sequence == 0)  # one contiguous performance
+    counts = vocab.manifest.substructures[0].graph
+    assert counts["atn_edges"] == vocab.manifest.n_points - 1 and counts["ctn_edges"] > 0
+
+
+def test_velocity_segmentation_cuts_near_action_boundaries(performance) -> None:  # type: ignore[no-untyped-def]
+    vocab = train([performance.motion], None, TrainerConfig(segmentation="velocity"))
+    cuts = vocab.segments[1:, 1]
+    truth = np.array([s[0] for s in performance.segments[1:]])
+    # Most automatic cuts fall within 0.25 s of a true action boundary.
+    near = np.min(np.abs(cuts[:, None] - truth[None, :]), axis=1) <= 0.25 * performance.motion.fps
+    assert near.mean() > 0.6
+
+
+def test_input_errors_name_what_is_wrong() -> None:
+    a = Motion(np.zeros((50, 20)), ADONIS_CHANNELS, 60.0, name="a")
+    b = Motion(np.zeros((50, 19)), ADONIS_CHANNELS[:19], 60.0, name="b")
+    with pytest.raises(ValueError, match="motion 'b' has another channel layout than 'a'"):
+        train([a, b])
+    with pytest.raises(ValueError, match=r"range \[10, 80\) is outside motion 'a' \(50 frames\)"):
+        train([a], [TrainingRange(0, 10, 80, "x")])
+    with pytest.raises(ValueError, match="motions is empty"):
+        train([])
+    with pytest.raises(ValueError, match="only 1 training segments"):
+        train([a], [TrainingRange(0, 0, 50, "x")], TrainerConfig(segmentation="labels"))
+    with pytest.raises(ValueError, match="n_neighbors"):
+        TrainerConfig(n_neighbors=0)

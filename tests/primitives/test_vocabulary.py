@@ -1,0 +1,107 @@
+"""The vocabulary file: round trip, bit-identical projections, every corruption detected."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from primitives.errors import VocabularyError
+from primitives.model import Vocabulary
+from primitives.recognizer import classify_segment
+from primitives.synthetic import perform
+from primitives.trainer import TrainerConfig, train
+
+
+@pytest.fixture(scope="module")
+def vocab() -> Vocabulary:
+    p = perform(seed=0)
+    return train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
+
+
+def test_saved_and_loaded_projections_are_bit_identical(vocab: Vocabulary, tmp_path: Path) -> None:
+    path = vocab.save(tmp_path / "v.vocab")
+    back = Vocabulary.load(path)
+    test = perform(seed=5).motion.values[:200]
+    for a, b in zip(vocab.substructures, back.substructures, strict=True):
+        x = a.reduce(np.random.default_rng(0).normal(size=(3, a.pca_mean.size)))
+        assert np.array_equal(a.projector.project(x)[0], b.projector.project(x)[0])
+    da, db = classify_segment(vocab, test), classify_segment(back, test)
+    assert da.label == db.label and np.array_equal(da.embedding, db.embedding)
+    assert back.manifest == vocab.manifest
+
+
+def _members(path: Path) -> dict[str, bytes]:
+    with zipfile.ZipFile(path) as z:
+        return {n: z.read(n) for n in z.namelist()}
+
+
+def _rewrite(path: Path, members: dict[str, bytes]) -> None:
+    with zipfile.ZipFile(path, "w") as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+
+
+def test_a_flipped_byte_is_detected(vocab: Vocabulary, tmp_path: Path) -> None:
+    path = vocab.save(tmp_path / "v.vocab")
+    raw = bytearray(path.read_bytes())
+    for offset in (len(raw) // 3, len(raw) // 2, len(raw) - 30):
+        damaged = raw.copy()
+        damaged[offset] ^= 0x40
+        bad = tmp_path / f"bad{offset}.vocab"
+        bad.write_bytes(bytes(damaged))
+        with pytest.raises(VocabularyError, match=f"bad{offset}.vocab"):
+            Vocabulary.load(bad)
+
+
+def test_tampered_array_fails_the_checksum(vocab: Vocabulary, tmp_path: Path) -> None:
+    path = vocab.save(tmp_path / "v.vocab")
+    members = _members(path)
+    with np.load(path) as archive:
+        units = archive["points/units"].copy()
+    units[0] = (units[0] + 1) % vocab.n_units
+    import io
+
+    buffer = io.BytesIO()
+    np.save(buffer, units)
+    members["points/units.npy"] = buffer.getvalue()
+    _rewrite(path, members)
+    with pytest.raises(VocabularyError, match="checksum mismatch"):
+        Vocabulary.load(path)
+
+
+def test_newer_version_truncated_and_foreign_files(vocab: Vocabulary, tmp_path: Path) -> None:
+    path = vocab.save(tmp_path / "v.vocab")
+    members = _members(path)
+    import io
+
+    manifest = json.loads(np.load(io.BytesIO(members["__manifest__.npy"])).tobytes())
+    manifest["format_version"] = 99
+    buffer = io.BytesIO()
+    np.save(buffer, np.frombuffer(json.dumps(manifest).encode(), dtype=np.uint8))
+    newer = tmp_path / "newer.vocab"
+    _rewrite(newer, {**members, "__manifest__.npy": buffer.getvalue()})
+    with pytest.raises(VocabularyError, match=r"newer\.vocab: format version 99 is newer"):
+        Vocabulary.load(newer)
+    truncated = tmp_path / "truncated.vocab"
+    truncated.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(VocabularyError, match=r"truncated\.vocab: not a readable vocabulary file"):
+        Vocabulary.load(truncated)
+    foreign = tmp_path / "foreign.vocab"
+    with foreign.open("wb") as handle:
+        np.savez(handle, a=np.zeros(3))
+    with pytest.raises(VocabularyError, match="no manifest"):
+        Vocabulary.load(foreign)
+    with pytest.raises(VocabularyError, match=r"missing\.vocab: cannot be read"):
+        Vocabulary.load(tmp_path / "missing.vocab")
+
+
+def test_pickles_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "pickle.vocab"
+    with path.open("wb") as handle:
+        np.savez(handle, __manifest__=np.array([{"format": "motion-primitives-vocabulary"}], dtype=object))
+    with pytest.raises(VocabularyError, match="not a readable vocabulary file"):
+        Vocabulary.load(path)
