@@ -25,9 +25,7 @@ from primitives.trainer import TrainerConfig  # noqa: E402
 
 GRID = {
     "window_seconds": [0.5, 1.0],
-    "c_ctn": [10.0],
     "c_atn": [1.0, 10.0],
-    "n_neighbors": [3, 5],
 }
 
 

@@ -1,0 +1,110 @@
+"""Speed and memory of ST-Isomap against scikit-learn's Isomap, side by side in one process.
+
+Data: real CMU exercise frames (all four trials), per-frame rotation features of the whole
+body reduced to 40 dimensions by PCA, N points spaced evenly. One BLAS thread (as the service
+runs). For each N: fit time and peak traced memory of the project (exact MDS, landmark MDS with
+500 landmarks) and of scikit-learn (same k = 10, 5 components), and the time to project one new
+point (median of 200 single-point calls) by each. Ratios are scikit-learn / project.
+
+    python bench/isomap_speed.py [--sizes 1000 5000 20000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import CMU, need, single_thread
+
+single_thread()
+
+import numpy as np  # noqa: E402
+
+from primitives.features import FeatureLayout  # noqa: E402
+from primitives.io import read_motion  # noqa: E402
+from primitives.isomap import STIsomap  # noqa: E402
+from primitives.pca import fit_pca  # noqa: E402
+
+K, COMPONENTS, LANDMARKS = 10, 5, 500
+
+
+def cmu_points() -> np.ndarray:
+    frames = []
+    for path in sorted((need(CMU) / "amc").glob("*.amc")):
+        m = read_motion(path)
+        frames.append(FeatureLayout.from_channels(m.channels, None, m.euler).transform(m.values))
+    x = np.vstack(frames)
+    mean, comps = fit_pca(x, 40, 1.0)
+    return (x - mean) @ comps
+
+
+def measure(fn):  # type: ignore[no-untyped-def]
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    out = fn()
+    seconds = time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return out, seconds, peak / 2**20
+
+
+def per_point(fn, queries: np.ndarray) -> float:  # type: ignore[no-untyped-def]
+    fn(queries[:1])
+    times = []
+    for q in queries:
+        t0 = time.perf_counter()
+        fn(q[None, :])
+        times.append(time.perf_counter() - t0)
+    return 1000.0 * float(np.median(times))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000])
+    parser.add_argument("--no-sklearn-above", type=int, default=20000, help="skip scikit-learn above this N")
+    args = parser.parse_args()
+    from sklearn.manifold import Isomap
+
+    pool = cmu_points()
+    rng = np.random.default_rng(0)
+    print(f"data: {pool.shape[0]} CMU frames, {pool.shape[1]} PCA dims; k={K}, {COMPONENTS} components, 1 thread")
+    print(f"{'N':>6} {'method':<22} {'fit s':>8} {'peak MB':>9} {'project 1 ms':>13}")
+    for n in args.sizes:
+        if n > pool.shape[0]:
+            # More points than frames: jitter copies (documented in the output).
+            extra = pool[rng.integers(0, pool.shape[0], n - pool.shape[0])]
+            x = np.vstack([pool, extra + rng.normal(scale=0.01, size=extra.shape)])
+        else:
+            x = pool[np.linspace(0, pool.shape[0] - 1, n).astype(int)]
+        queries = pool[rng.integers(0, pool.shape[0], 200)] + rng.normal(scale=0.01, size=(200, x.shape[1]))
+        rows = {}
+        exact, t, mb = measure(lambda x=x: STIsomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
+        rows["project exact"] = (t, mb, per_point(exact.transform, queries))
+        del exact
+        land, t, mb = measure(
+            lambda x=x: STIsomap(n_components=COMPONENTS, n_neighbors=K, n_landmarks=LANDMARKS).fit(x)
+        )
+        rows[f"project landmark {LANDMARKS}"] = (t, mb, per_point(land.transform, queries))
+        del land
+        if n <= args.no_sklearn_above:
+            sk, t, mb = measure(lambda x=x: Isomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
+            rows["scikit-learn Isomap"] = (t, mb, per_point(sk.transform, queries))
+            del sk
+        for name, (t, mb, ms) in rows.items():
+            print(f"{n:>6} {name:<22} {t:>8.2f} {mb:>9.0f} {ms:>13.3f}")
+        if "scikit-learn Isomap" in rows:
+            sk_t, sk_mb, sk_ms = rows["scikit-learn Isomap"]
+            ex_t, ex_mb, ex_ms = rows["project exact"]
+            print(
+                f"{n:>6} ratio sklearn/project  fit {sk_t / ex_t:.2f}x  memory {sk_mb / ex_mb:.2f}x  "
+                f"projection {sk_ms / ex_ms:.1f}x"
+            )
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

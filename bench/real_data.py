@@ -1,0 +1,120 @@
+"""The project's figures on real motion capture, with the default settings (no tuning here).
+
+1. HDM05 cut clips: train actors bd/bk/dg, test mm/tr, segment accuracy (``primitives evaluate``).
+2. CMU exercises, leave one trial out, streamed frame by frame: accuracy on known classes.
+3. CMU exercises, unknown motion: leave one trial out and also one class out of training; the
+   held-out class's frames in the test trial should be reported unknown.
+4. The paper's claim on all CMU exercise frames: ARI of units derived with ST-Isomap vs plain
+   Isomap (Jenkins' baseline K = 7, and K = 3) vs k-means (told the true k) on the raw features.
+
+    python bench/real_data.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import CMU, HDM05, cmu_folds, cmu_rows, need, single_thread, write_split
+
+single_thread()
+
+import numpy as np  # noqa: E402
+
+from primitives.clustering import kmeans  # noqa: E402
+from primitives.dataset import load_labeled  # noqa: E402
+from primitives.evaluation import evaluate, unit_agreement  # noqa: E402
+from primitives.metrics import adjusted_rand_index  # noqa: E402
+from primitives.trainer import TrainerConfig, train  # noqa: E402
+
+
+def hdm05() -> dict[str, object]:
+    need(HDM05)
+    return evaluate(HDM05 / "train.csv", HDM05 / "test.csv")
+
+
+def cmu_stream() -> dict[str, object]:
+    folds = []
+    for trial, tr, te in cmu_folds():
+        r = evaluate(tr, te, stream=True)
+        folds.append(
+            {
+                "test": trial,
+                **{k: r[k] for k in ("accuracy_known", "ari", "n_units", "latency_ms_p50", "latency_ms_p99")},
+            }
+        )
+        print("  ", json.dumps(folds[-1]), flush=True)
+    return {"folds": folds, "mean_accuracy_known": float(np.mean([f["accuracy_known"] for f in folds]))}
+
+
+def cmu_unknown(classes: list[str]) -> dict[str, object]:
+    rows = cmu_rows()
+    trials = sorted({r["file"] for r in rows})
+    folder = Path(tempfile.mkdtemp(prefix="cmu-unknown-"))
+    out = []
+    for held_class in classes:
+        for trial in trials:
+            if not any(r["file"] == trial and r["label"] == held_class for r in rows):
+                continue
+            tr = write_split([r for r in rows if r["file"] != trial and r["label"] != held_class], folder, "train")
+            te = write_split([r for r in rows if r["file"] == trial], folder, "test")
+            r = evaluate(tr, te, stream=True)
+            out.append(
+                {
+                    "held_out_class": held_class,
+                    "test": Path(trial).stem,
+                    "unknown_recall": r["unknown_recall"],
+                    "accuracy_known": r["accuracy_known"],
+                }
+            )
+            print("  ", json.dumps(out[-1]), flush=True)
+    return {
+        "runs": out,
+        "mean_unknown_recall": float(np.mean([o["unknown_recall"] for o in out])),
+        "mean_accuracy_known": float(np.mean([o["accuracy_known"] for o in out])),
+    }
+
+
+def cmu_claim() -> dict[str, float]:
+    data = load_labeled(need(CMU) / "segments.csv")
+    st = train(data.motions, data.ranges)
+    plain7 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7))
+    plain3 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=3))
+    k = len(st.manifest.labels)
+    raw = [adjusted_rand_index(st.point_labels, kmeans(st.body_train, k, seed=s)) for s in range(5)]
+    return {
+        "st_isomap_units_ari": unit_agreement(st)["ari"],
+        "st_isomap_n_units": st.n_units,
+        "plain_isomap_k7_units_ari": unit_agreement(plain7)["ari"],
+        "plain_isomap_k3_units_ari": unit_agreement(plain3)["ari"],
+        "raw_kmeans_true_k_ari_mean": float(np.mean(raw)),
+        "raw_kmeans_true_k_ari_max": float(np.max(raw)),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="one held-out class for the unknown test")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    report: dict[str, object] = {}
+    print("HDM05 segments", flush=True)
+    report["hdm05"] = hdm05()
+    print("  ", json.dumps(report["hdm05"]), flush=True)
+    print("CMU leave-one-trial-out, streamed", flush=True)
+    report["cmu_stream"] = cmu_stream()
+    print("CMU unknown classes", flush=True)
+    report["cmu_unknown"] = cmu_unknown(["ArmCircle"] if args.quick else ["ArmCircle", "Jog", "Squat"])
+    print("CMU units vs labels (all frames)", flush=True)
+    report["cmu_claim"] = cmu_claim()
+    report["seconds"] = time.perf_counter() - t0
+    print(json.dumps(report, indent=1, default=float))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,111 @@
+"""The ``primitives`` command line: train, inspect, plot, evaluate, and its error handling."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from primitives.cli import main
+from primitives.io import write_csv_motion
+from primitives.synthetic import perform
+from tests.conftest import write_amc
+
+
+def labelled_csv(folder: Path, seed: int, name: str) -> Path:
+    """A synthetic performance written as a joint-angle CSV, with its labels CSV."""
+    p = perform(seed=seed)
+    write_csv_motion(p.motion, folder / f"{name}.csv")
+    labels = folder / f"{name}-labels.csv"
+    rows = [f"{name}.csv,{label},{a + 1},{b}" for a, b, label, _, _ in p.segments]
+    labels.write_text("file,label,start,end\n" + "\n".join(rows) + "\n")
+    return labels
+
+
+def test_train_inspect_plot_on_the_embedded_default(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "v.vocab"
+    assert main(["train", "--out", str(out), "--quiet"]) == 0
+    assert main(["inspect", str(out), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["channels"] == 20 and len(info["units"]) >= 8
+    assert [s["name"] for s in info["substructures"]] == ["torso", "left_arm", "right_arm"]
+    assert main(["inspect", str(out)]) == 0
+    assert "action units:" in capsys.readouterr().out
+    png = tmp_path / "v.png"
+    assert main(["plot", str(out), "--out", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+
+
+def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    train_csv = labelled_csv(tmp_path, 0, "train")
+    test_csv = labelled_csv(tmp_path, 9, "test")
+    assert main(["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert {"accuracy", "ari", "nmi", "n_units", "n_train", "n_test"} <= set(result)
+    assert result["n_train"] == result["n_test"] == len(perform(seed=0).segments)
+    assert result["accuracy"] > 0.6
+    args = ["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--stream", "--json"]
+    assert main(args) == 0
+    streamed = json.loads(capsys.readouterr().out)
+    for key in ("accuracy_known", "unknown_recall", "latency_ms_p50", "latency_ms_p99"):
+        assert key in streamed
+    assert streamed["unknown_recall"] is None  # every test label occurs in training
+    assert 0 < streamed["latency_ms_p50"] <= streamed["latency_ms_p99"]
+
+
+def test_trainer_options_come_from_the_config(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = capsys.readouterr().out
+    for flag in ("--c-ctn", "--c-atn", "--n-neighbors", "--segmentation", "--phase-velocity-weight"):
+        assert flag in text
+    code = main(["train", "--out", str(tmp_path / "x.vocab"), "--n-neighbors", "0"])
+    assert code == 2
+    assert "invalid method settings" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        ("truncated_amc", r"t\.amc, line \d+: frame 3 is incomplete"),
+        ("missing_file", r"labels\.csv, line 2: motion file .*nowhere\.amc.* does not exist"),
+        ("nan_csv", r"n\.csv, line 3: non-finite value"),
+        ("bvh_missing_channel", r"b\.bvh, line 10: frame 1 has 2 values"),
+    ],
+)
+def test_bad_input_is_one_clear_error_without_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], make: str, message: str
+) -> None:
+    bones = [("root", 6), ("lhumerus", 3), ("lradius", 1)]
+    if make == "truncated_amc":
+        path = write_amc(tmp_path / "t.amc", np.zeros((3, 10)), bones)
+        path.write_bytes(b"\r\n".join(path.read_bytes().splitlines()[:-1]))
+        data = path
+    elif make == "missing_file":
+        data = tmp_path / "labels.csv"
+        data.write_text("file,label\nnowhere.amc,wave\n")
+    elif make == "nan_csv":
+        data = tmp_path / "n.csv"
+        data.write_text("arm rx,arm ry\n1,2\nnan,3\n")
+    else:
+        data = tmp_path / "b.bvh"
+        data.write_text(
+            "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n}\n"
+            "MOTION\nFrames: 1\nFrame Time: 0.01\n1 2\n"
+        )
+    assert main(["train", str(data), "--out", str(tmp_path / "o.vocab"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert err.count("\n") == 1
+    import re
+
+    assert re.search(message, err), err
+
+
+def test_corrupt_vocabulary_is_an_error_naming_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "corrupt.vocab"
+    bad.write_bytes(b"PK\x03\x04 not really")
+    assert main(["inspect", str(bad)]) == 2
+    assert "corrupt.vocab" in capsys.readouterr().err
