@@ -63,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if wanted is not None and wanted in found and name != wanted:
             sub.add_parser(name, help=f"(see 'primitives {name} --help')")  # type: ignore[attr-defined]
             continue
-        factory = ep.load() if hasattr(ep, "load") else ep
+        factory: Callable[[argparse.ArgumentParser], Handler] = ep.load() if hasattr(ep, "load") else ep  # type: ignore[assignment]
         doc = (factory.__doc__ or "").strip().splitlines()
         p = sub.add_parser(name, help=doc[0] if doc else None, description=" ".join(doc) or None)  # type: ignore[attr-defined]
         handlers[name] = factory(p)

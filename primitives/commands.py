@@ -25,7 +25,7 @@ def add_trainer_options(parser: argparse.ArgumentParser) -> None:
         help_text = (field.description + "; " if field.description else "") + f"default: {default}"
         annotation = str(field.annotation)
         if "Literal" in annotation:
-            choices = list(field.annotation.__args__) if hasattr(field.annotation, "__args__") else None
+            choices = list(getattr(field.annotation, "__args__", ())) or None
             group.add_argument(flag, dest=name, choices=choices, default=None, help=help_text)
         elif "float" in annotation:
             group.add_argument(flag, dest=name, type=float, default=None, help=help_text)

@@ -53,7 +53,7 @@ def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path, stream: bool = 
             t0 = time.perf_counter()
             decision = classify_segment(vocab, m.values[start:stop])
             seconds.append(time.perf_counter() - t0)
-            truth.append(r.label)
+            truth.append(str(r.label))
             predicted.append(_base_name(decision.label))
         truth_a, pred_a = np.array(truth), np.array(predicted)
         result.update(

@@ -6,10 +6,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+#: Labels of points: a sequence or a 1-D array.
+Labels = Sequence[object] | np.ndarray
+
 __all__ = ["adjusted_rand_index", "contingency", "macro_f1", "normalized_mutual_information"]
 
 
-def contingency(a: Sequence[object], b: Sequence[object]) -> np.ndarray:
+def contingency(a: Labels, b: Labels) -> np.ndarray:
     """Counts of each (a, b) value pair, shape (n_values_a, n_values_b)."""
     if len(a) != len(b):
         raise ValueError(f"a and b differ in length: {len(a)} vs {len(b)}")
@@ -20,7 +23,7 @@ def contingency(a: Sequence[object], b: Sequence[object]) -> np.ndarray:
     return table
 
 
-def adjusted_rand_index(a: Sequence[object], b: Sequence[object]) -> float:
+def adjusted_rand_index(a: Labels, b: Labels) -> float:
     """Adjusted Rand index (Hubert & Arabie 1985): 1 for identical partitions, ~0 for chance."""
     table = contingency(a, b)
     n = table.sum()
@@ -39,7 +42,7 @@ def adjusted_rand_index(a: Sequence[object], b: Sequence[object]) -> float:
     return (index - expected) / (maximum - expected)
 
 
-def normalized_mutual_information(a: Sequence[object], b: Sequence[object]) -> float:
+def normalized_mutual_information(a: Labels, b: Labels) -> float:
     """Mutual information over the arithmetic mean of the entropies (scikit-learn's default)."""
     table = contingency(a, b)
     n = table.sum()
@@ -54,7 +57,7 @@ def normalized_mutual_information(a: Sequence[object], b: Sequence[object]) -> f
     return mi / max((ha + hb) / 2, 1e-300)
 
 
-def macro_f1(truth: Sequence[str], predicted: Sequence[str]) -> float:
+def macro_f1(truth: Labels, predicted: Labels) -> float:
     """Unweighted mean F1 over the true classes."""
     truth_a, pred_a = np.asarray(truth, dtype=str), np.asarray(predicted, dtype=str)
     scores = []

@@ -194,7 +194,6 @@ def _descriptors(
     segments: list[Segment], feats: list[list[np.ndarray]], sub: int, spec: DescriptorSpec, mode: str, length: int
 ) -> np.ndarray:
     if mode == "windows":
-        rows = []
         by_motion: dict[int, list[int]] = {}
         for i, s in enumerate(segments):
             by_motion.setdefault(s.motion, []).append(i)
@@ -202,7 +201,6 @@ def _descriptors(
         for motion, idx in by_motion.items():
             ends = np.array([segments[i].stop - 1 for i in idx])
             out[idx] = window_descriptors(feats[motion][sub], ends, length, spec)
-        del rows
         return out
     return np.array([segment_descriptor(feats[s.motion][sub][s.start : s.stop], spec) for s in segments])
 
@@ -358,7 +356,7 @@ def _name_units(units: np.ndarray, segments: list[Segment]) -> list[UnitEntry]:
     used: Counter[str] = Counter()
     for unit in range(int(units.max()) + 1):
         members = np.flatnonzero(units == unit)
-        counts = Counter(segments[i].label for i in members if segments[i].label is not None)
+        counts: Counter[str] = Counter(label for i in members if (label := segments[i].label) is not None)
         if counts:
             top, top_count = counts.most_common(1)[0]
             used[top] += 1

@@ -76,7 +76,7 @@ class MotionEntry(_Model):
 class Manifest(_Model):
     """The validated JSON part of a vocabulary file."""
 
-    format: Literal["motion-primitives-vocabulary"] = FORMAT_NAME
+    format: Literal["motion-primitives-vocabulary"] = "motion-primitives-vocabulary"
     format_version: int = Field(ge=1)
     created: str
     trainer: dict[str, Any]
@@ -133,7 +133,7 @@ def save_arrays(path: str | Path, manifest: Manifest, arrays: dict[str, np.ndarr
     payload[_CHECKSUM_KEY] = np.frombuffer(checksum.encode("ascii"), dtype=np.uint8)
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("wb") as handle:
-        np.savez_compressed(handle, **payload)
+        np.savez_compressed(handle, **payload)  # type: ignore[arg-type]
     tmp.replace(path)
     return path
 
