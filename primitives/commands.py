@@ -165,9 +165,26 @@ def inspect_command(parser: argparse.ArgumentParser) -> Any:
         for u in info["units"]:
             purity = "" if u["purity"] is None else f" purity {u['purity']:.2f}"
             print(f"    {u['id']:>3} {u['name']:<32} {u['size']:>5} segments{purity}")
-        for key in ("primitives", "behaviors"):
-            if key in info:
-                print(f"  {key}: {json.dumps(info[key])[:2000]}")
+        primitives = {p["unit"]: p for p in info.get("primitives", [])}
+        if primitives:
+            print(
+                f"  {len(primitives)} action primitives (instances, parameters, duration range s, pre/post radius deg):"
+            )
+            for p in primitives.values():
+                print(
+                    f"    {p['unit']:>3} {p['name']:<32} {p['instances']:>3} inst {p['params']} params "
+                    f"{p['duration_s'][0]:.2f}-{p['duration_s'][1]:.2f} s  "
+                    f"pre {p['pre_radius_deg']:.0f} post {p['post_radius_deg']:.0f}"
+                )
+        behaviors = info.get("behaviors", [])
+        if behaviors:
+            coherent = [b for b in behaviors if b["coherent"]]
+            print(
+                f"  {len(coherent)} behaviors ({len(behaviors) - len(coherent)} further groups are single executions):"
+            )
+            for b in behaviors:
+                tag = "" if b["coherent"] else "  (not a behavior: no repetition)"
+                print(f"    {b['id']:>3} {b['name']}  [{b['runs']} runs, {b['size']} segments]{tag}")
         return 0
 
     return run

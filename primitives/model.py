@@ -12,9 +12,11 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from primitives.behavior import BehaviorPrimitive
 from primitives.descriptors import DescriptorSpec, window_descriptors
 from primitives.features import FeatureLayout
 from primitives.isomap.projection import Projector
+from primitives.primitive import ActionPrimitive
 from primitives.vocabulary import Manifest, load_arrays, save_arrays
 
 __all__ = ["UNKNOWN", "SubstructureModel", "Vocabulary"]
@@ -93,6 +95,29 @@ class Vocabulary:
     def descriptor(self) -> DescriptorSpec:
         """How segments become vectors."""
         return DescriptorSpec(self.manifest.descriptor_samples, self.manifest.descriptor_spread)
+
+    @property
+    def primitives(self) -> dict[int, ActionPrimitive]:
+        """The parameterized action primitive of every unit, by unit id."""
+        if not hasattr(self, "_primitives"):
+            self._primitives = {
+                u.id: ActionPrimitive.from_arrays(
+                    u.id, u.name, self.manifest.fps, self.extra_arrays, f"primitive/{u.id}"
+                )
+                for u in self.manifest.units
+                if f"primitive/{u.id}/instances" in self.extra_arrays
+            }
+        return self._primitives
+
+    @property
+    def behaviors(self) -> list[BehaviorPrimitive]:
+        """Behavior primitives (all groups; ``coherent`` tells the real behaviors)."""
+        return [BehaviorPrimitive.from_manifest(b) for b in self.manifest.extra.get("behaviors", [])]
+
+    @property
+    def max_step(self) -> float:
+        """Largest frame-to-frame joint change seen in training, degrees."""
+        return float(self.manifest.extra.get("max_step_degrees", 10.0))
 
     @property
     def unit_names(self) -> list[str]:

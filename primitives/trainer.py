@@ -48,6 +48,10 @@ __all__ = ["Progress", "TrainerConfig", "TrainingRange", "train"]
 
 Progress = Callable[[str, float], None]
 
+#: Longest median segment duration, seconds, that ``segmentation="auto"`` takes as atomic
+#: actions (used as given); longer labelled ranges are runs of repetitions and are windowed.
+ATOMIC_SECONDS = 2.5
+
 
 class TrainerConfig(BaseModel):
     """Settings of :func:`train`; every default is the project's documented choice.
@@ -62,7 +66,7 @@ class TrainerConfig(BaseModel):
     )
     segmentation: Literal["auto", "labels", "windows", "velocity"] = Field(
         default="auto",
-        description="auto: labels when every range is a whole file (cut clips), else windows",
+        description="auto: the given segments when they are whole files or atomic (median <= 2.5 s), else windows",
     )
     window_seconds: float = Field(default=0.5, gt=0, description="window length (windows mode)")
     hop_seconds: float = Field(default=0.1, gt=0, description="window spacing (windows mode)")
@@ -88,6 +92,9 @@ class TrainerConfig(BaseModel):
     recognize_neighbors: int = Field(default=1, ge=1)
     unknown_quantile: float = Field(default=0.95, gt=0, le=1)
     unknown_factor: float = Field(default=1.0, gt=0)
+    primitive_samples: int = Field(default=32, ge=2, description="frames of a time-normalized primitive instance")
+    primitive_instances: int = Field(default=24, ge=1, description="instances kept per primitive")
+    behavior_iterations: int = Field(default=4, ge=0, description="further embeddings for behaviors; 0: none")
     seed: int = 0
 
 
@@ -248,7 +255,8 @@ def train(
     mode = config.segmentation
     if mode == "auto":
         whole = all(r.start is None and r.stop is None for r in ranges)
-        mode = "labels" if whole else "windows"
+        lengths = [((r.stop or motions[r.motion].n_frames) - (r.start or 0)) / first.fps for r in ranges]
+        mode = "labels" if whole or float(np.median(lengths)) <= ATOMIC_SECONDS else "windows"
     segments, length, hop = _segments(motions, ranges, config, mode, feats)
     if len(segments) < max(3, config.n_components + 2):
         raise ValueError(f"only {len(segments)} training segments; need at least {max(3, config.n_components + 2)}")
@@ -313,6 +321,10 @@ def train(
     unit_entries = _name_units(units, segments)
     unknown = _unknown_distance(np.hstack([m.projector.train for m in models]), sequence, segments, window, config)
     report("cluster", 1.0)
+    body_embedding = np.hstack([m.embedding / m.scale for m in models])
+    extra, extra_arrays = _primitives_and_behaviors(
+        motions, segments, sequence, units, body_embedding, unit_entries, config, report
+    )
     manifest = Manifest(
         format_version=FORMAT_VERSION,
         created=datetime.now(UTC).isoformat(timespec="seconds"),
@@ -332,6 +344,7 @@ def train(
         unknown_distance=unknown,
         n_points=n,
         clustering=cluster_info,
+        extra=extra,
     )
     return Vocabulary(
         manifest=manifest,
@@ -340,7 +353,73 @@ def train(
         sequence=sequence,
         units=units,
         point_labels=point_labels,
+        extra_arrays=extra_arrays,
     )
+
+
+def max_frame_step(motions: Sequence[Motion]) -> float:
+    """Largest frame-to-frame change of any joint angle in the motions (degrees, whole turns unwrapped)."""
+    steps = [
+        np.abs(np.diff(np.unwrap(m.values, period=360.0, axis=0), axis=0)).max() for m in motions if m.n_frames > 1
+    ]
+    return float(max(steps)) if steps else 1.0
+
+
+def _primitives_and_behaviors(
+    motions: Sequence[Motion],
+    segments: list[Segment],
+    sequence: np.ndarray,
+    units: np.ndarray,
+    body_embedding: np.ndarray,
+    unit_entries: list[UnitEntry],
+    config: TrainerConfig,
+    report: Progress,
+) -> tuple[dict[str, object], dict[str, np.ndarray]]:
+    from primitives.behavior import behavior_units_of, derive_behaviors
+    from primitives.primitive import ActionPrimitive
+
+    arrays: dict[str, np.ndarray] = {}
+    fps = motions[0].fps
+    summary = []
+    for entry in unit_entries:
+        report("primitives", entry.id / len(unit_entries))
+        members = np.flatnonzero(units == entry.id)
+        trajectories = [motions[segments[i].motion].values[segments[i].start : segments[i].stop] for i in members]
+        primitive = ActionPrimitive.from_segments(
+            entry.id,
+            entry.name,
+            trajectories,
+            body_embedding[members],
+            fps,
+            config.primitive_samples,
+            config.primitive_instances,
+        )
+        arrays.update(primitive.to_arrays(f"primitive/{entry.id}"))
+        _pre, pre_r = primitive.precondition
+        _post, post_r = primitive.postcondition
+        summary.append(
+            {
+                "unit": entry.id,
+                "name": entry.name,
+                "instances": len(primitive.instances),
+                "params": int(primitive.params.shape[1]),
+                "duration_s": [round(float(primitive.durations.min()), 3), round(float(primitive.durations.max()), 3)],
+                "pre_radius_deg": round(pre_r, 2),
+                "post_radius_deg": round(post_r, 2),
+            }
+        )
+    extra: dict[str, object] = {"primitives": summary, "max_step_degrees": max_frame_step(motions)}
+    if config.behavior_iterations > 0 and len(segments) > 8:
+        report("behaviors", 0.0)
+        behavior_units, last, history = behavior_units_of(body_embedding, sequence, config.behavior_iterations)
+        behaviors = derive_behaviors(units, sequence, behavior_units)
+        names = [u.name for u in unit_entries]
+        extra["behaviors"] = [b.manifest(names) for b in behaviors]
+        extra["behavior_history"] = history
+        arrays["behaviors/units"] = behavior_units.astype(np.int64)
+        arrays["behaviors/embedding"] = last
+        report("behaviors", 1.0)
+    return extra, arrays
 
 
 def _renumber(units: np.ndarray) -> np.ndarray:

@@ -14,7 +14,6 @@ import pytest
 
 from primitives.cli import main
 from primitives.clustering import kmeans
-from primitives.dataset import load_labeled
 from primitives.evaluation import unit_agreement
 from primitives.metrics import adjusted_rand_index
 from primitives.trainer import TrainerConfig, train
@@ -31,11 +30,11 @@ def test_hdm05_new_actors_are_recognized(hdm05: Path, capsys: pytest.CaptureFixt
     assert result["ari"] > 0.55 and result["n_units"] >= 8
 
 
-def test_cmu_units_agree_with_labels_better_with_st_isomap(cmu: Path) -> None:
+def test_cmu_units_agree_with_labels_better_with_st_isomap(cmu_vocab) -> None:  # type: ignore[no-untyped-def]
     # The paper's central claim, on every CMU exercise frame.
-    data = load_labeled(cmu / "segments.csv")
-    st = train(data.motions, data.ranges)
-    plain = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7))
+    data, st = cmu_vocab
+    plain_isomap = TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7, behavior_iterations=0)
+    plain = train(data.motions, data.ranges, plain_isomap)
     raw = np.mean(
         [adjusted_rand_index(st.point_labels, kmeans(st.body_train, len(st.manifest.labels), seed=s)) for s in range(3)]
     )

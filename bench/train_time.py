@@ -1,0 +1,65 @@
+"""Training on all of the CMU exercises end to end: wall time and peak memory.
+
+Reading the four AMC files, features, windows, ST-Isomap per substructure, units, primitives
+and behaviors, and writing the vocabulary file, with the default settings and one BLAS thread.
+The target (issue: under 2 minutes on this 2-core machine).
+
+    python bench/train_time.py
+"""
+
+from __future__ import annotations
+
+import resource
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import CMU, need, single_thread
+
+single_thread()
+
+from primitives.dataset import load_labeled  # noqa: E402
+from primitives.trainer import train  # noqa: E402
+
+
+def main() -> None:
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    data = load_labeled(need(CMU) / "segments.csv")
+    t_read = time.perf_counter()
+    stages: dict[str, float] = {}
+    last = [time.perf_counter(), ""]
+
+    def progress(stage: str, fraction: float) -> None:
+        name = stage.split()[0]
+        if name != last[1]:
+            now = time.perf_counter()
+            if last[1]:
+                stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
+            last[0], last[1] = now, name
+
+    vocab = train(data.motions, data.ranges, progress=progress)
+    now = time.perf_counter()
+    stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
+    with tempfile.TemporaryDirectory() as folder:
+        path = vocab.save(Path(folder) / "cmu.vocab")
+        size = path.stat().st_size
+    t_end = time.perf_counter()
+    peak_traced = tracemalloc.get_traced_memory()[1] / 2**20
+    peak_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"CMU exercises: {sum(m.n_frames for m in data.motions)} frames in {len(data.motions)} trials")
+    print(f"read {t_read - t0:.1f} s, train {now - t_read:.1f} s, save {t_end - now:.1f} s, total {t_end - t0:.1f} s")
+    print("stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in stages.items()))
+    print(
+        f"{vocab.manifest.n_points} points, {vocab.n_units} units, {len(vocab.primitives)} primitives, "
+        f"{sum(b.coherent for b in vocab.behaviors)} behaviors; file {size / 1e6:.1f} MB"
+    )
+    print(f"peak memory: {peak_traced:.0f} MB traced (numpy), {peak_rss:.0f} MB resident")
+    print(f"target: total under 120 s -> {'met' if t_end - t0 < 120 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,298 @@
+"""Behavior units and behavior primitives (paper sections 5 and 5.1).
+
+Behavior units: spatio-temporal Isomap is applied again to the sequence of embedded segments
+(the paper's second to fifth embeddings). Segments of actions performed in sequence pull
+together; the last embedding is clustered, and groups whose segments keep alternating in the
+performance (the phases of one behavior) are joined. Behavior primitives: a behavior unit's actions, in order,
+with the transition counts between them (from the segment order). Instances link each action to
+the next through pre- and post-conditions: the next action's parameters are chosen so that it
+starts where the current one ends, and the remaining offset is blended out over a few frames.
+A group is a *coherent* behavior only if a transition repeats within one execution (a cycle
+of actions, or an action repeated); a single pass through distinct poses, like the semaphore
+letters of the paper, is not.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from primitives.clustering import sweep_and_prune_clusters
+from primitives.isomap import STIsomap
+from primitives.isomap.graph import DisconnectedGraphWarning
+from primitives.primitive import ActionPrimitive
+
+__all__ = [
+    "BehaviorPrimitive",
+    "behavior_embeddings",
+    "behavior_units_of",
+    "derive_behaviors",
+    "link",
+    "merge_adjacent",
+]
+
+
+def behavior_embeddings(
+    embedding: np.ndarray,
+    sequence: np.ndarray,
+    n_iterations: int = 4,
+    n_neighbors: int = 5,
+    c_ctn: float = 10.0,
+    c_atn: float = 10.0,
+    n_components: int = 5,
+) -> list[np.ndarray]:
+    """The further embeddings of the segments: one per iteration (the paper's 2nd to 5th)."""
+    if n_iterations < 1:
+        raise ValueError(f"n_iterations must be >= 1, got {n_iterations}")
+    out = []
+    z = embedding
+    for _ in range(n_iterations):
+        iso = STIsomap(
+            n_components=min(n_components, len(z) - 2),
+            n_neighbors=min(n_neighbors, len(z) - 1),
+            nontrivial_window=1,
+            c_ctn=c_ctn,
+            c_atn=c_atn,
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DisconnectedGraphWarning)
+            z = iso.fit_transform(z, sequence=sequence)
+        z = z / max(float(np.sqrt(np.maximum(iso.eigenvalues_, 0).sum())), 1e-12)
+        out.append(z)
+    return out
+
+
+@dataclass
+class BehaviorPrimitive:
+    """A behavior: its actions in order and how they follow each other.
+
+    Attributes
+    ----------
+    id : int
+    actions : list of int
+        Action unit ids, in performance order.
+    transitions : ndarray of shape (n_actions, n_actions)
+        Counts of action i followed by action j within the behavior.
+    runs : int
+        Separate executions found.
+    size : int
+        Segments.
+    coherent : bool
+        Whether it recurs (the paper's test for a behavior).
+    """
+
+    id: int
+    actions: list[int]
+    transitions: np.ndarray
+    runs: int
+    size: int
+    coherent: bool
+
+    def manifest(self, names: list[str]) -> dict[str, Any]:
+        """JSON-able description."""
+        return {
+            "id": self.id,
+            "name": " > ".join(names[a] for a in self.actions),
+            "actions": self.actions,
+            "action_names": [names[a] for a in self.actions],
+            "transitions": self.transitions.astype(int).tolist(),
+            "runs": self.runs,
+            "size": self.size,
+            "coherent": self.coherent,
+        }
+
+    @classmethod
+    def from_manifest(cls, entry: dict[str, Any]) -> BehaviorPrimitive:
+        """Rebuild from :meth:`manifest`."""
+        return cls(
+            int(entry["id"]),
+            [int(a) for a in entry["actions"]],
+            np.array(entry["transitions"], dtype=np.float64).reshape(len(entry["actions"]), len(entry["actions"])),
+            int(entry["runs"]),
+            int(entry["size"]),
+            bool(entry["coherent"]),
+        )
+
+    def walk(self, n_actions: int, mode: Literal["traverse", "random"] = "traverse", seed: int = 0) -> list[int]:
+        """A sequence of ``n_actions`` action unit ids through the behavior.
+
+        ``traverse``: start at the first action and take the most frequent successor each time.
+        ``random``: a random walk with the transition frequencies.
+        """
+        rng = np.random.default_rng(seed)
+        k = len(self.actions)
+        current = 0
+        order = [self.actions[0]]
+        for _ in range(n_actions - 1):
+            row = self.transitions[current].copy()
+            if row.sum() == 0:
+                row = np.zeros(k)
+                row[(current + 1) % k] = 1.0
+            if mode == "random":
+                current = int(rng.choice(k, p=row / row.sum()))
+            else:
+                current = int(np.argmax(row))
+            order.append(self.actions[current])
+        return order
+
+
+def derive_behaviors(
+    units: np.ndarray,
+    sequence: np.ndarray,
+    behavior_units: np.ndarray,
+) -> list[BehaviorPrimitive]:
+    """Behavior primitives from behavior units over the segment sequence.
+
+    Parameters
+    ----------
+    units : ndarray of shape (n,)
+        Action unit per segment (segments in performance order).
+    sequence : ndarray of shape (n,)
+        Sequence id per segment.
+    behavior_units : ndarray of shape (n,)
+        Behavior unit per segment.
+    """
+    out = []
+    for b in range(int(behavior_units.max()) + 1):
+        members = np.flatnonzero(behavior_units == b)
+        if members.size == 0:
+            continue
+        # Runs: maximal stretches of consecutive segments of one sequence in this behavior.
+        breaks = np.flatnonzero((np.diff(members) != 1) | (np.diff(sequence[members]) != 0)) + 1
+        runs = np.split(members, breaks)
+        counts = np.bincount(units[members], minlength=int(units.max()) + 1)
+        actions = [int(a) for a in np.flatnonzero(counts >= max(1, 0.05 * members.size))]
+        index = {a: i for i, a in enumerate(actions)}
+        transitions = np.zeros((len(actions), len(actions)))
+        repeated = False
+        for run in runs:
+            within = np.zeros_like(transitions)
+            for s, t in itertools.pairwise(run):
+                a, c = int(units[s]), int(units[t])
+                if a in index and c in index:
+                    within[index[a], index[c]] += 1
+            repeated = repeated or bool(within.max(initial=0) >= 2)
+            transitions += within
+        actions = _chain_order(actions, transitions, [int(units[r[0]]) for r in runs])
+        order = [index[a] for a in actions]
+        transitions = transitions[np.ix_(order, order)]
+        # The paper's test: a behavior repeats a pattern within one execution.
+        coherent = repeated
+        out.append(BehaviorPrimitive(b, actions, transitions, len(runs), int(members.size), coherent))
+    return out
+
+
+def _chain_order(actions: list[int], transitions: np.ndarray, run_starts: list[int]) -> list[int]:
+    """Actions in performance order: from the most common run start, follow the most frequent successor."""
+    index = {a: i for i, a in enumerate(actions)}
+    starts = [a for a in run_starts if a in index]
+    current = max(set(starts), key=starts.count) if starts else actions[0]
+    order = [current]
+    moves = transitions.copy()
+    np.fill_diagonal(moves, 0.0)
+    while len(order) < len(actions):
+        row = moves[index[current]].copy()
+        row[[index[a] for a in order]] = -1.0
+        if row.max() <= 0:
+            rest = [a for a in actions if a not in order]
+            current = max(rest, key=lambda a: transitions[:, index[a]].sum())
+        else:
+            current = actions[int(np.argmax(row))]
+        order.append(current)
+    return order
+
+
+def merge_adjacent(groups: np.ndarray, sequence: np.ndarray, share: float = 0.7) -> np.ndarray:
+    """Join groups whose segments keep following one another in the performance.
+
+    Two groups are joined when the number of times a segment of one is directly followed (or
+    preceded) by a segment of the other reaches ``share`` times the smaller group's size: the
+    phases of one behavior alternate, different behaviors meet only at their boundaries.
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    k = int(groups.max()) + 1
+    adjacency = np.zeros((k, k))
+    same = sequence[1:] == sequence[:-1]
+    for a, b in zip(groups[:-1][same], groups[1:][same], strict=True):
+        if a != b:
+            adjacency[a, b] += 1
+            adjacency[b, a] += 1
+    sizes = np.bincount(groups, minlength=k)
+    linked = adjacency >= share * np.minimum(sizes[:, None], sizes[None, :])
+    merged = connected_components(linked, directed=False)[1][groups]
+    return np.unique(merged, return_inverse=True)[1].ravel()
+
+
+def link(
+    primitives: dict[int, ActionPrimitive],
+    actions: list[int],
+    max_step: float,
+    start: np.ndarray | None = None,
+    method: Literal["rbf", "shepard"] = "rbf",
+) -> np.ndarray:
+    """One continuous trajectory through ``actions``, each starting where the last ended.
+
+    The next action's parameters come from :meth:`ActionPrimitive.params_for_start` (its
+    pre-condition matched to the current post-condition); the offset that remains is blended
+    out over enough frames that no frame-to-frame step grows by more than ``max_step / 2``.
+
+    Returns
+    -------
+    ndarray of shape (n_frames, n_channels)
+    """
+    if not actions:
+        raise ValueError("actions is empty")
+    if max_step <= 0:
+        raise ValueError(f"max_step must be positive, got {max_step}")
+    pieces: list[np.ndarray] = []
+    pose = start
+    for a in actions:
+        primitive = primitives[a]
+        params = primitive.params_for_start(pose) if pose is not None else None
+        frames = primitive.synthesize(params, method=method).frames.copy()
+        if pose is not None:
+            offset = pose - frames[0]
+            m = max(1, math.ceil(2.0 * float(np.abs(offset).max()) / max_step))
+            ramp = 1.0 - np.arange(1, min(m, len(frames)) + 1) / m
+            frames[: len(ramp)] += ramp[:, None] * offset[None, :]
+            if len(ramp) < m:  # a short action: keep easing the rest of the way
+                frames[len(ramp) :] += (ramp[-1] if len(ramp) else 1.0) * offset[None, :]
+            frames = frames[1:] if len(frames) > 1 else frames
+        pieces.append(frames)
+        pose = pieces[-1][-1]
+    return np.vstack(pieces)
+
+
+def behavior_units_of(
+    embedding: np.ndarray, sequence: np.ndarray, n_iterations: int = 4, truth: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+    """Iterate, cluster each embedding, and report how the groups evolve.
+
+    Returns
+    -------
+    units : ndarray (n,)
+        Behavior unit per segment, from the last embedding.
+    last : ndarray (n, d)
+        The last embedding.
+    history : list of dict
+        Per iteration: ``iteration``, ``n_groups`` (and ``ari`` against ``truth`` if given).
+    """
+    from primitives.metrics import adjusted_rand_index
+
+    history = []
+    embeddings = behavior_embeddings(embedding, sequence, n_iterations)
+    labels = np.zeros(len(embedding), dtype=np.int64)
+    for i, z in enumerate(embeddings, start=2):
+        # Fewer candidate radii than for actions: the same partitions here, at half the cost.
+        labels = merge_adjacent(sweep_and_prune_clusters(z, n_candidates=24).labels, sequence)
+        entry: dict[str, Any] = {"embedding": i, "n_groups": int(labels.max()) + 1}
+        if truth is not None:
+            entry["ari"] = adjusted_rand_index(truth, labels)
+        history.append(entry)
+    return labels, embeddings[-1], history

@@ -1,0 +1,112 @@
+"""Parameterized action primitives: interpolation, span, pre/post conditions, real data invariants."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from primitives.interpolation import fit_rbf, shepard_weights
+from primitives.model import Vocabulary
+from primitives.primitive import ActionPrimitive, align_turns
+from primitives.synthetic import default_training_set
+from primitives.trainer import train
+
+
+def test_shepard_and_rbf_reproduce_the_examples() -> None:
+    rng = np.random.default_rng(0)
+    params, values = rng.normal(size=(6, 2)), rng.normal(size=(6, 4))
+    for i in range(6):
+        assert np.allclose(shepard_weights(params[i], params), np.eye(6)[i])
+    rbf = fit_rbf(params, values)
+    for i in range(6):
+        np.testing.assert_allclose(rbf(params[i]), values[i], atol=1e-8)
+    w = shepard_weights(np.zeros(2), params)
+    assert np.all(w >= 0) and np.isclose(w.sum(), 1.0)
+    # The linear part is reproduced exactly between the examples.
+    linear = params @ np.array([[1.0], [-2.0]]) + 0.5
+    assert np.isclose(fit_rbf(params, linear)(np.array([0.3, -0.1]))[0], 0.3 + 0.2 + 0.5)
+
+
+def test_whole_turns_are_aligned_before_interpolating() -> None:
+    a = np.full((10, 2), 30.0)
+    b = a + np.array([720.0, -360.0])
+    np.testing.assert_allclose(align_turns(b, a.mean(axis=0)), a)
+
+
+def _primitive() -> ActionPrimitive:
+    t = np.linspace(0, 1, 40)[:, None]
+    segments = [np.hstack([amp * np.sin(np.pi * t), amp * t]) for amp in (10.0, 20.0, 30.0, 40.0)]
+    embedding = np.array([[1.0, 0.0], [2.0, 0.1], [3.0, -0.1], [4.0, 0.0]])
+    return ActionPrimitive.from_segments(0, "raise", segments, embedding, fps=40.0, n_samples=20)
+
+
+def test_synthesis_stays_in_span_and_says_when_it_clamps() -> None:
+    primitive = _primitive()
+    inside = primitive.synthesize(primitive.params.mean(axis=0))
+    assert not inside.clamped
+    peak = inside.frames[:, 0].max()
+    assert 10.0 <= peak <= 40.0
+    outside = primitive.synthesize(primitive.params.max(axis=0) * 10)
+    assert outside.clamped
+    assert outside.frames[:, 0].max() <= 40.0 + 1e-6
+    with pytest.raises(ValueError, match=r"params has shape \(5,\), primitive 'raise' takes"):
+        primitive.synthesize(np.zeros(5))
+    exact = primitive.synthesize(primitive.params[0], method="rbf", n_frames=20)
+    np.testing.assert_allclose(exact.frames, primitive.instances[0], atol=1e-6)
+
+
+def test_pre_and_postconditions_are_where_instances_start_and_end() -> None:
+    primitive = _primitive()
+    start, _radius = primitive.precondition
+    np.testing.assert_allclose(start, 0.0, atol=1e-9)
+    end, end_radius = primitive.postcondition
+    assert end[1] == pytest.approx(25.0) and end_radius == pytest.approx(np.hypot(15.0, 15.0 * np.sin(np.pi)), abs=1e-6)
+    # Parameters chosen for a start pose begin near it.
+    target = primitive.instances[2, 0]
+    frames = primitive.synthesize(primitive.params_for_start(target)).frames
+    assert np.abs(frames[0] - target).max() < 1.0
+
+
+@pytest.mark.mocap
+def test_real_primitives_stay_within_the_span_of_their_instances(cmu_vocab) -> None:  # type: ignore[no-untyped-def]
+    _, vocab = cmu_vocab
+    rng = np.random.default_rng(0)
+    checked = 0
+    for primitive in vocab.primitives.values():
+        if len(primitive.instances) < 3:
+            continue
+        inst = primitive.instances.reshape(len(primitive.instances), -1)
+        spread = max(np.linalg.norm(a - b) for a in inst for b in inst)
+        low, high = primitive.params.min(axis=0), primitive.params.max(axis=0)
+        for _ in range(5):
+            p = rng.uniform(low, high)
+            for method in ("rbf", "shepard"):
+                frames = primitive.synthesize(p, method=method, n_frames=primitive.instances.shape[1]).frames
+                nearest = min(np.linalg.norm(frames.ravel() - i) for i in inst)
+                assert nearest <= spread
+        checked += 1
+    assert checked >= 5
+    # A synthesized behavior has no joint jump at its action boundaries beyond training's largest step.
+    from primitives.behavior import link
+
+    behavior = max(vocab.behaviors, key=lambda b: b.size)
+    actions = behavior.walk(8)
+    pieces = [len(vocab.primitives[a].synthesize().frames) for a in actions]
+    trajectory = link(vocab.primitives, actions, vocab.max_step)
+    steps = np.abs(np.diff(trajectory, axis=0)).max(axis=1)
+    assert len(trajectory) >= sum(pieces) - len(actions)
+    assert steps.max() <= vocab.max_step
+
+
+def test_primitives_and_behaviors_survive_the_file(tmp_path: Path) -> None:
+    motions, ranges = default_training_set()
+    vocab = train(motions, ranges)
+    back = Vocabulary.load(vocab.save(tmp_path / "v.vocab"))
+    assert back.primitives.keys() == vocab.primitives.keys()
+    for unit, primitive in vocab.primitives.items():
+        a = primitive.synthesize(method="shepard").frames
+        b = back.primitives[unit].synthesize(method="shepard").frames
+        np.testing.assert_allclose(a, b, atol=1e-4)  # instances are stored as float32
+    assert [b.actions for b in back.behaviors] == [b.actions for b in vocab.behaviors]
