@@ -1,0 +1,121 @@
+"""``primitives stream``: replay recorded motion as live frames, at the recorded rate or faster."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+import numpy as np
+
+from service.zconfig import add_zenoh_arguments, zenoh_config
+
+__all__ = ["stream_command", "stream_motion"]
+
+
+def stream_motion(
+    session: Any,
+    performer: str,
+    values: np.ndarray,
+    channels: list[str],
+    fps: float,
+    prefix: str = "primitives",
+    speed: float = 1.0,
+    drop: float = 0.0,
+    jitter_ms: float = 0.0,
+    seed: int = 0,
+    start_seq: int = 0,
+) -> dict[str, int]:
+    """Publish frames in real time (``speed`` x; 0 = as fast as possible), with optional losses and jitter.
+
+    The first frame and every 120th carry the channel names; the others only the layout id.
+    """
+    import zenoh
+
+    from service import keys
+    from service.codec import encode
+    from service.node import layout_id
+    from service.schemas import Frame
+
+    rng = np.random.default_rng(seed)
+    lid = layout_id(channels)
+    pub = session.declare_publisher(
+        keys.frames(prefix, performer),
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        priority=zenoh.Priority.DATA_HIGH,
+    )
+    sent = dropped = 0
+    t_start = time.perf_counter()
+    try:
+        for i, row in enumerate(values):
+            if speed > 0:
+                due = t_start + i / (fps * speed) + (rng.uniform(0, jitter_ms) / 1000.0 if jitter_ms else 0.0)
+                pause = due - time.perf_counter()
+                if pause > 0:
+                    time.sleep(pause)
+            if drop and rng.random() < drop:
+                dropped += 1
+                continue
+            named = i % 120 == 0
+            frame = Frame(
+                performer=performer,
+                seq=start_seq + i,
+                t=i / fps,
+                values=row.tolist(),
+                layout=lid,
+                channels=list(channels) if named else None,
+            )
+            pub.put(encode(frame))
+            sent += 1
+    finally:
+        pub.undeclare()
+    return {"sent": sent, "dropped": dropped}
+
+
+def stream_command(parser: argparse.ArgumentParser) -> Any:
+    """Stream a recorded motion (ASF/AMC, BVH, CSV) as live frames of one performer."""
+    parser.add_argument("file", help="motion file")
+    parser.add_argument("--performer", "-p", default="performer-1", help="performer id (default %(default)s)")
+    parser.add_argument("--speed", type=float, default=1.0, help="playback speed; 0: as fast as possible")
+    parser.add_argument("--drop", type=float, default=0.0, help="fraction of frames to drop at random")
+    parser.add_argument("--jitter-ms", type=float, default=0.0, help="random send delay up to this many ms")
+    parser.add_argument("--loop", type=int, default=1, help="play this many times")
+    parser.add_argument("--wait", type=float, default=5.0, help="seconds to wait for a subscriber")
+    add_zenoh_arguments(parser)
+
+    def run(args: argparse.Namespace) -> int:
+        import zenoh
+
+        from primitives.io import read_motion
+        from service import keys
+
+        motion = read_motion(args.file)
+        prefix = args.prefix or "primitives"
+        with zenoh.open(
+            zenoh_config(args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast))
+        ) as s:
+            probe = s.declare_publisher(keys.frames(prefix, args.performer))
+            deadline = time.monotonic() + args.wait
+            while not probe.matching_status.matching and time.monotonic() < deadline:
+                time.sleep(0.05)
+            probe.undeclare()
+            total = {"sent": 0, "dropped": 0}
+            for k in range(args.loop):
+                r = stream_motion(
+                    s,
+                    args.performer,
+                    motion.values,
+                    list(motion.channels),
+                    motion.fps,
+                    prefix,
+                    args.speed,
+                    args.drop,
+                    args.jitter_ms,
+                    seed=k,
+                    start_seq=k * motion.n_frames,
+                )
+                total = {key: total[key] + r[key] for key in total}
+            print(f"streamed {args.file} as {args.performer}: {total['sent']} frames sent, {total['dropped']} dropped")
+        return 0
+
+    return run

@@ -1,0 +1,67 @@
+"""msgpack on the wire: the only place messages are encoded and decoded."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import msgpack
+from pydantic import BaseModel, ValidationError
+
+from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand, RobotState, Status
+
+__all__ = ["MAX_PAYLOAD", "CodecError", "decode", "encode", "parse"]
+
+#: Largest payload accepted, bytes (a 512-channel frame is about 5 KB).
+MAX_PAYLOAD = 64 * 1024
+
+_KINDS: dict[str, type[BaseModel]] = {
+    "frame": Frame,
+    "action": ActionEvent,
+    "behavior": BehaviorEvent,
+    "command": ImitationCommand,
+    "robot_state": RobotState,
+    "error": ErrorReport,
+    "status": Status,
+}
+
+
+class CodecError(ValueError):
+    """A payload that is not a message: ``reason`` is ``too_large``, ``malformed`` or ``schema``."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        self.reason = reason
+        super().__init__(f"{reason}: {detail}")
+
+
+def encode(message: BaseModel) -> bytes:
+    """A message as msgpack bytes."""
+    return msgpack.packb(message.model_dump(mode="json"), use_bin_type=True)
+
+
+def decode(payload: bytes, max_bytes: int = MAX_PAYLOAD) -> dict[str, Any]:
+    """msgpack bytes to a plain mapping (not yet validated)."""
+    if len(payload) > max_bytes:
+        raise CodecError("too_large", f"payload of {len(payload)} bytes exceeds {max_bytes}")
+    try:
+        obj = msgpack.unpackb(payload, raw=False, strict_map_key=True, max_array_len=4096, max_map_len=64)
+    except (msgpack.ExtraData, msgpack.FormatError, msgpack.StackError, ValueError, TypeError) as error:
+        raise CodecError("malformed", f"not msgpack ({type(error).__name__})") from None
+    if not isinstance(obj, dict):
+        raise CodecError("schema", f"expected a map, got {type(obj).__name__}")
+    return obj
+
+
+def parse(payload: bytes, expect: type[BaseModel] | None = None, max_bytes: int = MAX_PAYLOAD) -> BaseModel:
+    """Decode and validate one message (of type ``expect`` when given)."""
+    obj = decode(payload, max_bytes)
+    kind = obj.get("kind")
+    model = expect if expect is not None else (_KINDS.get(kind) if isinstance(kind, str) else None)
+    if model is None:
+        raise CodecError("schema", f"unknown message kind {kind!r}")
+    try:
+        return model.model_validate(obj)
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(p) for p in first.get("loc", ()))
+        reason = "non_finite" if "finite" in str(first.get("msg", "")) else "schema"
+        raise CodecError(reason, f"{where}: {first.get('msg')}") from None

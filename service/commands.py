@@ -1,0 +1,134 @@
+"""``primitives serve`` and ``primitives router``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+import threading
+import time
+from typing import Any
+
+from service.zconfig import add_zenoh_arguments, zenoh_config
+
+__all__ = ["router_command", "serve_command"]
+
+
+class _JsonFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return json.dumps(
+            {
+                "t": round(record.created, 3),
+                "level": record.levelname,
+                "logger": record.name,
+                "msg": record.getMessage(),
+            }
+        )
+
+
+def _wait_for_signal() -> None:
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    while not stop.is_set():
+        stop.wait(0.5)
+
+
+def serve_command(parser: argparse.ArgumentParser) -> Any:
+    """Recognize actions and behaviors in live frames over Zenoh and publish them with imitation commands.
+
+    Settings come from these flags and from PRIMITIVES_* environment variables (flags win).
+    """
+    parser.add_argument("--vocab", help="vocabulary file (env PRIMITIVES_VOCAB)")
+    parser.add_argument("--instance", help="instance name for the status key (default service-0)")
+    parser.add_argument("--performers", help="key-expression chunk of performers this instance owns (default *)")
+    parser.add_argument("--shard", help="i/n: own the performers whose hash is i modulo n")
+    parser.add_argument("--robot", help="robot id for imitation commands (default adonis)")
+    parser.add_argument("--recognize-on", choices=("measured", "filtered"), help="angles the recognizer sees")
+    parser.add_argument("--no-commands", action="store_true", help="publish no imitation commands")
+    parser.add_argument("--log-json", action="store_true", help="structured (JSON) log lines")
+    parser.add_argument("--status-every", type=float, default=0.0, help="log the status every N seconds")
+    add_zenoh_arguments(parser)
+
+    def run(args: argparse.Namespace) -> int:
+        from primitives.errors import PrimitivesError
+        from primitives.model import Vocabulary
+        from service.node import ServiceNode
+        from service.settings import ServiceSettings
+
+        given = {
+            k: v
+            for k, v in {
+                "vocab": args.vocab, "instance": args.instance, "performers": args.performers, "shard": args.shard,
+                "robot": args.robot, "recognize_on": args.recognize_on, "connect": args.connect,
+                "listen": args.listen, "mode": args.mode, "multicast": args.multicast, "prefix": args.prefix,
+                "commands": False if args.no_commands else None, "log_json": True if args.log_json else None,
+            }.items()
+            if v is not None
+        }  # fmt: skip
+        try:
+            settings = ServiceSettings(**given)
+        except ValueError as error:
+            raise PrimitivesError(f"invalid settings: {error}") from None
+        if settings.log_json:
+            for handler in logging.getLogger().handlers:
+                handler.setFormatter(_JsonFormatter())
+        logging.getLogger("primitives").setLevel(logging.INFO)
+        if settings.vocab is None:
+            raise PrimitivesError("no vocabulary: give --vocab FILE or set PRIMITIVES_VOCAB")
+        vocab = Vocabulary.load(settings.vocab)
+        node = ServiceNode(vocab, settings, str(settings.vocab)).start()
+        log = logging.getLogger("primitives.service")
+        log.info("ready: %d units, %d behaviors", vocab.n_units, sum(b.coherent for b in vocab.behaviors))
+        try:
+            if args.status_every > 0:
+                stop = threading.Event()
+                for sig in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(sig, lambda *_: stop.set())
+                while not stop.wait(args.status_every):
+                    log.info("status %s", node.status().model_dump_json())
+            else:
+                _wait_for_signal()
+        finally:
+            node.stop()
+            log.info("stopped: %s", node.status().model_dump_json())
+        return 0
+
+    return run
+
+
+def router_command(parser: argparse.ArgumentParser) -> Any:
+    """Run a Zenoh router (a Python session in router mode) for services, robots and clients to connect through."""
+    parser.add_argument(
+        "--listen",
+        "-l",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help="endpoint to listen on (default tcp/0.0.0.0:7447)",
+    )
+    parser.add_argument("--connect", "-e", action="append", default=None, metavar="ENDPOINT", help="other routers")
+
+    def run(args: argparse.Namespace) -> int:
+        import zenoh
+
+        config = zenoh_config("router", args.connect or (), args.listen or ["tcp/0.0.0.0:7447"])
+        with zenoh.open(config):
+            print(f"router listening on {', '.join(args.listen or ['tcp/0.0.0.0:7447'])}", flush=True)
+            _wait_for_signal()
+        return 0
+
+    return run
+
+
+def main() -> int:  # pragma: no cover - convenience for python -m service.commands
+    from primitives.cli import main as cli
+
+    return cli(["serve", *sys.argv[1:]])
+
+
+if __name__ == "__main__":  # pragma: no cover
+    time.sleep(0)
+    sys.exit(main())

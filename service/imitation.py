@@ -1,0 +1,40 @@
+"""Imitation commands: the recognized action's primitive, instantiated for the robot.
+
+The parameters come from the observed window's projection into the embedding
+(:meth:`~primitives.primitive.ActionPrimitive.params_of`), so the robot performs the instance
+of the action nearest to what was seen; the trajectory is resampled to the robot's control rate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from primitives.model import Vocabulary
+from primitives.recognizer import Decision
+from primitives.segments import resample
+from service.schemas import ImitationCommand
+
+__all__ = ["command_for"]
+
+
+def command_for(
+    vocab: Vocabulary, decision: Decision, robot: str, performer: str, t0: float, dt: float
+) -> ImitationCommand | None:
+    """The command imitating ``decision``'s action, or None for unknown motion or a unit without primitive."""
+    primitive = vocab.primitives.get(decision.unit) if decision.unit >= 0 else None
+    if primitive is None:
+        return None
+    synthesis = primitive.synthesize(primitive.params_of(decision.embedding))
+    duration = len(synthesis.frames) / vocab.manifest.fps
+    n = int(np.clip(round(duration / dt), 2, 2000))
+    targets = resample(synthesis.frames, n)
+    return ImitationCommand(
+        robot=robot,
+        performer=performer,
+        label=decision.label,
+        t0=t0,
+        dt=dt,
+        channels=list(vocab.channels),
+        targets=targets.round(4).tolist(),
+        clamped=synthesis.clamped,
+    )

@@ -1,0 +1,298 @@
+"""The streaming service on Zenoh: subscribe to frames, run each performer's pipeline, publish.
+
+Callbacks only enqueue (a bounded queue; a full queue counts the frame as ``overload``); one
+worker thread validates, orders and recognizes. Bad input is rejected, counted per reason and
+performer, and reported on the error key; nothing already accepted is affected. Events use
+``CongestionControl.BLOCK`` (none may be lost); imitation commands use ``DROP`` with real-time
+priority, since a stale command is worse than a missing one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import queue
+import threading
+import time
+import zlib
+from collections import Counter
+from typing import Any
+
+import numpy as np
+import zenoh
+from pydantic import BaseModel
+
+from primitives.model import Vocabulary
+from service import keys
+from service.codec import CodecError, encode, parse
+from service.pipeline import PerformerPipeline, PipelineSettings
+from service.schemas import ErrorReport, Frame, ImitationCommand, Status
+from service.settings import ServiceSettings
+from service.zconfig import zenoh_config
+
+__all__ = ["ServiceNode", "layout_id"]
+
+log = logging.getLogger("primitives.service")
+_STOP = object()
+
+
+def layout_id(channels: list[str] | tuple[str, ...]) -> str:
+    """A short id of a channel layout: frames that use it need not list their channels."""
+    return hashlib.sha1("\n".join(channels).encode()).hexdigest()[:16]
+
+
+class ServiceNode:
+    """A running service instance.
+
+    Parameters
+    ----------
+    vocab : Vocabulary
+    settings : ServiceSettings
+    vocab_name : str
+        Shown in the status.
+    """
+
+    def __init__(self, vocab: Vocabulary, settings: ServiceSettings, vocab_name: str = "") -> None:
+        self.vocab = vocab
+        self.settings = settings
+        self.vocab_name = vocab_name
+        self.layout = layout_id(vocab.channels)
+        self.pipeline_settings = PipelineSettings(
+            robot=settings.robot,
+            control_dt=settings.control_dt,
+            reorder=settings.reorder,
+            max_bridge=settings.max_bridge,
+            recognize_on=settings.recognize_on,
+            commands=settings.commands,
+        )
+        self.pipelines: dict[str, PerformerPipeline] = {}
+        self.layouts: dict[str, np.ndarray] = {self.layout: np.arange(len(vocab.channels))}
+        self.rejected: Counter[str] = Counter()
+        self.rejected_by: dict[str, Counter[str]] = {}
+        self.frames = 0
+        self.published = Counter[str]()
+        self._queue: queue.Queue[Any] = queue.Queue(maxsize=settings.queue)
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._session: zenoh.Session | None = None
+        self._declared: list[Any] = []
+        self._worker: threading.Thread | None = None
+        self._started = time.monotonic()
+        self._idle = threading.Event()
+        shard = settings.shard.split("/") if settings.shard else None
+        self._shard = (int(shard[0]), int(shard[1])) if shard else None
+
+    # -- lifecycle ----------------------------------------------------------------------
+    def start(self) -> ServiceNode:
+        """Open the session and declare everything."""
+        s = self.settings
+        self._session = zenoh.open(zenoh_config(s.mode, s.connect, s.listen, s.multicast))
+        self._declared.append(self._session.declare_subscriber(keys.frames(s.prefix, s.performers), self._on_frame))
+        self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
+        self._worker = threading.Thread(target=self._run, name=f"{s.instance}-worker", daemon=True)
+        self._worker.start()
+        log.info("service %s serving %s on %s", s.instance, self.vocab_name, keys.frames(s.prefix, s.performers))
+        return self
+
+    def stop(self) -> None:
+        """Finish queued frames, close open actions, undeclare and close the session."""
+        if self._worker is not None:
+            self._queue.put(_STOP)
+            self._worker.join(timeout=30)
+            self._worker = None
+        for item in self._declared:
+            try:
+                item.undeclare()
+            except Exception:
+                log.debug("undeclare failed", exc_info=True)
+        self._declared.clear()
+        for pub in self._publishers.values():
+            try:
+                pub.undeclare()
+            except Exception:
+                log.debug("undeclare failed", exc_info=True)
+        self._publishers.clear()
+        if self._session is not None:
+            self._session.close()
+            self._session = None
+
+    def __enter__(self) -> ServiceNode:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def wait_idle(self, timeout: float = 10.0) -> bool:
+        """Block until every frame received so far has been processed."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self._queue.unfinished_tasks == 0:
+                return True
+            time.sleep(0.005)
+        return False
+
+    # -- input --------------------------------------------------------------------------
+    def owns(self, performer: str) -> bool:
+        """Whether this instance serves ``performer`` (its shard, when sharded)."""
+        if self._shard is None:
+            return True
+        index, count = self._shard
+        return zlib.crc32(performer.encode()) % count == index
+
+    def _on_frame(self, sample: zenoh.Sample) -> None:
+        # Zenoh's thread: only enqueue.
+        try:
+            self._queue.put_nowait((str(sample.key_expr), sample.payload.to_bytes(), time.perf_counter()))
+        except queue.Full:
+            self.rejected["overload"] += 1
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            try:
+                if item is _STOP:
+                    self._flush_all()
+                    return
+                self._handle(*item)
+            except Exception:
+                log.exception("unexpected error while processing a frame")
+                self.rejected["internal"] += 1
+            finally:
+                self._queue.task_done()
+
+    def _reject(self, performer: str | None, reason: str, detail: str) -> None:
+        self.rejected[reason] += 1
+        if performer is not None:
+            self.rejected_by.setdefault(performer, Counter())[reason] += 1
+        self._publish(
+            keys.errors(self.settings.prefix),
+            ErrorReport(performer=performer, reason=reason, detail=detail[:500], count=1),
+        )  # type: ignore[arg-type]
+
+    def _handle(self, key: str, payload: bytes, received: float) -> None:
+        performer = keys.performer_of(key, self.settings.prefix)
+        if performer is None or not self.owns(performer):
+            return
+        try:
+            frame = parse(payload, Frame)
+        except CodecError as error:
+            self._reject(performer, error.reason, str(error))
+            return
+        assert isinstance(frame, Frame)
+        if frame.performer != performer:
+            self._reject(performer, "schema", f"frame names performer {frame.performer!r} on key of {performer!r}")
+            return
+        values = self._values(frame)
+        if values is None:
+            return
+        pipeline = self.pipelines.get(performer)
+        if pipeline is None:
+            pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.pipeline_settings)
+        self.frames += 1
+        outputs, errors = pipeline.push(frame, values)
+        for error in errors:
+            self.rejected[error.reason] += error.count if error.reason == "gap" else 1
+            self.rejected_by.setdefault(performer, Counter())[error.reason] += (
+                error.count if error.reason == "gap" else 1
+            )
+            self._publish(keys.errors(self.settings.prefix), error)
+        self._emit(performer, outputs)
+
+    def _values(self, frame: Frame) -> np.ndarray | None:
+        n = len(self.vocab.channels)
+        if frame.channels is not None:
+            if len(frame.channels) != len(frame.values):
+                self._reject(
+                    frame.performer, "channels", f"{len(frame.channels)} channel names for {len(frame.values)} values"
+                )
+                return None
+            lid = layout_id(frame.channels)
+            if lid not in self.layouts:
+                index = {c: i for i, c in enumerate(frame.channels)}
+                missing = [c for c in self.vocab.channels if c not in index]
+                if missing:
+                    self._reject(
+                        frame.performer,
+                        "channels",
+                        f"frame lacks {len(missing)} vocabulary channel(s), e.g. {missing[:3]}",
+                    )
+                    return None
+                self.layouts[lid] = np.array([index[c] for c in self.vocab.channels])
+            order = self.layouts[lid]
+        else:
+            lid = frame.layout or self.layout
+            order = self.layouts.get(lid)
+            if order is None:
+                self._reject(frame.performer, "layout", f"unknown layout {lid!r}: send the channel names once")
+                return None
+            if lid == self.layout and len(frame.values) != n:
+                self._reject(
+                    frame.performer, "channels", f"frame has {len(frame.values)} values, the vocabulary {n} channels"
+                )
+                return None
+        values = np.asarray(frame.values, dtype=np.float64)
+        if order.max(initial=-1) >= len(values):
+            self._reject(frame.performer, "channels", f"frame has {len(values)} values for its layout")
+            return None
+        return values[order]
+
+    # -- output -------------------------------------------------------------------------
+    def _publisher(self, key: str, command: bool) -> zenoh.Publisher:
+        pub = self._publishers.get(key)
+        if pub is None:
+            assert self._session is not None
+            if command:
+                pub = self._session.declare_publisher(
+                    key, congestion_control=zenoh.CongestionControl.DROP, priority=zenoh.Priority.REAL_TIME
+                )
+            else:
+                pub = self._session.declare_publisher(
+                    key, congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.DATA_HIGH
+                )
+            self._publishers[key] = pub
+        return pub
+
+    def _publish(self, key: str, message: BaseModel) -> None:
+        if self._session is None:
+            return
+        self._publisher(key, isinstance(message, ImitationCommand)).put(encode(message))
+        self.published[getattr(message, "kind", "")] += 1
+
+    def _emit(self, performer: str, outputs: list[BaseModel]) -> None:
+        prefix = self.settings.prefix
+        for message in outputs:
+            kind = getattr(message, "kind", "")
+            if kind == "action":
+                self._publish(keys.actions(prefix, performer), message)
+            elif kind == "behavior":
+                self._publish(keys.behaviors(prefix, performer), message)
+            elif kind == "command":
+                self._publish(keys.commands(prefix, self.settings.robot), message)
+
+    def _flush_all(self) -> None:
+        for performer, pipeline in self.pipelines.items():
+            self._emit(performer, pipeline.flush())
+
+    # -- status -------------------------------------------------------------------------
+    def status(self) -> Status:
+        """Counters now."""
+        performers: dict[str, dict[str, int | float | str]] = {}
+        for name, p in self.pipelines.items():
+            entry: dict[str, int | float | str] = dict(p.counts)
+            entry.update({f"rejected_{k}": v for k, v in self.rejected_by.get(name, Counter()).items()})
+            entry["dropped"] = p.order.missing
+            entry["current"] = p._current.label if p._current is not None else ""
+            performers[name] = entry
+        for name, counts in self.rejected_by.items():
+            if name not in performers:
+                performers[name] = {f"rejected_{k}": v for k, v in counts.items()}
+        return Status(
+            instance=self.settings.instance,
+            uptime_s=time.monotonic() - self._started,
+            frames=self.frames,
+            rejected=dict(self.rejected),
+            performers=performers,
+            vocabulary=self.vocab_name,
+        )
+
+    def _on_status(self, query: zenoh.Query) -> None:
+        query.reply(keys.status(self.settings.prefix, self.settings.instance), encode(self.status()))

@@ -1,0 +1,176 @@
+"""One performer's processing, without any networking: frames in, events and commands out.
+
+ordering (:mod:`service.ingest`) -> Kalman filter (:mod:`service.filtering`) -> the online
+recognizer of ``primitives`` -> action events on change -> behavior matching -> imitation.
+Recognition uses the measured angles (so the service decides exactly as
+``primitives evaluate --stream``); the filter's predictions stand in for dropped frames, and its
+smoothed angles are used instead when ``recognize_on="filtered"``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel
+
+from primitives.model import UNKNOWN, Vocabulary
+from primitives.recognizer import Decision, OnlineRecognizer
+from service.filtering import JointKalman
+from service.imitation import command_for
+from service.ingest import Reorderer
+from service.matching import BehaviorMatcher
+from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame
+
+__all__ = ["PerformerPipeline", "PipelineSettings"]
+
+
+@dataclass(frozen=True)
+class PipelineSettings:
+    """Settings of a performer's processing."""
+
+    robot: str = "adonis"
+    control_dt: float = 0.01
+    reorder: int = 4
+    max_bridge: int = 12
+    recognize_on: Literal["measured", "filtered"] = "measured"
+    commands: bool = True
+
+
+@dataclass
+class PerformerPipeline:
+    """Frames of one performer to events.
+
+    Parameters
+    ----------
+    vocab : Vocabulary
+    performer : str
+    settings : PipelineSettings
+    """
+
+    vocab: Vocabulary
+    performer: str
+    settings: PipelineSettings = field(default_factory=PipelineSettings)
+
+    def __post_init__(self) -> None:
+        self.recognizer = OnlineRecognizer(self.vocab)
+        self.kalman = JointKalman(len(self.vocab.channels), 1.0 / self.vocab.manifest.fps)
+        self.order = Reorderer(self.settings.reorder)
+        self.matcher = BehaviorMatcher(self.vocab.behaviors)
+        self.counts = {"frames": 0, "bridged": 0, "resets": 0, "actions": 0, "behaviors": 0, "commands": 0}
+        self._current: Decision | None = None
+        self._started_at = 0.0
+        self._behavior_start = 0.0
+        self.last_t = 0.0
+
+    def push(self, frame: Frame, values: np.ndarray) -> tuple[list[BaseModel], list[ErrorReport]]:
+        """Offer a validated frame (values already in the vocabulary's channel order)."""
+        verdict, released = self.order.push(frame.seq, frame.t, values)
+        errors: list[ErrorReport] = []
+        if verdict != "ok":
+            errors.append(
+                ErrorReport(performer=self.performer, reason=verdict, detail=f"frame {frame.seq} {verdict}", count=1)  # type: ignore[arg-type]
+            )
+        out: list[BaseModel] = []
+        for item in released:
+            if item.missing:
+                errors.append(
+                    ErrorReport(
+                        performer=self.performer,
+                        reason="gap",
+                        detail=f"{item.missing} frame(s) missing before {item.seq}",
+                        count=item.missing,
+                    )
+                )
+                out.extend(self._bridge(item.missing, item.t))
+            out.extend(self._process(item.seq, item.t, item.values))
+        return out, errors
+
+    def flush(self) -> list[BaseModel]:
+        """End of stream: release waiting frames and close the open action and behavior."""
+        out: list[BaseModel] = []
+        for item in self.order.flush():
+            out.extend(self._process(item.seq, item.t, item.values))
+        if self._current is not None:
+            out.append(self._action_event("end", self._current, self.last_t, self.order.next_seq or 0))
+            self._current = None
+        for match in self.matcher.push(-1):
+            out.append(self._behavior_event(match, self.last_t))
+        return out
+
+    def _bridge(self, missing: int, t: float) -> list[BaseModel]:
+        if missing > self.settings.max_bridge or not self.kalman.initialized:
+            self.kalman.reset()
+            self.recognizer.reset()
+            self.counts["resets"] += 1
+            return []
+        out: list[BaseModel] = []
+        for _ in range(missing):
+            angles, _ = self.kalman.predict()
+            self.counts["bridged"] += 1
+            out.extend(self._decide(self.recognizer.push(angles), t, self.order.next_seq or 0))
+        return out
+
+    def _process(self, seq: int, t: float, values: np.ndarray) -> list[BaseModel]:
+        self.counts["frames"] += 1
+        self.last_t = t
+        filtered, _velocity = self.kalman.update(values)
+        decision = self.recognizer.push(filtered if self.settings.recognize_on == "filtered" else values)
+        return self._decide(decision, t, seq)
+
+    def _decide(self, decision: Decision, t: float, seq: int) -> list[BaseModel]:
+        if self._current is not None and decision.label == self._current.label:
+            return []
+        out: list[BaseModel] = []
+        if self._current is not None:
+            out.append(self._action_event("end", self._current, t, seq))
+        self._current = decision
+        self._started_at = t
+        out.append(self._action_event("start", decision, t, seq))
+        self.counts["actions"] += 1
+        for match in self.matcher.push(decision.unit if decision.label != UNKNOWN else -1):
+            out.append(self._behavior_event(match, t))
+        if self.settings.commands:
+            command = command_for(
+                self.vocab, decision, self.settings.robot, self.performer, t, self.settings.control_dt
+            )
+            if command is not None:
+                self.counts["commands"] += 1
+                out.append(command)
+        return out
+
+    def _action_event(self, phase: str, decision: Decision, t: float, seq: int) -> ActionEvent:
+        primitive = self.vocab.primitives.get(decision.unit)
+        params = primitive.params_of(decision.embedding).tolist() if primitive is not None else []
+        return ActionEvent(
+            performer=self.performer,
+            phase=phase,  # type: ignore[arg-type]
+            label=decision.label,
+            unit=decision.unit,
+            confidence=float(np.clip(decision.confidence, 0.0, 1.0)),
+            start=self._started_at,
+            end=t if phase == "end" else None,
+            seq=seq,
+            params=[round(p, 5) for p in params],
+        )
+
+    def _behavior_event(self, match: object, t: float) -> BehaviorEvent:
+        from service.matching import Match
+
+        assert isinstance(match, Match)
+        if match.phase == "start":
+            self._behavior_start = t
+            self.counts["behaviors"] += 1
+        names = self.vocab.unit_names
+        return BehaviorEvent(
+            performer=self.performer,
+            phase=match.phase,  # type: ignore[arg-type]
+            behavior=match.behavior.id,
+            label=" > ".join(names[a] for a in match.behavior.actions)[:512],
+            progress=float(np.clip(match.progress, 0, 1)),
+            actions_done=match.actions_done,
+            confidence=float(np.clip(match.confidence, 0, 1)),
+            start=self._behavior_start,
+            end=t if match.phase == "end" else None,
+        )

@@ -1,0 +1,55 @@
+"""One way to build a Zenoh configuration, shared by the service, the robot and the clients."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+
+import zenoh
+
+__all__ = ["add_zenoh_arguments", "zenoh_config"]
+
+
+def zenoh_config(
+    mode: str = "peer",
+    connect: Sequence[str] = (),
+    listen: Sequence[str] = (),
+    multicast: bool = False,
+) -> zenoh.Config:
+    """A :class:`zenoh.Config` from plain settings.
+
+    Multicast scouting is off unless asked for: tests and the compose setup connect explicitly.
+    A peer with neither ``connect`` nor ``listen`` listens on ``tcp/127.0.0.1:0`` only.
+    """
+    if mode not in ("peer", "client", "router"):
+        raise ValueError(f"mode must be peer, client or router, got {mode!r}")
+    config = zenoh.Config()
+    config.insert_json5("mode", json.dumps(mode))
+    config.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    if connect:
+        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    if listen:
+        config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    elif mode != "client":
+        config.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
+    return config
+
+
+def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--connect``, ``--listen``, ``--mode``, ``--multicast``, ``--prefix`` for every command."""
+    group = parser.add_argument_group("zenoh")
+    group.add_argument(
+        "--connect",
+        "-e",
+        action="append",
+        default=None,
+        metavar="ENDPOINT",
+        help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
+    )
+    group.add_argument(
+        "--listen", "-l", action="append", default=None, metavar="ENDPOINT", help="endpoint to listen on (repeatable)"
+    )
+    group.add_argument("--mode", choices=("peer", "client"), default=None, help="zenoh session mode (default: peer)")
+    group.add_argument("--multicast", action="store_true", default=None, help="enable multicast scouting")
+    group.add_argument("--prefix", default=None, help="key prefix (default: primitives)")

@@ -1,0 +1,218 @@
+"""The service over real Zenoh sessions on loopback: equivalence with offline, bad input, status."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import msgpack
+import numpy as np
+import pytest
+import zenoh
+
+from primitives.model import Vocabulary
+from primitives.recognizer import OnlineRecognizer
+from primitives.synthetic import perform
+from service import keys
+from service.codec import encode, parse
+from service.node import ServiceNode, layout_id
+from service.schemas import ActionEvent, ErrorReport, Frame, Status
+from service.settings import ServiceSettings
+from tests.service.conftest import wait_for_match
+
+
+def start(vocab: Vocabulary, endpoint: str, **kw: object) -> ServiceNode:
+    return ServiceNode(vocab, ServiceSettings(listen=[endpoint], **kw), "test").start()  # type: ignore[arg-type]
+
+
+def frame_labels_from_events(events: list[ActionEvent], n_frames: int) -> np.ndarray:
+    labels = np.full(n_frames, "", dtype=object)
+    starts = sorted((e.seq, e.label) for e in events if e.phase == "start")
+    for (seq, label), nxt in zip(starts, [*starts[1:], (n_frames, "")], strict=True):
+        labels[seq : nxt[0]] = label
+    return labels
+
+
+def stream(session: zenoh.Session, performer: str, values: np.ndarray, channels: list[str], fps: float) -> None:
+    pub = session.declare_publisher(keys.frames(performer=performer), congestion_control=zenoh.CongestionControl.BLOCK)
+    wait_for_match(pub)
+    for i, v in enumerate(values):
+        frame = Frame(performer=performer, seq=i, t=i / fps, values=v.tolist(), layout=layout_id(channels))
+        pub.put(encode(frame))
+    pub.undeclare()
+
+
+def offline_labels(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
+    rec = OnlineRecognizer(vocab)
+    return np.array([rec.push(v).label for v in values], dtype=object)
+
+
+def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str, client, collector) -> None:  # type: ignore[no-untyped-def]
+    test = perform(seed=21).motion
+    node = start(synthetic_vocab, endpoint)
+    try:
+        session = client()
+        actions = collector()
+        sub = session.declare_subscriber(keys.actions(performer="p1"), actions)
+        commands = collector()
+        sub2 = session.declare_subscriber(keys.commands(robot="adonis"), commands)
+        time.sleep(0.3)
+        stream(session, "p1", test.values, list(test.channels), test.fps)
+        assert node.wait_idle(30)
+        expected = offline_labels(synthetic_vocab, test.values)
+        n_changes = int(np.sum(expected[1:] != expected[:-1])) + 1
+        assert actions.wait(lambda items: sum(1 for a in items if a.phase == "start") >= n_changes)
+        got = frame_labels_from_events([a for a in actions.items if isinstance(a, ActionEvent)], test.n_frames)
+        assert np.array_equal(got, expected)
+        assert commands.wait(lambda items: len(items) > 0)
+        command = commands.items[0]
+        assert command.channels == list(synthetic_vocab.channels) and len(command.targets) > 10
+        sub.undeclare()
+        sub2.undeclare()
+    finally:
+        node.stop()
+
+
+def test_bad_input_is_rejected_counted_and_reported(
+    synthetic_vocab: Vocabulary, endpoint: str, client, collector
+) -> None:  # type: ignore[no-untyped-def]
+    test = perform(seed=22).motion
+    values = test.values[:600]
+    node = start(synthetic_vocab, endpoint)
+    try:
+        session = client()
+        errors = collector()
+        sub = session.declare_subscriber(keys.errors(), errors)
+        actions = collector()
+        sub2 = session.declare_subscriber(keys.actions(performer="good"), actions)
+        time.sleep(0.3)
+        good = session.declare_publisher(
+            keys.frames(performer="good"), congestion_control=zenoh.CongestionControl.BLOCK
+        )
+        bad = session.declare_publisher(keys.frames(performer="bad"), congestion_control=zenoh.CongestionControl.BLOCK)
+        wait_for_match(good)
+        lid = layout_id(list(test.channels))
+
+        def frame(seq: int, vals: list[float], performer: str = "good", layout: str = lid) -> bytes:
+            return encode(Frame(performer=performer, seq=seq, t=seq / test.fps, values=vals, layout=layout))
+
+        nan_frame = msgpack.packb(
+            {
+                "v": 1,
+                "kind": "frame",
+                "performer": "bad",
+                "seq": 0,
+                "t": 0.0,
+                "values": [float("nan")] * 20,
+                "layout": lid,
+            }
+        )
+        wrong_schema = msgpack.packb({"hello": "world"})
+        bad_inputs = [
+            os.urandom(200),
+            wrong_schema,
+            nan_frame,
+            msgpack.packb(
+                {
+                    "v": 1,
+                    "kind": "frame",
+                    "performer": "bad",
+                    "seq": 1,
+                    "t": 0.0,
+                    "values": [float("inf")] * 20,
+                    "layout": lid,
+                }
+            ),
+            frame(2, [0.0] * 19, "bad"),
+            b"\x00" * (200 * 1024),
+            frame(3, [0.0] * 20, "bad", layout="nosuchlayout"),
+        ]
+        for i, v in enumerate(values):
+            good.put(frame(i, v.tolist()))
+            if i % 50 == 25 and i // 50 < len(bad_inputs):
+                bad.put(bad_inputs[i // 50])
+            if i == 300:
+                good.put(frame(299, values[299].tolist()))  # duplicate
+                good.put(frame(100, values[100].tolist()))  # duplicate of an old one
+        assert node.wait_idle(30)
+        status = node.status()
+        for reason in ("malformed", "schema", "non_finite", "channels", "too_large", "layout", "duplicate"):
+            assert status.rejected.get(reason, 0) >= 1, (reason, status.rejected)
+        assert status.performers["good"]["frames"] == len(values)
+        expected = offline_labels(synthetic_vocab, values)
+        n_changes = int(np.sum(expected[1:] != expected[:-1])) + 1
+        assert actions.wait(lambda items: sum(1 for a in items if a.phase == "start") >= n_changes)
+        got = frame_labels_from_events([a for a in actions.items if isinstance(a, ActionEvent)], len(values))
+        assert np.array_equal(got, expected)  # the good stream, exactly as without the bad input
+        assert errors.wait(lambda items: len(items) >= 8)
+        assert all(isinstance(e, ErrorReport) for e in errors.items)
+        for p in (good, bad):
+            p.undeclare()
+        sub.undeclare()
+        sub2.undeclare()
+    finally:
+        node.stop()
+
+
+def test_dropped_and_reordered_frames(synthetic_vocab: Vocabulary, endpoint: str, client) -> None:  # type: ignore[no-untyped-def]
+    test = perform(seed=23).motion
+    node = start(synthetic_vocab, endpoint)
+    try:
+        session = client()
+        pub = session.declare_publisher(keys.frames(performer="p"), congestion_control=zenoh.CongestionControl.BLOCK)
+        wait_for_match(pub)
+        lid = layout_id(list(test.channels))
+        order = list(range(400))
+        order[10], order[11] = order[11], order[10]  # late by one frame: reordered
+        for seq in order:
+            if 200 <= seq < 205:  # five frames lost: bridged by the filter
+                continue
+            pub.put(
+                encode(Frame(performer="p", seq=seq, t=seq / test.fps, values=test.values[seq].tolist(), layout=lid))
+            )
+        pub.undeclare()
+        assert node.wait_idle(30)
+        counts = node.status().performers["p"]
+        assert counts["frames"] == 395 and counts["bridged"] == 5 and counts["dropped"] == 5
+        assert counts.get("rejected_late", 0) == 0
+    finally:
+        node.stop()
+
+
+def test_status_queryable_and_sharding(synthetic_vocab: Vocabulary, endpoint: str, client) -> None:  # type: ignore[no-untyped-def]
+    node = start(synthetic_vocab, endpoint, instance="s0", shard="0/2")
+    try:
+        owned = [p for p in (f"p{i}" for i in range(20)) if node.owns(p)]
+        assert 3 <= len(owned) <= 17
+        session = client()
+        time.sleep(0.3)
+        replies = list(session.get(keys.status(instance="s0"), timeout=5.0))
+        status = parse(replies[0].ok.payload.to_bytes())
+        assert isinstance(status, Status) and status.instance == "s0" and status.vocabulary == "test"
+    finally:
+        node.stop()
+
+
+@pytest.mark.mocap
+def test_cmu_trial_through_the_service_matches_offline(cmu_vocab, cmu: Path, endpoint: str, client, collector) -> None:  # type: ignore[no-untyped-def]
+    from primitives.io import read_motion
+
+    _, vocab = cmu_vocab
+    motion = read_motion(cmu / "amc" / "13_30.amc")
+    node = start(vocab, endpoint)
+    try:
+        session = client()
+        actions = collector()
+        sub = session.declare_subscriber(keys.actions(performer="cmu"), actions)
+        time.sleep(0.3)
+        stream(session, "cmu", motion.values, list(motion.channels), motion.fps)
+        assert node.wait_idle(60)
+        expected = offline_labels(vocab, motion.values)
+        n_changes = int(np.sum(expected[1:] != expected[:-1])) + 1
+        assert actions.wait(lambda items: sum(1 for a in items if a.phase == "start") >= n_changes, 30)
+        got = frame_labels_from_events([a for a in actions.items if isinstance(a, ActionEvent)], motion.n_frames)
+        assert np.array_equal(got, expected)
+        sub.undeclare()
+    finally:
+        node.stop()

@@ -1,0 +1,99 @@
+"""Wire protocol, settings, ordering, filtering and behavior matching, without the network."""
+
+from __future__ import annotations
+
+import msgpack
+import numpy as np
+import pytest
+
+from primitives.behavior import BehaviorPrimitive
+from service import keys
+from service.codec import MAX_PAYLOAD, CodecError, encode, parse
+from service.filtering import JointKalman
+from service.ingest import Reorderer
+from service.matching import BehaviorMatcher
+from service.schemas import ActionEvent, Frame, ImitationCommand
+from service.settings import ServiceSettings
+
+
+def test_round_trip_and_rejections() -> None:
+    frame = Frame(performer="p-1", seq=3, t=0.025, values=[1.0, 2.5], channels=["a rx", "a ry"])
+    assert parse(encode(frame)) == frame
+    with pytest.raises(CodecError, match="^malformed"):
+        parse(b"\xc1\xc1\xc1")
+    with pytest.raises(CodecError, match="^too_large"):
+        parse(b"\x00" * (MAX_PAYLOAD + 1))
+    with pytest.raises(CodecError, match=r"^schema: unknown message kind"):
+        parse(msgpack.packb({"kind": "nope"}))
+    with pytest.raises(CodecError, match=r"^non_finite: values"):
+        parse(msgpack.packb({"kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [float("nan")]}))
+    with pytest.raises(CodecError, match=r"^schema: performer"):
+        parse(msgpack.packb({"kind": "frame", "performer": "a/b", "seq": 0, "t": 0.0, "values": [1.0]}))
+    with pytest.raises(CodecError, match=r"^schema: v"):
+        parse(msgpack.packb({"v": 2, "kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [1.0]}))
+    with pytest.raises(CodecError, match="schema"):
+        parse(encode(frame), ActionEvent)
+    with pytest.raises(ValueError, match="equal length"):
+        ImitationCommand(
+            robot="r", performer="p", label="x", t0=0, dt=0.01, channels=["a"], targets=[[1.0], [1.0, 2.0]]
+        )
+
+
+def test_keys() -> None:
+    assert keys.frames("px", "alice") == "px/performers/alice/frames"
+    assert keys.performer_of("px/performers/alice/frames", "px") == "alice"
+    assert keys.performer_of("other/performers/alice/frames", "px") is None
+
+
+def test_settings_come_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PRIMITIVES_CONNECT", '["tcp/10.0.0.1:7447"]')
+    monkeypatch.setenv("PRIMITIVES_SHARD", "1/3")
+    monkeypatch.setenv("PRIMITIVES_CONTROL_DT", "0.005")
+    s = ServiceSettings()
+    assert s.connect == ["tcp/10.0.0.1:7447"] and s.shard == "1/3" and s.control_dt == 0.005
+    assert ServiceSettings(shard="2/4").shard == "2/4"  # arguments win over the environment
+    monkeypatch.setenv("PRIMITIVES_SHARD", "one of three")
+    with pytest.raises(ValueError, match="shard"):
+        ServiceSettings()
+
+
+def test_reorderer_orders_drops_and_reports() -> None:
+    r = Reorderer(reorder=2)
+    v = np.zeros(1)
+    released = []
+    for seq in [0, 1, 3, 2, 2, 5, 6, 7, 1, 9]:
+        verdict, out = r.push(seq, 0.0, v)
+        released += [(x.seq, x.missing) for x in out]
+        if seq == 2 and r.duplicates:
+            assert verdict == "duplicate"
+    assert released == [(0, 0), (1, 0), (2, 0), (3, 0), (5, 1), (6, 0), (7, 0)]
+    assert r.duplicates == 2 and r.late == 0 and r.gaps == 1
+    assert [(x.seq, x.missing) for x in r.flush()] == [(9, 1)]
+
+
+def test_kalman_smooths_estimates_velocity_and_bridges() -> None:
+    dt = 1 / 120
+    t = np.arange(360) * dt
+    truth = np.c_[30 * np.sin(2 * np.pi * t), 40 * t]
+    noisy = truth + np.random.default_rng(0).normal(scale=0.5, size=truth.shape)
+    k = JointKalman(2, dt)
+    states = [k.update(z) for z in noisy]
+    out, vel = np.array([s[0] for s in states]), np.array([s[1] for s in states])
+    velocity = np.c_[60 * np.pi * np.cos(2 * np.pi * t), np.full_like(t, 40.0)]
+    assert np.abs(out - truth)[60:].mean() < np.abs(noisy - truth)[60:].mean()
+    raw_velocity = np.gradient(noisy, axis=0) / dt
+    assert np.sqrt(((vel - velocity)[60:] ** 2).mean()) < np.sqrt(((raw_velocity - velocity)[60:] ** 2).mean())
+    bridged = [k.predict()[0] for _ in range(3)]
+    expected = truth[-1] + np.outer(np.arange(1, 4) * dt, [60 * np.pi * np.cos(2 * np.pi * t[-1]), 40.0])
+    assert np.abs(np.array(bridged) - expected).max() < 2.0
+
+
+def test_matcher_follows_a_behavior_and_ends_it() -> None:
+    transitions = np.array([[0, 3, 0], [0, 0, 3], [3, 0, 0.0]])
+    punch = BehaviorPrimitive(0, [4, 5, 6], transitions, runs=3, size=30, coherent=True)
+    once = BehaviorPrimitive(1, [7, 8], np.zeros((2, 2)), runs=1, size=2, coherent=False)
+    m = BehaviorMatcher([punch, once])
+    phases = [(x.phase, round(x.progress, 2)) for unit in (4, 5, 6, 4) for x in m.push(unit)]
+    assert phases == [("start", 0.33), ("progress", 0.67), ("progress", 1.0), ("progress", 1.0)]
+    assert m.push(7)[0].phase == "end"  # a non-coherent group is never started
+    assert m.current is None
