@@ -96,7 +96,7 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
         ) as s:
             probe = s.declare_publisher(keys.frames(prefix, args.performer))
             deadline = time.monotonic() + args.wait
-            while not probe.matching_status.matching and time.monotonic() < deadline:
+            while not probe.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
                 time.sleep(0.05)
             probe.undeclare()
             total = {"sent": 0, "dropped": 0}

@@ -7,7 +7,7 @@ from typing import Any
 import msgpack
 from pydantic import BaseModel, ValidationError
 
-from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand, RobotState, Status
+from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand, Reason, RobotState, Status
 
 __all__ = ["MAX_PAYLOAD", "CodecError", "decode", "encode", "parse"]
 
@@ -28,7 +28,7 @@ _KINDS: dict[str, type[BaseModel]] = {
 class CodecError(ValueError):
     """A payload that is not a message: ``reason`` is ``too_large``, ``malformed`` or ``schema``."""
 
-    def __init__(self, reason: str, detail: str) -> None:
+    def __init__(self, reason: Reason, detail: str) -> None:
         self.reason = reason
         super().__init__(f"{reason}: {detail}")
 
@@ -63,5 +63,5 @@ def parse(payload: bytes, expect: type[BaseModel] | None = None, max_bytes: int 
     except ValidationError as error:
         first = error.errors()[0]
         where = ".".join(str(p) for p in first.get("loc", ()))
-        reason = "non_finite" if "finite" in str(first.get("msg", "")) else "schema"
+        reason: Reason = "non_finite" if "finite" in str(first.get("msg", "")) else "schema"
         raise CodecError(reason, f"{where}: {first.get('msg')}") from None

@@ -26,7 +26,7 @@ from primitives.model import Vocabulary
 from service import keys
 from service.codec import CodecError, encode, parse
 from service.pipeline import PerformerPipeline, PipelineSettings
-from service.schemas import ErrorReport, Frame, ImitationCommand, Status
+from service.schemas import ErrorReport, Frame, ImitationCommand, Reason, Status
 from service.settings import ServiceSettings
 from service.zconfig import zenoh_config
 
@@ -159,14 +159,14 @@ class ServiceNode:
             finally:
                 self._queue.task_done()
 
-    def _reject(self, performer: str | None, reason: str, detail: str) -> None:
+    def _reject(self, performer: str | None, reason: Reason, detail: str) -> None:
         self.rejected[reason] += 1
         if performer is not None:
             self.rejected_by.setdefault(performer, Counter())[reason] += 1
         self._publish(
             keys.errors(self.settings.prefix),
             ErrorReport(performer=performer, reason=reason, detail=detail[:500], count=1),
-        )  # type: ignore[arg-type]
+        )
 
     def _handle(self, key: str, payload: bytes, received: float) -> None:
         performer = keys.performer_of(key, self.settings.prefix)
@@ -189,12 +189,11 @@ class ServiceNode:
             pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.pipeline_settings)
         self.frames += 1
         outputs, errors = pipeline.push(frame, values)
-        for error in errors:
-            self.rejected[error.reason] += error.count if error.reason == "gap" else 1
-            self.rejected_by.setdefault(performer, Counter())[error.reason] += (
-                error.count if error.reason == "gap" else 1
-            )
-            self._publish(keys.errors(self.settings.prefix), error)
+        for report in errors:
+            count = report.count if report.reason == "gap" else 1
+            self.rejected[report.reason] += count
+            self.rejected_by.setdefault(performer, Counter())[report.reason] += count
+            self._publish(keys.errors(self.settings.prefix), report)
         self._emit(performer, outputs)
 
     def _values(self, frame: Frame) -> np.ndarray | None:
@@ -220,10 +219,11 @@ class ServiceNode:
             order = self.layouts[lid]
         else:
             lid = frame.layout or self.layout
-            order = self.layouts.get(lid)
-            if order is None:
+            known = self.layouts.get(lid)
+            if known is None:
                 self._reject(frame.performer, "layout", f"unknown layout {lid!r}: send the channel names once")
                 return None
+            order = known
             if lid == self.layout and len(frame.values) != n:
                 self._reject(
                     frame.performer, "channels", f"frame has {len(frame.values)} values, the vocabulary {n} channels"

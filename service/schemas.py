@@ -30,13 +30,16 @@ MAX_CHANNELS = 512
 #: Largest number of targets in one imitation command.
 MAX_TARGETS = 2000
 
+#: Why an input was rejected.
+Reason = Literal["malformed", "schema", "channels", "non_finite", "too_large", "duplicate", "late", "gap", "layout"]
+
 PerformerId = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 Seconds = Annotated[float, Field(ge=0.0, le=1e10, allow_inf_nan=False)]
 
 
 class _Message(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-    v: Literal[1] = SCHEMA_VERSION
+    v: Literal[1] = 1
 
 
 class Frame(_Message):
@@ -132,7 +135,7 @@ class ErrorReport(_Message):
 
     kind: Literal["error"] = "error"
     performer: str | None = Field(default=None, max_length=64)
-    reason: Literal["malformed", "schema", "channels", "non_finite", "too_large", "duplicate", "late", "gap", "layout"]
+    reason: Reason
     detail: str = Field(max_length=500)
     count: int = Field(ge=1)
 

@@ -19,9 +19,9 @@ from service.settings import ServiceSettings
 def test_round_trip_and_rejections() -> None:
     frame = Frame(performer="p-1", seq=3, t=0.025, values=[1.0, 2.5], channels=["a rx", "a ry"])
     assert parse(encode(frame)) == frame
-    with pytest.raises(CodecError, match="^malformed"):
+    with pytest.raises(CodecError, match=r"^malformed"):
         parse(b"\xc1\xc1\xc1")
-    with pytest.raises(CodecError, match="^too_large"):
+    with pytest.raises(CodecError, match=r"^too_large"):
         parse(b"\x00" * (MAX_PAYLOAD + 1))
     with pytest.raises(CodecError, match=r"^schema: unknown message kind"):
         parse(msgpack.packb({"kind": "nope"}))
