@@ -53,11 +53,15 @@ def serve_command(parser: argparse.ArgumentParser) -> Any:
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
+        from threadpoolctl import threadpool_limits
+
         from primitives.errors import PrimitivesError
         from primitives.model import Vocabulary
         from service.node import ServiceNode
         from service.settings import ServiceSettings
 
+        # One BLAS thread: with another process busy, two made single queries ~300x slower.
+        threadpool_limits(1)
         given = {
             k: v
             for k, v in {

@@ -195,6 +195,9 @@ class ServiceNode:
             self.rejected_by.setdefault(performer, Counter())[report.reason] += count
             self._publish(keys.errors(self.settings.prefix), report)
         self._emit(performer, outputs)
+        command = pipeline.take_command()
+        if command is not None:
+            self._publish(keys.commands(self.settings.prefix, self.settings.robot), command)
 
     def _values(self, frame: Frame) -> np.ndarray | None:
         n = len(self.vocab.channels)

@@ -1,7 +1,9 @@
 """One performer's processing, without any networking: frames in, events and commands out.
 
 ordering (:mod:`service.ingest`) -> Kalman filter (:mod:`service.filtering`) -> the online
-recognizer of ``primitives`` -> action events on change -> behavior matching -> imitation.
+recognizer of ``primitives`` -> action events on change -> behavior matching -> imitation
+(:meth:`PerformerPipeline.take_command`, built after the events are published so that the
+synthesis does not delay them).
 Recognition uses the measured angles (so the service decides exactly as
 ``primitives evaluate --stream``); the filter's predictions stand in for dropped frames, and its
 smoothed angles are used instead when ``recognize_on="filtered"``.
@@ -21,7 +23,7 @@ from service.filtering import JointKalman
 from service.imitation import command_for
 from service.ingest import Reorderer
 from service.matching import BehaviorMatcher
-from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame
+from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand
 
 __all__ = ["PerformerPipeline", "PipelineSettings"]
 
@@ -63,6 +65,7 @@ class PerformerPipeline:
         self._started_at = 0.0
         self._behavior_start = 0.0
         self.last_t = 0.0
+        self._pending_command: tuple[Decision, float] | None = None
 
     def push(self, frame: Frame, values: np.ndarray) -> tuple[list[BaseModel], list[ErrorReport]]:
         """Offer a validated frame (values already in the vocabulary's channel order)."""
@@ -131,14 +134,20 @@ class PerformerPipeline:
         self.counts["actions"] += 1
         for match in self.matcher.push(decision.unit if decision.label != UNKNOWN else -1):
             out.append(self._behavior_event(match, t))
-        if self.settings.commands:
-            command = command_for(
-                self.vocab, decision, self.settings.robot, self.performer, t, self.settings.control_dt
-            )
-            if command is not None:
-                self.counts["commands"] += 1
-                out.append(command)
+        if self.settings.commands and decision.unit >= 0:
+            self._pending_command = (decision, t)
         return out
+
+    def take_command(self) -> ImitationCommand | None:
+        """The imitation command of the newest action, if one is due (built after its event is out)."""
+        if self._pending_command is None:
+            return None
+        decision, t = self._pending_command
+        self._pending_command = None
+        command = command_for(self.vocab, decision, self.settings.robot, self.performer, t, self.settings.control_dt)
+        if command is not None:
+            self.counts["commands"] += 1
+        return command
 
     def _action_event(self, phase: str, decision: Decision, t: float, seq: int) -> ActionEvent:
         primitive = self.vocab.primitives.get(decision.unit)

@@ -1,0 +1,213 @@
+"""End-to-end latency and capacity of the streaming service on loopback.
+
+The service runs as its own process (``primitives serve``) on the embedded default vocabulary;
+this process streams synthetic performances at 120 Hz and listens to the events.
+
+1. Latency: one performer; for every action event and imitation command, the time from
+   publishing the frame that caused it to receiving the event (p50, p99). Baseline, side by
+   side: the same frames through the performer pipeline in this process, without Zenoh.
+2. Capacity: N performers at 120 Hz each for ``--seconds``; N is sustained when every frame
+   is processed (status counters) and the backlog drains within 0.5 s of the last frame.
+
+    python bench/service_bench.py [--seconds 8] [--max-performers 64]
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import single_thread
+
+single_thread()
+
+import numpy as np  # noqa: E402
+import zenoh  # noqa: E402
+
+from primitives.model import Vocabulary  # noqa: E402
+from primitives.segments import resample  # noqa: E402
+from primitives.synthetic import default_training_set, perform  # noqa: E402
+from primitives.trainer import train  # noqa: E402
+from service import keys  # noqa: E402
+from service.codec import encode, parse  # noqa: E402
+from service.node import layout_id  # noqa: E402
+from service.pipeline import PerformerPipeline  # noqa: E402
+from service.schemas import Frame, Status  # noqa: E402
+from service.zconfig import zenoh_config  # noqa: E402
+
+RATE = 120.0
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def status(session: zenoh.Session) -> Status:
+    for _ in range(100):
+        for reply in session.get(keys.status(instance="bench"), timeout=1.0):
+            if reply.ok is not None:
+                message = parse(reply.ok.payload.to_bytes())
+                assert isinstance(message, Status)
+                return message
+        time.sleep(0.1)
+    raise TimeoutError("service did not answer")
+
+
+def baseline(vocab: Vocabulary, values: np.ndarray, lid: str) -> np.ndarray:
+    pipeline = PerformerPipeline(vocab, "base")
+    times = []
+    for i, row in enumerate(values):
+        frame = Frame(performer="base", seq=i, t=i / RATE, values=row.tolist(), layout=lid)
+        t0 = time.perf_counter()
+        pipeline.push(frame, row)
+        times.append(time.perf_counter() - t0)
+    return np.array(times) * 1000
+
+
+def latency(session: zenoh.Session, values: np.ndarray, lid: str) -> dict[str, np.ndarray]:
+    sent: dict[int, float] = {}
+    got: dict[str, list[float]] = {"action": [], "command": []}
+    lock = threading.Lock()
+
+    def on_event(sample: zenoh.Sample) -> None:
+        now = time.perf_counter()
+        message = parse(sample.payload.to_bytes())
+        seq = getattr(message, "seq", None)
+        if getattr(message, "kind", "") == "command":
+            seq = round(message.t0 * RATE)  # type: ignore[attr-defined]
+        with lock:
+            if seq in sent and getattr(message, "phase", "start") == "start":
+                got[message.kind].append(now - sent[seq])  # type: ignore[attr-defined]
+
+    subs = [session.declare_subscriber(keys.actions(performer="lat"), on_event),
+            session.declare_subscriber(keys.commands(robot="adonis"), on_event)]  # fmt: skip
+    pub = session.declare_publisher(keys.frames(performer="lat"), congestion_control=zenoh.CongestionControl.BLOCK)
+    time.sleep(0.5)
+    start = time.perf_counter()
+    for i, row in enumerate(values):
+        due = start + i / RATE
+        while time.perf_counter() < due:
+            time.sleep(max(0.0, due - time.perf_counter() - 0.0005))
+        payload = encode(Frame(performer="lat", seq=i, t=i / RATE, values=row.tolist(), layout=lid))
+        with lock:
+            sent[i] = time.perf_counter()
+        pub.put(payload)
+    time.sleep(1.0)
+    for s in subs:
+        s.undeclare()
+    pub.undeclare()
+    return {k: np.array(v) * 1000 for k, v in got.items()}
+
+
+def capacity(
+    session: zenoh.Session, values: np.ndarray, lid: str, n: int, seconds: float
+) -> tuple[bool, float, int, int]:
+    before = status(session)
+    names = [f"cap{n}-{k}" for k in range(n)]
+    pubs = [
+        session.declare_publisher(keys.frames(performer=p), congestion_control=zenoh.CongestionControl.BLOCK)
+        for p in names
+    ]
+    frames = int(seconds * RATE)
+    start = time.perf_counter()
+    late = 0.0
+    for i in range(frames):
+        due = start + i / RATE
+        now = time.perf_counter()
+        if now < due:
+            time.sleep(due - now)
+        else:
+            late = max(late, now - due)
+        row = values[i % len(values)].tolist()
+        for p, name in zip(pubs, names, strict=True):
+            p.put(encode(Frame(performer=name, seq=i, t=i / RATE, values=row, layout=lid)))
+    end = time.perf_counter()
+    expected = before.frames + n * frames
+    drained = None
+    while time.perf_counter() - end < 10.0:
+        s = status(session)
+        if s.frames >= expected:
+            drained = time.perf_counter() - end
+            break
+        time.sleep(0.02)
+    for p in pubs:
+        p.undeclare()
+    processed = s.frames - before.frames
+    ok = drained is not None and drained < 0.5 and not s.rejected.get("overload") and late < 0.05
+    return ok, drained if drained is not None else float("inf"), processed, n * frames
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=8.0)
+    parser.add_argument("--max-performers", type=int, default=64)
+    args = parser.parse_args()
+    motions, ranges = default_training_set()
+    vocab = train(motions, ranges)
+    folder = Path(tempfile.mkdtemp(prefix="service-bench-"))
+    path = vocab.save(folder / "bench.vocab")
+    # The synthetic performer runs at 60 fps; resample to the 120 Hz stream rate.
+    test = perform(seed=50).motion
+    values = resample(test.values, test.n_frames * 2)
+    lid = layout_id(list(vocab.channels))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    service = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "primitives.cli",
+            "serve",
+            "--vocab",
+            str(path),
+            "--listen",
+            endpoint,
+            "--instance",
+            "bench",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
+            status(session)
+            base = baseline(vocab, values[:3000], lid)
+            lat = latency(session, values[:3000], lid)
+            print("latency, one performer at 120 Hz (ms):")
+            b50, b99 = np.percentile(base, [50, 99])
+            print(f"  baseline, pipeline in-process (per frame): p50 {b50:.3f}  p99 {b99:.3f}")
+            for kind, v in lat.items():
+                if len(v):
+                    p50, p99 = np.percentile(v, [50, 99])
+                    print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p99 {p99:.3f}", end="")
+                    print(f"   (p99 / 5 ms target = {p99 / 5.0:.2f})")
+            print(f"capacity, {args.seconds:g} s at 120 Hz per performer:")
+            best = 0
+            n = 4
+            while n <= args.max_performers:
+                ok, drained, processed, sent = capacity(session, values, lid, n, args.seconds)
+                verdict = "sustained" if ok else "NOT sustained"
+                print(f"  {n:>3} performers: {processed}/{sent} frames processed, ", end="")
+                print(f"backlog drained in {drained:.3f} s -> {verdict}", flush=True)
+                if not ok:
+                    break
+                best = n
+                n *= 2 if n < 16 else 1
+                if n == best:
+                    n += 8
+            print(f"sustained: {best} performers at 120 Hz (target >= 16: ratio {best / 16:.2f})")
+    finally:
+        service.terminate()
+        service.wait(timeout=20)
+
+
+if __name__ == "__main__":
+    main()
