@@ -134,6 +134,24 @@ class Vocabulary:
         """The channel layout frames must have."""
         return tuple(self.manifest.channels)
 
+    def reference(self, stream: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Points to recognize against: (body points, their squared norms, units, unknown distance).
+
+        ``stream=True`` gives the stream reference windows when the vocabulary has them (a
+        vocabulary of whole segments does), else the training points.
+        """
+        if stream and "stream/points" in self.extra_arrays:
+            if not hasattr(self, "_stream_sq"):
+                points = self.extra_arrays["stream/points"]
+                self._stream_sq = np.einsum("ij,ij->i", points, points)
+            return (
+                self.extra_arrays["stream/points"],
+                self._stream_sq,
+                self.extra_arrays["stream/units"],
+                float(self.manifest.extra["stream_unknown_distance"]),
+            )
+        return self.body_train, self.body_sq, self.units, self.manifest.unknown_distance
+
     def body_embedding(self) -> np.ndarray:
         """Training points at body level: each substructure's embedding over its scale, concatenated."""
         return np.hstack([s.embedding / s.scale for s in self.substructures])

@@ -48,24 +48,29 @@ class Decision:
     embedding: np.ndarray
 
 
-def assign(vocab: Vocabulary, reduced: list[np.ndarray]) -> list[Decision]:
-    """Decide for points given as reduced descriptors, one (m, p_s) array per substructure."""
+def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -> list[Decision]:
+    """Decide for points given as reduced descriptors, one (m, p_s) array per substructure.
+
+    ``stream``: compare with the vocabulary's stream reference windows (when it has them)
+    instead of its training segments; a sliding window is then compared with windows cut
+    the same way, not with segments aligned to action boundaries.
+    """
     body = np.hstack(reduced)
-    d2 = pairwise_sq_distances(body, vocab.body_train, vocab.body_sq)
+    reference, reference_sq, reference_units, threshold = vocab.reference(stream)
+    d2 = pairwise_sq_distances(body, reference, reference_sq)
     k = min(int(vocab.manifest.trainer.get("recognize_neighbors", 1)), d2.shape[1])
     nn = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.argsort(d2, axis=1)
     nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
     embeddings = np.hstack(
         [s.projector.project(r)[0] / s.scale for s, r in zip(vocab.substructures, reduced, strict=True)]
     )
-    threshold = vocab.manifest.unknown_distance
     names = vocab.unit_names
     out = []
     for row in range(body.shape[0]):
         weights = 1.0 / (nn_d[row] + 1e-9 * threshold)
         votes: dict[int, float] = {}
         for j, w in zip(nn[row], weights, strict=True):
-            unit = int(vocab.units[j])
+            unit = int(reference_units[j])
             votes[unit] = votes.get(unit, 0.0) + float(w)
         unit = max(votes, key=lambda u: votes[u])
         confidence = votes[unit] / sum(votes.values())
@@ -173,7 +178,7 @@ class OnlineRecognizer:
         if self._current is None or self._count % self.every == 0:
             feats = [np.array([f[k] for f in self._features]) for k in range(len(self.vocab.substructures))]
             end = np.array([len(self._features) - 1])
-            decision = assign(self.vocab, self.vocab.window_points(feats, end, self.length))[0]
+            decision = assign(self.vocab, self.vocab.window_points(feats, end, self.length), stream=True)[0]
             self._recent.append(decision)
             self._current = self._smoothed(decision)
         return self._current

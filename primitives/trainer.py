@@ -325,6 +325,16 @@ def train(
     extra, extra_arrays = _primitives_and_behaviors(
         motions, segments, sequence, units, body_embedding, unit_entries, config, report
     )
+    if mode != "windows":
+        stream_points, stream_units, stream_motion = _stream_reference(
+            motions, feats, segments, units, models, spec, length, max(1, round(config.hop_seconds * first.fps))
+        )
+        extra_arrays["stream/points"] = stream_points
+        extra_arrays["stream/units"] = stream_units
+        order = np.argsort(stream_motion, kind="stable")
+        extra["stream_unknown_distance"] = _unknown_distance(
+            stream_points[order], stream_motion[order], [Segment(int(m), 0, 1) for m in stream_motion[order]], 0, config
+        )
     manifest = Manifest(
         format_version=FORMAT_VERSION,
         created=datetime.now(UTC).isoformat(timespec="seconds"),
@@ -355,6 +365,38 @@ def train(
         point_labels=point_labels,
         extra_arrays=extra_arrays,
     )
+
+
+def _stream_reference(
+    motions: Sequence[Motion],
+    feats: list[list[np.ndarray]],
+    segments: list[Segment],
+    units: np.ndarray,
+    models: list[SubstructureModel],
+    spec: DescriptorSpec,
+    length: int,
+    hop: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sliding windows over the training segments' frames, for streaming recognition.
+
+    A vocabulary of whole segments is compared, live, with windows that straddle action
+    boundaries; these reference windows are cut the same way. Each takes the unit of the
+    segment its last frame lies in (what a causal recognizer should say at that frame).
+    """
+    points, out_units, out_motion = [], [], []
+    for motion in sorted({s.motion for s in segments}):
+        members = [i for i, s in enumerate(segments) if s.motion == motion]
+        frame_unit = np.full(motions[motion].n_frames, -1, dtype=np.int64)
+        for i in members:
+            frame_unit[segments[i].start : segments[i].stop] = units[i]
+        ends = np.flatnonzero(frame_unit >= 0)[::hop]
+        if ends.size == 0:
+            continue
+        reduced = [m.reduce(window_descriptors(feats[motion][k], ends, length, spec)) for k, m in enumerate(models)]
+        points.append(np.hstack(reduced))
+        out_units.append(frame_unit[ends])
+        out_motion.append(np.full(len(ends), motion))
+    return np.vstack(points), np.concatenate(out_units), np.concatenate(out_motion)
 
 
 def max_frame_step(motions: Sequence[Motion]) -> float:

@@ -1,0 +1,321 @@
+"""``primitives demo``: the closed loop, performer -> service -> Adonis, on loopback.
+
+With no arguments: a vocabulary trained on the embedded synthetic performances (cached), the
+service, the robot and a streamer of a performance the vocabulary has not seen, each with its
+own Zenoh session on 127.0.0.1. Recognized actions and behaviors are printed as they occur;
+afterwards an image strip of the performer next to the robot (offscreen MuJoCo) and a summary:
+the recognized sequence against the truth, and the robot's tracking error. ``--data`` runs it
+on real motion capture (CMU exercises: trained on three trials, the fourth streamed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["demo_command", "run_demo"]
+
+#: The unseen performance the demo streams (about 45 s at the recorded rate).
+DEMO_PROGRAM = (("wave_right_high", 2), ("punch_left", 3), ("circle_right", 2), ("dance", 2), ("punch_right", 3))
+
+
+def _free_endpoint() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def _cache_dir() -> Path:
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "motion-primitives"
+
+
+def _method_hash() -> str:
+    """A hash of the trainer's source: a cached vocabulary is reused only by the code that made it."""
+    import hashlib
+
+    import primitives
+
+    digest = hashlib.sha256()
+    for source in sorted(Path(primitives.__file__).parent.rglob("*.py")):
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:12]
+
+
+def _default_vocab(log: Any) -> Any:
+    from primitives.errors import VocabularyError
+    from primitives.model import Vocabulary
+    from primitives.synthetic import default_training_set
+    from primitives.trainer import train
+    from primitives.vocabulary import FORMAT_VERSION
+
+    path = _cache_dir() / f"default-v{FORMAT_VERSION}-{_method_hash()}.vocab"
+    if path.exists():
+        try:
+            log(f"vocabulary: {path} (cached)")
+            return Vocabulary.load(path)
+        except VocabularyError as error:
+            log(f"cached vocabulary unusable ({error}); training again")
+    t0 = time.perf_counter()
+    motions, ranges = default_training_set()
+    vocab = train(motions, ranges)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    vocab.save(path)
+    log(f"vocabulary: trained on the synthetic performer in {time.perf_counter() - t0:.1f} s -> {path}")
+    return vocab
+
+
+def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
+    """Train on all CMU trials but the last; stream the last."""
+    import tempfile
+
+    from primitives.dataset import load_labeled
+    from primitives.trainer import train
+
+    folder = data / "cmu_mocap6_exercises" if (data / "cmu_mocap6_exercises").exists() else data
+    csv = folder / "segments.csv"
+    if not csv.exists():
+        raise SystemExit(f"--data: no segments.csv in {folder} (expected the CMU exercises of shared/mocap)")
+    rows = csv.read_text(encoding="latin-1").splitlines()
+    trials = sorted({r.split(",")[0] for r in rows[1:]})
+    held = trials[-1]
+    tmp = Path(tempfile.mkdtemp(prefix="demo-"))
+    (tmp / "train.csv").write_text(
+        "\n".join([rows[0]] + [f"{folder}/{r}" for r in rows[1:] if not r.startswith(held)]) + "\n"
+    )
+    (tmp / "test.csv").write_text(
+        "\n".join([rows[0]] + [f"{folder}/{r}" for r in rows[1:] if r.startswith(held)]) + "\n"
+    )
+    t0 = time.perf_counter()
+    data_train = load_labeled(tmp / "train.csv")
+    vocab = train(data_train.motions, data_train.ranges)
+    seconds = time.perf_counter() - t0
+    log(f"vocabulary: trained on {len(data_train.motions)} CMU trials in {seconds:.1f} s; streaming {held}")
+    test = load_labeled(tmp / "test.csv")
+    motion = test.motions[0]
+    truth = np.full(motion.n_frames, "", dtype=object)
+    for r in test.ranges:
+        truth[r.start : r.stop] = r.label
+    return vocab, motion, truth
+
+
+def run_demo(
+    data: Path | None = None,
+    speed: float = 1.0,
+    out: Path = Path("demo.png"),
+    viewer: bool = False,
+    quiet: bool = False,
+) -> dict[str, Any]:
+    """Run the closed loop once; returns the summary."""
+    import zenoh
+
+    from clients.stream import stream_motion
+    from models.robot import run_robot
+    from primitives.synthetic import perform
+    from service import keys
+    from service.codec import parse
+    from service.node import ServiceNode
+    from service.settings import ServiceSettings
+    from service.zconfig import zenoh_config
+
+    def log(text: str) -> None:
+        if not quiet:
+            print(text, flush=True)
+
+    if data is not None:
+        vocab, motion, truth = _real_data(data, log)
+    else:
+        vocab = _default_vocab(log)
+        performance = perform(program=DEMO_PROGRAM, seed=101)
+        motion, truth = performance.motion, performance.frame_labels()
+    endpoint = _free_endpoint()
+    node = ServiceNode(vocab, ServiceSettings(listen=[endpoint], instance="demo"), "demo").start()
+    events: list[Any] = []
+    states: list[tuple[float, list[float], float]] = []
+    lock = threading.Lock()
+    t_start = time.perf_counter()
+
+    def on_event(sample: Any) -> None:
+        message: Any = parse(sample.payload.to_bytes())
+        with lock:
+            events.append(message)
+        if message.kind == "action" and message.phase == "start":
+            now = time.perf_counter() - t_start
+            log(f"{now:7.2f}s  action   {message.label:<28} confidence {message.confidence:.2f}")
+        elif message.kind == "behavior" and message.phase in ("start", "end"):
+            log(f"{time.perf_counter() - t_start:7.2f}s  behavior {message.phase:<5} {message.label}")
+
+    def on_state(sample: Any) -> None:
+        message: Any = parse(sample.payload.to_bytes())
+        with lock:
+            states.append((time.perf_counter() - t_start, message.positions, message.tracking_error_deg))
+
+    stop_robot = threading.Event()
+    robot_result: dict[str, float] = {}
+    with (
+        zenoh.open(zenoh_config("peer", connect=[endpoint])) as watcher,
+        zenoh.open(zenoh_config("peer", connect=[endpoint])) as robot_session,
+        zenoh.open(zenoh_config("peer", connect=[endpoint])) as streamer,
+    ):
+        subs = [
+            watcher.declare_subscriber(keys.actions(), on_event),
+            watcher.declare_subscriber(keys.behaviors(), on_event),
+            watcher.declare_subscriber(keys.robot_state(), on_state),
+        ]
+        robot = threading.Thread(
+            target=lambda: robot_result.update(run_robot(robot_session, stop=stop_robot)), name="robot", daemon=True
+        )
+        robot.start()
+        time.sleep(0.5)
+        seconds = motion.duration / max(speed, 1e-9)
+        log(f"streaming {motion.n_frames} frames ({seconds:.0f} s) of a performance the vocabulary has not seen")
+        stream_motion(streamer, "performer", motion.values, list(motion.channels), motion.fps, speed=speed)
+        node.wait_idle(30)
+        time.sleep(1.0)
+        stop_robot.set()
+        robot.join(timeout=10)
+        for s in subs:
+            s.undeclare()
+    node.stop()
+    elapsed = time.perf_counter() - t_start
+    summary = _summary(vocab, motion, truth, events, states, robot_result, elapsed)
+    try:
+        _image_strip(motion, states, out, speed)
+        summary["image"] = str(out)
+    except Exception as error:
+        summary["image"] = f"not written ({type(error).__name__}: {error}); set MUJOCO_GL=egl or osmesa"
+    if viewer and os.environ.get("DISPLAY"):
+        _replay_in_viewer(states)
+    log(_format_summary(summary))
+    return summary
+
+
+def _summary(
+    vocab: Any,
+    motion: Any,
+    truth: np.ndarray,
+    events: list[Any],
+    states: list[Any],
+    robot: dict[str, float],
+    elapsed: float,
+) -> dict[str, Any]:
+    starts = sorted((e.seq, e.label.split("#")[0]) for e in events if e.kind == "action" and e.phase == "start")
+    predicted = np.full(motion.n_frames, "", dtype=object)
+    for (seq, label), nxt in zip(starts, [*starts[1:], (motion.n_frames, "")], strict=True):
+        predicted[seq : nxt[0]] = label
+    labelled = truth != ""
+    window = vocab.manifest.window_frames
+    exact = float(np.mean(predicted[labelled] == truth[labelled]))
+    # A causal recognizer lags: right when it names an action performed within the last window.
+    recent = [predicted[t] in set(truth[max(0, t - window) : t + 1]) for t in np.flatnonzero(labelled)]
+
+    def runs(labels: np.ndarray) -> list[str]:
+        out: list[str] = []
+        for label in labels:
+            if label and (not out or out[-1] != label):
+                out.append(label)
+        return out
+
+    behaviors = [e.label for e in events if e.kind == "behavior" and e.phase == "start"]
+    errors = [s[2] for s in states]
+    return {
+        "frames": motion.n_frames,
+        "seconds": round(elapsed, 1),
+        "accuracy": round(exact, 3),
+        "accuracy_within_window": round(float(np.mean(recent)), 3),
+        "truth_sequence": runs(truth),
+        "recognized_sequence": runs(predicted),
+        "behaviors_started": len(behaviors),
+        "commands": int(robot.get("commands", 0)),
+        "tracking_error_deg_mean": round(float(np.mean(errors)), 3) if errors else None,
+        "realtime_factor": round(robot.get("realtime_factor", 0.0), 2),
+    }
+
+
+def _format_summary(s: dict[str, Any]) -> str:
+    lines = [
+        "",
+        "summary",
+        f"  {s['frames']} frames in {s['seconds']} s; frames labelled right: {s['accuracy']:.1%} "
+        f"({s['accuracy_within_window']:.1%} allowing the recognizer's one-window lag)",
+        f"  truth:      {' > '.join(s['truth_sequence'][:24])}",
+        f"  recognized: {' > '.join(s['recognized_sequence'][:24])}",
+        f"  {s['behaviors_started']} behaviors started; {s['commands']} imitation commands followed; "
+        f"tracking error {s['tracking_error_deg_mean']} deg (mean RMS over joints)",
+        f"  image: {s.get('image')}",
+    ]
+    return "\n".join(lines)
+
+
+def _image_strip(motion: Any, states: list[Any], out: Path, speed: float, n: int = 6) -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from models.mapping import ChannelMap
+    from models.sim import AdonisSim
+
+    if not states:
+        raise RuntimeError("no robot state was received")
+    to_adonis = ChannelMap(list(motion.channels))
+    sim = AdonisSim()
+    t_states = np.array([s[0] for s in states])
+    t0 = t_states[0]
+    duration = motion.duration / max(speed, 1e-9)
+    fig, axes = plt.subplots(2, n, figsize=(2.4 * n, 4.8))
+    for k, when in enumerate(np.linspace(0.1, 0.95, n) * duration):
+        frame = min(motion.n_frames - 1, int(when * max(speed, 1e-9) * motion.fps))
+        sim.set_positions(to_adonis(motion.values[frame])[0])
+        axes[0, k].imshow(sim.render())
+        i = int(np.argmin(np.abs(t_states - (t0 + when))))
+        sim.set_positions(np.asarray(states[i][1]))
+        axes[1, k].imshow(sim.render())
+        axes[0, k].set_title(f"{when:.0f} s", fontsize=8)
+        for ax in axes[:, k]:
+            ax.axis("off")
+    axes[0, 0].text(-20, 120, "performer", rotation=90, fontsize=9, va="center")
+    axes[1, 0].text(-20, 120, "Adonis", rotation=90, fontsize=9, va="center")
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    sim.close()
+
+
+def _replay_in_viewer(states: list[Any]) -> None:
+    import mujoco.viewer
+
+    from models.sim import AdonisSim
+
+    sim = AdonisSim()
+    with mujoco.viewer.launch_passive(sim.model, sim.data) as view:
+        for _, positions, _ in states:
+            sim.set_positions(np.asarray(positions))
+            view.sync()
+            time.sleep(0.02)
+
+
+def demo_command(parser: argparse.ArgumentParser) -> Any:
+    """Closed-loop imitation demo: performer -> recognition service -> Adonis, all on loopback."""
+    parser.add_argument("--data", type=Path, help="real motion capture folder (e.g. ../shared/mocap)")
+    parser.add_argument("--speed", type=float, default=1.0, help="playback speed of the performance")
+    parser.add_argument("--out", type=Path, default=Path("demo.png"), help="image strip to write (default %(default)s)")
+    parser.add_argument("--viewer", action="store_true", help="replay in the MuJoCo viewer (needs a display)")
+
+    def run(args: argparse.Namespace) -> int:
+        run_demo(args.data, args.speed, args.out, args.viewer)
+        return 0
+
+    return run
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(0)

@@ -1,0 +1,26 @@
+"""The closed-loop demo, run as a new user would (faster than real time)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+
+def test_demo_recognizes_the_performance_and_the_robot_follows(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    from clients.demo import run_demo
+
+    summary = run_demo(speed=4.0, out=tmp_path / "demo.png", quiet=True)
+    assert summary["accuracy_within_window"] > 0.75, summary
+    assert summary["accuracy"] > 0.5, summary
+    recognized = set(summary["recognized_sequence"])
+    assert {"punch_left", "punch_right", "circle_right", "wave_right_high"} <= recognized
+    assert summary["commands"] >= 10
+    assert summary["tracking_error_deg_mean"] < 3.0
+    assert summary["image"] == str(tmp_path / "demo.png")
+    assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
+    # A second run uses the cached vocabulary.
+    assert list((tmp_path / "cache" / "motion-primitives").glob("default-v*.vocab"))
