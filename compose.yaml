@@ -1,0 +1,55 @@
+# The system as separate containers, connected through one Zenoh router (no multicast).
+# Each service is the same command a user runs by hand (README, "Streaming service"):
+#   docker compose up --build
+# The streamer replays the embedded synthetic performance (written by the "vocabulary" job);
+# set STREAM_FILE to a motion file under ./data to stream your own.
+services:
+  router:
+    build: .
+    command: ["router", "--listen", "tcp/0.0.0.0:7447"]
+    ports: ["7447:7447"]
+
+  vocabulary:
+    # Trains the embedded default once and writes a performance the vocabulary has not seen.
+    build: .
+    entrypoint: ["sh", "-c"]
+    command:
+      - >-
+        test -f /data/vocabulary.vocab || primitives train --out /data/vocabulary.vocab &&
+        python -c "from primitives.synthetic import perform; from primitives.io import write_csv_motion;
+        write_csv_motion(perform(seed=101).motion, '/data/performance.csv')"
+    volumes: ["./data:/data"]
+
+  service:
+    build: .
+    command: ["serve", "--status-every", "10"]
+    environment:
+      PRIMITIVES_VOCAB: /data/vocabulary.vocab
+      PRIMITIVES_CONNECT: '["tcp/router:7447"]'
+      PRIMITIVES_MULTICAST: "false"
+      PRIMITIVES_INSTANCE: service-0
+      PRIMITIVES_ROBOT: adonis
+      PRIMITIVES_LOG_JSON: "true"
+    volumes: ["./data:/data:ro"]
+    depends_on:
+      router: {condition: service_started}
+      vocabulary: {condition: service_completed_successfully}
+
+  robot:
+    build: .
+    command: ["robot", "--robot", "adonis", "--connect", "tcp/router:7447"]
+    depends_on: [router]
+
+  streamer:
+    build: .
+    entrypoint: ["sh", "-c"]
+    command: ["primitives stream ${STREAM_FILE:-/data/performance.csv} --performer alice --loop 100 --connect tcp/router:7447"]
+    volumes: ["./data:/data:ro"]
+    depends_on:
+      service: {condition: service_started}
+      vocabulary: {condition: service_completed_successfully}
+
+  watcher:
+    build: .
+    command: ["watch", "--connect", "tcp/router:7447"]
+    depends_on: [router]
