@@ -62,41 +62,39 @@ def per_point(fn, queries: np.ndarray) -> float:  # type: ignore[no-untyped-def]
     return 1000.0 * float(np.median(times))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000])
-    parser.add_argument("--no-sklearn-above", type=int, default=20000, help="skip scikit-learn above this N")
-    args = parser.parse_args()
+def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> None:
+    """Print the speed and scale table for ``sizes``."""
     from sklearn.manifold import Isomap
 
     pool = cmu_points()
     rng = np.random.default_rng(0)
     print(f"data: {pool.shape[0]} CMU frames, {pool.shape[1]} PCA dims; k={K}, {COMPONENTS} components, 1 thread")
     print(f"{'N':>6} {'method':<22} {'fit s':>8} {'peak MB':>9} {'project 1 ms':>13}")
-    for n in args.sizes:
+    for n in sizes:
         if n > pool.shape[0]:
-            # More points than frames: jitter copies (documented in the output).
+            # More points than frames: jittered copies (the pool is 14,727 frames).
             extra = pool[rng.integers(0, pool.shape[0], n - pool.shape[0])]
             x = np.vstack([pool, extra + rng.normal(scale=0.01, size=extra.shape)])
         else:
             x = pool[np.linspace(0, pool.shape[0] - 1, n).astype(int)]
         queries = pool[rng.integers(0, pool.shape[0], 200)] + rng.normal(scale=0.01, size=(200, x.shape[1]))
         rows = {}
-        exact, t, mb = measure(lambda x=x: STIsomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
-        rows["project exact"] = (t, mb, per_point(exact.transform, queries))
-        del exact
+        if n <= exact_max:
+            exact, t, mb = measure(lambda x=x: STIsomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
+            rows["project exact"] = (t, mb, per_point(exact.transform, queries))
+            del exact
         land, t, mb = measure(
             lambda x=x: STIsomap(n_components=COMPONENTS, n_neighbors=K, n_landmarks=LANDMARKS).fit(x)
         )
         rows[f"project landmark {LANDMARKS}"] = (t, mb, per_point(land.transform, queries))
         del land
-        if n <= args.no_sklearn_above:
+        if n <= sklearn_max:
             sk, t, mb = measure(lambda x=x: Isomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
             rows["scikit-learn Isomap"] = (t, mb, per_point(sk.transform, queries))
             del sk
         for name, (t, mb, ms) in rows.items():
             print(f"{n:>6} {name:<22} {t:>8.2f} {mb:>9.0f} {ms:>13.3f}")
-        if "scikit-learn Isomap" in rows:
+        if "scikit-learn Isomap" in rows and "project exact" in rows:
             sk_t, sk_mb, sk_ms = rows["scikit-learn Isomap"]
             ex_t, ex_mb, ex_ms = rows["project exact"]
             print(
@@ -104,6 +102,15 @@ def main() -> None:
                 f"projection {sk_ms / ex_ms:.1f}x"
             )
         sys.stdout.flush()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000])
+    parser.add_argument("--sklearn-max", type=int, default=5000, help="run scikit-learn up to this N")
+    parser.add_argument("--exact-max", type=int, default=5000, help="run exact MDS up to this N")
+    args = parser.parse_args()
+    run(args.sizes, args.sklearn_max, args.exact_max)
 
 
 if __name__ == "__main__":

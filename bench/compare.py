@@ -1,0 +1,205 @@
+"""The project beside its peers on the same real data, in one run: three tables.
+
+1. HDM05 cut clips (train actors bd/bk/dg, test mm/tr): segment accuracy, macro-F1, ARI/NMI of
+   the derived units (peers without units: k-means told the true k on their representation),
+   fit time, prediction time per segment.
+2. CMU exercises, leave one trial out, streamed: every method decides on the same causal
+   0.5 s window every 12 frames and holds its label in between; per-frame accuracy on known
+   classes (the project's row is ``primitives evaluate --stream``, with its 0.3 s smoothing),
+   decision time (all methods timed in batch over the windows).
+3. Speed and scale against scikit-learn's Isomap (bench/isomap_speed.py).
+
+Settings: the project uses its defaults. PCA primitives: 16-frame time normalization, PCA to
+99% variance (at most 40). scikit-learn Isomap: K = 7, 10 components. DTW: dtaidistance
+multivariate DTW on 30 fps frames, Sakoe-Chiba band 25%. HMM: hmmlearn GaussianHMM, 4 states,
+diagonal covariance, 12 PCA dims, 60 fps frames. Raw 1-NN: the project's own descriptors
+without the embedding. No setting is tuned on test data.
+
+    python bench/compare.py [--full]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import HDM05, cmu_folds, need, single_thread
+
+single_thread()
+
+import numpy as np  # noqa: E402
+from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, RawNN, time_normalized  # noqa: E402
+
+from primitives.clustering import kmeans  # noqa: E402
+from primitives.dataset import load_labeled  # noqa: E402
+from primitives.descriptors import segment_descriptor  # noqa: E402
+from primitives.evaluation import evaluate, unit_agreement  # noqa: E402
+from primitives.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information  # noqa: E402
+from primitives.model import Vocabulary  # noqa: E402
+from primitives.recognizer import assign, classify_segment  # noqa: E402
+from primitives.trainer import train  # noqa: E402
+
+
+def body_features(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
+    return np.hstack(vocab.frame_features(values))
+
+
+def descriptor(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
+    spec = vocab.descriptor
+    return np.hstack(
+        [
+            s.reduce(segment_descriptor(f, spec)[None, :])
+            for s, f in zip(vocab.substructures, vocab.frame_features(values), strict=True)
+        ]
+    )
+
+
+def row(name: str, acc: float, f1: float, ari: float | None, nmi: float | None, fit: float, predict_ms: float) -> str:
+    fmt = lambda v: "   -  " if v is None else f"{v:6.3f}"  # noqa: E731
+    return f"| {name:<28} | {acc:6.3f} | {f1:6.3f} | {fmt(ari)} | {fmt(nmi)} | {fit:7.2f} | {predict_ms:9.2f} |"
+
+
+def table_hdm05() -> None:
+    need(HDM05)
+    train_data, test_data = load_labeled(HDM05 / "train.csv"), load_labeled(HDM05 / "test.csv")
+
+    def segs(data):  # type: ignore[no-untyped-def]
+        out = []
+        for r in data.ranges:
+            m = data.motions[r.motion]
+            out.append((m.values[(r.start or 0) : (r.stop or m.n_frames)], r.label))
+        return out
+
+    tr, te = segs(train_data), segs(test_data)
+    y_tr, y_te = np.array([label for _, label in tr]), np.array([label for _, label in te])
+    k = len(set(y_tr))
+    t0 = time.perf_counter()
+    vocab = train(train_data.motions, train_data.ranges)
+    fit = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pred = np.array([classify_segment(vocab, v).label.split("#")[0] for v, _ in te])
+    ms = 1000 * (time.perf_counter() - t0) / len(te)
+    ua = unit_agreement(vocab)
+    print("Table 1. HDM05 cut clips: train actors bd/bk/dg (57 clips), test mm/tr (38), 11 classes")
+    print("| method                       | acc    | mF1    | ARI    | NMI    | fit s   | ms/segment |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print(
+        row(
+            f"project (ST-Isomap, {vocab.n_units} units)",
+            float(np.mean(pred == y_te)),
+            macro_f1(y_te, pred),
+            ua["ari"],
+            ua["nmi"],
+            fit,
+            ms,
+        )
+    )
+    feats_tr = [body_features(vocab, v) for v, _ in tr]
+    feats_te = [body_features(vocab, v) for v, _ in te]
+    vec_tr, vec_te = time_normalized(feats_tr), time_normalized(feats_te)
+    desc_tr = np.array([descriptor(vocab, v)[0] for v, _ in tr])
+    desc_te = np.array([descriptor(vocab, v)[0] for v, _ in te])
+    peers = [
+        (PCANN(), vec_tr, vec_te, lambda m: m.transform(vec_tr)),
+        (IsomapNN(), vec_tr, vec_te, lambda m: m.iso.embedding_),
+        (DTW1NN(), feats_tr, feats_te, None),
+        (HMMPerClass(), feats_tr, feats_te, None),
+        (RawNN(), desc_tr, desc_te, lambda m: desc_tr),
+    ]
+    for model, x_tr, x_te, space in peers:
+        t0 = time.perf_counter()
+        model.fit(x_tr, y_tr)
+        fit = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        pred = model.predict(x_te)
+        ms = 1000 * (time.perf_counter() - t0) / len(te)
+        ari = nmi = None
+        if space is not None:
+            units = kmeans(space(model), k)
+            ari, nmi = adjusted_rand_index(y_tr, units), normalized_mutual_information(y_tr, units)
+        name = model.name + (
+            " (project descriptors)" if isinstance(model, RawNN) and not isinstance(model, PCANN | IsomapNN) else ""
+        )
+        print(row(name[:28], float(np.mean(pred == y_te)), macro_f1(y_te, pred), ari, nmi, fit, ms))
+    print()
+
+
+def table_cmu() -> None:
+    print("Table 2. CMU exercises, leave one trial out, streamed (causal 0.5 s windows, a decision every 12 frames)")
+    print("| method                       | 13_29  | 13_30  | 13_31  | 14_14  | mean   | ms/decision |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    results: dict[str, list[float]] = {}
+    timing: dict[str, list[float]] = {}
+    for trial, tr_csv, te_csv in cmu_folds():
+        r = evaluate(tr_csv, te_csv, stream=True)
+        results.setdefault("project (ST-Isomap units)", []).append(r["accuracy_known"])
+        data = load_labeled(tr_csv)
+        vocab = train(data.motions, data.ranges)
+        length, every = vocab.manifest.window_frames, 12
+        names = vocab.manifest.labels
+        windows_tr, labels_tr = [], []
+        for (m, start, stop), label in zip(vocab.segments, vocab.point_labels, strict=True):
+            if label >= 0:
+                windows_tr.append(body_features(vocab, data.motions[m].values[start:stop]))
+                labels_tr.append(names[label])
+        y_tr = np.array(labels_tr)
+        test = load_labeled(te_csv)
+        motion = test.motions[0]
+        truth = np.full(motion.n_frames, "", dtype=object)
+        for rr in test.ranges:
+            truth[rr.start : rr.stop] = rr.label
+        feats = body_features(vocab, motion.values)
+        ends = np.arange(0, motion.n_frames, every)
+        windows_te = [feats[max(0, e - length + 1) : e + 1] for e in ends]
+        desc_tr = vocab.body_train[vocab.point_labels >= 0]
+        reduced_te = vocab.window_points(vocab.frame_features(motion.values), ends, length)
+        desc_te = np.hstack(reduced_te)
+        t0 = time.perf_counter()
+        assign(vocab, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
+        timing.setdefault("project (ST-Isomap units)", []).append(1000 * (time.perf_counter() - t0) / len(ends))
+        peers = [
+            (PCANN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
+            (IsomapNN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
+            (DTW1NN(), windows_tr, windows_te),
+            (HMMPerClass(), windows_tr, windows_te),
+            (RawNN(), desc_tr, desc_te),
+        ]
+        for model, x_tr, x_te in peers:
+            model.fit(x_tr, y_tr)
+            t0 = time.perf_counter()
+            decided = model.predict(x_te)
+            per = 1000 * (time.perf_counter() - t0) / len(ends)
+            frame_pred = np.repeat(decided, every)[: motion.n_frames]
+            known = np.isin(truth, y_tr)
+            name = model.name if type(model) is not RawNN else "raw 1-NN (project descriptors)"
+            results.setdefault(name, []).append(float(np.mean(frame_pred[known] == truth[known])))
+            timing.setdefault(name, []).append(per)
+        print(f"  fold {trial} done", file=sys.stderr, flush=True)
+    for name, accs in results.items():
+        cells = " | ".join(f"{a:6.3f}" for a in accs)
+        print(f"| {name[:28]:<28} | {cells} | {np.mean(accs):6.3f} | {np.median(timing[name]):11.3f} |")
+    print("Unknown motion: only the project reports it (see README, unknown recall); the peers always name a class.")
+    print()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--full", action="store_true", help="table 3 with exact MDS and scikit-learn at N = 20,000")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    print(f"bench/compare.py, {time.strftime('%Y-%m-%d')}, one BLAS thread\n")
+    table_hdm05()
+    table_cmu()
+    print("Table 3. Speed and scale (fit, peak traced memory, out-of-sample projection of one point)")
+    from isomap_speed import run
+
+    limit = 20000 if args.full else 5000
+    run([1000, 5000, 20000], sklearn_max=limit, exact_max=limit)
+    print(f"\ntotal {time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
