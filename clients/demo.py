@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import os
 import socket
-import sys
 import threading
 import time
 from pathlib import Path
@@ -315,7 +314,3 @@ def demo_command(parser: argparse.ArgumentParser) -> Any:
         return 0
 
     return run
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(0)

@@ -157,9 +157,8 @@ def _segments(
     if mode == "windows":
         out = _span_windows(motions, ranges, length, hop)
     out.sort(key=lambda s: (s.motion, s.start))
-    if mode == "labels":
-        length = int(np.median([s.length for s in out]))
-    elif mode == "velocity":
+    if mode != "windows":
+        # Streaming windows as long as a typical given (or found) segment.
         length = int(np.median([s.length for s in out]))
     return out, length, hop
 

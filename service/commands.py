@@ -6,9 +6,7 @@ import argparse
 import json
 import logging
 import signal
-import sys
 import threading
-import time
 from typing import Any
 
 from service.zconfig import add_zenoh_arguments, zenoh_config
@@ -125,14 +123,3 @@ def router_command(parser: argparse.ArgumentParser) -> Any:
         return 0
 
     return run
-
-
-def main() -> int:  # pragma: no cover - convenience for python -m service.commands
-    from primitives.cli import main as cli
-
-    return cli(["serve", *sys.argv[1:]])
-
-
-if __name__ == "__main__":  # pragma: no cover
-    time.sleep(0)
-    sys.exit(main())

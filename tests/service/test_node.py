@@ -48,6 +48,15 @@ def offline_labels(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
     return np.array([rec.push(v).label for v in values], dtype=object)
 
 
+def assert_matches_offline(actions, vocab: Vocabulary, values: np.ndarray) -> None:  # type: ignore[no-untyped-def]
+    """The published action events give, frame by frame, the offline recognizer's labels."""
+    expected = offline_labels(vocab, values)
+    n_changes = int(np.sum(expected[1:] != expected[:-1])) + 1
+    assert actions.wait(lambda items: sum(1 for a in items if a.phase == "start") >= n_changes, 30)
+    got = frame_labels_from_events([a for a in actions.items if isinstance(a, ActionEvent)], len(values))
+    assert np.array_equal(got, expected)
+
+
 def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str, client, collector) -> None:  # type: ignore[no-untyped-def]
     test = perform(seed=21).motion
     node = start(synthetic_vocab, endpoint)
@@ -60,11 +69,7 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         time.sleep(0.3)
         stream(session, "p1", test.values, list(test.channels), test.fps)
         assert node.wait_idle(30)
-        expected = offline_labels(synthetic_vocab, test.values)
-        n_changes = int(np.sum(expected[1:] != expected[:-1])) + 1
-        assert actions.wait(lambda items: sum(1 for a in items if a.phase == "start") >= n_changes)
-        got = frame_labels_from_events([a for a in actions.items if isinstance(a, ActionEvent)], test.n_frames)
-        assert np.array_equal(got, expected)
+        assert_matches_offline(actions, synthetic_vocab, test.values)
         assert commands.wait(lambda items: len(items) > 0)
         command = commands.items[0]
         assert command.channels == list(synthetic_vocab.channels) and len(command.targets) > 10
@@ -140,11 +145,7 @@ def test_bad_input_is_rejected_counted_and_reported(
         for reason in ("malformed", "schema", "non_finite", "channels", "too_large", "layout", "duplicate"):
             assert status.rejected.get(reason, 0) >= 1, (reason, status.rejected)
         assert status.performers["good"]["frames"] == len(values)
-        expected = offline_labels(synthetic_vocab, values)
-        n_changes = int(np.sum(expected[1:] != expected[:-1])) + 1
-        assert actions.wait(lambda items: sum(1 for a in items if a.phase == "start") >= n_changes)
-        got = frame_labels_from_events([a for a in actions.items if isinstance(a, ActionEvent)], len(values))
-        assert np.array_equal(got, expected)  # the good stream, exactly as without the bad input
+        assert_matches_offline(actions, synthetic_vocab, values)  # exactly as without the bad input
         assert errors.wait(lambda items: len(items) >= 8)
         assert all(isinstance(e, ErrorReport) for e in errors.items)
         for p in (good, bad):
@@ -208,11 +209,7 @@ def test_cmu_trial_through_the_service_matches_offline(cmu_vocab, cmu: Path, end
         time.sleep(0.3)
         stream(session, "cmu", motion.values, list(motion.channels), motion.fps)
         assert node.wait_idle(60)
-        expected = offline_labels(vocab, motion.values)
-        n_changes = int(np.sum(expected[1:] != expected[:-1])) + 1
-        assert actions.wait(lambda items: sum(1 for a in items if a.phase == "start") >= n_changes, 30)
-        got = frame_labels_from_events([a for a in actions.items if isinstance(a, ActionEvent)], motion.n_frames)
-        assert np.array_equal(got, expected)
+        assert_matches_offline(actions, vocab, motion.values)
         sub.undeclare()
     finally:
         node.stop()
