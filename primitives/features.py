@@ -12,7 +12,7 @@ not what they do; the root keeps its tilt (the world's up direction in the root 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -105,6 +105,37 @@ class FeatureLayout:
     channels: tuple[str, ...]
     convention: str
     bones: tuple[BoneFeature, ...]
+    _cols: np.ndarray = field(init=False, repr=False, compare=False)
+    _used: np.ndarray = field(init=False, repr=False, compare=False)
+    _cross: np.ndarray = field(init=False, repr=False, compare=False)
+    _cross2: np.ndarray = field(init=False, repr=False, compare=False)
+    _root: list[int] = field(init=False, repr=False, compare=False)
+    _gather: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # Every bone padded to three axis slots (a padded slot has angle 0: the identity), so
+        # all bones' matrices are built at once: the per-frame path of the live recognizer.
+        b = len(self.bones)
+        cols = np.zeros((b, 3), dtype=np.int64)
+        used = np.zeros((b, 3), dtype=bool)
+        axes = np.zeros((b, 3), dtype=np.int64)
+        for i, bone in enumerate(self.bones):
+            k = len(bone.columns)
+            cols[i, :k], used[i, :k], axes[i, :k] = bone.columns, True, bone.axes
+        unit = np.eye(3)[axes]  # (b, 3 slots, 3)
+        # Cross-product matrices of the slot axes, for Rodrigues' formula.
+        cross = np.zeros((b, 3, 3, 3))
+        cross[..., 0, 1], cross[..., 0, 2] = -unit[..., 2], unit[..., 1]
+        cross[..., 1, 0], cross[..., 1, 2] = unit[..., 2], -unit[..., 0]
+        cross[..., 2, 0], cross[..., 2, 1] = -unit[..., 1], unit[..., 0]
+        root = [i for i, bone in enumerate(self.bones) if bone.bone == "root"]
+        gather = [9 * i + e for i, bone in enumerate(self.bones) if bone.bone != "root" for e in bone.entries]
+        object.__setattr__(self, "_cols", cols)
+        object.__setattr__(self, "_used", used)
+        object.__setattr__(self, "_cross", cross)
+        object.__setattr__(self, "_cross2", cross @ cross)
+        object.__setattr__(self, "_root", root)
+        object.__setattr__(self, "_gather", np.array(gather, dtype=np.int64))
 
     @classmethod
     def from_channels(
@@ -151,15 +182,26 @@ class FeatureLayout:
         values = np.atleast_2d(values)
         if values.shape[1] != len(self.channels):
             raise ValueError(f"values has {values.shape[1]} channels, the feature layout expects {len(self.channels)}")
+        n = values.shape[0]
+        angles = np.where(self._used, np.deg2rad(values[:, self._cols]), 0.0)  # (n, b, 3)
+        s = np.sin(angles)[..., None, None]
+        c = np.cos(angles)[..., None, None]
+        slot = np.eye(3) + s * self._cross + (1.0 - c) * self._cross2  # (n, b, 3 slots, 3, 3)
+        if self.convention == "acclaim":
+            r = slot[:, :, 2] @ slot[:, :, 1] @ slot[:, :, 0]  # the first listed applied first
+        else:
+            r = slot[:, :, 0] @ slot[:, :, 1] @ slot[:, :, 2]
+        flat = r.reshape(n, -1)
         parts = []
-        for bone in self.bones:
-            r = euler_matrices(values[:, list(bone.columns)], bone.axes, self.convention)
+        cursor = 0
+        for i, bone in enumerate(self.bones):
             if bone.bone == "root":
                 # World up in the root frame: R^T e_up, invariant to heading. Scaled by
                 # sqrt(2) so a tilt counts like a bone rotation of the same angle.
-                parts.append(np.sqrt(2.0) * r[:, UP_AXIS, :])
+                parts.append(np.sqrt(2.0) * r[:, i, UP_AXIS, :])
             else:
-                parts.append(r.reshape(-1, 9)[:, list(bone.entries)])
+                parts.append(flat[:, self._gather[cursor : cursor + bone.size]])
+                cursor += bone.size
         return np.hstack(parts)
 
 

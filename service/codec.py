@@ -43,7 +43,9 @@ def decode(payload: bytes, max_bytes: int = MAX_PAYLOAD) -> dict[str, Any]:
     if len(payload) > max_bytes:
         raise CodecError("too_large", f"payload of {len(payload)} bytes exceeds {max_bytes}")
     try:
-        obj = msgpack.unpackb(payload, raw=False, strict_map_key=True, max_array_len=4096, max_map_len=64)
+        # The limits bound nesting sizes; the payload limit bounds the total. A status lists
+        # one map entry per performer, so maps may hold thousands of keys.
+        obj = msgpack.unpackb(payload, raw=False, strict_map_key=True, max_array_len=4096, max_map_len=4096)
     except (msgpack.ExtraData, msgpack.FormatError, msgpack.StackError, ValueError, TypeError) as error:
         raise CodecError("malformed", f"not msgpack ({type(error).__name__})") from None
     if not isinstance(obj, dict):

@@ -97,3 +97,11 @@ def test_matcher_follows_a_behavior_and_ends_it() -> None:
     assert phases == [("start", 0.33), ("progress", 0.67), ("progress", 1.0), ("progress", 1.0)]
     assert m.push(7)[0].phase == "end"  # a non-coherent group is never started
     assert m.current is None
+
+
+def test_a_status_of_many_performers_decodes() -> None:
+    from service.schemas import Status
+
+    status = Status(instance="s", uptime_s=1.0, frames=0, rejected={}, vocabulary="v",
+                    performers={f"p{i}": {"frames": i} for i in range(500)})  # fmt: skip
+    assert parse(encode(status)) == status
