@@ -113,6 +113,8 @@ def run_demo(
     quiet: bool = False,
 ) -> dict[str, Any]:
     """Run the closed loop once; returns the summary."""
+    # Offscreen rendering: MuJoCo picks its GL backend when first imported (by the robot).
+    os.environ.setdefault("MUJOCO_GL", "egl")
     import zenoh
 
     from clients.stream import stream_motion
@@ -254,7 +256,6 @@ def _format_summary(s: dict[str, Any]) -> str:
 
 
 def _image_strip(motion: Any, states: list[Any], out: Path, speed: float, n: int = 6) -> None:
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import matplotlib
 
     matplotlib.use("Agg")

@@ -24,3 +24,19 @@ def test_demo_recognizes_the_performance_and_the_robot_follows(tmp_path: Path, m
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
     # A second run uses the cached vocabulary.
     assert list((tmp_path / "cache" / "motion-primitives").glob("default-v*.vocab"))
+
+
+def test_the_demo_command_writes_its_image_without_any_setup(tmp_path: Path) -> None:
+    # As a new user runs it: no MUJOCO_GL in the environment, a fresh cache, a new folder.
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    done = subprocess.run(
+        [sys.executable, "-m", "primitives.cli", "demo", "--speed", "6"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "summary" in done.stdout and "not written" not in done.stdout, done.stdout[-1500:]
+    assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
