@@ -38,7 +38,7 @@ from primitives.dataset import load_labeled  # noqa: E402
 from primitives.descriptors import segment_descriptor  # noqa: E402
 from primitives.evaluation import evaluate, unit_agreement  # noqa: E402
 from primitives.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information  # noqa: E402
-from primitives.model import Vocabulary  # noqa: E402
+from primitives.model import Vocabulary, base_label  # noqa: E402
 from primitives.recognizer import assign, classify_segment  # noqa: E402
 from primitives.trainer import train  # noqa: E402
 
@@ -80,7 +80,7 @@ def table_hdm05() -> None:
     vocab = train(train_data.motions, train_data.ranges)
     fit = time.perf_counter() - t0
     t0 = time.perf_counter()
-    pred = np.array([classify_segment(vocab, v).label.split("#")[0] for v, _ in te])
+    pred = np.array([base_label(classify_segment(vocab, v).label) for v, _ in te])
     ms = 1000 * (time.perf_counter() - t0) / len(te)
     ua = unit_agreement(vocab)
     print("Table 1. HDM05 cut clips: train actors bd/bk/dg (57 clips), test mm/tr (38), 11 classes")

@@ -37,9 +37,12 @@ from primitives.synthetic import default_training_set, perform  # noqa: E402
 from primitives.trainer import train  # noqa: E402
 from service import keys  # noqa: E402
 from service.codec import encode, parse  # noqa: E402
-from service.node import layout_id  # noqa: E402
 from service.pipeline import PerformerPipeline  # noqa: E402
-from service.schemas import Frame, Status  # noqa: E402
+from service.schemas import (  # noqa: E402
+    Frame,
+    Status,
+    layout_id,
+)
 from service.zconfig import zenoh_config  # noqa: E402
 
 RATE = 120.0

@@ -207,7 +207,9 @@ def _summary(
     robot: dict[str, float],
     elapsed: float,
 ) -> dict[str, Any]:
-    starts = sorted((e.seq, e.label.split("#")[0]) for e in events if e.kind == "action" and e.phase == "start")
+    from primitives.model import base_label
+
+    starts = sorted((e.seq, base_label(e.label)) for e in events if e.kind == "action" and e.phase == "start")
     predicted = np.full(motion.n_frames, "", dtype=object)
     for (seq, label), nxt in zip(starts, [*starts[1:], (motion.n_frames, "")], strict=True):
         predicted[seq : nxt[0]] = label

@@ -34,8 +34,7 @@ def stream_motion(
 
     from service import keys
     from service.codec import encode
-    from service.node import layout_id
-    from service.schemas import Frame
+    from service.schemas import Frame, layout_id
 
     rng = np.random.default_rng(seed)
     lid = layout_id(channels)

@@ -20,7 +20,14 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["SweepPruneResult", "box_overlap_pairs", "kmeans", "silhouette", "sweep_and_prune_clusters"]
+__all__ = [
+    "SweepPruneResult",
+    "box_overlap_pairs",
+    "kmeans",
+    "relabel_by_size",
+    "silhouette",
+    "sweep_and_prune_clusters",
+]
 
 
 def box_overlap_pairs(y: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +89,8 @@ class SweepPruneResult:
         self.n_units = int(labels.max()) + 1 if len(labels) else 0
 
 
-def _relabel_by_size(labels: np.ndarray) -> np.ndarray:
+def relabel_by_size(labels: np.ndarray) -> np.ndarray:
+    """Labels renumbered 0..k-1 by decreasing group size."""
     values, counts = np.unique(labels, return_counts=True)
     order = values[np.argsort(-counts, kind="stable")]
     mapping = np.empty(labels.max() + 1, dtype=np.int64)
@@ -108,7 +116,7 @@ def _partition(y: np.ndarray, radius: float, min_core: int, min_size: int) -> np
             part = loose[start : start + 512]
             d = np.abs(y[part][:, None, :] - y[anchors][None, :, :]).max(axis=2)
             labels[part] = labels[anchors[np.argmin(d, axis=1)]]
-    return _relabel_by_size(labels)
+    return relabel_by_size(labels)
 
 
 def silhouette(y: np.ndarray, labels: np.ndarray, max_points: int = 2000, seed: int = 0) -> float:
@@ -213,7 +221,7 @@ def _refine(
             queue.append(next_label)
             next_label += 1
         queue.append(unit)
-    return _relabel_by_size(labels)
+    return relabel_by_size(labels)
 
 
 # Gaussian reference samples a split must beat.

@@ -15,16 +15,11 @@ import numpy as np
 
 from primitives.dataset import load_labeled
 from primitives.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information
-from primitives.model import UNKNOWN, Vocabulary
+from primitives.model import UNKNOWN, Vocabulary, base_label
 from primitives.recognizer import OnlineRecognizer, classify_segment
 from primitives.trainer import Progress, TrainerConfig, train
 
 __all__ = ["evaluate", "evaluate_vocabulary", "unit_agreement"]
-
-
-def _base_name(label: str) -> str:
-    # Units that share a majority label are named "Jog", "Jog#2", ...: both mean Jog.
-    return label.split("#", 1)[0]
 
 
 def unit_agreement(vocab: Vocabulary) -> dict[str, float]:
@@ -54,7 +49,7 @@ def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path, stream: bool = 
             decision = classify_segment(vocab, m.values[start:stop])
             seconds.append(time.perf_counter() - t0)
             truth.append(str(r.label))
-            predicted.append(_base_name(decision.label))
+            predicted.append(base_label(decision.label))
         truth_a, pred_a = np.array(truth), np.array(predicted)
         result.update(
             accuracy=float(np.mean(truth_a == pred_a)),
@@ -78,7 +73,7 @@ def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path, stream: bool = 
             latencies.append(time.perf_counter() - t0)
             if truth_label:
                 frame_truth.append(truth_label)
-                frame_pred.append(_base_name(decision.label))
+                frame_pred.append(base_label(decision.label))
     truth_a, pred_a = np.array(frame_truth), np.array(frame_pred)
     is_known = np.isin(truth_a, list(known))
     lat = np.array(latencies) * 1000.0

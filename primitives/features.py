@@ -109,7 +109,6 @@ class FeatureLayout:
     _used: np.ndarray = field(init=False, repr=False, compare=False)
     _cross: np.ndarray = field(init=False, repr=False, compare=False)
     _cross2: np.ndarray = field(init=False, repr=False, compare=False)
-    _root: list[int] = field(init=False, repr=False, compare=False)
     _gather: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -128,13 +127,11 @@ class FeatureLayout:
         cross[..., 0, 1], cross[..., 0, 2] = -unit[..., 2], unit[..., 1]
         cross[..., 1, 0], cross[..., 1, 2] = unit[..., 2], -unit[..., 0]
         cross[..., 2, 0], cross[..., 2, 1] = -unit[..., 1], unit[..., 0]
-        root = [i for i, bone in enumerate(self.bones) if bone.bone == "root"]
         gather = [9 * i + e for i, bone in enumerate(self.bones) if bone.bone != "root" for e in bone.entries]
         object.__setattr__(self, "_cols", cols)
         object.__setattr__(self, "_used", used)
         object.__setattr__(self, "_cross", cross)
         object.__setattr__(self, "_cross2", cross @ cross)
-        object.__setattr__(self, "_root", root)
         object.__setattr__(self, "_gather", np.array(gather, dtype=np.int64))
 
     @classmethod

@@ -19,10 +19,15 @@ from primitives.isomap.projection import Projector
 from primitives.primitive import ActionPrimitive
 from primitives.vocabulary import Manifest, load_arrays, save_arrays
 
-__all__ = ["UNKNOWN", "SubstructureModel", "Vocabulary"]
+__all__ = ["UNKNOWN", "SubstructureModel", "Vocabulary", "base_label"]
 
 #: The label reported for motion far from every action unit.
 UNKNOWN = "unknown"
+
+
+def base_label(unit_name: str) -> str:
+    """The label a unit name stands for: units sharing a majority label are "Jog", "Jog#2", ..."""
+    return unit_name.split("#", 1)[0]
 
 
 @dataclass

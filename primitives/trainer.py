@@ -19,11 +19,11 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from primitives.clustering import kmeans, sweep_and_prune_clusters
+from primitives.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
 from primitives.descriptors import DescriptorSpec, segment_descriptor, window_descriptors
 from primitives.features import FeatureLayout
 from primitives.isomap import STIsomap
-from primitives.isomap.graph import DisconnectedGraphWarning
+from primitives.isomap.graph import DisconnectedGraphWarning, positions
 from primitives.isomap.neighbors import nontrivial_knn
 from primitives.model import SubstructureModel, Vocabulary
 from primitives.motion import Motion
@@ -308,7 +308,7 @@ def train(
     if config.clustering == "kmeans":
         n_clusters = config.n_clusters or len({s.label for s in segments if s.label}) or 8
         units = kmeans(body, min(n_clusters, n), seed=config.seed)
-        units = _renumber(units)
+        units = relabel_by_size(units)
         cluster_info: dict[str, object] = {"method": "kmeans", "k": int(n_clusters)}
     else:
         result = sweep_and_prune_clusters(body, radius=config.cluster_radius, min_core=config.cluster_min_core)
@@ -463,14 +463,6 @@ def _primitives_and_behaviors(
     return extra, arrays
 
 
-def _renumber(units: np.ndarray) -> np.ndarray:
-    values, counts = np.unique(units, return_counts=True)
-    order = values[np.argsort(-counts, kind="stable")]
-    mapping = np.zeros(int(units.max()) + 1, dtype=np.int64)
-    mapping[order] = np.arange(len(order))
-    return mapping[units]
-
-
 def _name_units(units: np.ndarray, segments: list[Segment]) -> list[UnitEntry]:
     entries = []
     used: Counter[str] = Counter()
@@ -504,7 +496,7 @@ def _unknown_distance(
         order = np.argsort(motion, kind="stable")
         _, dist = nontrivial_knn(body[order], 1, motion[order], np.zeros(len(order), dtype=np.int64), 1)
     else:
-        position = np.arange(len(segments)) - np.searchsorted(sequence, sequence)
+        position = positions(sequence)
         _, dist = nontrivial_knn(body, 1, sequence, position, window)
     finite = dist[:, 0][np.isfinite(dist[:, 0])]
     if finite.size == 0:

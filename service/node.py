@@ -9,7 +9,6 @@ priority, since a stale command is worse than a missing one.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import queue
 import threading
@@ -26,7 +25,7 @@ from primitives.model import Vocabulary
 from service import keys
 from service.codec import CodecError, encode, parse
 from service.pipeline import PerformerPipeline, PipelineSettings
-from service.schemas import ErrorReport, Frame, ImitationCommand, Reason, Status
+from service.schemas import ErrorReport, Frame, ImitationCommand, Reason, Status, layout_id
 from service.settings import ServiceSettings
 from service.zconfig import zenoh_config
 
@@ -34,11 +33,6 @@ __all__ = ["ServiceNode", "layout_id"]
 
 log = logging.getLogger("primitives.service")
 _STOP = object()
-
-
-def layout_id(channels: list[str] | tuple[str, ...]) -> str:
-    """A short id of a channel layout: frames that use it need not list their channels."""
-    return hashlib.sha1("\n".join(channels).encode()).hexdigest()[:16]
 
 
 class ServiceNode:

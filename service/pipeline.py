@@ -22,7 +22,7 @@ from primitives.recognizer import Decision, OnlineRecognizer
 from service.filtering import JointKalman
 from service.imitation import command_for
 from service.ingest import Reorderer
-from service.matching import BehaviorMatcher
+from service.matching import BehaviorMatcher, Match
 from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand
 
 __all__ = ["PerformerPipeline", "PipelineSettings"]
@@ -164,10 +164,7 @@ class PerformerPipeline:
             params=[round(p, 5) for p in params],
         )
 
-    def _behavior_event(self, match: object, t: float) -> BehaviorEvent:
-        from service.matching import Match
-
-        assert isinstance(match, Match)
+    def _behavior_event(self, match: Match, t: float) -> BehaviorEvent:
         if match.phase == "start":
             self._behavior_start = t
             self.counts["behaviors"] += 1

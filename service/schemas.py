@@ -7,6 +7,7 @@ with a :class:`pydantic.ValidationError` that the node counts and reports.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from typing import Annotated, Literal
 
@@ -21,6 +22,7 @@ __all__ = [
     "ImitationCommand",
     "RobotState",
     "Status",
+    "layout_id",
 ]
 
 #: The wire schema version of this code.
@@ -32,6 +34,12 @@ MAX_TARGETS = 2000
 
 #: Why an input was rejected.
 Reason = Literal["malformed", "schema", "channels", "non_finite", "too_large", "duplicate", "late", "gap", "layout"]
+
+
+def layout_id(channels: list[str] | tuple[str, ...]) -> str:
+    """A short id of a channel layout: frames that use it need not list their channels."""
+    return hashlib.sha1("\n".join(channels).encode()).hexdigest()[:16]
+
 
 PerformerId = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 Seconds = Annotated[float, Field(ge=0.0, le=1e10, allow_inf_nan=False)]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from primitives.isomap.graph import connect_components, geodesics, phase_space, temporal_graph
+from primitives.isomap.graph import connect_components, geodesics, phase_space, positions, temporal_graph
 from primitives.isomap.mds import classical_mds, landmark_mds
 from primitives.isomap.neighbors import nontrivial_knn
 from primitives.isomap.projection import Projector, make_projector
@@ -178,7 +178,7 @@ class STIsomap:
         space = self._space(x, velocity, seq)
         position = None
         if seq is not None:
-            position = np.arange(n) - np.maximum.accumulate(np.where(np.r_[True, seq[1:] != seq[:-1]], np.arange(n), 0))
+            position = positions(seq)
         idx, dist = nontrivial_knn(space, self.n_neighbors, seq, position, self.nontrivial_window)
         graph, counts = temporal_graph(space, idx, dist, seq, self.c_ctn, self.c_atn)
         graph, n_comp = connect_components(graph, space)

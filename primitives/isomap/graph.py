@@ -22,6 +22,7 @@ __all__ = [
     "connect_components",
     "geodesics",
     "phase_space",
+    "positions",
     "successors",
     "temporal_graph",
 ]
@@ -41,6 +42,14 @@ def successors(sequence: np.ndarray) -> np.ndarray:
     same = np.zeros(len(sequence), dtype=bool)
     same[:-1] = sequence[1:] == sequence[:-1]
     return np.where(same, nxt, -1)
+
+
+def positions(sequence: np.ndarray) -> np.ndarray:
+    """Each point's index along its sequence (points of one sequence contiguous)."""
+    sequence = np.asarray(sequence)
+    n = len(sequence)
+    starts = np.r_[True, sequence[1:] != sequence[:-1]] if n else np.zeros(0, dtype=bool)
+    return np.arange(n) - np.maximum.accumulate(np.where(starts, np.arange(n), 0))
 
 
 def phase_space(x: np.ndarray, velocity: np.ndarray, w_vel: float, w_cross: float = 0.0) -> np.ndarray:

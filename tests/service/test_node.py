@@ -16,8 +16,8 @@ from primitives.recognizer import OnlineRecognizer
 from primitives.synthetic import perform
 from service import keys
 from service.codec import encode, parse
-from service.node import ServiceNode, layout_id
-from service.schemas import ActionEvent, ErrorReport, Frame, Status
+from service.node import ServiceNode
+from service.schemas import ActionEvent, ErrorReport, Frame, Status, layout_id
 from service.settings import ServiceSettings
 from tests.service.conftest import wait_for_match
 
