@@ -110,6 +110,7 @@ class FeatureLayout:
     _cross: np.ndarray = field(init=False, repr=False, compare=False)
     _cross2: np.ndarray = field(init=False, repr=False, compare=False)
     _gather: np.ndarray = field(init=False, repr=False, compare=False)
+    _scale: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         # Every bone padded to three axis slots (a padded slot has angle 0: the identity), so
@@ -127,12 +128,24 @@ class FeatureLayout:
         cross[..., 0, 1], cross[..., 0, 2] = -unit[..., 2], unit[..., 1]
         cross[..., 1, 0], cross[..., 1, 2] = unit[..., 2], -unit[..., 0]
         cross[..., 2, 0], cross[..., 2, 1] = -unit[..., 1], unit[..., 0]
-        gather = [9 * i + e for i, bone in enumerate(self.bones) if bone.bone != "root" for e in bone.entries]
+        # The features are entries of the flattened matrices: a bone's varying entries, or for
+        # the root, world up in the root frame (row UP_AXIS of R, i.e. R^T e_up, invariant to
+        # heading), scaled by sqrt(2) so a tilt counts like a bone rotation of the same angle.
+        gather: list[int] = []
+        scale: list[float] = []
+        for i, bone in enumerate(self.bones):
+            if bone.bone == "root":
+                gather += [9 * i + 3 * UP_AXIS + e for e in range(3)]
+                scale += [np.sqrt(2.0)] * 3
+            else:
+                gather += [9 * i + e for e in bone.entries]
+                scale += [1.0] * len(bone.entries)
         object.__setattr__(self, "_cols", cols)
         object.__setattr__(self, "_used", used)
         object.__setattr__(self, "_cross", cross)
         object.__setattr__(self, "_cross2", cross @ cross)
         object.__setattr__(self, "_gather", np.array(gather, dtype=np.int64))
+        object.__setattr__(self, "_scale", np.array(scale))
 
     @classmethod
     def from_channels(
@@ -188,18 +201,7 @@ class FeatureLayout:
             r = slot[:, :, 2] @ slot[:, :, 1] @ slot[:, :, 0]  # the first listed applied first
         else:
             r = slot[:, :, 0] @ slot[:, :, 1] @ slot[:, :, 2]
-        flat = r.reshape(n, -1)
-        parts = []
-        cursor = 0
-        for i, bone in enumerate(self.bones):
-            if bone.bone == "root":
-                # World up in the root frame: R^T e_up, invariant to heading. Scaled by
-                # sqrt(2) so a tilt counts like a bone rotation of the same angle.
-                parts.append(np.sqrt(2.0) * r[:, i, UP_AXIS, :])
-            else:
-                parts.append(flat[:, self._gather[cursor : cursor + bone.size]])
-                cursor += bone.size
-        return np.hstack(parts)
+        return r.reshape(n, -1)[:, self._gather] * self._scale
 
 
 def frame_features(motion: Motion, bones: tuple[str, ...] | None = None) -> np.ndarray:
