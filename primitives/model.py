@@ -6,7 +6,7 @@ stores (:meth:`Vocabulary.save`, :meth:`Vocabulary.load`) and what the online re
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +15,7 @@ import scipy.sparse as sp
 from primitives.behavior import BehaviorPrimitive
 from primitives.descriptors import DescriptorSpec, window_descriptors
 from primitives.features import FeatureLayout
-from primitives.isomap.projection import Projector
+from primitives.isomap.projection import Projector, StackedProjector
 from primitives.primitive import ActionPrimitive
 from primitives.vocabulary import Manifest, load_arrays, save_arrays
 
@@ -95,6 +95,12 @@ class Vocabulary:
     def __post_init__(self) -> None:
         self.body_train = np.hstack([s.projector.train for s in self.substructures])
         self.body_sq = np.einsum("ij,ij->i", self.body_train, self.body_train)
+        self._scales = np.array([s.scale for s in self.substructures])
+        self._stacked = StackedProjector.stack([s.projector for s in self.substructures])
+        if self._stacked is not None:
+            # The substructures keep views into the stack: the geodesics are held once.
+            for i, sub in enumerate(self.substructures):
+                sub.projector = replace(sub.projector, geodesic=self._stacked.geodesic[i])
 
     @property
     def descriptor(self) -> DescriptorSpec:
@@ -156,6 +162,17 @@ class Vocabulary:
                 float(self.manifest.extra["stream_unknown_distance"]),
             )
         return self.body_train, self.body_sq, self.units, self.manifest.unknown_distance
+
+    def project(self, reduced: list[np.ndarray]) -> np.ndarray:
+        """Out-of-sample projection at body level, (m, n_substructures * n_components).
+
+        ``reduced`` holds one (m, p_s) array of reduced descriptors per substructure; each
+        substructure's projection is divided by its scale, as in :meth:`body_embedding`.
+        """
+        if self._stacked is None:
+            return np.hstack([s.projector.project(r)[0] / s.scale for s, r in zip(self.substructures, reduced, strict=True)])
+        y = self._stacked.project(np.hstack(reduced)) / self._scales[None, :, None]
+        return y.reshape(y.shape[0], -1)
 
     def body_embedding(self) -> np.ndarray:
         """Training points at body level: each substructure's embedding over its scale, concatenated."""

@@ -19,6 +19,7 @@ import numpy as np
 from primitives.descriptors import segment_descriptor
 from primitives.isomap.neighbors import pairwise_sq_distances
 from primitives.model import UNKNOWN, Vocabulary
+from primitives.streaming import WindowEncoder
 
 __all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment"]
 
@@ -59,26 +60,30 @@ def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -
     reference, reference_sq, reference_units, threshold = vocab.reference(stream)
     d2 = pairwise_sq_distances(body, reference, reference_sq)
     k = min(int(vocab.manifest.trainer.get("recognize_neighbors", 1)), d2.shape[1])
-    nn = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.argsort(d2, axis=1)
-    nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
-    embeddings = np.hstack(
-        [s.projector.project(r)[0] / s.scale for s, r in zip(vocab.substructures, reduced, strict=True)]
-    )
+    rows = np.arange(body.shape[0])
+    embeddings = vocab.project(reduced)
+    if k == 1:
+        nearest_point = d2.argmin(axis=1)
+        winners = reference_units[nearest_point]
+        confidence = np.ones(body.shape[0])
+        nearest = np.sqrt(d2[rows, nearest_point]) / threshold
+    else:
+        nn = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.argsort(d2, axis=1)
+        nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
+        # Distance-weighted votes of the nearest reference points, per unit.
+        votes = np.zeros((body.shape[0], vocab.n_units))
+        np.add.at(votes, (rows[:, None], reference_units[nn]), 1.0 / (nn_d + 1e-9 * threshold))
+        winners = votes.argmax(axis=1)
+        confidence = votes[rows, winners] / votes.sum(axis=1)
+        nearest = nn_d.min(axis=1) / threshold
     names = vocab.unit_names
     out = []
     for row in range(body.shape[0]):
-        weights = 1.0 / (nn_d[row] + 1e-9 * threshold)
-        votes: dict[int, float] = {}
-        for j, w in zip(nn[row], weights, strict=True):
-            unit = int(reference_units[j])
-            votes[unit] = votes.get(unit, 0.0) + float(w)
-        unit = max(votes, key=lambda u: votes[u])
-        confidence = votes[unit] / sum(votes.values())
-        nearest = float(nn_d[row].min()) / threshold
-        if nearest > 1.0:
-            out.append(Decision(UNKNOWN, -1, 0.0, nearest, embeddings[row]))
+        if nearest[row] > 1.0:
+            out.append(Decision(UNKNOWN, -1, 0.0, float(nearest[row]), embeddings[row]))
         else:
-            out.append(Decision(names[unit], unit, confidence, nearest, embeddings[row]))
+            unit = int(winners[row])
+            out.append(Decision(names[unit], unit, float(confidence[row]), float(nearest[row]), embeddings[row]))
     return out
 
 
@@ -149,14 +154,14 @@ class OnlineRecognizer:
         if self.every < 1:
             raise ValueError(f"every must be >= 1, got {every}")
         n_smooth = max(1, round(smooth_seconds * vocab.manifest.fps / self.every))
-        self._features: deque[list[np.ndarray]] = deque(maxlen=self.length)
+        self._window = WindowEncoder(vocab, self.length)
         self._recent: deque[Decision] = deque(maxlen=n_smooth)
         self._count = 0
         self._current: Decision | None = None
 
     def reset(self) -> None:
         """Forget the stream so far."""
-        self._features.clear()
+        self._window.reset()
         self._recent.clear()
         self._count = 0
         self._current = None
@@ -173,12 +178,10 @@ class OnlineRecognizer:
             raise ValueError(f"frame has shape {frame.shape}, expected ({len(self.vocab.channels)},)")
         if not np.all(np.isfinite(frame)):
             raise ValueError("frame contains NaN or infinity")
-        self._features.append([s.layout.transform(frame[None, :])[0] for s in self.vocab.substructures])
+        self._window.push(frame)
         self._count += 1
         if self._current is None or self._count % self.every == 0:
-            feats = [np.array([f[k] for f in self._features]) for k in range(len(self.vocab.substructures))]
-            end = np.array([len(self._features) - 1])
-            decision = assign(self.vocab, self.vocab.window_points(feats, end, self.length), stream=True)[0]
+            decision = assign(self.vocab, self._window.points(), stream=True)[0]
             self._recent.append(decision)
             self._current = self._smoothed(decision)
         return self._current

@@ -17,7 +17,7 @@ import numpy as np
 
 from primitives.isomap.neighbors import pairwise_sq_distances
 
-__all__ = ["Projector", "make_projector"]
+__all__ = ["Projector", "StackedProjector", "make_projector"]
 
 
 @dataclass(frozen=True)
@@ -113,3 +113,89 @@ def make_projector(
         centre=centre,
         n_neighbors=int(n_neighbors),
     )
+
+
+@dataclass(frozen=True)
+class StackedProjector:
+    """Projectors of several feature blocks over the same training points, applied together.
+
+    The substructures of a vocabulary share their training points (the segments) and their
+    numbers of landmarks and components; with their arrays stacked, a projection into every
+    embedding is a fixed number of array operations, whatever the number of blocks (the live
+    recognizer's path). Block distances come from one product: the input is spread over a
+    block mask, so row ``b`` of ``x * mask`` meets only block ``b`` of the training points.
+
+    Attributes
+    ----------
+    mask : ndarray of shape (n_blocks, n_features)
+        1 where a column belongs to the block.
+    train : ndarray of shape (n, n_features)
+        Training points of all blocks side by side.
+    train_sq : ndarray of shape (n_blocks, n)
+    geodesic : ndarray of shape (n_blocks, n, n_landmarks), float32
+    pinv : ndarray of shape (n_blocks, n_components, n_landmarks)
+    mu : ndarray of shape (n_blocks, n_landmarks)
+    centre : ndarray of shape (n_blocks, n_components)
+    n_neighbors : int
+    """
+
+    mask: np.ndarray
+    train: np.ndarray
+    train_sq: np.ndarray
+    geodesic: np.ndarray
+    pinv: np.ndarray
+    mu: np.ndarray
+    centre: np.ndarray
+    n_neighbors: int
+
+    #: Rows projected at once (bounds the gathered geodesics to a few MB per block).
+    chunk = 256
+
+    @classmethod
+    def stack(cls, projectors: list[Projector]) -> StackedProjector | None:
+        """Stack ``projectors``, or None when their shapes differ (then project one by one)."""
+        first = projectors[0]
+        same = all(
+            p.geodesic.shape == first.geodesic.shape
+            and p.pinv.shape == first.pinv.shape
+            and p.n_neighbors == first.n_neighbors
+            for p in projectors
+        )
+        if not same:
+            return None
+        widths = np.cumsum([0] + [p.train.shape[1] for p in projectors])
+        mask = np.zeros((len(projectors), int(widths[-1])))
+        for b, (lo, hi) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
+            mask[b, lo:hi] = 1.0
+        return cls(
+            mask=mask,
+            train=np.hstack([p.train for p in projectors]),
+            train_sq=np.stack([p.train_sq for p in projectors]),
+            geodesic=np.stack([p.geodesic for p in projectors]),
+            pinv=np.stack([p.pinv for p in projectors]),
+            mu=np.stack([p.mu for p in projectors]),
+            centre=np.stack([p.centre for p in projectors]),
+            n_neighbors=first.n_neighbors,
+        )
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        """Embeddings of new points, shape (m, n_blocks, n_components), from x of shape (m, n_features)."""
+        if x.ndim != 2 or x.shape[1] != self.train.shape[1]:
+            raise ValueError(f"x has shape {x.shape}, but the projectors expect (m, {self.train.shape[1]})")
+        n_blocks, n = self.train_sq.shape
+        k = min(self.n_neighbors, n)
+        out = np.empty((x.shape[0], n_blocks, self.pinv.shape[1]))
+        blocks = np.arange(n_blocks)[None, :, None]
+        for lo in range(0, x.shape[0], self.chunk):
+            xc = x[lo : lo + self.chunk]
+            # |x_b - t_b|^2 = |x_b|^2 + (|t_b|^2 - 2 x_b . t_b): the neighbours need only the bracket.
+            d2 = (xc[:, None, :] * self.mask) @ self.train.T
+            d2 *= -2.0
+            d2 += self.train_sq
+            nn = np.argpartition(d2, k - 1, axis=2)[..., :k] if k < n else np.broadcast_to(np.arange(n), d2.shape)
+            near = np.take_along_axis(d2, nn, axis=2) + ((xc * xc) @ self.mask.T)[..., None]
+            nn_d = np.sqrt(np.maximum(near, 0.0)).astype(self.geodesic.dtype)
+            g = (self.geodesic[blocks, nn] + nn_d[..., None]).min(axis=2).astype(np.float64)
+            y = np.matmul(self.pinv, (g * g - self.mu).transpose(1, 2, 0)).transpose(2, 0, 1)
+            out[lo : lo + self.chunk] = self.centre - 0.5 * y
+        return out

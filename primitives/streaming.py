@@ -1,0 +1,129 @@
+"""The live recognizer's per-frame state: features of the newest frames and their window's descriptor.
+
+A sliding window's reduced descriptor is, for every substructure ``s``,
+
+    ( [resample(X_s) / sqrt(n_samples),  spread * std(X_s)] - mean_s ) @ C_s
+
+(:mod:`primitives.descriptors`, then the substructure's PCA). Once the window is full, the
+resampling is a fixed matrix ``R`` (n_samples, length), and all substructures together are
+
+    reduced = vec(R @ X) @ T + std(X) @ S - b
+
+with ``T = C_traj / sqrt(n_samples)`` and ``S = spread * C_spread`` placed in the blocks of their
+substructures. One frame costs one feature evaluation for all bones; one decision costs three
+small matrix products. (Folding ``R`` into ``T`` would save one product but multiply the matrix
+read per decision by ``length / n_samples``; in a live service the caches are cold at every
+frame, so fewer bytes touched is faster.) Windows shorter than ``length`` (the first frames of a stream) use
+:func:`~primitives.descriptors.window_descriptors` itself. The result equals the batch path
+(``Vocabulary.window_points``) to rounding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from primitives.features import FeatureLayout
+from primitives.model import Vocabulary
+
+__all__ = ["WindowEncoder", "resample_matrix"]
+
+
+def resample_matrix(n_frames: int, n_samples: int) -> np.ndarray:
+    """The matrix ``R`` (n_samples, n_frames) with ``R @ x == resample(x, n_samples)``."""
+    if n_frames < 1 or n_samples < 1:
+        raise ValueError(f"n_frames and n_samples must be >= 1, got {n_frames} and {n_samples}")
+    out = np.zeros((n_samples, n_frames))
+    if n_frames == 1:
+        out[:, 0] = 1.0
+        return out
+    src = np.linspace(0.0, n_frames - 1, n_samples)
+    lo = np.floor(src).astype(np.int64)
+    hi = np.minimum(lo + 1, n_frames - 1)
+    frac = src - lo
+    rows = np.arange(n_samples)
+    np.add.at(out, (rows, lo), 1.0 - frac)
+    np.add.at(out, (rows, hi), frac)
+    return out
+
+
+class WindowEncoder:
+    """Reduced descriptors, per substructure, of the window of ``length`` frames ending at the newest.
+
+    Parameters
+    ----------
+    vocab : Vocabulary
+    length : int, optional
+        Window length in frames; default the vocabulary's ``window_frames``.
+    """
+
+    def __init__(self, vocab: Vocabulary, length: int | None = None) -> None:
+        self.vocab = vocab
+        self.length = int(length if length is not None else vocab.manifest.window_frames)
+        if self.length < 1:
+            raise ValueError(f"length must be >= 1, got {self.length}")
+        subs = vocab.substructures
+        # One layout over the bones of every substructure: their features side by side.
+        self.layout = FeatureLayout(vocab.channels, subs[0].layout.convention, tuple(b for s in subs for b in s.layout.bones))
+        sizes = [s.layout.size for s in subs]
+        dims = [s.pca_components.shape[1] for s in subs]
+        self._feature_slices = _slices(sizes)
+        self._point_slices = _slices(dims)
+        n_feat, n_dim = sum(sizes), sum(dims)
+        spec = vocab.descriptor
+        ns = spec.n_samples
+        self._resampling = resample_matrix(self.length, ns)
+        traj = np.zeros((ns, n_feat, n_dim))
+        spread = np.zeros((n_feat, n_dim))
+        self._bias = np.zeros(n_dim)
+        for s, fs, ps in zip(subs, self._feature_slices, self._point_slices, strict=True):
+            c = s.pca_components
+            size = fs.stop - fs.start
+            c_traj = c[: ns * size].reshape(ns, size, -1) / np.sqrt(ns)
+            traj[:, fs, ps] = c_traj
+            spread[fs, ps] = spec.spread_weight * c[ns * size :]
+            self._bias[ps] = s.pca_mean @ c
+        self._traj = traj.reshape(ns * n_feat, n_dim)
+        self._spread = spread
+        # Each frame is written twice, L rows apart, so the last L frames are always one slice.
+        self._buffer = np.zeros((2 * self.length, n_feat))
+        self._count = 0
+
+    @property
+    def frames(self) -> int:
+        """Frames pushed since the last reset."""
+        return self._count
+
+    def reset(self) -> None:
+        """Forget the stream so far."""
+        self._count = 0
+
+    def push(self, frame: np.ndarray) -> None:
+        """Add one frame (n_channels,) of joint angles (already validated)."""
+        row = self.layout.transform(frame[None, :])[0]
+        at = self._count % self.length
+        self._buffer[at] = row
+        self._buffer[at + self.length] = row
+        self._count += 1
+
+    def window(self) -> np.ndarray:
+        """Features of the current window (min(frames, length), n_features), oldest first."""
+        if self._count == 0:
+            raise ValueError("no frame pushed yet")
+        if self._count < self.length:
+            return self._buffer[: self._count]
+        start = self._count % self.length
+        return self._buffer[start : start + self.length]
+
+    def points(self) -> list[np.ndarray]:
+        """The current window's reduced descriptor, one (1, p_s) array per substructure."""
+        x = self.window()
+        if x.shape[0] < self.length:
+            feats = [x[:, fs] for fs in self._feature_slices]
+            return self.vocab.window_points(feats, np.array([x.shape[0] - 1]), self.length)
+        reduced = (self._resampling @ x).reshape(-1) @ self._traj + x.std(axis=0) @ self._spread - self._bias
+        return [reduced[None, ps] for ps in self._point_slices]
+
+
+def _slices(sizes: list[int]) -> list[slice]:
+    bounds = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]

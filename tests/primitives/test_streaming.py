@@ -1,0 +1,98 @@
+"""The live recognizer's window state: the same descriptors and projections as the batch path."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from primitives.isomap.projection import StackedProjector
+from primitives.model import Vocabulary
+from primitives.recognizer import assign
+from primitives.segments import resample
+from primitives.streaming import WindowEncoder, resample_matrix
+from primitives.synthetic import perform
+from primitives.trainer import TrainerConfig, train
+
+
+@pytest.fixture(scope="module")
+def vocab() -> Vocabulary:
+    p = perform(seed=0)
+    return train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
+
+
+def test_resample_matrix_is_resample() -> None:
+    x = np.random.default_rng(0).normal(size=(41, 5))
+    for n_frames, n_samples in [(41, 8), (7, 8), (1, 4), (2, 2)]:
+        assert np.allclose(resample_matrix(n_frames, n_samples) @ x[:n_frames], resample(x[:n_frames], n_samples))
+    with pytest.raises(ValueError, match="n_frames and n_samples must be >= 1"):
+        resample_matrix(0, 8)
+
+
+def test_window_encoder_equals_the_batch_descriptors_frame_by_frame(vocab: Vocabulary) -> None:
+    values = perform(seed=5).motion.values[:200]
+    feats = vocab.frame_features(values)
+    length = vocab.manifest.window_frames
+    encoder = WindowEncoder(vocab)
+    for t, row in enumerate(values):  # the first windows are short, then full and sliding
+        encoder.push(row)
+        got = np.hstack(encoder.points())
+        want = np.hstack(vocab.window_points(feats, np.array([t]), length))
+        assert np.allclose(got, want, rtol=0, atol=1e-8), t
+    assert encoder.frames == 200 and encoder.window().shape[0] == length
+    encoder.reset()
+    with pytest.raises(ValueError, match="no frame pushed yet"):
+        encoder.window()
+    encoder.push(values[0])
+    assert np.allclose(np.hstack(encoder.points()), np.hstack(vocab.window_points(feats, np.array([0]), length)))
+
+
+def test_stacked_projection_equals_each_projector(vocab: Vocabulary) -> None:
+    projectors = [s.projector for s in vocab.substructures]
+    stacked = StackedProjector.stack(projectors)
+    assert stacked is not None
+    widths = [p.train.shape[1] for p in projectors]
+    x = np.random.default_rng(1).normal(size=(StackedProjector.chunk + 7, sum(widths)))  # two chunks
+    bounds = np.cumsum([0, *widths])
+    each = [p.project(x[:, a:b])[0] for p, a, b in zip(projectors, bounds[:-1], bounds[1:], strict=True)]
+    assert np.allclose(stacked.project(x), np.stack(each, axis=1), rtol=0, atol=1e-10)
+    # The vocabulary's substructures hold views of the stack, not copies.
+    assert all(np.shares_memory(p.geodesic, vocab._stacked.geodesic) for p in projectors)
+    other = replace(projectors[1], pinv=projectors[1].pinv[:-1])
+    assert StackedProjector.stack([projectors[0], other]) is None
+    with pytest.raises(ValueError, match=r"the projectors expect \(m, "):
+        stacked.project(x[:, :3])
+
+
+def test_assign_votes_among_the_nearest_reference_points(vocab: Vocabulary) -> None:
+    values = perform(seed=6).motion.values
+    feats = vocab.frame_features(values)
+    ends = np.arange(60, len(values), 37)
+    reduced = vocab.window_points(feats, ends, vocab.manifest.window_frames)
+    reference, _, units, threshold = vocab.reference(stream=True)
+    body = np.hstack(reduced)
+    distances = np.linalg.norm(body[:, None, :] - reference[None], axis=2)
+    before = vocab.manifest.trainer.get("recognize_neighbors")
+    for k in (1, 5):
+        vocab.manifest.trainer["recognize_neighbors"] = k
+        try:
+            decisions = assign(vocab, reduced, stream=True)
+        finally:
+            if before is None:
+                vocab.manifest.trainer.pop("recognize_neighbors")
+            else:
+                vocab.manifest.trainer["recognize_neighbors"] = before
+        for row, decision in enumerate(decisions):
+            nearest = np.argsort(distances[row])[:k]
+            votes: dict[int, float] = {}
+            for j in nearest:
+                votes[int(units[j])] = votes.get(int(units[j]), 0.0) + 1.0 / (distances[row, j] + 1e-9 * threshold)
+            best = max(votes, key=lambda u: votes[u])
+            assert decision.distance == pytest.approx(distances[row, nearest[0]] / threshold)
+            if decision.distance <= 1.0:
+                assert decision.unit == best
+                assert decision.confidence == pytest.approx(votes[best] / sum(votes.values()))
+            else:
+                assert decision.unit == -1 and decision.confidence == 0.0
+    assert np.allclose(np.stack([d.embedding for d in decisions]), vocab.project(reduced))
