@@ -47,7 +47,7 @@ class CommandFollower:
         self._maps: dict[tuple[str, ...], ChannelMap] = {}
         self.commands = 0
 
-    def accept(self, channels: list[str], targets: list[list[float]], dt: float, label: str) -> None:
+    def accept(self, channels: list[str], targets: np.ndarray, dt: float, label: str) -> None:
         """A new command, starting now (simulated time)."""
         key = tuple(channels)
         if key not in self._maps:
@@ -129,7 +129,7 @@ def run_robot(
                 command = inbox.pop() if inbox else None
             if command is not None:
                 try:
-                    follower.accept(command.channels, command.targets, command.dt, command.label)
+                    follower.accept(command.channels, command.array(), command.dt, command.label)
                 except ValueError as error:
                     log.warning("command ignored: %s", error)
             target = follower.target_now()

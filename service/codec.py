@@ -34,8 +34,8 @@ class CodecError(ValueError):
 
 
 def encode(message: BaseModel) -> bytes:
-    """A message as msgpack bytes."""
-    return msgpack.packb(message.model_dump(mode="json"), use_bin_type=True)
+    """A message as msgpack bytes (``bytes`` fields as msgpack bin)."""
+    return msgpack.packb(message.model_dump(), use_bin_type=True)
 
 
 def decode(payload: bytes, max_bytes: int = MAX_PAYLOAD) -> dict[str, Any]:

@@ -12,9 +12,13 @@ import numpy as np
 from primitives.model import Vocabulary
 from primitives.recognizer import Decision
 from primitives.segments import resample
-from service.schemas import ImitationCommand
+from service.codec import MAX_PAYLOAD
+from service.schemas import MAX_TARGETS, ImitationCommand
 
 __all__ = ["command_for"]
+
+# Bytes of a command besides its targets and channel names (ids, label, times), with room.
+_ENVELOPE = 1024
 
 
 def command_for(
@@ -26,15 +30,18 @@ def command_for(
         return None
     synthesis = primitive.synthesize(primitive.params_of(decision.embedding))
     duration = len(synthesis.frames) / vocab.manifest.fps
-    n = int(np.clip(round(duration / dt), 2, 2000))
-    targets = resample(synthesis.frames, n)
-    return ImitationCommand(
+    n = max(2, round(duration / dt))
+    # Every command must fit one message: a long action is sent at a coarser step instead.
+    most = min(MAX_TARGETS, (MAX_PAYLOAD - _ENVELOPE - 64 * len(vocab.channels)) // (4 * len(vocab.channels)))
+    if n > most:
+        n, dt = most, duration / most
+    return ImitationCommand.pack(
+        resample(synthesis.frames, n),
         robot=robot,
         performer=performer,
         label=decision.label,
         t0=t0,
         dt=dt,
         channels=list(vocab.channels),
-        targets=targets.round(4).tolist(),
         clamped=synthesis.clamped,
     )

@@ -8,10 +8,10 @@ with a :class:`pydantic.ValidationError` that the node counts and reports.
 from __future__ import annotations
 
 import hashlib
-import math
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -26,11 +26,13 @@ __all__ = [
 ]
 
 #: The wire schema version of this code.
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 #: Largest number of channels a frame may carry.
 MAX_CHANNELS = 512
 #: Largest number of targets in one imitation command.
 MAX_TARGETS = 2000
+#: How command targets are packed: little-endian float32.
+TARGET_DTYPE = np.dtype("<f4")
 
 #: Why an input was rejected.
 Reason = Literal["malformed", "schema", "channels", "non_finite", "too_large", "duplicate", "late", "gap", "layout"]
@@ -43,11 +45,13 @@ def layout_id(channels: list[str] | tuple[str, ...]) -> str:
 
 PerformerId = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 Seconds = Annotated[float, Field(ge=0.0, le=1e10, allow_inf_nan=False)]
+#: A finite number (NaN and infinities are refused by the validator itself, in compiled code).
+Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class _Message(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
-    v: Literal[1] = 1
+    v: Literal[2] = 2
 
 
 class Frame(_Message):
@@ -61,17 +65,9 @@ class Frame(_Message):
     performer: PerformerId
     seq: int = Field(ge=0, lt=2**53)
     t: Seconds
-    values: list[float] = Field(min_length=1, max_length=MAX_CHANNELS)
+    values: list[Finite] = Field(min_length=1, max_length=MAX_CHANNELS)
     layout: str | None = Field(default=None, max_length=64)
     channels: list[Annotated[str, Field(max_length=64)]] | None = Field(default=None, max_length=MAX_CHANNELS)
-
-    @field_validator("values")
-    @classmethod
-    def _finite(cls, values: list[float]) -> list[float]:
-        bad = next((i for i, x in enumerate(values) if not math.isfinite(x)), None)
-        if bad is not None:
-            raise ValueError(f"values[{bad}] is not finite")
-        return values
 
 
 class ActionEvent(_Message):
@@ -105,7 +101,12 @@ class BehaviorEvent(_Message):
 
 
 class ImitationCommand(_Message):
-    """Desired joint trajectory for a robot: targets every ``dt`` seconds from ``t0``."""
+    """Desired joint trajectory for a robot: ``n_targets`` rows of targets every ``dt`` seconds from ``t0``.
+
+    ``targets`` holds the rows packed as little-endian float32, row after row, one column per
+    channel (degrees): a few bytes per value to build, send and read, where a list of lists
+    costs a Python object per value. Build with :meth:`pack`, read with :meth:`array`.
+    """
 
     kind: Literal["command"] = "command"
     robot: PerformerId
@@ -114,17 +115,34 @@ class ImitationCommand(_Message):
     t0: Seconds
     dt: float = Field(gt=0.0, le=1.0)
     channels: list[str] = Field(min_length=1, max_length=MAX_CHANNELS)
-    targets: list[list[float]] = Field(min_length=1, max_length=MAX_TARGETS)
+    n_targets: int = Field(ge=1, le=MAX_TARGETS)
+    targets: bytes = Field(max_length=4 * MAX_TARGETS * MAX_CHANNELS)
     clamped: bool = False
 
-    @field_validator("targets")
+    @model_validator(mode="after")
+    def _shape(self) -> ImitationCommand:
+        expected = 4 * self.n_targets * len(self.channels)
+        if len(self.targets) != expected:
+            raise ValueError(
+                f"targets has {len(self.targets)} bytes, expected {expected} "
+                f"({self.n_targets} rows of {len(self.channels)} float32)"
+            )
+        if not np.isfinite(np.frombuffer(self.targets, dtype=TARGET_DTYPE)).all():
+            raise ValueError("targets must be finite numbers")
+        return self
+
     @classmethod
-    def _rectangular(cls, targets: list[list[float]]) -> list[list[float]]:
-        width = len(targets[0])
-        for row in targets:
-            if len(row) != width or not all(math.isfinite(x) for x in row):
-                raise ValueError("targets must be rows of equal length with finite values")
-        return targets
+    def pack(cls, targets: np.ndarray, **fields: object) -> ImitationCommand:
+        """A command from target rows (n_targets, n_channels) and the other fields."""
+        targets = np.asarray(targets)
+        if targets.ndim != 2:
+            raise ValueError(f"targets must be (n_targets, n_channels), got shape {targets.shape}")
+        return cls(n_targets=targets.shape[0], targets=targets.astype(TARGET_DTYPE).tobytes(), **fields)  # type: ignore[arg-type]
+
+    def array(self) -> np.ndarray:
+        """The target rows, (n_targets, n_channels) float64 degrees."""
+        rows = np.frombuffer(self.targets, dtype=TARGET_DTYPE)
+        return rows.reshape(self.n_targets, len(self.channels)).astype(np.float64)
 
 
 class RobotState(_Message):
@@ -133,7 +151,7 @@ class RobotState(_Message):
     kind: Literal["robot_state"] = "robot_state"
     robot: PerformerId
     t: Seconds
-    positions: list[float] = Field(max_length=MAX_CHANNELS)
+    positions: list[Finite] = Field(max_length=MAX_CHANNELS)
     tracking_error_deg: float = Field(ge=0.0)
     command_label: str | None = None
 

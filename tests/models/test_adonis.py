@@ -106,9 +106,9 @@ def test_robot_process_follows_commands_survives_and_resumes(tmp_path: Path) -> 
 
     target = np.zeros(20)
     target[ADONIS_CHANNELS.index("relbow rx")] = 90.0
-    command = ImitationCommand(
+    command = ImitationCommand.pack(
+        target * np.arange(51)[:, None] / 50,
         robot="adonis", performer="p", label="bend", t0=0.0, dt=0.01, channels=list(ADONIS_CHANNELS),
-        targets=[(target * k / 50).tolist() for k in range(51)],
     )  # fmt: skip
     processes = [_spawn("router", "--listen", router)]
     try:

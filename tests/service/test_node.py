@@ -72,7 +72,7 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         assert_matches_offline(actions, synthetic_vocab, test.values)
         assert commands.wait(lambda items: len(items) > 0)
         command = commands.items[0]
-        assert command.channels == list(synthetic_vocab.channels) and len(command.targets) > 10
+        assert command.channels == list(synthetic_vocab.channels) and command.n_targets > 10
         sub.undeclare()
         sub2.undeclare()
     finally:
@@ -104,7 +104,7 @@ def test_bad_input_is_rejected_counted_and_reported(
 
         nan_frame = msgpack.packb(
             {
-                "v": 1,
+                "v": 2,
                 "kind": "frame",
                 "performer": "bad",
                 "seq": 0,
@@ -120,7 +120,7 @@ def test_bad_input_is_rejected_counted_and_reported(
             nan_frame,
             msgpack.packb(
                 {
-                    "v": 1,
+                    "v": 2,
                     "kind": "frame",
                     "performer": "bad",
                     "seq": 1,

@@ -12,7 +12,7 @@ from service.codec import MAX_PAYLOAD, CodecError, encode, parse
 from service.filtering import JointKalman
 from service.ingest import Reorderer
 from service.matching import BehaviorMatcher
-from service.schemas import ActionEvent, Frame, ImitationCommand
+from service.schemas import SCHEMA_VERSION, ActionEvent, Frame, ImitationCommand
 from service.settings import ServiceSettings
 
 
@@ -27,16 +27,25 @@ def test_round_trip_and_rejections() -> None:
         parse(msgpack.packb({"kind": "nope"}))
     with pytest.raises(CodecError, match=r"^non_finite: values"):
         parse(msgpack.packb({"kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [float("nan")]}))
+    with pytest.raises(CodecError, match=r"^non_finite: values\.2"):
+        parse(msgpack.packb({"kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [0.0, 1.0, -np.inf]}))
     with pytest.raises(CodecError, match=r"^schema: performer"):
         parse(msgpack.packb({"kind": "frame", "performer": "a/b", "seq": 0, "t": 0.0, "values": [1.0]}))
     with pytest.raises(CodecError, match=r"^schema: v"):
-        parse(msgpack.packb({"v": 2, "kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [1.0]}))
+        parse(msgpack.packb({"v": SCHEMA_VERSION + 1, "kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [1.0]}))
     with pytest.raises(CodecError, match="schema"):
         parse(encode(frame), ActionEvent)
-    with pytest.raises(ValueError, match="equal length"):
-        ImitationCommand(
-            robot="r", performer="p", label="x", t0=0, dt=0.01, channels=["a"], targets=[[1.0], [1.0, 2.0]]
-        )
+    rows = np.array([[1.0, 2.0], [3.0, -4.5]])
+    command = ImitationCommand.pack(rows, robot="r", performer="p", label="x", t0=0, dt=0.01, channels=["a", "b"])
+    decoded = parse(encode(command))
+    assert isinstance(decoded, ImitationCommand) and np.array_equal(decoded.array(), rows)
+    fields = {"robot": "r", "performer": "p", "label": "x", "t0": 0, "dt": 0.01, "channels": ["a", "b"]}
+    with pytest.raises(ValueError, match=r"targets has 12 bytes, expected 16 \(2 rows of 2 float32\)"):
+        ImitationCommand(n_targets=2, targets=rows.astype("<f4").tobytes()[:12], **fields)
+    with pytest.raises(CodecError, match=r"^non_finite: .*finite numbers"):
+        parse(encode(command).replace(np.float32(-4.5).tobytes(), np.float32(np.nan).tobytes()))
+    with pytest.raises(ValueError, match=r"must be \(n_targets, n_channels\)"):
+        ImitationCommand.pack(rows[0], **fields)
 
 
 def test_keys() -> None:
@@ -105,3 +114,23 @@ def test_a_status_of_many_performers_decodes() -> None:
     status = Status(instance="s", uptime_s=1.0, frames=0, rejected={}, vocabulary="v",
                     performers={f"p{i}": {"frames": i} for i in range(500)})  # fmt: skip
     assert parse(encode(status)) == status
+
+
+def test_every_imitation_command_fits_one_message() -> None:
+    from primitives.recognizer import OnlineRecognizer
+    from primitives.synthetic import perform
+    from primitives.trainer import TrainerConfig, train
+    from service.imitation import command_for
+
+    p = perform(seed=0)
+    vocab = train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
+    rec = OnlineRecognizer(vocab)
+    decision = [rec.push(f) for f in p.motion.values[:200]][-1]
+    assert decision.unit >= 0
+    duration = len(vocab.primitives[decision.unit].synthesize().frames) / vocab.manifest.fps
+    for dt in (0.01, 1e-5):  # 1e-5 s would be far more targets than one message holds
+        command = command_for(vocab, decision, "adonis", "p", 1.0, dt)
+        assert command is not None and len(encode(command)) <= MAX_PAYLOAD
+        assert command.n_targets * command.dt == pytest.approx(duration, rel=0.02)
+        assert np.isfinite(command.array()).all() and command.array().shape == (command.n_targets, 20)
+    assert command.dt > 1e-5  # the long one went out at a coarser step
