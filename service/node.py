@@ -77,15 +77,36 @@ class ServiceNode:
 
     # -- lifecycle ----------------------------------------------------------------------
     def start(self) -> ServiceNode:
-        """Open the session and declare everything."""
+        """Warm up, open the session and declare everything."""
         s = self.settings
+        self._warm_up()
         self._session = zenoh.open(zenoh_config(s.mode, s.connect, s.listen, s.multicast))
         self._declared.append(self._session.declare_subscriber(keys.frames(s.prefix, s.performers), self._on_frame))
         self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
+        self._publisher(keys.errors(s.prefix), command=False)
+        if s.commands:
+            self._publisher(keys.commands(s.prefix, s.robot), command=True)
         self._worker = threading.Thread(target=self._run, name=f"{s.instance}-worker", daemon=True)
         self._worker.start()
         log.info("service %s serving %s on %s", s.instance, self.vocab_name, keys.frames(s.prefix, s.performers))
         return self
+
+    def _warm_up(self) -> None:
+        # One training instance through a throwaway pipeline, encoded and decoded like live
+        # input: the first real performer then finds every code path loaded and every lazy
+        # structure built (its first event otherwise took several times as long).
+        primitive = next(iter(self.vocab.primitives.values()), None)
+        n = self.vocab.manifest.window_frames + 1
+        rows = primitive.instances[0] if primitive is not None else np.zeros((n, len(self.vocab.channels)))
+        pipeline = PerformerPipeline(self.vocab, "warm-up", self.pipeline_settings)
+        fps = self.vocab.manifest.fps
+        for i, row in enumerate(rows):
+            frame = parse(encode(Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=self.layout)))
+            assert isinstance(frame, Frame)
+            outputs, _ = pipeline.push(frame, np.asarray(frame.values))
+            command = pipeline.take_command()
+            for message in [*outputs, *([command] if command is not None else [])]:
+                parse(encode(message))
 
     def stop(self) -> None:
         """Finish queued frames, close open actions, undeclare and close the session."""
@@ -181,6 +202,9 @@ class ServiceNode:
         pipeline = self.pipelines.get(performer)
         if pipeline is None:
             pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.pipeline_settings)
+            # Declared now, so that the performer's first event does not wait for a declaration.
+            self._publisher(keys.actions(self.settings.prefix, performer), command=False)
+            self._publisher(keys.behaviors(self.settings.prefix, performer), command=False)
         self.frames += 1
         outputs, errors = pipeline.push(frame, values)
         for report in errors:
