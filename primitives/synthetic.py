@@ -3,7 +3,9 @@
 The embedded default, so that a vocabulary can be trained on any machine. It performs the kinds
 of motion of the paper's data set (section 6.1): arm waving of several kinds, left and right
 punches in four phases (assume posture, reach back, punch, return), hand circles, a dance, and
-semaphore letters spelling "animate" once. Every instance varies in amplitude, speed and noise.
+semaphore letters spelling "animate" once. Every behavior starts from the rest pose; between
+behaviors the performer relaxes back to it (frames outside every segment). Every instance
+varies in amplitude, speed and noise.
 
 Joint conventions (degrees), shared with the Adonis model in ``models/``:
 ``waist``/``neck`` rx forward bend, ry twist (left positive), rz side bend; ``*shoulder`` rx
@@ -108,14 +110,26 @@ def _to(target: np.ndarray) -> Action:
     return act
 
 
+def _stance(side: str) -> np.ndarray:
+    """The fighting posture of a punch with ``side``: hands in front of the chest, that side leading."""
+    s = side
+    twist = 1.0 if side == "r" else -1.0
+    guard = _GUARD.copy()
+    guard[_INDEX[f"{s}shoulder rx"]] = 65.0  # the lead fist further forward
+    guard[_INDEX[f"{s}elbow rx"]] = 85.0
+    guard[_INDEX["waist ry"]] = -12.0 * twist  # the lead shoulder turned forward
+    return guard
+
+
 def _punch_phases(side: str) -> list[tuple[str, Action]]:
     s, o = side, "r" if side == "l" else "l"
     twist = 1.0 if side == "r" else -1.0  # the torso turns into the punch
-    back = _GUARD.copy()
+    guard = _stance(side)
+    back = guard.copy()
     back[_INDEX[f"{s}shoulder rx"]] = -20.0
     back[_INDEX[f"{s}elbow rx"]] = 130.0
     back[_INDEX["waist ry"]] = -15.0 * twist
-    hit = _GUARD.copy()
+    hit = guard.copy()
     hit[_INDEX[f"{s}shoulder rx"]] = 90.0
     hit[_INDEX[f"{s}shoulder rz"]] = 5.0
     hit[_INDEX[f"{s}elbow rx"]] = 5.0
@@ -124,10 +138,10 @@ def _punch_phases(side: str) -> list[tuple[str, Action]]:
     hit[_INDEX[f"{o}elbow rx"]] = 120.0
     name = "left" if side == "l" else "right"
     return [
-        (f"assume_posture_{name}", _to(_GUARD)),
+        (f"assume_posture_{name}", _to(guard)),
         (f"reach_back_{name}", _to(back)),
         (f"punch_{name}", _to(hit)),
-        (f"return_{name}", _to(_GUARD)),
+        (f"return_{name}", _to(guard)),
     ]
 
 
@@ -192,6 +206,14 @@ def _semaphore(letter: str) -> Action:
     return act
 
 
+def _relax(u: np.ndarray, amp: float, start: np.ndarray) -> np.ndarray:
+    return _blend(start, _REST, u)
+
+
+#: Seconds the performer takes to relax to the rest pose between behaviors.
+RELAX_SECONDS = 0.8
+
+
 @dataclass(frozen=True)
 class _Behavior:
     name: str
@@ -232,14 +254,17 @@ class Performance:
     ----------
     motion : Motion
     segments : list of (start, stop, action label, behavior label, behavior instance)
+        The actions, in order. The frames between behaviors, where the performer relaxes to
+        the rest pose, belong to no segment, so each behavior instance is a separate
+        contiguous stretch of training segments (like a take of a capture session).
     """
 
     motion: Motion
     segments: list[tuple[int, int, str, str, int]]
 
     def frame_labels(self) -> np.ndarray:
-        """Action label per frame."""
-        out = np.empty(self.motion.n_frames, dtype=object)
+        """Action label per frame; ``""`` while the performer relaxes between behaviors."""
+        out = np.full(self.motion.n_frames, "", dtype=object)
         for start, stop, action, _, _ in self.segments:
             out[start:stop] = action
         return out
@@ -280,14 +305,15 @@ def perform(
         if behavior_name not in behaviors:
             raise ValueError(f"program: unknown behavior {behavior_name!r} (known: {sorted(behaviors)})")
         behavior = behaviors[behavior_name]
-        steps = list(behavior.intro) + behavior.cycle * repetitions
-        for label, action, seconds in steps:
+        steps: list[tuple[str | None, Action, float]] = [*behavior.intro, *(behavior.cycle * repetitions)]
+        for label, action, seconds in [*steps, (None, _relax, RELAX_SECONDS)]:
             n = max(4, round(seconds * fps * (1 + rng.uniform(-speed, speed))))
             u = np.linspace(0.0, 1.0, n)
             amp = 1.0 + rng.uniform(-amplitude, amplitude)
             out = action(u, amp, pose)
             frames.append(out)
-            segments.append((count, count + n, label, behavior_name, instance))
+            if label is not None:  # relaxing between behaviors is no action of the vocabulary
+                segments.append((count, count + n, label, behavior_name, instance))
             count += n
             pose = out[-1]
     values = np.vstack(frames)

@@ -34,9 +34,10 @@ def test_stream_decisions_follow_the_performance(vocab: Vocabulary) -> None:
     assert rec.frames_seen == test.motion.n_frames
     # A causal window lags: a decision is right when it names an action of the last window.
     window = vocab.manifest.window_frames
-    recent = [predicted[t] in set(truth[max(0, t - window) : t + 1]) for t in range(len(truth))]
+    labelled = truth != ""  # frames where the performer relaxes between behaviors are no action
+    recent = [predicted[t] in set(truth[max(0, t - window) : t + 1]) for t in np.flatnonzero(labelled)]
     assert np.mean(recent) > 0.8
-    assert np.mean(predicted == truth) > 0.4  # 20 actions: chance is about 0.05
+    assert np.mean(predicted[labelled] == truth[labelled]) > 0.4  # 20 actions: chance is about 0.05
     rec.reset()
     assert rec.frames_seen == 0
 

@@ -39,9 +39,13 @@ def test_windows_mode_makes_overlapping_points_in_sequence(performance) -> None:
     vocab = train([performance.motion], performance.ranges(), TrainerConfig(segmentation="windows"))
     assert vocab.manifest.segmentation == "windows"
     assert vocab.manifest.window_frames == 30 and vocab.manifest.hop_frames == 6
-    assert np.all(vocab.sequence == 0)  # one contiguous performance
+    # One sequence per contiguous stretch of labelled actions: each behavior instance (the
+    # performer relaxes, unlabelled, between them); windows never straddle a gap.
+    instances = len({s[4] for s in performance.segments})
+    assert np.array_equal(np.unique(vocab.sequence), np.arange(instances))
+    assert np.all(np.diff(vocab.sequence) >= 0)
     counts = vocab.manifest.substructures[0].graph
-    assert counts["atn_edges"] == vocab.manifest.n_points - 1 and counts["ctn_edges"] > 0
+    assert counts["atn_edges"] == vocab.manifest.n_points - instances and counts["ctn_edges"] > 0
 
 
 def test_velocity_segmentation_cuts_near_action_boundaries(performance) -> None:  # type: ignore[no-untyped-def]
