@@ -51,6 +51,13 @@ Progress = Callable[[str, float], None]
 #: Longest median segment duration, seconds, that ``segmentation="auto"`` takes as atomic
 #: actions (used as given); longer labelled ranges are runs of repetitions and are windowed.
 ATOMIC_SECONDS = 2.5
+#: Default division of edges between consecutive points (adjacent temporal neighbours). For
+#: overlapping windows, nested cross-validation on the CMU training trials chose 10
+#: (``bench/tune.py``). For segments, 1 (Jenkins' setting for segmented data): consecutive
+#: segments are different actions, and pulling them together merged an action into the one
+#: performed before it (on the synthetic performance, assume-posture into the preceding wave).
+WINDOWS_C_ATN = 10.0
+SEGMENTS_C_ATN = 1.0
 
 
 class TrainerConfig(BaseModel):
@@ -81,7 +88,11 @@ class TrainerConfig(BaseModel):
         default=None, ge=0, description="points; default: the windows a window overlaps, else 0"
     )
     c_ctn: float = Field(default=10.0, gt=0)
-    c_atn: float = Field(default=10.0, gt=0)
+    c_atn: float | None = Field(
+        default=None,
+        gt=0,
+        description="default: 10 for windows (nested CV on CMU), 1 for segments (Jenkins' segmented setting)",
+    )
     phase_velocity_weight: float | None = Field(default=None, gt=0)
     n_landmarks: int | None = Field(default=None, ge=2)
     n_projection_landmarks: int = Field(default=1000, ge=2)
@@ -264,6 +275,7 @@ def train(
     window = config.nontrivial_window
     if window is None:
         window = math.ceil(length / hop) if mode == "windows" else 0
+    c_atn = config.c_atn if config.c_atn is not None else (WINDOWS_C_ATN if mode == "windows" else SEGMENTS_C_ATN)
     models: list[SubstructureModel] = []
     entries: list[SubstructureEntry] = []
     n = len(segments)
@@ -277,7 +289,7 @@ def train(
             n_neighbors=min(config.n_neighbors, n - 1),
             nontrivial_window=window,
             c_ctn=config.c_ctn,
-            c_atn=config.c_atn,
+            c_atn=c_atn,
             phase_velocity_weight=config.phase_velocity_weight,
             n_landmarks=config.n_landmarks if config.n_landmarks and config.n_landmarks < n else None,
             n_projection_landmarks=config.n_projection_landmarks,
@@ -337,7 +349,8 @@ def train(
     manifest = Manifest(
         format_version=FORMAT_VERSION,
         created=datetime.now(UTC).isoformat(timespec="seconds"),
-        trainer=config.model_dump(),
+        # The settings as used: defaults that depend on the segmentation resolved.
+        trainer=config.model_dump() | {"c_atn": c_atn, "nontrivial_window": window},
         fps=first.fps,
         channels=list(first.channels),
         euler=first.euler,
