@@ -176,12 +176,20 @@ def derive_behaviors(
                 a, c = int(units[s]), int(units[t])
                 if a in index and c in index:
                     within[index[a], index[c]] += 1
-            repeated = repeated or bool(within.max(initial=0) >= 2)
+            # A pattern recurs within the execution: a change of action happens again, or
+            # the execution is one action performed over and over (a wave). A repeated
+            # "change" from a unit to itself among other actions is not one: it is two
+            # different motions (two semaphore letters) that share a unit.
+            changes = within.copy()
+            np.fill_diagonal(changes, 0.0)
+            one_action = len(run) >= 3 and len({int(units[i]) for i in run}) == 1
+            repeated = repeated or bool(changes.max(initial=0) >= 2) or one_action
             transitions += within
         actions = _chain_order(actions, transitions, [int(units[r[0]]) for r in runs])
         order = [index[a] for a in actions]
         transitions = transitions[np.ix_(order, order)]
-        # The paper's test: a behavior repeats a pattern within one execution.
+        # The paper's test: a behavior repeats a pattern within one execution (the semaphore
+        # letters, spelled once, do not).
         coherent = repeated
         out.append(BehaviorPrimitive(b, actions, transitions, len(runs), int(members.size), coherent))
     return out
@@ -207,26 +215,44 @@ def _chain_order(actions: list[int], transitions: np.ndarray, run_starts: list[i
     return order
 
 
-def merge_adjacent(groups: np.ndarray, sequence: np.ndarray, share: float = 0.7) -> np.ndarray:
+def merge_adjacent(groups: np.ndarray, sequence: np.ndarray, share: float = 0.7, min_switches: int = 4) -> np.ndarray:
     """Join groups whose segments keep following one another in the performance.
 
-    Two groups are joined when the number of times a segment of one is directly followed (or
-    preceded) by a segment of the other reaches ``share`` times the smaller group's size: the
-    phases of one behavior alternate, different behaviors meet only at their boundaries.
+    The phases of one behavior alternate; different behaviors meet only at their boundaries.
+    Two groups are joined when the number of times a segment of one directly follows (or
+    precedes) a segment of the other reaches ``share`` times the smaller group's size, or
+    when it is at least ``min_switches`` and ``share`` times the smaller group's crossings of
+    all its borders: most of where one group stops, the other takes over, again and again (a
+    behavior whose repetitions were split into two interleaved groups). Then a group that
+    hardly runs on its own is a fragment of the behavior around it and joins the group it
+    borders most. Joining repeats, most alternating pair first, until nothing qualifies.
     """
-    from scipy.sparse.csgraph import connected_components
-
-    k = int(groups.max()) + 1
-    adjacency = np.zeros((k, k))
+    labels = np.unique(groups, return_inverse=True)[1].ravel()
     same = sequence[1:] == sequence[:-1]
-    for a, b in zip(groups[:-1][same], groups[1:][same], strict=True):
-        if a != b:
-            adjacency[a, b] += 1
-            adjacency[b, a] += 1
-    sizes = np.bincount(groups, minlength=k)
-    linked = adjacency >= share * np.minimum(sizes[:, None], sizes[None, :])
-    merged = connected_components(linked, directed=False)[1][groups]
-    return np.unique(merged, return_inverse=True)[1].ravel()
+    while True:
+        k = int(labels.max()) + 1
+        a, b = labels[:-1][same], labels[1:][same]
+        adjacency = np.zeros((k, k))
+        np.add.at(adjacency, (a, b), 1.0)
+        inside = np.diag(adjacency).copy()
+        np.fill_diagonal(adjacency, 0.0)
+        adjacency += adjacency.T
+        sizes = np.bincount(labels, minlength=k)
+        borders = adjacency.sum(axis=1)
+        by_size = adjacency / np.minimum(sizes[:, None], sizes[None, :])
+        by_border = np.where(adjacency >= min_switches, adjacency / np.maximum(np.minimum.outer(borders, borders), 1), 0)
+        ratio = np.maximum(by_size, by_border)
+        i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        if ratio[i, j] < share:
+            # A group that hardly runs on its own (fewer steps inside it than visits to it) is
+            # a fragment of the behavior around it: it joins the group it borders most.
+            fragment = np.flatnonzero(inside < borders / 4)
+            if fragment.size == 0:
+                return labels
+            i = int(fragment[np.argmin(inside[fragment] / borders[fragment])])
+            j = int(np.argmax(adjacency[i]))
+        labels = np.where(labels == j, i, labels)
+        labels = np.unique(labels, return_inverse=True)[1].ravel()
 
 
 def link(

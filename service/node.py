@@ -71,7 +71,7 @@ class ServiceNode:
         self._declared: list[Any] = []
         self._worker: threading.Thread | None = None
         self._started = time.monotonic()
-        self._idle = threading.Event()
+        self._last_arrival = 0.0
         shard = settings.shard.split("/") if settings.shard else None
         self._shard = (int(shard[0]), int(shard[1])) if shard else None
 
@@ -136,11 +136,14 @@ class ServiceNode:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
-    def wait_idle(self, timeout: float = 10.0) -> bool:
-        """Block until every frame received so far has been processed."""
+    def wait_idle(self, timeout: float = 10.0, quiet: float = 0.2) -> bool:
+        """Block until every frame received has been processed and none arrived for ``quiet`` seconds.
+
+        The quiet period covers frames still on their way (published, not yet delivered).
+        """
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if self._queue.unfinished_tasks == 0:
+            if self._queue.unfinished_tasks == 0 and time.monotonic() - self._last_arrival >= quiet:
                 return True
             time.sleep(0.005)
         return False
@@ -155,6 +158,7 @@ class ServiceNode:
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
         # Zenoh's thread: only enqueue.
+        self._last_arrival = time.monotonic()
         try:
             self._queue.put_nowait((str(sample.key_expr), sample.payload.to_bytes(), time.perf_counter()))
         except queue.Full:

@@ -52,11 +52,6 @@ def test_a_group_of_semaphore_letters_alone_is_not_a_behavior(trained: tuple[Voc
     assert not any(b.coherent for b in alone)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the first letters share a group with the wave that follows them in the performance, "
-    "and that group is coherent through the wave's repetitions",
-)
 def test_semaphore_letters_are_never_the_largest_part_of_a_behavior(trained: tuple[Vocabulary, np.ndarray]) -> None:
     vocab, truth = trained
     for b in vocab.behaviors:
@@ -65,11 +60,6 @@ def test_semaphore_letters_are_never_the_largest_part_of_a_behavior(trained: tup
             assert not b.coherent, b.manifest(vocab.unit_names)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="assume-posture joins the units of the motions before it, and reach-back-right shares a unit "
-    "with return-right, so neither punch shows all four actions (paper section 6.1)",
-)
 def test_both_punches_have_their_four_actions_in_order(trained: tuple[Vocabulary, np.ndarray]) -> None:
     vocab, truth = trained
     names = vocab.unit_names

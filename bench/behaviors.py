@@ -1,0 +1,92 @@
+"""The paper's behavior result on synthetic performances of many seeds (section 6.1).
+
+For each seed, the default training set (two performances) is trained with the defaults and
+checked for what the tests check on seed 0:
+
+- each punch (left, right) is a coherent behavior whose actions include assume posture, reach
+  back, punch and return in this cyclic order;
+- a group made only of semaphore letters exists and is not coherent, and no coherent behavior
+  is mostly semaphore letters.
+
+Also printed: action-unit and behavior-unit ARI against the truth, and the counts. The
+baseline, side by side: the same check with the adjacent-temporal-neighbour weight of windows
+(c_atn = 10) used for the segments.
+
+    python bench/behaviors.py [--seeds 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import single_thread
+
+single_thread()
+
+import numpy as np  # noqa: E402
+
+from primitives.metrics import adjusted_rand_index  # noqa: E402
+from primitives.model import Vocabulary, base_label  # noqa: E402
+from primitives.synthetic import default_training_set, perform  # noqa: E402
+from primitives.trainer import TrainerConfig, train  # noqa: E402
+
+
+def _cyclic(sequence: list[str], wanted: list[str]) -> bool:
+    firsts = [sequence.index(w) for w in wanted]
+    k = firsts.index(min(firsts))
+    rotated = firsts[k:] + firsts[:k]
+    return rotated == sorted(rotated)
+
+
+def check(vocab: Vocabulary, behavior_truth: np.ndarray) -> dict[str, bool]:
+    """The paper's two findings on one trained vocabulary."""
+    groups = vocab.extra_arrays["behaviors/units"]
+
+    def majority(b: int) -> tuple[str, float]:
+        label, count = Counter(behavior_truth[groups == b]).most_common(1)[0]
+        return str(label), count / int((groups == b).sum())
+
+    out = {}
+    for side in ("left", "right"):
+        found = [b for b in vocab.behaviors if b.coherent and majority(b.id)[0] == f"punch_{side}"]
+        wanted = [f"assume_posture_{side}", f"reach_back_{side}", f"punch_{side}", f"return_{side}"]
+        actions = [base_label(vocab.unit_names[a]) for a in found[0].actions] if found else []
+        out[f"punch_{side}"] = set(wanted) <= set(actions) and _cyclic(actions, wanted)
+    alone = [b for b in vocab.behaviors if majority(b.id) == ("semaphore", 1.0)]
+    mostly = [b for b in vocab.behaviors if majority(b.id)[0] == "semaphore" and majority(b.id)[1] >= 0.5]
+    out["semaphore"] = bool(alone) and not any(b.coherent for b in alone) and not any(b.coherent for b in mostly)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    args = parser.parse_args()
+    totals: dict[str, Counter[str]] = {"default": Counter(), "c_atn=10": Counter()}
+    for k in range(args.seeds):
+        seed = 10 * k
+        motions, ranges = default_training_set(seed=seed)
+        segments = [s for j in range(2) for s in perform(seed=seed + j).segments]
+        actions, behaviors = np.array([s[2] for s in segments]), np.array([s[3] for s in segments])
+        for name, config in (("default", TrainerConfig()), ("c_atn=10", TrainerConfig(c_atn=10.0))):
+            vocab = train(motions, ranges, config)
+            result = check(vocab, behaviors)
+            totals[name].update(key for key, ok in result.items() if ok)
+            ari_a = adjusted_rand_index(actions, vocab.units)
+            ari_b = adjusted_rand_index(behaviors, vocab.extra_arrays["behaviors/units"])
+            print(
+                f"seed {seed:3d} {name:9s}: {vocab.n_units} units (ARI {ari_a:.3f}), "
+                f"{len(vocab.behaviors)} behavior groups (ARI {ari_b:.3f}); "
+                + ", ".join(f"{key} {'yes' if ok else 'no'}" for key, ok in result.items()),
+                flush=True,
+            )
+    for name, counts in totals.items():
+        print(f"{name}: " + ", ".join(f"{key} in {counts[key]}/{args.seeds} seeds" for key in ("punch_left", "punch_right", "semaphore")))
+
+
+if __name__ == "__main__":
+    main()
