@@ -127,7 +127,8 @@ def test_every_imitation_command_fits_one_message() -> None:
     rec = OnlineRecognizer(vocab)
     decision = [rec.push(f) for f in p.motion.values[:200]][-1]
     assert decision.unit >= 0
-    duration = len(vocab.primitives[decision.unit].synthesize().frames) / vocab.manifest.fps
+    primitive = vocab.primitives[decision.unit]
+    duration = len(primitive.synthesize(primitive.params_of(decision.embedding)).frames) / vocab.manifest.fps
     for dt in (0.01, 1e-5):  # 1e-5 s would be far more targets than one message holds
         command = command_for(vocab, decision, "adonis", "p", 1.0, dt)
         assert command is not None and len(encode(command)) <= MAX_PAYLOAD
