@@ -85,7 +85,12 @@ def main() -> None:
                 flush=True,
             )
     for name, counts in totals.items():
-        print(f"{name}: " + ", ".join(f"{key} in {counts[key]}/{args.seeds} seeds" for key in ("punch_left", "punch_right", "semaphore")))
+        print(
+            f"{name}: "
+            + ", ".join(
+                f"{key} in {counts[key]}/{args.seeds} seeds" for key in ("punch_left", "punch_right", "semaphore")
+            )
+        )
 
 
 if __name__ == "__main__":

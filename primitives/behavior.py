@@ -240,12 +240,15 @@ def merge_adjacent(groups: np.ndarray, sequence: np.ndarray, share: float = 0.7,
         sizes = np.bincount(labels, minlength=k)
         borders = adjacency.sum(axis=1)
         by_size = adjacency / np.minimum(sizes[:, None], sizes[None, :])
-        by_border = np.where(adjacency >= min_switches, adjacency / np.maximum(np.minimum.outer(borders, borders), 1), 0)
+        by_border = np.where(
+            adjacency >= min_switches, adjacency / np.maximum(np.minimum.outer(borders, borders), 1), 0
+        )
         ratio = np.maximum(by_size, by_border)
-        i, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        i, j = (int(x) for x in np.unravel_index(int(np.argmax(ratio)), ratio.shape))
         if ratio[i, j] < share:
-            # A group that hardly runs on its own (fewer steps inside it than visits to it) is
-            # a fragment of the behavior around it: it joins the group it borders most.
+            # A group that hardly runs on its own (fewer steps inside it than a quarter of its
+            # entries and exits) is a fragment of the behavior around it: it joins the group
+            # it borders most.
             fragment = np.flatnonzero(inside < borders / 4)
             if fragment.size == 0:
                 return labels

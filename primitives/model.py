@@ -170,7 +170,9 @@ class Vocabulary:
         substructure's projection is divided by its scale, as in :meth:`body_embedding`.
         """
         if self._stacked is None:
-            return np.hstack([s.projector.project(r)[0] / s.scale for s, r in zip(self.substructures, reduced, strict=True)])
+            return np.hstack(
+                [s.projector.project(r)[0] / s.scale for s, r in zip(self.substructures, reduced, strict=True)]
+            )
         y = self._stacked.project(np.hstack(reduced)) / self._scales[None, :, None]
         return y.reshape(y.shape[0], -1)
 

@@ -20,6 +20,8 @@ frame, so fewer bytes touched is faster.) Windows shorter than ``length`` (the f
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from primitives.features import FeatureLayout
@@ -63,7 +65,9 @@ class WindowEncoder:
             raise ValueError(f"length must be >= 1, got {self.length}")
         subs = vocab.substructures
         # One layout over the bones of every substructure: their features side by side.
-        self.layout = FeatureLayout(vocab.channels, subs[0].layout.convention, tuple(b for s in subs for b in s.layout.bones))
+        self.layout = FeatureLayout(
+            vocab.channels, subs[0].layout.convention, tuple(b for s in subs for b in s.layout.bones)
+        )
         sizes = [s.layout.size for s in subs]
         dims = [s.pca_components.shape[1] for s in subs]
         self._feature_slices = _slices(sizes)
@@ -126,4 +130,4 @@ class WindowEncoder:
 
 def _slices(sizes: list[int]) -> list[slice]:
     bounds = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
-    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]

@@ -7,8 +7,6 @@ of the action nearest to what was seen; the trajectory is resampled to the robot
 
 from __future__ import annotations
 
-import numpy as np
-
 from primitives.model import Vocabulary
 from primitives.recognizer import Decision
 from primitives.segments import resample

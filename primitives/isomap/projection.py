@@ -11,6 +11,7 @@ point a landmark this is the Nyström formula of scikit-learn's ``Isomap.transfo
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -165,7 +166,7 @@ class StackedProjector:
             return None
         widths = np.cumsum([0] + [p.train.shape[1] for p in projectors])
         mask = np.zeros((len(projectors), int(widths[-1])))
-        for b, (lo, hi) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
+        for b, (lo, hi) in enumerate(itertools.pairwise(widths)):
             mask[b, lo:hi] = 1.0
         return cls(
             mask=mask,

@@ -32,7 +32,11 @@ def test_round_trip_and_rejections() -> None:
     with pytest.raises(CodecError, match=r"^schema: performer"):
         parse(msgpack.packb({"kind": "frame", "performer": "a/b", "seq": 0, "t": 0.0, "values": [1.0]}))
     with pytest.raises(CodecError, match=r"^schema: v"):
-        parse(msgpack.packb({"v": SCHEMA_VERSION + 1, "kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [1.0]}))
+        parse(
+            msgpack.packb(
+                {"v": SCHEMA_VERSION + 1, "kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [1.0]}
+            )
+        )
     with pytest.raises(CodecError, match="schema"):
         parse(encode(frame), ActionEvent)
     rows = np.array([[1.0, 2.0], [3.0, -4.5]])
