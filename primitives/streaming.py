@@ -26,26 +26,19 @@ import numpy as np
 
 from primitives.features import FeatureLayout
 from primitives.model import Vocabulary
+from primitives.segments import resample
 
 __all__ = ["WindowEncoder", "resample_matrix"]
 
 
 def resample_matrix(n_frames: int, n_samples: int) -> np.ndarray:
-    """The matrix ``R`` (n_samples, n_frames) with ``R @ x == resample(x, n_samples)``."""
+    """The matrix ``R`` (n_samples, n_frames) with ``R @ x == resample(x, n_samples)``.
+
+    Resampling is linear in the frames, so ``R`` is the resampling of the identity.
+    """
     if n_frames < 1 or n_samples < 1:
         raise ValueError(f"n_frames and n_samples must be >= 1, got {n_frames} and {n_samples}")
-    out = np.zeros((n_samples, n_frames))
-    if n_frames == 1:
-        out[:, 0] = 1.0
-        return out
-    src = np.linspace(0.0, n_frames - 1, n_samples)
-    lo = np.floor(src).astype(np.int64)
-    hi = np.minimum(lo + 1, n_frames - 1)
-    frac = src - lo
-    rows = np.arange(n_samples)
-    np.add.at(out, (rows, lo), 1.0 - frac)
-    np.add.at(out, (rows, hi), frac)
-    return out
+    return resample(np.eye(n_frames), n_samples)
 
 
 class WindowEncoder:
