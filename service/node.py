@@ -72,6 +72,7 @@ class ServiceNode:
         self._worker: threading.Thread | None = None
         self._started = time.monotonic()
         self._last_arrival = 0.0
+        self._received = 0
         shard = settings.shard.split("/") if settings.shard else None
         self._shard = (int(shard[0]), int(shard[1])) if shard else None
 
@@ -136,14 +137,30 @@ class ServiceNode:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
-    def wait_idle(self, timeout: float = 10.0, quiet: float = 0.2) -> bool:
-        """Block until every frame received has been processed and none arrived for ``quiet`` seconds.
+    def wait_idle(self, timeout: float = 10.0, quiet: float = 0.2, received: int | None = None) -> bool:
+        """Block until the frames sent have been processed.
 
-        The quiet period covers frames still on their way (published, not yet delivered).
+        Parameters
+        ----------
+        timeout : float
+            Seconds to wait at most.
+        quiet : float
+            Seconds with no arrival, counted from the last arrival or from this call,
+            whichever is later; covers frames published but not yet delivered.
+        received : int, optional
+            Samples (accepted or rejected) that must have arrived on the frame keys first.
+
+        Returns
+        -------
+        bool
+            False when ``timeout`` passed first.
         """
-        deadline = time.monotonic() + timeout
+        called = time.monotonic()
+        deadline = called + timeout
         while time.monotonic() < deadline:
-            if self._queue.unfinished_tasks == 0 and time.monotonic() - self._last_arrival >= quiet:
+            arrived = received is None or self._received >= received
+            since = time.monotonic() - max(self._last_arrival, called)
+            if arrived and self._queue.unfinished_tasks == 0 and since >= quiet:
                 return True
             time.sleep(0.005)
         return False
@@ -159,6 +176,7 @@ class ServiceNode:
     def _on_frame(self, sample: zenoh.Sample) -> None:
         # Zenoh's thread: only enqueue.
         self._last_arrival = time.monotonic()
+        self._received += 1
         try:
             self._queue.put_nowait((str(sample.key_expr), sample.payload.to_bytes(), time.perf_counter()))
         except queue.Full:

@@ -68,7 +68,7 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         sub2 = session.declare_subscriber(keys.commands(robot="adonis"), commands)
         time.sleep(0.3)
         stream(session, "p1", test.values, list(test.channels), test.fps)
-        assert node.wait_idle(30)
+        assert node.wait_idle(30, received=len(test.values))
         assert_matches_offline(actions, synthetic_vocab, test.values)
         assert commands.wait(lambda items: len(items) > 0)
         command = commands.items[0]
@@ -133,14 +133,18 @@ def test_bad_input_is_rejected_counted_and_reported(
             b"\x00" * (200 * 1024),
             frame(3, [0.0] * 20, "bad", layout="nosuchlayout"),
         ]
+        sent = 0
         for i, v in enumerate(values):
             good.put(frame(i, v.tolist()))
+            sent += 1
             if i % 50 == 25 and i // 50 < len(bad_inputs):
                 bad.put(bad_inputs[i // 50])
+                sent += 1
             if i == 300:
                 good.put(frame(299, values[299].tolist()))  # duplicate
                 good.put(frame(100, values[100].tolist()))  # duplicate of an old one
-        assert node.wait_idle(30)
+                sent += 2
+        assert node.wait_idle(30, received=sent)
         status = node.status()
         for reason in ("malformed", "schema", "non_finite", "channels", "too_large", "layout", "duplicate"):
             assert status.rejected.get(reason, 0) >= 1, (reason, status.rejected)
@@ -173,7 +177,7 @@ def test_dropped_and_reordered_frames(synthetic_vocab: Vocabulary, endpoint: str
                 encode(Frame(performer="p", seq=seq, t=seq / test.fps, values=test.values[seq].tolist(), layout=lid))
             )
         pub.undeclare()
-        assert node.wait_idle(30)
+        assert node.wait_idle(30, received=395)
         counts = node.status().performers["p"]
         assert counts["frames"] == 395 and counts["bridged"] == 5 and counts["dropped"] == 5
         assert counts.get("rejected_late", 0) == 0
@@ -186,6 +190,7 @@ def test_status_queryable_and_sharding(synthetic_vocab: Vocabulary, endpoint: st
     try:
         owned = [p for p in (f"p{i}" for i in range(20)) if node.owns(p)]
         assert 3 <= len(owned) <= 17
+        assert not node.wait_idle(0.3, received=1)  # nothing sent: waiting for a frame times out
         session = client()
         time.sleep(0.3)
         replies = list(session.get(keys.status(instance="s0"), timeout=5.0))
@@ -208,7 +213,7 @@ def test_cmu_trial_through_the_service_matches_offline(cmu_vocab, cmu: Path, end
         sub = session.declare_subscriber(keys.actions(performer="cmu"), actions)
         time.sleep(0.3)
         stream(session, "cmu", motion.values, list(motion.channels), motion.fps)
-        assert node.wait_idle(60)
+        assert node.wait_idle(60, received=motion.n_frames)
         assert_matches_offline(actions, vocab, motion.values)
         sub.undeclare()
     finally:
