@@ -20,7 +20,7 @@ import numpy as np
 from primitives.interpolation import RBFInterpolant, fit_rbf, shepard_weights
 from primitives.segments import resample
 
-__all__ = ["ActionPrimitive", "Synthesis", "align_turns", "farthest_points"]
+__all__ = ["ActionPrimitive", "Interpolation", "Synthesis", "align_turns", "farthest_points"]
 
 Method = Literal["rbf", "shepard"]
 
@@ -43,6 +43,28 @@ def farthest_points(x: np.ndarray, k: int) -> np.ndarray:
         chosen.append(nxt)
         d = np.minimum(d, ((x - x[nxt]) ** 2).sum(axis=1))
     return np.sort(np.array(chosen))
+
+
+@dataclass(frozen=True)
+class Interpolation:
+    """The instances interpolated at some parameters, before resampling to a frame rate.
+
+    Attributes
+    ----------
+    trajectory : ndarray of shape (n_samples, n_channels)
+        Time-normalized joint angles, degrees.
+    duration : float
+        Interpolated duration, seconds (within the instances' range).
+    params : ndarray
+        The parameters used (after clamping).
+    clamped : bool
+        Whether the requested parameters lay outside the instances' span and were clamped.
+    """
+
+    trajectory: np.ndarray
+    duration: float
+    params: np.ndarray
+    clamped: bool
 
 
 @dataclass(frozen=True)
@@ -92,6 +114,8 @@ class ActionPrimitive:
     param_axes: np.ndarray
     fps: float
     _rbf: RBFInterpolant | None = field(default=None, repr=False)
+    _flat: np.ndarray | None = field(default=None, repr=False)
+    _bounds: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     @classmethod
     def from_segments(
@@ -157,9 +181,38 @@ class ActionPrimitive:
             raise ValueError(
                 f"params has shape {params.shape}, primitive {self.name!r} takes ({self.params.shape[1]},)"
             )
-        low, high = self.params.min(axis=0), self.params.max(axis=0)
+        if self._bounds is None:
+            self._bounds = (self.params.min(axis=0), self.params.max(axis=0))
+        low, high = self._bounds
         clamped = np.clip(params, low, high)
         return clamped, bool(np.any(np.abs(clamped - params) > 1e-9 * (1 + np.abs(params))))
+
+    def interpolate(self, params: np.ndarray | None = None, method: Method = "rbf") -> Interpolation:
+        """The time-normalized trajectory and the duration at ``params``.
+
+        Parameters
+        ----------
+        params : ndarray of shape (n_params,), optional
+            Default: the centre of the instances.
+        method : {"rbf", "shepard"}
+        """
+        if params is None:
+            params = self.params.mean(axis=0)
+        p, clamped = self.clamp(params)
+        if self._flat is None:
+            # Each instance flattened, with its duration as the last value: one interpolation for both.
+            self._flat = np.hstack([self.instances.reshape(len(self.instances), -1), self.durations[:, None]])
+        if method == "shepard" or len(self.instances) < 3:
+            values = shepard_weights(p, self.params) @ self._flat
+        elif method == "rbf":
+            if self._rbf is None:
+                self._rbf = fit_rbf(self.params, self._flat)
+            values = self._rbf(p)
+        else:
+            raise ValueError(f"method must be 'rbf' or 'shepard', got {method!r}")
+        trajectory = values[:-1].reshape(self.instances.shape[1], self.n_channels)
+        duration = float(np.clip(values[-1], self.durations.min(), self.durations.max()))
+        return Interpolation(trajectory, duration, p, clamped)
 
     def synthesize(
         self, params: np.ndarray | None = None, method: Method = "rbf", n_frames: int | None = None
@@ -174,22 +227,9 @@ class ActionPrimitive:
         n_frames : int, optional
             Default: the interpolated duration at the primitive's frame rate.
         """
-        if params is None:
-            params = self.params.mean(axis=0)
-        p, clamped = self.clamp(params)
-        flat = np.hstack([self.instances.reshape(len(self.instances), -1), self.durations[:, None]])
-        if method == "shepard" or len(self.instances) < 3:
-            values = shepard_weights(p, self.params) @ flat
-        elif method == "rbf":
-            if self._rbf is None:
-                self._rbf = fit_rbf(self.params, flat)
-            values = self._rbf(p)
-        else:
-            raise ValueError(f"method must be 'rbf' or 'shepard', got {method!r}")
-        trajectory = values[:-1].reshape(self.instances.shape[1], self.n_channels)
-        duration = float(np.clip(values[-1], self.durations.min(), self.durations.max()))
-        frames = n_frames if n_frames is not None else max(2, round(duration * self.fps))
-        return Synthesis(resample(trajectory, frames), p, clamped)
+        shape = self.interpolate(params, method)
+        frames = n_frames if n_frames is not None else max(2, round(shape.duration * self.fps))
+        return Synthesis(resample(shape.trajectory, frames), shape.params, shape.clamped)
 
     # -- file -----------------------------------------------------------------------------
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:

@@ -26,20 +26,21 @@ def command_for(
     primitive = vocab.primitives.get(decision.unit) if decision.unit >= 0 else None
     if primitive is None:
         return None
-    synthesis = primitive.synthesize(primitive.params_of(decision.embedding))
-    duration = len(synthesis.frames) / vocab.manifest.fps
+    # Resampled once, from the time-normalized instances straight to the control rate.
+    shape = primitive.interpolate(primitive.params_of(decision.embedding))
+    duration = shape.duration
     n = max(2, round(duration / dt))
     # Every command must fit one message: a long action is sent at a coarser step instead.
     most = min(MAX_TARGETS, (MAX_PAYLOAD - _ENVELOPE - 64 * len(vocab.channels)) // (4 * len(vocab.channels)))
     if n > most:
         n, dt = most, duration / most
     return ImitationCommand.pack(
-        resample(synthesis.frames, n),
+        resample(shape.trajectory, n),
         robot=robot,
         performer=performer,
         label=decision.label,
         t0=t0,
         dt=dt,
         channels=list(vocab.channels),
-        clamped=synthesis.clamped,
+        clamped=shape.clamped,
     )

@@ -57,6 +57,23 @@ def test_synthesis_stays_in_span_and_says_when_it_clamps() -> None:
     np.testing.assert_allclose(exact.frames, primitive.instances[0], atol=1e-6)
 
 
+def test_interpolation_is_the_synthesis_before_resampling() -> None:
+    from primitives.segments import resample
+
+    primitive = _primitive()
+    for method in ("rbf", "shepard"):
+        for p in (primitive.params[1], primitive.params.mean(axis=0), primitive.params.max(axis=0) * 10):
+            shape = primitive.interpolate(p, method=method)
+            synthesis = primitive.synthesize(p, method=method)
+            assert shape.trajectory.shape == primitive.instances.shape[1:]
+            assert primitive.durations.min() <= shape.duration <= primitive.durations.max()
+            assert len(synthesis.frames) == max(2, round(shape.duration * primitive.fps))
+            np.testing.assert_array_equal(synthesis.frames, resample(shape.trajectory, len(synthesis.frames)))
+            assert shape.clamped == synthesis.clamped and np.array_equal(shape.params, synthesis.params)
+    # At an instance's own parameters, its duration comes back.
+    assert np.isclose(primitive.interpolate(primitive.params[2]).duration, primitive.durations[2])
+
+
 def test_pre_and_postconditions_are_where_instances_start_and_end() -> None:
     primitive = _primitive()
     start, _radius = primitive.precondition
