@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import signal
@@ -82,6 +83,10 @@ def serve_command(parser: argparse.ArgumentParser) -> Any:
             raise PrimitivesError("no vocabulary: give --vocab FILE or set PRIMITIVES_VOCAB")
         vocab = Vocabulary.load(settings.vocab)
         node = ServiceNode(vocab, settings, str(settings.vocab)).start()
+        # What start-up built lives as long as the process: out of the collector's sight, a full
+        # collection no longer walks the vocabulary and the libraries (one took 63 ms mid-stream).
+        gc.collect()
+        gc.freeze()
         log = logging.getLogger("primitives.service")
         log.info("ready: %d units, %d behaviors", vocab.n_units, sum(b.coherent for b in vocab.behaviors))
         try:

@@ -108,6 +108,10 @@ class ServiceNode:
             command = pipeline.take_command()
             for message in [*outputs, *([command] if command is not None else [])]:
                 parse(encode(message))
+        # Each primitive's interpolant is fitted on first use: a unit's first command paid for it
+        # (up to 3.7 ms in the service's trace).
+        for each in self.vocab.primitives.values():
+            each.interpolate()
 
     def stop(self) -> None:
         """Finish queued frames, close open actions, undeclare and close the session."""
