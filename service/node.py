@@ -15,6 +15,7 @@ import threading
 import time
 import zlib
 from collections import Counter
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -25,7 +26,7 @@ from primitives.model import Vocabulary
 from service import keys
 from service.codec import CodecError, encode, parse
 from service.pipeline import PerformerPipeline, PipelineSettings
-from service.schemas import ErrorReport, Frame, ImitationCommand, Reason, Status, layout_id
+from service.schemas import ActionEvent, ErrorReport, Frame, ImitationCommand, Reason, Status, layout_id
 from service.settings import ServiceSettings
 from service.zconfig import zenoh_config
 
@@ -81,7 +82,7 @@ class ServiceNode:
         """Warm up, open the session and declare everything."""
         s = self.settings
         self._warm_up()
-        self._session = zenoh.open(zenoh_config(s.mode, s.connect, s.listen, s.multicast))
+        self._session = zenoh.open(zenoh_config(s.mode, s.connect, s.listen, s.multicast, s.shared_memory))
         self._declared.append(self._session.declare_subscriber(keys.frames(s.prefix, s.performers), self._on_frame))
         self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
         self._publisher(keys.errors(s.prefix), command=False)
@@ -238,10 +239,14 @@ class ServiceNode:
             self.rejected[report.reason] += count
             self.rejected_by.setdefault(performer, Counter())[report.reason] += count
             self._publish(keys.errors(self.settings.prefix), report)
-        self._emit(performer, outputs)
+        # Action events first, then the robot's command, then behavior progress: the command
+        # does not wait for the behavior events' publication.
+        actions = [m for m in outputs if isinstance(m, ActionEvent)]
+        self._emit(performer, actions)
         command = pipeline.take_command()
         if command is not None:
             self._publish(keys.commands(self.settings.prefix, self.settings.robot), command)
+        self._emit(performer, [m for m in outputs if not isinstance(m, ActionEvent)])
 
     def _values(self, frame: Frame) -> np.ndarray | None:
         n = len(self.vocab.channels)
@@ -304,7 +309,7 @@ class ServiceNode:
         self._publisher(key, isinstance(message, ImitationCommand)).put(encode(message))
         self.published[getattr(message, "kind", "")] += 1
 
-    def _emit(self, performer: str, outputs: list[BaseModel]) -> None:
+    def _emit(self, performer: str, outputs: Sequence[BaseModel]) -> None:
         prefix = self.settings.prefix
         for message in outputs:
             kind = getattr(message, "kind", "")
