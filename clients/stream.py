@@ -91,7 +91,13 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
         motion = read_motion(args.file)
         prefix = args.prefix or "primitives"
         with zenoh.open(
-            zenoh_config(args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast))
+            zenoh_config(
+                args.mode or "peer",
+                args.connect or (),
+                args.listen or (),
+                bool(args.multicast),
+                bool(args.shared_memory),
+            )
         ) as s:
             probe = s.declare_publisher(keys.frames(prefix, args.performer))
             deadline = time.monotonic() + args.wait

@@ -70,7 +70,13 @@ def watch_command(parser: argparse.ArgumentParser) -> Any:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
         with zenoh.open(
-            zenoh_config(args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast))
+            zenoh_config(
+                args.mode or "peer",
+                args.connect or (),
+                args.listen or (),
+                bool(args.multicast),
+                bool(args.shared_memory),
+            )
         ) as s:
             subs = [s.declare_subscriber(keys.actions(prefix, args.performer), show),
                     s.declare_subscriber(keys.behaviors(prefix, args.performer), show)]  # fmt: skip

@@ -178,7 +178,9 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
         stop = threading.Event()
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-        config = zenoh_config(args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast))
+        config = zenoh_config(
+            args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast), bool(args.shared_memory)
+        )
         with zenoh.open(config) as session:
             result = run_robot(session, args.robot, args.prefix or "primitives", args.fast, args.seconds,
                                args.state_rate, stop)  # fmt: skip

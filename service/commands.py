@@ -67,6 +67,7 @@ def serve_command(parser: argparse.ArgumentParser) -> Any:
                 "vocab": args.vocab, "instance": args.instance, "performers": args.performers, "shard": args.shard,
                 "robot": args.robot, "recognize_on": args.recognize_on, "connect": args.connect,
                 "listen": args.listen, "mode": args.mode, "multicast": args.multicast, "prefix": args.prefix,
+                "shared_memory": args.shared_memory,
                 "commands": False if args.no_commands else None, "log_json": True if args.log_json else None,
             }.items()
             if v is not None

@@ -26,6 +26,7 @@ class ServiceSettings(BaseSettings):
     connect: list[str] = Field(default_factory=list)
     listen: list[str] = Field(default_factory=list)
     multicast: bool = False
+    shared_memory: bool = False
     instance: str = "service-0"
     performers: str = Field(default="*", description="key-expression chunk of the performers this instance owns")
     shard: str | None = Field(default=None, pattern=r"^\d+/\d+$", description="'i/n': own performers hashing to i of n")

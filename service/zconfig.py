@@ -16,17 +16,24 @@ def zenoh_config(
     connect: Sequence[str] = (),
     listen: Sequence[str] = (),
     multicast: bool = False,
+    shared_memory: bool = False,
 ) -> zenoh.Config:
     """A :class:`zenoh.Config` from plain settings.
 
     Multicast scouting is off unless asked for: tests and the compose setup connect explicitly.
     A peer with neither ``connect`` nor ``listen`` listens on ``tcp/127.0.0.1:0`` only.
+
+    Zenoh's shared-memory transport is off unless asked for. It moves every message over 3 KB
+    between processes on one host (here: imitation commands) through shared memory, and sets
+    itself up on the first such message: that publication took 5-7 ms, against 0.1-0.3 ms
+    for the others, in ``bench/service_bench.py``.
     """
     if mode not in ("peer", "client", "router"):
         raise ValueError(f"mode must be peer, client or router, got {mode!r}")
     config = zenoh.Config()
     config.insert_json5("mode", json.dumps(mode))
     config.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast)))
+    config.insert_json5("transport/shared_memory/enabled", json.dumps(bool(shared_memory)))
     if connect:
         config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     if listen:
@@ -37,7 +44,7 @@ def zenoh_config(
 
 
 def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--connect``, ``--listen``, ``--mode``, ``--multicast``, ``--prefix`` for every command."""
+    """``--connect``, ``--listen``, ``--mode``, ``--multicast``, ``--shared-memory``, ``--prefix`` for every command."""
     group = parser.add_argument_group("zenoh")
     group.add_argument(
         "--connect",
@@ -52,4 +59,10 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     )
     group.add_argument("--mode", choices=("peer", "client"), default=None, help="zenoh session mode (default: peer)")
     group.add_argument("--multicast", action="store_true", default=None, help="enable multicast scouting")
+    group.add_argument(
+        "--shared-memory",
+        action="store_true",
+        default=None,
+        help="let zenoh move messages over 3 KB between local processes through shared memory",
+    )
     group.add_argument("--prefix", default=None, help="key prefix (default: primitives)")
