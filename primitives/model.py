@@ -123,7 +123,9 @@ class Vocabulary:
     @property
     def behaviors(self) -> list[BehaviorPrimitive]:
         """Behavior primitives (all groups; ``coherent`` tells the real behaviors)."""
-        return [BehaviorPrimitive.from_manifest(b) for b in self.manifest.extra.get("behaviors", [])]
+        if not hasattr(self, "_behaviors"):
+            self._behaviors = [BehaviorPrimitive.from_manifest(b) for b in self.manifest.extra.get("behaviors", [])]
+        return list(self._behaviors)
 
     @property
     def max_step(self) -> float:

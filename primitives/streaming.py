@@ -21,6 +21,8 @@ frame, so fewer bytes touched is faster.) Windows shorter than ``length`` (the f
 from __future__ import annotations
 
 import itertools
+import weakref
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,7 +30,7 @@ from primitives.features import FeatureLayout
 from primitives.model import Vocabulary
 from primitives.segments import resample
 
-__all__ = ["WindowEncoder", "resample_matrix"]
+__all__ = ["EncoderPlan", "WindowEncoder", "resample_matrix"]
 
 
 def resample_matrix(n_frames: int, n_samples: int) -> np.ndarray:
@@ -39,6 +41,70 @@ def resample_matrix(n_frames: int, n_samples: int) -> np.ndarray:
     if n_frames < 1 or n_samples < 1:
         raise ValueError(f"n_frames and n_samples must be >= 1, got {n_frames} and {n_samples}")
     return resample(np.eye(n_frames), n_samples)
+
+
+@dataclass(frozen=True)
+class EncoderPlan:
+    """What every window of one vocabulary and length shares: the layout and the three matrices.
+
+    Built once per (vocabulary, length) by :meth:`of` and shared by every performer's encoder.
+    """
+
+    layout: FeatureLayout
+    feature_slices: list[slice]
+    point_slices: list[slice]
+    resampling: np.ndarray
+    traj: np.ndarray
+    spread: np.ndarray
+    bias: np.ndarray
+
+    @classmethod
+    def of(cls, vocab: Vocabulary, length: int) -> EncoderPlan:
+        """The plan of ``vocab`` at ``length`` frames (built on first use, kept while ``vocab`` lives)."""
+        key = (id(vocab), length)
+        plan = _PLANS.get(key)
+        if plan is None:
+            plan = _PLANS[key] = cls.build(vocab, length)
+            weakref.finalize(vocab, _PLANS.pop, key, None)
+        return plan
+
+    @classmethod
+    def build(cls, vocab: Vocabulary, length: int) -> EncoderPlan:
+        """Build the plan of ``vocab`` at ``length`` frames."""
+        if length < 1:
+            raise ValueError(f"length must be >= 1, got {length}")
+        subs = vocab.substructures
+        # One layout over the bones of every substructure: their features side by side.
+        layout = FeatureLayout(
+            vocab.channels, subs[0].layout.convention, tuple(b for s in subs for b in s.layout.bones)
+        )
+        sizes = [s.layout.size for s in subs]
+        dims = [s.pca_components.shape[1] for s in subs]
+        feature_slices, point_slices = _slices(sizes), _slices(dims)
+        n_feat, n_dim = sum(sizes), sum(dims)
+        spec = vocab.descriptor
+        ns = spec.n_samples
+        traj = np.zeros((ns, n_feat, n_dim))
+        spread = np.zeros((n_feat, n_dim))
+        bias = np.zeros(n_dim)
+        for s, fs, ps in zip(subs, feature_slices, point_slices, strict=True):
+            c = s.pca_components
+            size = fs.stop - fs.start
+            traj[:, fs, ps] = c[: ns * size].reshape(ns, size, -1) / np.sqrt(ns)
+            spread[fs, ps] = spec.spread_weight * c[ns * size :]
+            bias[ps] = s.pca_mean @ c
+        return cls(
+            layout,
+            feature_slices,
+            point_slices,
+            resample_matrix(length, ns),
+            traj.reshape(ns * n_feat, n_dim),
+            spread,
+            bias,
+        )
+
+
+_PLANS: dict[tuple[int, int], EncoderPlan] = {}
 
 
 class WindowEncoder:
@@ -56,33 +122,12 @@ class WindowEncoder:
         self.length = int(length if length is not None else vocab.manifest.window_frames)
         if self.length < 1:
             raise ValueError(f"length must be >= 1, got {self.length}")
-        subs = vocab.substructures
-        # One layout over the bones of every substructure: their features side by side.
-        self.layout = FeatureLayout(
-            vocab.channels, subs[0].layout.convention, tuple(b for s in subs for b in s.layout.bones)
-        )
-        sizes = [s.layout.size for s in subs]
-        dims = [s.pca_components.shape[1] for s in subs]
-        self._feature_slices = _slices(sizes)
-        self._point_slices = _slices(dims)
-        n_feat, n_dim = sum(sizes), sum(dims)
-        spec = vocab.descriptor
-        ns = spec.n_samples
-        self._resampling = resample_matrix(self.length, ns)
-        traj = np.zeros((ns, n_feat, n_dim))
-        spread = np.zeros((n_feat, n_dim))
-        self._bias = np.zeros(n_dim)
-        for s, fs, ps in zip(subs, self._feature_slices, self._point_slices, strict=True):
-            c = s.pca_components
-            size = fs.stop - fs.start
-            c_traj = c[: ns * size].reshape(ns, size, -1) / np.sqrt(ns)
-            traj[:, fs, ps] = c_traj
-            spread[fs, ps] = spec.spread_weight * c[ns * size :]
-            self._bias[ps] = s.pca_mean @ c
-        self._traj = traj.reshape(ns * n_feat, n_dim)
-        self._spread = spread
+        plan = EncoderPlan.of(vocab, self.length)
+        self.layout = plan.layout
+        self._feature_slices, self._point_slices = plan.feature_slices, plan.point_slices
+        self._resampling, self._traj, self._spread, self._bias = plan.resampling, plan.traj, plan.spread, plan.bias
         # Each frame is written twice, L rows apart, so the last L frames are always one slice.
-        self._buffer = np.zeros((2 * self.length, n_feat))
+        self._buffer = np.zeros((2 * self.length, plan.spread.shape[0]))
         self._count = 0
 
     @property

@@ -11,7 +11,7 @@ from primitives.isomap.projection import StackedProjector
 from primitives.model import Vocabulary
 from primitives.recognizer import assign
 from primitives.segments import resample
-from primitives.streaming import WindowEncoder, resample_matrix
+from primitives.streaming import _PLANS, EncoderPlan, WindowEncoder, resample_matrix
 from primitives.synthetic import perform
 from primitives.trainer import TrainerConfig, train
 
@@ -46,6 +46,30 @@ def test_window_encoder_equals_the_batch_descriptors_frame_by_frame(vocab: Vocab
         encoder.window()
     encoder.push(values[0])
     assert np.allclose(np.hstack(encoder.points()), np.hstack(vocab.window_points(feats, np.array([0]), length)))
+
+
+def test_performers_share_one_plan_per_vocabulary_and_length(vocab: Vocabulary, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    values = perform(seed=6).motion.values[:90]
+    a, b, shorter = WindowEncoder(vocab), WindowEncoder(vocab), WindowEncoder(vocab, 20)
+    assert a._traj is b._traj and a._resampling is b._resampling
+    assert shorter._resampling is not a._resampling and shorter._resampling.shape[1] == 20
+    assert a._buffer is not b._buffer  # each performer's frames are its own
+    for row in values:
+        a.push(row)
+    b.push(values[0])
+    assert not np.allclose(np.hstack(a.points()), np.hstack(b.points()))
+    with pytest.raises(ValueError, match="length must be >= 1"):
+        EncoderPlan.build(vocab, 0)
+    # The plan goes with its vocabulary.
+    other = Vocabulary.load(vocab.save(tmp_path / "other.vocab"))
+    WindowEncoder(other)
+    key = (id(other), other.manifest.window_frames)
+    assert key in _PLANS
+    del other
+    import gc
+
+    gc.collect()
+    assert key not in _PLANS
 
 
 def test_stacked_projection_equals_each_projector(vocab: Vocabulary) -> None:
