@@ -73,6 +73,7 @@ class ServiceNode:
         self._worker: threading.Thread | None = None
         self._started = time.monotonic()
         self._last_arrival = 0.0
+        self._pending: dict[str, bool] = {}
         self._received = 0
         shard = settings.shard.split("/") if settings.shard else None
         self._shard = (int(shard[0]), int(shard[1])) if shard else None
@@ -229,9 +230,6 @@ class ServiceNode:
         pipeline = self.pipelines.get(performer)
         if pipeline is None:
             pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.pipeline_settings)
-            # Declared now, so that the performer's first event does not wait for a declaration.
-            self._publisher(keys.actions(self.settings.prefix, performer), command=False)
-            self._publisher(keys.behaviors(self.settings.prefix, performer), command=False)
         self.frames += 1
         outputs, errors = pipeline.push(frame, values)
         for report in errors:
@@ -247,6 +245,7 @@ class ServiceNode:
         if command is not None:
             self._publish(keys.commands(self.settings.prefix, self.settings.robot), command)
         self._emit(performer, [m for m in outputs if not isinstance(m, ActionEvent)])
+        self._declare_pending()
 
     def _values(self, frame: Frame) -> np.ndarray | None:
         n = len(self.vocab.channels)
@@ -288,26 +287,40 @@ class ServiceNode:
         return values[order]
 
     # -- output -------------------------------------------------------------------------
+    @staticmethod
+    def _qos(command: bool) -> dict[str, Any]:
+        # Commands: the newest target matters, so drop under congestion, at the highest priority.
+        # Events: every one counts, so block.
+        if command:
+            return {"congestion_control": zenoh.CongestionControl.DROP, "priority": zenoh.Priority.REAL_TIME}
+        return {"congestion_control": zenoh.CongestionControl.BLOCK, "priority": zenoh.Priority.DATA_HIGH}
+
     def _publisher(self, key: str, command: bool) -> zenoh.Publisher:
         pub = self._publishers.get(key)
         if pub is None:
             assert self._session is not None
-            if command:
-                pub = self._session.declare_publisher(
-                    key, congestion_control=zenoh.CongestionControl.DROP, priority=zenoh.Priority.REAL_TIME
-                )
-            else:
-                pub = self._session.declare_publisher(
-                    key, congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.DATA_HIGH
-                )
-            self._publishers[key] = pub
+            pub = self._publishers[key] = self._session.declare_publisher(key, **self._qos(command))
         return pub
 
     def _publish(self, key: str, message: BaseModel) -> None:
         if self._session is None:
             return
-        self._publisher(key, isinstance(message, ImitationCommand)).put(encode(message))
+        command = isinstance(message, ImitationCommand)
+        pub = self._publishers.get(key)
+        if pub is not None:
+            pub.put(encode(message))
+        else:
+            # A key's first message goes out at once with the same QoS; its publisher is
+            # declared after the frame (a new performer's first event took ~1 ms longer
+            # when the declaration came first).
+            self._session.put(key, encode(message), **self._qos(command))
+            self._pending[key] = command
         self.published[getattr(message, "kind", "")] += 1
+
+    def _declare_pending(self) -> None:
+        while self._pending:
+            key, command = self._pending.popitem()
+            self._publisher(key, command)
 
     def _emit(self, performer: str, outputs: Sequence[BaseModel]) -> None:
         prefix = self.settings.prefix
