@@ -113,7 +113,7 @@ def latency(session: zenoh.Session, values: np.ndarray, lid: str) -> dict[str, n
 
 def capacity(
     session: zenoh.Session, values: np.ndarray, lid: str, n: int, seconds: float
-) -> tuple[bool, float, int, int]:
+) -> tuple[bool, float, int, int, str]:
     before = status(session)
     names = [f"cap{n}-{k}" for k in range(n)]
     pubs = [
@@ -145,8 +145,16 @@ def capacity(
     for p in pubs:
         p.undeclare()
     processed = s.frames - before.frames
-    ok = drained is not None and drained < 0.5 and not s.rejected.get("overload") and late < 0.05
-    return ok, drained if drained is not None else float("inf"), processed, n * frames
+    overload = s.rejected.get("overload", 0) - before.rejected.get("overload", 0)
+    why = []
+    if drained is None or drained >= 0.5:
+        why.append("backlog not drained within 0.5 s")
+    if overload:
+        why.append(f"{overload} frames refused for overload")
+    if late >= 0.05:
+        # The streamer itself fell behind: the run says nothing of the service.
+        why.append(f"this process published up to {late * 1000:.0f} ms late")
+    return not why, drained if drained is not None else float("inf"), processed, n * frames, "; ".join(why)
 
 
 def main() -> None:
@@ -197,8 +205,8 @@ def main() -> None:
             best = 0
             n = 4
             while n <= args.max_performers:
-                ok, drained, processed, sent = capacity(session, values, lid, n, args.seconds)
-                verdict = "sustained" if ok else "NOT sustained"
+                ok, drained, processed, sent, why = capacity(session, values, lid, n, args.seconds)
+                verdict = "sustained" if ok else f"NOT sustained ({why})"
                 print(f"  {n:>3} performers: {processed}/{sent} frames processed, ", end="")
                 print(f"backlog drained in {drained:.3f} s -> {verdict}", flush=True)
                 if not ok:
