@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from service.zconfig import add_zenoh_arguments, zenoh_config
+from service.zconfig import add_zenoh_arguments, config_from_args
 
 __all__ = ["stream_command", "stream_motion"]
 
@@ -90,15 +90,7 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
 
         motion = read_motion(args.file)
         prefix = args.prefix or "primitives"
-        with zenoh.open(
-            zenoh_config(
-                args.mode or "peer",
-                args.connect or (),
-                args.listen or (),
-                bool(args.multicast),
-                bool(args.shared_memory),
-            )
-        ) as s:
+        with zenoh.open(config_from_args(args)) as s:
             probe = s.declare_publisher(keys.frames(prefix, args.performer))
             deadline = time.monotonic() + args.wait
             while not probe.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]

@@ -21,7 +21,7 @@ import numpy as np
 
 from models.mapping import ChannelMap
 from models.sim import AdonisSim
-from service.zconfig import add_zenoh_arguments, zenoh_config
+from service.zconfig import add_zenoh_arguments, config_from_args
 
 __all__ = ["CommandFollower", "robot_command", "run_robot"]
 
@@ -178,9 +178,7 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
         stop = threading.Event()
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-        config = zenoh_config(
-            args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast), bool(args.shared_memory)
-        )
+        config = config_from_args(args)
         with zenoh.open(config) as session:
             result = run_robot(session, args.robot, args.prefix or "primitives", args.fast, args.seconds,
                                args.state_rate, stop)  # fmt: skip

@@ -120,9 +120,7 @@ class WindowEncoder:
     def __init__(self, vocab: Vocabulary, length: int | None = None) -> None:
         self.vocab = vocab
         self.length = int(length if length is not None else vocab.manifest.window_frames)
-        if self.length < 1:
-            raise ValueError(f"length must be >= 1, got {self.length}")
-        plan = EncoderPlan.of(vocab, self.length)
+        plan = EncoderPlan.of(vocab, self.length)  # refuses a length below 1
         self.layout = plan.layout
         self._feature_slices, self._point_slices = plan.feature_slices, plan.point_slices
         self._resampling, self._traj, self._spread, self._bias = plan.resampling, plan.traj, plan.spread, plan.bias

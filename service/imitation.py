@@ -28,12 +28,11 @@ def command_for(
         return None
     # Resampled once, from the time-normalized instances straight to the control rate.
     shape = primitive.interpolate(primitive.params_of(decision.embedding))
-    duration = shape.duration
-    n = max(2, round(duration / dt))
+    n = max(2, round(shape.duration / dt))
     # Every command must fit one message: a long action is sent at a coarser step instead.
     most = min(MAX_TARGETS, (MAX_PAYLOAD - _ENVELOPE - 64 * len(vocab.channels)) // (4 * len(vocab.channels)))
     if n > most:
-        n, dt = most, duration / most
+        n, dt = most, shape.duration / most
     return ImitationCommand.pack(
         resample(shape.trajectory, n),
         robot=robot,

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import zenoh
 
-__all__ = ["add_zenoh_arguments", "zenoh_config"]
+__all__ = ["add_zenoh_arguments", "config_from_args", "zenoh_config"]
 
 
 def zenoh_config(
@@ -66,3 +66,10 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
         help="let zenoh move messages over 3 KB between local processes through shared memory",
     )
     group.add_argument("--prefix", default=None, help="key prefix (default: primitives)")
+
+
+def config_from_args(args: argparse.Namespace) -> zenoh.Config:
+    """The configuration for the flags of :func:`add_zenoh_arguments` (a peer unless ``--mode``)."""
+    return zenoh_config(
+        args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast), bool(args.shared_memory)
+    )

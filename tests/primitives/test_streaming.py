@@ -60,6 +60,8 @@ def test_performers_share_one_plan_per_vocabulary_and_length(vocab: Vocabulary, 
     assert not np.allclose(np.hstack(a.points()), np.hstack(b.points()))
     with pytest.raises(ValueError, match="length must be >= 1"):
         EncoderPlan.build(vocab, 0)
+    with pytest.raises(ValueError, match="length must be >= 1"):
+        WindowEncoder(vocab, 0)
     # The plan goes with its vocabulary.
     other = Vocabulary.load(vocab.save(tmp_path / "other.vocab"))
     WindowEncoder(other)

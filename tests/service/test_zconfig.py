@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from service.zconfig import add_zenoh_arguments, zenoh_config
+from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_config
 
 
 def _get(config, key: str):  # type: ignore[no-untyped-def]
@@ -41,5 +41,9 @@ def test_every_command_takes_the_same_flags() -> None:
     add_zenoh_arguments(parser)
     args = parser.parse_args(["-e", "tcp/127.0.0.1:1", "--shared-memory", "--multicast"])
     assert args.connect == ["tcp/127.0.0.1:1"] and args.shared_memory and args.multicast
+    assert _get(config_from_args(args), "transport/shared_memory/enabled") is True
+    assert _get(config_from_args(args), "connect/endpoints") == ["tcp/127.0.0.1:1"]
     defaults = parser.parse_args([])
     assert defaults.shared_memory is None and defaults.connect is None
+    assert _get(config_from_args(defaults), "mode") == "peer"
+    assert _get(config_from_args(defaults), "transport/shared_memory/enabled") is False
