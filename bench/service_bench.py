@@ -193,6 +193,7 @@ def main() -> None:
             # 50 s of performance: enough action events (~130) that the p99 is not just the maximum.
             base = baseline(vocab, values[:6000], lid)
             lat = latency(session, values[:6000], lid)
+            inside = status(session).latency_ms
             print("latency, one performer at 120 Hz (ms):")
             b50, b99 = np.percentile(base, [50, 99])
             print(f"  baseline, pipeline in-process (per frame): p50 {b50:.3f}  p99 {b99:.3f}")
@@ -201,6 +202,9 @@ def main() -> None:
                     p50, p90, p99 = np.percentile(v, [50, 90, 99])
                     print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p90 {p90:.3f}  ", end="")
                     print(f"p99 {p99:.3f}  max {v.max():.3f}   (p99 / 5 ms target = {p99 / 5.0:.2f})")
+            for kind, v in inside.items():
+                print(f"  inside the service, frame arrival -> {kind} published ({v['n']:.0f} events): ", end="")
+                print(f"p50 {v['p50']:.3f}  p99 {v['p99']:.3f}  max {v['max']:.3f}")
             print(f"capacity, {args.seconds:g} s at 120 Hz per performer:")
             best = 0
             n = 4

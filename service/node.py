@@ -14,7 +14,7 @@ import queue
 import threading
 import time
 import zlib
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -74,6 +74,8 @@ class ServiceNode:
         self._started = time.monotonic()
         self._last_arrival = 0.0
         self._pending: dict[str, bool] = {}
+        # Seconds from a frame's arrival to the publication of its events, the most recent ones.
+        self._latency: dict[str, deque[float]] = {"action": deque(maxlen=2048), "command": deque(maxlen=2048)}
         self._received = 0
         shard = settings.shard.split("/") if settings.shard else None
         self._shard = (int(shard[0]), int(shard[1])) if shard else None
@@ -241,9 +243,12 @@ class ServiceNode:
         # does not wait for the behavior events' publication.
         actions = [m for m in outputs if isinstance(m, ActionEvent)]
         self._emit(performer, actions)
+        if actions:
+            self._latency["action"].append(time.perf_counter() - received)
         command = pipeline.take_command()
         if command is not None:
             self._publish(keys.commands(self.settings.prefix, self.settings.robot), command)
+            self._latency["command"].append(time.perf_counter() - received)
         self._emit(performer, [m for m in outputs if not isinstance(m, ActionEvent)])
         self._declare_pending()
 
@@ -357,7 +362,14 @@ class ServiceNode:
             rejected=dict(self.rejected),
             performers=performers,
             vocabulary=self.vocab_name,
+            latency_ms={kind: _summary(list(times)) for kind, times in self._latency.items() if times},
         )
 
     def _on_status(self, query: zenoh.Query) -> None:
         query.reply(keys.status(self.settings.prefix, self.settings.instance), encode(self.status()))
+
+
+def _summary(seconds: list[float]) -> dict[str, float]:
+    ms = np.asarray(seconds) * 1000.0
+    p50, p99 = np.percentile(ms, [50, 99])
+    return {"p50": round(float(p50), 3), "p99": round(float(p99), 3), "max": round(float(ms.max()), 3), "n": len(ms)}

@@ -176,3 +176,7 @@ class Status(_Message):
     rejected: dict[str, int]
     performers: dict[str, dict[str, int | float | str]]
     vocabulary: str
+    latency_ms: dict[str, dict[str, float]] = Field(
+        default_factory=dict,
+        description="per event kind, a frame's arrival to its event's publication: p50, p99, max, n (recent events)",
+    )

@@ -73,6 +73,10 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         assert commands.wait(lambda items: len(items) > 0)
         command = commands.items[0]
         assert command.channels == list(synthetic_vocab.channels) and command.n_targets > 10
+        latency = node.status().latency_ms  # time inside the service, per event kind
+        starts = sum(1 for a in actions.items if a.phase == "start")
+        assert 1 <= latency["action"]["n"] <= starts and 1 <= latency["command"]["n"] <= len(commands.items)
+        assert all(0 < v["p50"] <= v["p99"] <= v["max"] for v in latency.values())
         sub.undeclare()
         sub2.undeclare()
     finally:
