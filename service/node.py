@@ -335,8 +335,6 @@ class ServiceNode:
                 self._publish(keys.actions(prefix, performer), message)
             elif kind == "behavior":
                 self._publish(keys.behaviors(prefix, performer), message)
-            elif kind == "command":
-                self._publish(keys.commands(prefix, self.settings.robot), message)
 
     def _flush_all(self) -> None:
         for performer, pipeline in self.pipelines.items():

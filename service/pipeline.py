@@ -2,8 +2,8 @@
 
 ordering (:mod:`service.ingest`) -> Kalman filter (:mod:`service.filtering`) -> the online
 recognizer of ``primitives`` -> action events on change -> behavior matching -> imitation
-(:meth:`PerformerPipeline.take_command`, built after the events are published so that the
-synthesis does not delay them).
+(:meth:`PerformerPipeline.take_command`, built after the action events are published so that
+the synthesis does not delay them; the node publishes it before the behavior events).
 Recognition uses the measured angles (so the service decides exactly as
 ``primitives evaluate --stream``); the filter's predictions stand in for dropped frames, and its
 smoothed angles are used instead when ``recognize_on="filtered"``.
