@@ -16,7 +16,7 @@ services:
     command:
       - >-
         test -f /data/vocabulary.vocab || primitives train --out /data/vocabulary.vocab &&
-        python -c "from primitives.synthetic import perform; from primitives.io import write_csv_motion;
+        python -c "from primitives.data.synthetic import perform; from primitives.data.io import write_csv_motion;
         write_csv_motion(perform(seed=101).motion, '/data/performance.csv')"
     volumes: ["./data:/data"]
 

@@ -29,10 +29,10 @@ single_thread()
 
 import numpy as np  # noqa: E402
 
-from primitives.metrics import adjusted_rand_index  # noqa: E402
-from primitives.model import Vocabulary, base_label  # noqa: E402
-from primitives.synthetic import default_training_set, perform  # noqa: E402
-from primitives.trainer import TrainerConfig, train  # noqa: E402
+from primitives.data.synthetic import default_training_set, perform  # noqa: E402
+from primitives.evaluation.metrics import adjusted_rand_index  # noqa: E402
+from primitives.training.trainer import TrainerConfig, train  # noqa: E402
+from primitives.vocab.model import Vocabulary, base_label  # noqa: E402
 
 
 def _cyclic(sequence: list[str], wanted: list[str]) -> bool:

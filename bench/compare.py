@@ -33,14 +33,14 @@ single_thread()
 import numpy as np  # noqa: E402
 from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, RawNN, time_normalized  # noqa: E402
 
-from primitives.clustering import kmeans  # noqa: E402
-from primitives.dataset import load_labeled  # noqa: E402
-from primitives.descriptors import segment_descriptor  # noqa: E402
-from primitives.evaluation import evaluate, unit_agreement  # noqa: E402
-from primitives.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information  # noqa: E402
-from primitives.model import Vocabulary, base_label  # noqa: E402
-from primitives.recognizer import assign, classify_segment  # noqa: E402
-from primitives.trainer import train  # noqa: E402
+from primitives.data.dataset import load_labeled  # noqa: E402
+from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
+from primitives.evaluation.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information  # noqa: E402
+from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
+from primitives.represent.descriptors import segment_descriptor  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
+from primitives.units.clustering import kmeans  # noqa: E402
+from primitives.vocab.model import Vocabulary, base_label  # noqa: E402
 
 
 def body_features(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:

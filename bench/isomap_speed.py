@@ -24,10 +24,10 @@ single_thread()
 
 import numpy as np  # noqa: E402
 
-from primitives.features import FeatureLayout  # noqa: E402
-from primitives.io import read_motion  # noqa: E402
+from primitives.data.io import read_motion  # noqa: E402
 from primitives.isomap import STIsomap  # noqa: E402
-from primitives.pca import fit_pca  # noqa: E402
+from primitives.represent.features import FeatureLayout  # noqa: E402
+from primitives.represent.pca import fit_pca  # noqa: E402
 
 K, COMPONENTS, LANDMARKS = 10, 5, 500
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from primitives.isomap.neighbors import pairwise_sq_distances
-from primitives.pca import fit_pca
-from primitives.segments import resample
+from primitives.represent.pca import fit_pca
+from primitives.segment.resampling import resample
 
 __all__ = ["DTW1NN", "PCANN", "HMMPerClass", "IsomapNN", "RawNN", "time_normalized"]
 

@@ -26,11 +26,11 @@ single_thread()
 
 import numpy as np  # noqa: E402
 
-from primitives.clustering import kmeans  # noqa: E402
-from primitives.dataset import load_labeled  # noqa: E402
-from primitives.evaluation import evaluate, unit_agreement  # noqa: E402
-from primitives.metrics import adjusted_rand_index  # noqa: E402
-from primitives.trainer import TrainerConfig, train  # noqa: E402
+from primitives.data.dataset import load_labeled  # noqa: E402
+from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
+from primitives.evaluation.metrics import adjusted_rand_index  # noqa: E402
+from primitives.training.trainer import TrainerConfig, train  # noqa: E402
+from primitives.units.clustering import kmeans  # noqa: E402
 
 
 def hdm05() -> dict[str, object]:

@@ -31,10 +31,10 @@ single_thread()
 import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
 
-from primitives.model import Vocabulary  # noqa: E402
-from primitives.segments import resample  # noqa: E402
-from primitives.synthetic import default_training_set, perform  # noqa: E402
-from primitives.trainer import train  # noqa: E402
+from primitives.data.synthetic import default_training_set, perform  # noqa: E402
+from primitives.segment.resampling import resample  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
+from primitives.vocab.model import Vocabulary  # noqa: E402
 from service import keys  # noqa: E402
 from service.codec import encode, parse  # noqa: E402
 from service.pipeline import PerformerPipeline  # noqa: E402

@@ -21,8 +21,8 @@ from common import CMU, need, single_thread
 
 single_thread()
 
-from primitives.dataset import load_labeled  # noqa: E402
-from primitives.trainer import train  # noqa: E402
+from primitives.data.dataset import load_labeled  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
 
 
 def main() -> None:

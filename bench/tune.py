@@ -20,8 +20,8 @@ from common import cmu_folds, cmu_rows, single_thread
 
 single_thread()
 
-from primitives.evaluation import evaluate  # noqa: E402
-from primitives.trainer import TrainerConfig  # noqa: E402
+from primitives.evaluation.contract import evaluate  # noqa: E402
+from primitives.training.trainer import TrainerConfig  # noqa: E402
 
 GRID = {
     "window_seconds": [0.5, 1.0],

@@ -49,11 +49,11 @@ def _method_hash() -> str:
 
 
 def _default_vocab(log: Any) -> Any:
+    from primitives.data.synthetic import default_training_set
     from primitives.errors import VocabularyError
-    from primitives.model import Vocabulary
-    from primitives.synthetic import default_training_set
-    from primitives.trainer import train
-    from primitives.vocabulary import FORMAT_VERSION
+    from primitives.training.trainer import train
+    from primitives.vocab.file import FORMAT_VERSION
+    from primitives.vocab.model import Vocabulary
 
     path = _cache_dir() / f"default-v{FORMAT_VERSION}-{_method_hash()}.vocab"
     if path.exists():
@@ -75,8 +75,8 @@ def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
     """Train on all CMU trials but the last; stream the last."""
     import tempfile
 
-    from primitives.dataset import load_labeled
-    from primitives.trainer import train
+    from primitives.data.dataset import load_labeled
+    from primitives.training.trainer import train
 
     folder = data / "cmu_mocap6_exercises" if (data / "cmu_mocap6_exercises").exists() else data
     csv = folder / "segments.csv"
@@ -119,7 +119,7 @@ def run_demo(
 
     from clients.stream import stream_motion
     from models.robot import run_robot
-    from primitives.synthetic import perform
+    from primitives.data.synthetic import perform
     from service import keys
     from service.codec import parse
     from service.node import ServiceNode
@@ -207,7 +207,7 @@ def _summary(
     robot: dict[str, float],
     elapsed: float,
 ) -> dict[str, Any]:
-    from primitives.model import base_label
+    from primitives.vocab.model import base_label
 
     starts = sorted((e.seq, base_label(e.label)) for e in events if e.kind == "action" and e.phase == "start")
     predicted = np.full(motion.n_frames, "", dtype=object)

@@ -85,7 +85,7 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
     def run(args: argparse.Namespace) -> int:
         import zenoh
 
-        from primitives.io import read_motion
+        from primitives.data.io import read_motion
         from service import keys
 
         motion = read_motion(args.file)

@@ -1,15 +1,15 @@
 """Imitation commands: the recognized action's primitive, instantiated for the robot.
 
 The parameters come from the observed window's projection into the embedding
-(:meth:`~primitives.primitive.ActionPrimitive.params_of`), so the robot performs the instance
+(:meth:`~primitives.synthesis.action.ActionPrimitive.params_of`), so the robot performs the instance
 of the action nearest to what was seen; the trajectory is resampled to the robot's control rate.
 """
 
 from __future__ import annotations
 
-from primitives.model import Vocabulary
-from primitives.recognizer import Decision
-from primitives.segments import resample
+from primitives.recognize.recognizer import Decision
+from primitives.segment.resampling import resample
+from primitives.vocab.model import Vocabulary
 from service.codec import MAX_PAYLOAD
 from service.schemas import MAX_TARGETS, ImitationCommand
 

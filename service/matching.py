@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from primitives.behavior import BehaviorPrimitive
+from primitives.synthesis.behavior import BehaviorPrimitive
 
 __all__ = ["BehaviorMatcher", "Match"]
 

@@ -22,7 +22,7 @@ import numpy as np
 import zenoh
 from pydantic import BaseModel
 
-from primitives.model import Vocabulary
+from primitives.vocab.model import Vocabulary
 from service import keys
 from service.codec import CodecError, encode, parse
 from service.pipeline import PerformerPipeline, PipelineSettings

@@ -17,8 +17,8 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel
 
-from primitives.model import UNKNOWN, Vocabulary
-from primitives.recognizer import Decision, OnlineRecognizer
+from primitives.recognize.recognizer import Decision, OnlineRecognizer
+from primitives.vocab.model import UNKNOWN, Vocabulary
 from service.filtering import JointKalman
 from service.imitation import command_for
 from service.ingest import Reorderer

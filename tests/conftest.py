@@ -46,8 +46,8 @@ def write_amc(path: Path, frames: np.ndarray, bones: list[tuple[str, int]], crlf
 @pytest.fixture(scope="session")
 def cmu_vocab():  # type: ignore[no-untyped-def]
     """A vocabulary trained with the defaults on every CMU exercise frame (trained once)."""
-    from primitives.dataset import load_labeled
-    from primitives.trainer import train
+    from primitives.data.dataset import load_labeled
+    from primitives.training.trainer import train
 
     data = load_labeled(need(CMU) / "segments.csv")
     return data, train(data.motions, data.ranges)

@@ -15,9 +15,9 @@ import zenoh
 from models.adonis import JOINTS, adonis_xml
 from models.mapping import ChannelMap
 from models.sim import AdonisSim, tracking_rms
-from primitives.io import read_motion
-from primitives.segments import resample
-from primitives.synthetic import ADONIS_CHANNELS, perform
+from primitives.data.io import read_motion
+from primitives.data.synthetic import ADONIS_CHANNELS, perform
+from primitives.segment.resampling import resample
 from service import keys
 from service.codec import encode, parse
 from service.schemas import ImitationCommand, RobotState

@@ -7,10 +7,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from primitives.behavior import link
-from primitives.model import Vocabulary
-from primitives.synthetic import default_training_set, perform
-from primitives.trainer import train
+from primitives.data.synthetic import default_training_set, perform
+from primitives.synthesis.behavior import link
+from primitives.training.trainer import train
+from primitives.vocab.model import Vocabulary
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from primitives.cli import main
-from primitives.io import write_csv_motion
-from primitives.synthetic import perform
+from primitives.data.io import write_csv_motion
+from primitives.data.synthetic import perform
 from tests.conftest import write_amc
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from primitives.clustering import box_overlap_pairs, kmeans, silhouette, sweep_and_prune_clusters
-from primitives.metrics import adjusted_rand_index, normalized_mutual_information
+from primitives.evaluation.metrics import adjusted_rand_index, normalized_mutual_information
+from primitives.units.clustering import box_overlap_pairs, kmeans, silhouette, sweep_and_prune_clusters
 
 
 def blobs(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from primitives.features import FeatureLayout, euler_matrices
+from primitives.represent.features import FeatureLayout, euler_matrices
 
 CHANNELS = ("root tx", "root ty", "root tz", "root rx", "root ry", "root rz", "arm rx", "arm ry", "arm rz", "elbow rx")
 

@@ -7,8 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from primitives.errors import MotionFormatError
-from primitives.io import (
+from primitives.data.io import (
     read_amc,
     read_asf,
     read_bvh,
@@ -16,8 +15,9 @@ from primitives.io import (
     read_motion,
     write_csv_motion,
 )
-from primitives.labels import read_labels
-from primitives.motion import Motion
+from primitives.data.labels import read_labels
+from primitives.data.motion import Motion
+from primitives.errors import MotionFormatError
 from tests.conftest import write_amc
 
 BONES = [("root", 6), ("lhumerus", 3), ("lradius", 1)]

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from primitives.interpolation import fit_rbf, shepard_weights
-from primitives.model import Vocabulary
-from primitives.primitive import ActionPrimitive, align_turns
-from primitives.synthetic import default_training_set
-from primitives.trainer import train
+from primitives.data.synthetic import default_training_set
+from primitives.synthesis.action import ActionPrimitive, align_turns
+from primitives.synthesis.interpolation import fit_rbf, shepard_weights
+from primitives.training.trainer import train
+from primitives.vocab.model import Vocabulary
 
 
 def test_shepard_and_rbf_reproduce_the_examples() -> None:
@@ -58,7 +58,7 @@ def test_synthesis_stays_in_span_and_says_when_it_clamps() -> None:
 
 
 def test_interpolation_is_the_synthesis_before_resampling() -> None:
-    from primitives.segments import resample
+    from primitives.segment.resampling import resample
 
     primitive = _primitive()
     for method in ("rbf", "shepard"):
@@ -106,7 +106,7 @@ def test_real_primitives_stay_within_the_span_of_their_instances(cmu_vocab) -> N
         checked += 1
     assert checked >= 5
     # A synthesized behavior has no joint jump at its action boundaries beyond training's largest step.
-    from primitives.behavior import link
+    from primitives.synthesis.behavior import link
 
     behavior = max(vocab.behaviors, key=lambda b: b.size)
     actions = behavior.walk(8)

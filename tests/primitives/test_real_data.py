@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from primitives.cli import main
-from primitives.clustering import kmeans
-from primitives.evaluation import unit_agreement
-from primitives.metrics import adjusted_rand_index
-from primitives.trainer import TrainerConfig, train
+from primitives.evaluation.contract import unit_agreement
+from primitives.evaluation.metrics import adjusted_rand_index
+from primitives.training.trainer import TrainerConfig, train
+from primitives.units.clustering import kmeans
 
 pytestmark = pytest.mark.mocap
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from primitives.model import UNKNOWN, Vocabulary
-from primitives.recognizer import OnlineRecognizer, classify_segment
-from primitives.synthetic import PROGRAM, perform
-from primitives.trainer import TrainerConfig, train
+from primitives.data.synthetic import PROGRAM, perform
+from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
+from primitives.training.trainer import TrainerConfig, train
+from primitives.vocab.model import UNKNOWN, Vocabulary
 
 
 @pytest.fixture(scope="module")

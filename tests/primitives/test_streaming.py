@@ -7,13 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from primitives.data.synthetic import perform
 from primitives.isomap.projection import StackedProjector
-from primitives.model import Vocabulary
-from primitives.recognizer import assign
-from primitives.segments import resample
-from primitives.streaming import _PLANS, EncoderPlan, WindowEncoder, resample_matrix
-from primitives.synthetic import perform
-from primitives.trainer import TrainerConfig, train
+from primitives.recognize.recognizer import assign
+from primitives.recognize.streaming import _PLANS, EncoderPlan, WindowEncoder, resample_matrix
+from primitives.segment.resampling import resample
+from primitives.training.trainer import TrainerConfig, train
+from primitives.vocab.model import Vocabulary
 
 
 @pytest.fixture(scope="module")

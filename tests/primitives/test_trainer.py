@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from primitives.evaluation import unit_agreement
-from primitives.motion import Motion
-from primitives.synthetic import ADONIS_CHANNELS, perform
-from primitives.trainer import TrainerConfig, TrainingRange, train
+from primitives.data.motion import Motion
+from primitives.data.synthetic import ADONIS_CHANNELS, perform
+from primitives.evaluation.contract import unit_agreement
+from primitives.segment.spans import TrainingRange
+from primitives.training.trainer import TrainerConfig, train
 
 
 @pytest.fixture(scope="module")

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from primitives.data.synthetic import perform
 from primitives.errors import VocabularyError
-from primitives.model import Vocabulary
-from primitives.recognizer import classify_segment
-from primitives.synthetic import perform
-from primitives.trainer import TrainerConfig, train
+from primitives.recognize.recognizer import classify_segment
+from primitives.training.trainer import TrainerConfig, train
+from primitives.vocab.model import Vocabulary
 
 
 @pytest.fixture(scope="module")

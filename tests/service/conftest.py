@@ -10,9 +10,9 @@ from collections.abc import Callable, Iterator
 import pytest
 import zenoh
 
-from primitives.model import Vocabulary
-from primitives.synthetic import default_training_set
-from primitives.trainer import train
+from primitives.data.synthetic import default_training_set
+from primitives.training.trainer import train
+from primitives.vocab.model import Vocabulary
 from service.zconfig import zenoh_config
 
 

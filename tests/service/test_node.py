@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 import zenoh
 
-from primitives.model import Vocabulary
-from primitives.recognizer import OnlineRecognizer
-from primitives.synthetic import perform
+from primitives.data.synthetic import perform
+from primitives.recognize.recognizer import OnlineRecognizer
+from primitives.vocab.model import Vocabulary
 from service import keys
 from service.codec import encode, parse
 from service.node import ServiceNode
@@ -206,7 +206,7 @@ def test_status_queryable_and_sharding(synthetic_vocab: Vocabulary, endpoint: st
 
 @pytest.mark.mocap
 def test_cmu_trial_through_the_service_matches_offline(cmu_vocab, cmu: Path, endpoint: str, client, collector) -> None:  # type: ignore[no-untyped-def]
-    from primitives.io import read_motion
+    from primitives.data.io import read_motion
 
     _, vocab = cmu_vocab
     motion = read_motion(cmu / "amc" / "13_30.amc")

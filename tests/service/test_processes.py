@@ -10,8 +10,8 @@ from pathlib import Path
 
 import zenoh
 
-from primitives.model import Vocabulary
-from primitives.synthetic import perform
+from primitives.data.synthetic import perform
+from primitives.vocab.model import Vocabulary
 from service import keys
 from service.codec import parse
 from service.schemas import Status

@@ -6,7 +6,7 @@ import msgpack
 import numpy as np
 import pytest
 
-from primitives.behavior import BehaviorPrimitive
+from primitives.synthesis.behavior import BehaviorPrimitive
 from service import keys
 from service.codec import MAX_PAYLOAD, CodecError, encode, parse
 from service.filtering import JointKalman
@@ -121,9 +121,9 @@ def test_a_status_of_many_performers_decodes() -> None:
 
 
 def test_every_imitation_command_fits_one_message() -> None:
-    from primitives.recognizer import OnlineRecognizer
-    from primitives.synthetic import perform
-    from primitives.trainer import TrainerConfig, train
+    from primitives.data.synthetic import perform
+    from primitives.recognize.recognizer import OnlineRecognizer
+    from primitives.training.trainer import TrainerConfig, train
     from service.imitation import command_for
 
     p = perform(seed=0)

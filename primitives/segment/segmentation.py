@@ -13,7 +13,7 @@ import itertools
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from primitives.segments import Segment
+from primitives.segment.spans import Segment
 
 __all__ = ["fixed_windows", "summed_squared_velocity", "velocity_cuts", "velocity_segments"]
 

@@ -4,7 +4,7 @@ Assignment follows the paper's section 7: a new window or segment is described l
 training segments, its neighbourhood among the training points is found as in spatio-temporal
 Isomap, and those distances pick the closest action unit (a distance-weighted vote of the
 ``recognize_neighbors`` nearest training points). Motion farther from every training point than
-the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.model.UNKNOWN`. Each
+the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.vocab.model.UNKNOWN`. Each
 decision also carries the point's out-of-sample projection into every substructure's embedding:
 the action's coordinates, which parameterize its primitive.
 """
@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from primitives.descriptors import segment_descriptor
 from primitives.isomap.neighbors import pairwise_sq_distances
-from primitives.model import UNKNOWN, Vocabulary
-from primitives.streaming import WindowEncoder
+from primitives.recognize.streaming import WindowEncoder
+from primitives.represent.descriptors import segment_descriptor
+from primitives.vocab.model import UNKNOWN, Vocabulary
 
 __all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment"]
 

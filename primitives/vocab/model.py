@@ -1,6 +1,6 @@
 """A trained vocabulary in memory: substructure models, training points, units.
 
-:class:`Vocabulary` is what :func:`primitives.trainer.train` returns, what the vocabulary file
+:class:`Vocabulary` is what :func:`primitives.training.trainer.train` returns, what the vocabulary file
 stores (:meth:`Vocabulary.save`, :meth:`Vocabulary.load`) and what the online recognizer uses.
 """
 
@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from primitives.behavior import BehaviorPrimitive
-from primitives.descriptors import DescriptorSpec, window_descriptors
-from primitives.features import FeatureLayout
 from primitives.isomap.projection import Projector, StackedProjector
-from primitives.primitive import ActionPrimitive
-from primitives.vocabulary import Manifest, load_arrays, save_arrays
+from primitives.represent.descriptors import DescriptorSpec, window_descriptors
+from primitives.represent.features import FeatureLayout
+from primitives.synthesis.action import ActionPrimitive
+from primitives.synthesis.behavior import BehaviorPrimitive
+from primitives.vocab.file import Manifest, load_arrays, save_arrays
 
 __all__ = ["UNKNOWN", "SubstructureModel", "Vocabulary", "base_label"]
 
@@ -229,7 +229,7 @@ class Vocabulary:
 
     @classmethod
     def load(cls, path: str | Path) -> Vocabulary:
-        """Read and verify a vocabulary file (see :mod:`primitives.vocabulary`)."""
+        """Read and verify a vocabulary file (see :mod:`primitives.vocab.file`)."""
         from primitives.errors import VocabularyError
 
         manifest, arrays = load_arrays(path)

@@ -8,10 +8,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+from primitives.cli.progress import ProgressBar
 from primitives.errors import PrimitivesError
-from primitives.model import Vocabulary
-from primitives.progress import ProgressBar
-from primitives.trainer import TrainerConfig
+from primitives.training.trainer import TrainerConfig
+from primitives.vocab.model import Vocabulary
 
 __all__ = ["evaluate_command", "inspect_command", "plot_command", "train_command"]
 
@@ -45,7 +45,7 @@ def trainer_config(args: argparse.Namespace) -> TrainerConfig:
 
 
 def _load_training(data: list[str]) -> tuple[list[Any], list[Any] | None]:
-    from primitives.dataset import load_labeled, load_motions
+    from primitives.data.dataset import load_labeled, load_motions
 
     csvs = [d for d in data if d.lower().endswith(".csv") and _is_labels_csv(Path(d))]
     if csvs:
@@ -53,7 +53,7 @@ def _load_training(data: list[str]) -> tuple[list[Any], list[Any] | None]:
             raise PrimitivesError("give either labels CSV files or motion files/folders, not both")
         motions: list[Any] = []
         ranges: list[Any] = []
-        from primitives.trainer import TrainingRange
+        from primitives.segment.spans import TrainingRange
 
         for csv_path in csvs:
             part = load_labeled(csv_path)
@@ -90,7 +90,7 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
     def run(args: argparse.Namespace) -> int:
         import time
 
-        from primitives.trainer import train
+        from primitives.training.trainer import train
 
         config = trainer_config(args)
         bar = ProgressBar(enabled=None if not args.quiet else False)
@@ -98,7 +98,7 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
         if args.data:
             motions, ranges = _load_training(args.data)
         else:
-            from primitives.synthetic import default_training_set
+            from primitives.data.synthetic import default_training_set
 
             motions, ranges = default_training_set()
         vocab = train(motions, ranges, config, bar)
@@ -196,7 +196,7 @@ def plot_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument("--out", "-o", default="vocabulary.png", help="PNG to write (default: %(default)s)")
 
     def run(args: argparse.Namespace) -> int:
-        from primitives.plotting import plot_vocabulary
+        from primitives.evaluation.plotting import plot_vocabulary
 
         path = plot_vocabulary(Vocabulary.load(args.file), args.out)
         print(f"wrote {path}")
@@ -216,7 +216,7 @@ def evaluate_command(parser: argparse.ArgumentParser) -> Any:
     add_trainer_options(parser)
 
     def run(args: argparse.Namespace) -> int:
-        from primitives.evaluation import evaluate
+        from primitives.evaluation.contract import evaluate
 
         bar = ProgressBar(enabled=False if args.json else None)
         result = evaluate(args.train, args.test, args.stream, trainer_config(args), bar)

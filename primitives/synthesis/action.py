@@ -17,8 +17,8 @@ from typing import Literal
 
 import numpy as np
 
-from primitives.interpolation import RBFInterpolant, fit_rbf, shepard_weights
-from primitives.segments import resample
+from primitives.segment.resampling import resample
+from primitives.synthesis.interpolation import RBFInterpolant, fit_rbf, shepard_weights
 
 __all__ = ["ActionPrimitive", "Interpolation", "Synthesis", "align_turns", "farthest_points"]
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from primitives.data.io.asf_amc import CMU_DOFS, Skeleton, read_amc, read_asf
+from primitives.data.io.bvh import read_bvh
+from primitives.data.io.csvmotion import read_csv_motion, write_csv_motion
+from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
-from primitives.io.asf_amc import CMU_DOFS, Skeleton, read_amc, read_asf
-from primitives.io.bvh import read_bvh
-from primitives.io.csvmotion import read_csv_motion, write_csv_motion
-from primitives.motion import Motion
 
 __all__ = [
     "CMU_DOFS",

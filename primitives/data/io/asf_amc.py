@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
-from primitives.motion import Motion
 
 __all__ = ["CMU_DOFS", "Skeleton", "read_amc", "read_asf"]
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from primitives.motion import Motion, split_channel
+from primitives.data.motion import Motion, split_channel
 
 __all__ = ["BoneFeature", "FeatureLayout", "euler_matrices", "frame_features"]
 

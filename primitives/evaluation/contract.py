@@ -2,7 +2,7 @@
 
 Training derives units from the training motions without their labels; the labels only name
 the units. Segment mode classifies each test segment; stream mode feeds each test file frame by
-frame through :class:`~primitives.recognizer.OnlineRecognizer` and scores every labelled frame.
+frame through :class:`~primitives.recognize.recognizer.OnlineRecognizer` and scores every labelled frame.
 """
 
 from __future__ import annotations
@@ -13,11 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from primitives.dataset import load_labeled
-from primitives.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information
-from primitives.model import UNKNOWN, Vocabulary, base_label
-from primitives.recognizer import OnlineRecognizer, classify_segment
-from primitives.trainer import Progress, TrainerConfig, train
+from primitives.data.dataset import load_labeled
+from primitives.evaluation.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information
+from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
+from primitives.training.trainer import Progress, TrainerConfig, train
+from primitives.vocab.model import UNKNOWN, Vocabulary, base_label
 
 __all__ = ["evaluate", "evaluate_vocabulary", "unit_agreement"]
 

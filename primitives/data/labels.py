@@ -11,8 +11,8 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
+from primitives.data.io import MOTION_SUFFIXES
 from primitives.errors import MotionFormatError
-from primitives.io import MOTION_SUFFIXES
 
 __all__ = ["LabeledSegment", "read_labels"]
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from primitives.data.motion import Motion, split_channel
 from primitives.errors import MotionFormatError
-from primitives.motion import Motion, split_channel
 
 __all__ = ["read_csv_motion", "write_csv_motion"]
 

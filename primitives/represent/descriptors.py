@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from primitives.segments import resample
+from primitives.segment.resampling import resample
 
 __all__ = ["DescriptorSpec", "segment_descriptor", "window_descriptors"]
 

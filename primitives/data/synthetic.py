@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from primitives.motion import Motion
-from primitives.trainer import TrainingRange
+from primitives.data.motion import Motion
+from primitives.segment.spans import TrainingRange
 
 __all__ = ["ADONIS_CHANNELS", "Performance", "default_training_set", "perform"]
 

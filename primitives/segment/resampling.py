@@ -1,41 +1,10 @@
-"""Motion segments and their time normalization, and frame windows for streaming."""
+"""Time normalization of a stretch of frames, and fixed-stride frame windows."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-__all__ = ["Segment", "resample", "time_normalize", "window_at", "windows"]
-
-
-@dataclass(frozen=True)
-class Segment:
-    """A stretch of one motion.
-
-    Attributes
-    ----------
-    motion : int
-        Index of the motion in the training set.
-    start, stop : int
-        0-based half-open frame range.
-    label : str or None
-        Ground truth, when known (used only to name units and to evaluate).
-    """
-
-    motion: int
-    start: int
-    stop: int
-    label: str | None = None
-
-    def __post_init__(self) -> None:
-        if not 0 <= self.start < self.stop:
-            raise ValueError(f"segment range [{self.start}, {self.stop}) is empty or negative")
-
-    @property
-    def length(self) -> int:
-        """Frames."""
-        return self.stop - self.start
+__all__ = ["resample", "time_normalize", "window_at", "windows"]
 
 
 def resample(x: np.ndarray, n_samples: int) -> np.ndarray:

@@ -12,39 +12,38 @@ import math
 import warnings
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from primitives.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
-from primitives.descriptors import DescriptorSpec, segment_descriptor, window_descriptors
-from primitives.features import FeatureLayout
+from primitives.data.motion import Motion
 from primitives.isomap import STIsomap
 from primitives.isomap.graph import DisconnectedGraphWarning, positions
 from primitives.isomap.neighbors import nontrivial_knn
-from primitives.model import SubstructureModel, Vocabulary
-from primitives.motion import Motion
-from primitives.pca import fit_pca
-from primitives.segmentation import fixed_windows, velocity_segments
-from primitives.segments import Segment
-from primitives.substructures import (
+from primitives.represent.descriptors import DescriptorSpec, segment_descriptor, window_descriptors
+from primitives.represent.features import FeatureLayout
+from primitives.represent.pca import fit_pca
+from primitives.represent.substructures import (
     Substructure,
     default_substructures,
     parse_substructures,
     resolve,
 )
-from primitives.vocabulary import (
+from primitives.segment.segmentation import fixed_windows, velocity_segments
+from primitives.segment.spans import Segment, TrainingRange
+from primitives.units.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
+from primitives.vocab.file import (
     FORMAT_VERSION,
     Manifest,
     MotionEntry,
     SubstructureEntry,
     UnitEntry,
 )
+from primitives.vocab.model import SubstructureModel, Vocabulary
 
-__all__ = ["Progress", "TrainerConfig", "TrainingRange", "train"]
+__all__ = ["Progress", "TrainerConfig", "train"]
 
 Progress = Callable[[str, float], None]
 
@@ -107,19 +106,6 @@ class TrainerConfig(BaseModel):
     primitive_instances: int = Field(default=24, ge=1, description="instances kept per primitive")
     behavior_iterations: int = Field(default=4, ge=0, description="further embeddings for behaviors; 0: none")
     seed: int = 0
-
-
-@dataclass(frozen=True)
-class TrainingRange:
-    """A stretch of a training motion, with its label when known.
-
-    ``start``/``stop`` are 0-based half-open frames; ``None`` means the whole motion.
-    """
-
-    motion: int
-    start: int | None = None
-    stop: int | None = None
-    label: str | None = None
 
 
 def _check_motions(motions: Sequence[Motion]) -> None:
@@ -429,8 +415,8 @@ def _primitives_and_behaviors(
     config: TrainerConfig,
     report: Progress,
 ) -> tuple[dict[str, object], dict[str, np.ndarray]]:
-    from primitives.behavior import behavior_units_of, derive_behaviors
-    from primitives.primitive import ActionPrimitive
+    from primitives.synthesis.action import ActionPrimitive
+    from primitives.synthesis.behavior import behavior_units_of, derive_behaviors
 
     arrays: dict[str, np.ndarray] = {}
     fps = motions[0].fps

@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from primitives.data.io import read_motion
+from primitives.data.labels import LabeledSegment, read_labels
+from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
-from primitives.io import read_motion
-from primitives.labels import LabeledSegment, read_labels
-from primitives.motion import Motion
-from primitives.trainer import TrainingRange
+from primitives.segment.spans import TrainingRange
 
 __all__ = ["LabeledData", "load_labeled", "load_motions"]
 
@@ -45,7 +45,7 @@ def load_labeled(csv_path: str | Path) -> LabeledData:
 
 def load_motions(paths: list[str | Path]) -> list[Motion]:
     """Read motion files; a folder contributes every motion file inside it (sorted)."""
-    from primitives.io import MOTION_SUFFIXES
+    from primitives.data.io import MOTION_SUFFIXES
 
     files: list[Path] = []
     for p in map(Path, paths):

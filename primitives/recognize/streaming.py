@@ -4,7 +4,7 @@ A sliding window's reduced descriptor is, for every substructure ``s``,
 
     ( [resample(X_s) / sqrt(n_samples),  spread * std(X_s)] - mean_s ) @ C_s
 
-(:mod:`primitives.descriptors`, then the substructure's PCA). Once the window is full, the
+(:mod:`primitives.represent.descriptors`, then the substructure's PCA). Once the window is full, the
 resampling is a fixed matrix ``R`` (n_samples, length), and all substructures together are
 
     reduced = vec(R @ X) @ T + std(X) @ S - b
@@ -14,7 +14,7 @@ substructures. One frame costs one feature evaluation for all bones; one decisio
 small matrix products. (Folding ``R`` into ``T`` would save one product but multiply the matrix
 read per decision by ``length / n_samples``; in a live service the caches are cold at every
 frame, so fewer bytes touched is faster.) Windows shorter than ``length`` (the first frames of a stream) use
-:func:`~primitives.descriptors.window_descriptors` itself. The result equals the batch path
+:func:`~primitives.represent.descriptors.window_descriptors` itself. The result equals the batch path
 (``Vocabulary.window_points``) to rounding.
 """
 
@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from primitives.features import FeatureLayout
-from primitives.model import Vocabulary
-from primitives.segments import resample
+from primitives.represent.features import FeatureLayout
+from primitives.segment.resampling import resample
+from primitives.vocab.model import Vocabulary
 
 __all__ = ["EncoderPlan", "WindowEncoder", "resample_matrix"]
 

@@ -22,10 +22,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from primitives.clustering import sweep_and_prune_clusters
 from primitives.isomap import STIsomap
 from primitives.isomap.graph import DisconnectedGraphWarning
-from primitives.primitive import ActionPrimitive
+from primitives.synthesis.action import ActionPrimitive
+from primitives.units.clustering import sweep_and_prune_clusters
 
 __all__ = [
     "BehaviorPrimitive",
@@ -312,7 +312,7 @@ def behavior_units_of(
     history : list of dict
         Per iteration: ``iteration``, ``n_groups`` (and ``ari`` against ``truth`` if given).
     """
-    from primitives.metrics import adjusted_rand_index
+    from primitives.evaluation.metrics import adjusted_rand_index
 
     history = []
     embeddings = behavior_embeddings(embedding, sequence, n_iterations)

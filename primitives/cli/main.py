@@ -28,7 +28,7 @@ def _commands() -> dict[str, object]:
     found = {ep.name: ep for ep in entry_points(group="primitives.commands")}
     if not found:
         # Running from a source tree that was not installed: the offline commands still work.
-        from primitives import commands
+        from primitives.cli import commands
 
         return {
             "train": commands.train_command,

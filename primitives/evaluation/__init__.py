@@ -1,0 +1,1 @@
+"""Scoring vocabularies: the evaluation contract, agreement metrics and figures."""

@@ -1,0 +1,1 @@
+"""Representing motion: kinematic substructures, per-frame rotation features, segment descriptors, PCA."""

@@ -1,0 +1,1 @@
+"""Cutting motion into training points: spans, automatic segmentation, time normalization."""

@@ -1,0 +1,1 @@
+"""Generalizing units: parameterized action primitives (interpolation) and behavior primitives."""

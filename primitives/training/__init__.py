@@ -1,0 +1,1 @@
+"""The trainer: motions and ranges in, a vocabulary out."""

@@ -1,0 +1,1 @@
+"""Action units: clustering the body-level embedding (sweep-and-prune, k-means)."""

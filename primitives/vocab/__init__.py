@@ -1,0 +1,1 @@
+"""The trained vocabulary: its typed parts in memory and its versioned file."""
