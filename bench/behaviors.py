@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index  # noqa: E402
 from primitives.training.trainer import TrainerConfig, train  # noqa: E402
-from primitives.vocab.model import Vocabulary, base_label  # noqa: E402
+from primitives.vocab.vocabulary import Vocabulary, base_label  # noqa: E402
 
 
 def _cyclic(sequence: list[str], wanted: list[str]) -> bool:
@@ -42,9 +42,16 @@ def _cyclic(sequence: list[str], wanted: list[str]) -> bool:
     return rotated == sorted(rotated)
 
 
+def result_groups(vocab: Vocabulary) -> np.ndarray:
+    """The behavior unit of every training point."""
+    if vocab.behavior is None:
+        raise SystemExit("the vocabulary has no behavior stage (behavior_iterations = 0?)")
+    return vocab.behavior.units
+
+
 def check(vocab: Vocabulary, behavior_truth: np.ndarray) -> dict[str, bool]:
     """The paper's two findings on one trained vocabulary."""
-    groups = vocab.extra_arrays["behaviors/units"]
+    groups = result_groups(vocab)
 
     def majority(b: int) -> tuple[str, float]:
         label, count = Counter(behavior_truth[groups == b]).most_common(1)[0]
@@ -77,7 +84,7 @@ def main() -> None:
             result = check(vocab, behaviors)
             totals[name].update(key for key, ok in result.items() if ok)
             ari_a = adjusted_rand_index(actions, vocab.units)
-            ari_b = adjusted_rand_index(behaviors, vocab.extra_arrays["behaviors/units"])
+            ari_b = adjusted_rand_index(behaviors, result_groups(vocab))
             print(
                 f"seed {seed:3d} {name:9s}: {vocab.n_units} units (ARI {ari_a:.3f}), "
                 f"{len(vocab.behaviors)} behavior groups (ARI {ari_b:.3f}); "

@@ -40,7 +40,7 @@ from primitives.recognize.recognizer import assign, classify_segment  # noqa: E4
 from primitives.represent.descriptors import segment_descriptor  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 from primitives.units.clustering import kmeans  # noqa: E402
-from primitives.vocab.model import Vocabulary, base_label  # noqa: E402
+from primitives.vocab.vocabulary import Vocabulary, base_label  # noqa: E402
 
 
 def body_features(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
@@ -141,7 +141,7 @@ def table_cmu() -> None:
         length, every = vocab.manifest.window_frames, 12
         names = vocab.manifest.labels
         windows_tr, labels_tr = [], []
-        for (m, start, stop), label in zip(vocab.segments, vocab.point_labels, strict=True):
+        for (m, start, stop), label in zip(vocab.points.segments, vocab.points.labels, strict=True):
             if label >= 0:
                 windows_tr.append(body_features(vocab, data.motions[m].values[start:stop]))
                 labels_tr.append(names[label])
@@ -154,7 +154,7 @@ def table_cmu() -> None:
         feats = body_features(vocab, motion.values)
         ends = np.arange(0, motion.n_frames, every)
         windows_te = [feats[max(0, e - length + 1) : e + 1] for e in ends]
-        desc_tr = vocab.body_train[vocab.point_labels >= 0]
+        desc_tr = vocab.runtime.training.points[vocab.points.labels >= 0]
         reduced_te = vocab.window_points(vocab.frame_features(motion.values), ends, length)
         desc_te = np.hstack(reduced_te)
         t0 = time.perf_counter()

@@ -86,7 +86,7 @@ def cmu_claim() -> dict[str, float]:
     plain7 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7))
     plain3 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=3))
     k = len(st.manifest.labels)
-    raw = [adjusted_rand_index(st.point_labels, kmeans(st.body_train, k, seed=s)) for s in range(5)]
+    raw = [adjusted_rand_index(st.points.labels, kmeans(st.runtime.training.points, k, seed=s)) for s in range(5)]
     return {
         "st_isomap_units_ari": unit_agreement(st)["ari"],
         "st_isomap_n_units": st.n_units,

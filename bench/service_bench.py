@@ -34,7 +34,7 @@ import zenoh  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
 from primitives.segment.resampling import resample  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
-from primitives.vocab.model import Vocabulary  # noqa: E402
+from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
 from service import keys  # noqa: E402
 from service.codec import encode, parse  # noqa: E402
 from service.pipeline import PerformerPipeline  # noqa: E402

@@ -52,8 +52,8 @@ def _default_vocab(log: Any) -> Any:
     from primitives.data.synthetic import default_training_set
     from primitives.errors import VocabularyError
     from primitives.training.trainer import train
-    from primitives.vocab.file import FORMAT_VERSION
-    from primitives.vocab.model import Vocabulary
+    from primitives.vocab.manifest import FORMAT_VERSION
+    from primitives.vocab.vocabulary import Vocabulary
 
     path = _cache_dir() / f"default-v{FORMAT_VERSION}-{_method_hash()}.vocab"
     if path.exists():
@@ -207,7 +207,7 @@ def _summary(
     robot: dict[str, float],
     elapsed: float,
 ) -> dict[str, Any]:
-    from primitives.vocab.model import base_label
+    from primitives.vocab.vocabulary import base_label
 
     starts = sorted((e.seq, base_label(e.label)) for e in events if e.kind == "action" and e.phase == "start")
     predicted = np.full(motion.n_frames, "", dtype=object)

@@ -25,7 +25,7 @@ from primitives.segment.spans import Segment, TrainingRange
 from primitives.synthesis.action import ActionPrimitive
 from primitives.synthesis.behavior import BehaviorPrimitive, link
 from primitives.training.trainer import TrainerConfig, train
-from primitives.vocab.model import UNKNOWN, Vocabulary
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
 __all__ = [
     "UNKNOWN",

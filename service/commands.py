@@ -55,7 +55,7 @@ def serve_command(parser: argparse.ArgumentParser) -> Any:
         from threadpoolctl import threadpool_limits
 
         from primitives.errors import PrimitivesError
-        from primitives.vocab.model import Vocabulary
+        from primitives.vocab.vocabulary import Vocabulary
         from service.node import ServiceNode
         from service.settings import ServiceSettings
 

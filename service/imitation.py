@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from primitives.recognize.recognizer import Decision
 from primitives.segment.resampling import resample
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 from service.codec import MAX_PAYLOAD
 from service.schemas import MAX_TARGETS, ImitationCommand
 

@@ -22,7 +22,7 @@ import numpy as np
 import zenoh
 from pydantic import BaseModel
 
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import CodecError, encode, parse
 from service.pipeline import PerformerPipeline, PipelineSettings
@@ -114,8 +114,7 @@ class ServiceNode:
                 parse(encode(message))
         # Each primitive's interpolant is fitted on first use: a unit's first command paid for it
         # (up to 3.7 ms in the service's trace).
-        for each in self.vocab.primitives.values():
-            each.interpolate()
+        self.vocab.runtime.warm()
 
     def stop(self) -> None:
         """Finish queued frames, close open actions, undeclare and close the session."""

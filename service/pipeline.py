@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from primitives.recognize.recognizer import Decision, OnlineRecognizer
-from primitives.vocab.model import UNKNOWN, Vocabulary
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 from service.filtering import JointKalman
 from service.imitation import command_for
 from service.ingest import Reorderer

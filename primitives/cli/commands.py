@@ -5,43 +5,73 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from types import UnionType
+from typing import Any, Literal, TypeVar, Union, get_args, get_origin
+
+from pydantic import BaseModel
 
 from primitives.cli.progress import ProgressBar
 from primitives.errors import PrimitivesError
-from primitives.training.trainer import TrainerConfig
-from primitives.vocab.model import Vocabulary
+from primitives.synthesis.action import ActionPrimitive
+from primitives.training.config import TrainerConfig
+from primitives.vocab.manifest import RecognizerSettings
+from primitives.vocab.vocabulary import Vocabulary
+
+M = TypeVar("M", bound=BaseModel)
 
 __all__ = ["evaluate_command", "inspect_command", "plot_command", "train_command"]
 
 
+def _argument_type(annotation: Any) -> tuple[Callable[[str], Any], list[Any] | None]:
+    """The argparse ``type`` and ``choices`` of a field's annotation (``X | None`` is ``X``)."""
+    if get_origin(annotation) is Literal:
+        return str, [str(a) for a in get_args(annotation)]
+    if get_origin(annotation) in (Union, UnionType):
+        args = [a for a in get_args(annotation) if a is not type(None)]
+        return _argument_type(args[0]) if len(args) == 1 else (str, None)
+    if annotation in (int, float):
+        return annotation, None
+    return str, None
+
+
+def add_model_options(parser: argparse.ArgumentParser, model: type[BaseModel], title: str) -> None:
+    """One ``--option`` per field of a pydantic model, its description and default in ``--help``.
+
+    Unset options stay ``None``, so the model's own defaults (and validation) apply.
+    """
+    group = parser.add_argument_group(title)
+    for name, field in model.model_fields.items():
+        kind, choices = _argument_type(field.annotation)
+        help_text = (field.description + "; " if field.description else "") + f"default: {field.default}"
+        group.add_argument(
+            "--" + name.replace("_", "-"), dest=name, type=kind, choices=choices, default=None, help=help_text
+        )
+
+
 def add_trainer_options(parser: argparse.ArgumentParser) -> None:
-    """One ``--option`` per :class:`TrainerConfig` field, defaults shown in ``--help``."""
-    group = parser.add_argument_group("method settings (defaults are the documented choices)")
-    for name, field in TrainerConfig.model_fields.items():
-        flag = "--" + name.replace("_", "-")
-        default = field.default
-        help_text = (field.description + "; " if field.description else "") + f"default: {default}"
-        annotation = str(field.annotation)
-        if "Literal" in annotation:
-            choices = list(getattr(field.annotation, "__args__", ())) or None
-            group.add_argument(flag, dest=name, choices=choices, default=None, help=help_text)
-        elif "float" in annotation:
-            group.add_argument(flag, dest=name, type=float, default=None, help=help_text)
-        elif "int" in annotation:
-            group.add_argument(flag, dest=name, type=int, default=None, help=help_text)
-        else:
-            group.add_argument(flag, dest=name, default=None, help=help_text)
+    """The trainer's and the recognizer's settings as options."""
+    add_model_options(parser, TrainerConfig, "method settings (defaults are the documented choices)")
+    add_model_options(parser, RecognizerSettings, "recognizer settings (stored in the vocabulary)")
+
+
+def _settings(args: argparse.Namespace, model: type[M], what: str) -> M:
+    given = {name: getattr(args, name) for name in model.model_fields if getattr(args, name, None) is not None}
+    try:
+        return model(**given)
+    except ValueError as error:
+        raise PrimitivesError(f"invalid {what} settings: {error}") from None
 
 
 def trainer_config(args: argparse.Namespace) -> TrainerConfig:
     """The :class:`TrainerConfig` of the given options (unset ones keep their defaults)."""
-    given = {name: getattr(args, name) for name in TrainerConfig.model_fields if getattr(args, name, None) is not None}
-    try:
-        return TrainerConfig(**given)
-    except ValueError as error:
-        raise PrimitivesError(f"invalid method settings: {error}") from None
+    return _settings(args, TrainerConfig, "method")
+
+
+def recognizer_settings(args: argparse.Namespace) -> RecognizerSettings:
+    """The :class:`RecognizerSettings` of the given options."""
+    return _settings(args, RecognizerSettings, "recognizer")
 
 
 def _load_training(data: list[str]) -> tuple[list[Any], list[Any] | None]:
@@ -101,7 +131,7 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
             from primitives.data.synthetic import default_training_set
 
             motions, ranges = default_training_set()
-        vocab = train(motions, ranges, config, bar)
+        vocab = train(motions, ranges, config, bar, recognizer_settings(args))
         bar.close()
         path = vocab.save(args.out)
         if not args.quiet:
@@ -136,9 +166,25 @@ def describe(vocab: Vocabulary) -> dict[str, Any]:
             }
             for s in m.substructures
         ],
-        "clustering": m.clustering,
+        "clustering": m.clustering.model_dump(exclude_none=True),
+        "recognizer": m.recognizer.model_dump(),
         "units": [{"id": u.id, "name": u.name, "size": u.size, "purity": u.purity} for u in m.units],
-        **{k: v for k, v in m.extra.items() if k in ("primitives", "behaviors")},
+        "primitives": [_primitive_summary(p) for p in vocab.primitives.values()],
+        "behaviors": [b.model_dump() for b in m.behaviors],
+    }
+
+
+def _primitive_summary(primitive: ActionPrimitive) -> dict[str, Any]:
+    _pre, pre_radius = primitive.precondition
+    _post, post_radius = primitive.postcondition
+    return {
+        "unit": primitive.unit,
+        "name": primitive.name,
+        "instances": len(primitive.instances),
+        "params": int(primitive.params.shape[1]),
+        "duration_s": [round(float(primitive.durations.min()), 3), round(float(primitive.durations.max()), 3)],
+        "pre_radius_deg": round(pre_radius, 2),
+        "post_radius_deg": round(post_radius, 2),
     }
 
 
@@ -219,7 +265,7 @@ def evaluate_command(parser: argparse.ArgumentParser) -> Any:
         from primitives.evaluation.contract import evaluate
 
         bar = ProgressBar(enabled=False if args.json else None)
-        result = evaluate(args.train, args.test, args.stream, trainer_config(args), bar)
+        result = evaluate(args.train, args.test, args.stream, trainer_config(args), bar, recognizer_settings(args))
         bar.close()
         clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.items()}
         if args.json:

@@ -16,17 +16,21 @@ import numpy as np
 from primitives.data.dataset import load_labeled
 from primitives.evaluation.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
-from primitives.training.trainer import Progress, TrainerConfig, train
-from primitives.vocab.model import UNKNOWN, Vocabulary, base_label
+from primitives.training.config import TrainerConfig
+from primitives.training.progress import Progress
+from primitives.training.trainer import train
+from primitives.vocab.manifest import RecognizerSettings
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
 
 __all__ = ["evaluate", "evaluate_vocabulary", "unit_agreement"]
 
 
 def unit_agreement(vocab: Vocabulary) -> dict[str, float]:
     """ARI and NMI of the derived units against the training labels (labelled points only)."""
-    labelled = vocab.point_labels >= 0
-    truth = vocab.point_labels[labelled]
-    units = vocab.units[labelled]
+    labels = vocab.points.labels
+    labelled = labels >= 0
+    truth = labels[labelled]
+    units = vocab.points.units[labelled]
     if truth.size == 0:
         return {"ari": float("nan"), "nmi": float("nan")}
     return {
@@ -96,11 +100,12 @@ def evaluate(
     stream: bool = False,
     config: TrainerConfig | None = None,
     progress: Progress | None = None,
+    recognizer: RecognizerSettings | None = None,
 ) -> dict[str, Any]:
     """Train on ``train_csv`` and score on ``test_csv``; the output of ``primitives evaluate``."""
     data = load_labeled(train_csv)
     t0 = time.perf_counter()
-    vocab = train(data.motions, data.ranges, config, progress)
+    vocab = train(data.motions, data.ranges, config, progress, recognizer)
     fit_seconds = time.perf_counter() - t0
     result: dict[str, Any] = {
         "n_train": len(data.ranges),

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 
 __all__ = ["plot_vocabulary"]
 

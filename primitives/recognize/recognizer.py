@@ -4,7 +4,7 @@ Assignment follows the paper's section 7: a new window or segment is described l
 training segments, its neighbourhood among the training points is found as in spatio-temporal
 Isomap, and those distances pick the closest action unit (a distance-weighted vote of the
 ``recognize_neighbors`` nearest training points). Motion farther from every training point than
-the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.vocab.model.UNKNOWN`. Each
+the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.vocab.vocabulary.UNKNOWN`. Each
 decision also carries the point's out-of-sample projection into every substructure's embedding:
 the action's coordinates, which parameterize its primitive.
 """
@@ -19,7 +19,7 @@ import numpy as np
 from primitives.isomap.neighbors import pairwise_sq_distances
 from primitives.recognize.streaming import WindowEncoder
 from primitives.represent.descriptors import segment_descriptor
-from primitives.vocab.model import UNKNOWN, Vocabulary
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
 __all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment"]
 
@@ -57,11 +57,13 @@ def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -
     the same way, not with segments aligned to action boundaries.
     """
     body = np.hstack(reduced)
-    reference, reference_sq, reference_units, threshold = vocab.reference(stream)
-    d2 = pairwise_sq_distances(body, reference, reference_sq)
-    k = min(int(vocab.manifest.trainer.get("recognize_neighbors", 1)), d2.shape[1])
+    runtime = vocab.runtime
+    reference = runtime.reference(stream)
+    reference_units, threshold = reference.units, reference.unknown_distance
+    d2 = pairwise_sq_distances(body, reference.points, reference.sq)
+    k = min(vocab.recognizer.recognize_neighbors, d2.shape[1])
     rows = np.arange(body.shape[0])
-    embeddings = vocab.project(reduced)
+    embeddings = runtime.project(reduced)
     if k == 1:
         nearest_point = d2.argmin(axis=1)
         winners = reference_units[nearest_point]

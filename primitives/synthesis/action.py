@@ -12,7 +12,8 @@ Pre- and post-conditions are where the instances begin and end in joint space.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -86,7 +87,7 @@ class Synthesis:
     clamped: bool
 
 
-@dataclass
+@dataclass(eq=False)
 class ActionPrimitive:
     """One action unit, generalized.
 
@@ -113,9 +114,19 @@ class ActionPrimitive:
     param_mean: np.ndarray
     param_axes: np.ndarray
     fps: float
-    _rbf: RBFInterpolant | None = field(default=None, repr=False)
-    _flat: np.ndarray | None = field(default=None, repr=False)
-    _bounds: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+
+    @cached_property
+    def _flat(self) -> np.ndarray:
+        # Each instance flattened, with its duration as the last value: one interpolation for both.
+        return np.hstack([self.instances.reshape(len(self.instances), -1), self.durations[:, None]])
+
+    @cached_property
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.params.min(axis=0), self.params.max(axis=0)
+
+    @cached_property
+    def _rbf(self) -> RBFInterpolant:
+        return fit_rbf(self.params, self._flat)
 
     @classmethod
     def from_segments(
@@ -181,8 +192,6 @@ class ActionPrimitive:
             raise ValueError(
                 f"params has shape {params.shape}, primitive {self.name!r} takes ({self.params.shape[1]},)"
             )
-        if self._bounds is None:
-            self._bounds = (self.params.min(axis=0), self.params.max(axis=0))
         low, high = self._bounds
         clamped = np.clip(params, low, high)
         return clamped, bool(np.any(np.abs(clamped - params) > 1e-9 * (1 + np.abs(params))))
@@ -199,14 +208,9 @@ class ActionPrimitive:
         if params is None:
             params = self.params.mean(axis=0)
         p, clamped = self.clamp(params)
-        if self._flat is None:
-            # Each instance flattened, with its duration as the last value: one interpolation for both.
-            self._flat = np.hstack([self.instances.reshape(len(self.instances), -1), self.durations[:, None]])
         if method == "shepard" or len(self.instances) < 3:
             values = shepard_weights(p, self.params) @ self._flat
         elif method == "rbf":
-            if self._rbf is None:
-                self._rbf = fit_rbf(self.params, self._flat)
             values = self._rbf(p)
         else:
             raise ValueError(f"method must be 'rbf' or 'shepard', got {method!r}")
@@ -230,30 +234,3 @@ class ActionPrimitive:
         shape = self.interpolate(params, method)
         frames = n_frames if n_frames is not None else max(2, round(shape.duration * self.fps))
         return Synthesis(resample(shape.trajectory, frames), shape.params, shape.clamped)
-
-    # -- file -----------------------------------------------------------------------------
-    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
-        """Arrays for the vocabulary file."""
-        return {
-            f"{prefix}/instances": self.instances.astype(np.float32),
-            f"{prefix}/durations": self.durations,
-            f"{prefix}/params": self.params,
-            f"{prefix}/param_mean": self.param_mean,
-            f"{prefix}/param_axes": self.param_axes,
-        }
-
-    @classmethod
-    def from_arrays(
-        cls, unit: int, name: str, fps: float, arrays: dict[str, np.ndarray], prefix: str
-    ) -> ActionPrimitive:
-        """Rebuild from :meth:`to_arrays` output."""
-        return cls(
-            unit,
-            name,
-            arrays[f"{prefix}/instances"].astype(np.float64),
-            arrays[f"{prefix}/durations"],
-            arrays[f"{prefix}/params"],
-            arrays[f"{prefix}/param_mean"],
-            arrays[f"{prefix}/param_axes"],
-            fps,
-        )

@@ -93,31 +93,6 @@ class BehaviorPrimitive:
     size: int
     coherent: bool
 
-    def manifest(self, names: list[str]) -> dict[str, Any]:
-        """JSON-able description."""
-        return {
-            "id": self.id,
-            "name": " > ".join(names[a] for a in self.actions),
-            "actions": self.actions,
-            "action_names": [names[a] for a in self.actions],
-            "transitions": self.transitions.astype(int).tolist(),
-            "runs": self.runs,
-            "size": self.size,
-            "coherent": self.coherent,
-        }
-
-    @classmethod
-    def from_manifest(cls, entry: dict[str, Any]) -> BehaviorPrimitive:
-        """Rebuild from :meth:`manifest`."""
-        return cls(
-            int(entry["id"]),
-            [int(a) for a in entry["actions"]],
-            np.array(entry["transitions"], dtype=np.float64).reshape(len(entry["actions"]), len(entry["actions"])),
-            int(entry["runs"]),
-            int(entry["size"]),
-            bool(entry["coherent"]),
-        )
-
     def walk(self, n_actions: int, mode: Literal["traverse", "random"] = "traverse", seed: int = 0) -> list[int]:
         """A sequence of ``n_actions`` action unit ids through the behavior.
 

@@ -5,7 +5,7 @@ numeric arrays, plus ``__manifest__`` (the UTF-8 JSON manifest, validated with p
 and ``__checksum__`` (SHA-256 over the manifest and every array's name, dtype, shape and bytes).
 Nothing in it is a pickle. Loading refuses, with an error naming the file: a missing or
 unreadable file, a damaged archive, a manifest that does not validate, a format version newer
-than this code, and any change to manifest or arrays (checksum mismatch).
+than this code or older than it, and any change to manifest or arrays (checksum mismatch).
 """
 
 from __future__ import annotations
@@ -15,90 +15,21 @@ import io
 import json
 import zipfile
 from pathlib import Path
-from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
 from primitives.errors import VocabularyError
+from primitives.vocab.manifest import FORMAT_NAME, FORMAT_VERSION, Manifest
 
-__all__ = [
-    "FORMAT_NAME",
-    "FORMAT_VERSION",
-    "Manifest",
-    "SubstructureEntry",
-    "UnitEntry",
-    "load_arrays",
-    "save_arrays",
-]
-
-FORMAT_NAME = "motion-primitives-vocabulary"
-FORMAT_VERSION = 1
+__all__ = ["checksum", "load_arrays", "save_arrays"]
 
 _MANIFEST_KEY = "__manifest__"
 _CHECKSUM_KEY = "__checksum__"
 
 
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class SubstructureEntry(_Model):
-    """One kinematic substructure and its embedding's summary."""
-
-    name: str
-    bones: list[str] = Field(min_length=1)
-    pca_components: int = Field(ge=1)
-    n_components: int = Field(ge=1)
-    n_neighbors: int = Field(ge=1)
-    eigenvalues: list[float]
-    scale: float = Field(gt=0)
-    graph: dict[str, int]
-
-
-class UnitEntry(_Model):
-    """An action unit: a cluster of training segments."""
-
-    id: int = Field(ge=0)
-    name: str
-    size: int = Field(ge=1)
-    purity: float | None = Field(default=None, ge=0, le=1)
-    label_counts: dict[str, int] = Field(default_factory=dict)
-
-
-class MotionEntry(_Model):
-    """A training motion."""
-
-    name: str
-    n_frames: int = Field(ge=1)
-
-
-class Manifest(_Model):
-    """The validated JSON part of a vocabulary file."""
-
-    format: Literal["motion-primitives-vocabulary"] = "motion-primitives-vocabulary"
-    format_version: int = Field(ge=1)
-    created: str
-    trainer: dict[str, Any]
-    fps: float = Field(gt=0)
-    channels: list[str] = Field(min_length=1)
-    euler: Literal["acclaim", "bvh"]
-    substructures: list[SubstructureEntry] = Field(min_length=1)
-    descriptor_samples: int = Field(ge=2)
-    descriptor_spread: float = Field(ge=0)
-    segmentation: str
-    window_frames: int = Field(ge=1)
-    hop_frames: int = Field(ge=1)
-    motions: list[MotionEntry]
-    labels: list[str]
-    units: list[UnitEntry] = Field(min_length=1)
-    unknown_distance: float = Field(gt=0)
-    n_points: int = Field(ge=2)
-    clustering: dict[str, Any]
-    extra: dict[str, Any] = Field(default_factory=dict)
-
-
-def _checksum(manifest_bytes: bytes, arrays: dict[str, np.ndarray]) -> str:
+def checksum(manifest_bytes: bytes, arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 (hex) over the manifest bytes and every array's name, dtype, shape and bytes."""
     digest = hashlib.sha256()
     digest.update(manifest_bytes)
     for name in sorted(arrays):
@@ -128,9 +59,9 @@ def save_arrays(path: str | Path, manifest: Manifest, arrays: dict[str, np.ndarr
             raise ValueError(f"array {name!r} has object dtype; vocabulary files hold numbers only")
     manifest_bytes = manifest.model_dump_json().encode("utf-8")
     payload = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
-    checksum = _checksum(manifest_bytes, {n: payload[n] for n in arrays})
+    digest = checksum(manifest_bytes, {n: payload[n] for n in arrays})
     payload[_MANIFEST_KEY] = np.frombuffer(manifest_bytes, dtype=np.uint8)
-    payload[_CHECKSUM_KEY] = np.frombuffer(checksum.encode("ascii"), dtype=np.uint8)
+    payload[_CHECKSUM_KEY] = np.frombuffer(digest.encode("ascii"), dtype=np.uint8)
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("wb") as handle:
         np.savez_compressed(handle, **payload)  # type: ignore[arg-type]
@@ -171,7 +102,11 @@ def load_arrays(path: str | Path) -> tuple[Manifest, dict[str, np.ndarray]]:
     version = header.get("format_version")
     if not isinstance(version, int) or version > FORMAT_VERSION:
         raise VocabularyError(path, f"format version {version} is newer than this program reads ({FORMAT_VERSION})")
-    if _checksum(manifest_bytes, arrays) != stored:
+    if version < FORMAT_VERSION:
+        raise VocabularyError(
+            path, f"format version {version} is older than this program reads ({FORMAT_VERSION}): train it again"
+        )
+    if checksum(manifest_bytes, arrays) != stored:
         raise VocabularyError(path, "checksum mismatch: the file was changed or damaged")
     try:
         manifest = Manifest.model_validate(header)

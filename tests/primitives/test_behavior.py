@@ -10,7 +10,8 @@ import pytest
 from primitives.data.synthetic import default_training_set, perform
 from primitives.synthesis.behavior import link
 from primitives.training.trainer import train
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.arrays import behavior_entry
+from primitives.vocab.vocabulary import Vocabulary
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +22,7 @@ def trained() -> tuple[Vocabulary, np.ndarray]:
 
 
 def _majority(vocab: Vocabulary, truth: np.ndarray, behavior_id: int) -> tuple[str, float]:
-    members = vocab.extra_arrays["behaviors/units"] == behavior_id
+    members = vocab.behavior.units == behavior_id
     label, count = Counter(truth[members]).most_common(1)[0]
     return label, count / members.sum()
 
@@ -57,7 +58,7 @@ def test_semaphore_letters_are_never_the_largest_part_of_a_behavior(trained: tup
     for b in vocab.behaviors:
         label, share = _majority(vocab, truth, b.id)
         if label == "semaphore" and share >= 0.5:
-            assert not b.coherent, b.manifest(vocab.unit_names)
+            assert not b.coherent, behavior_entry(b, vocab.unit_names)
 
 
 def test_both_punches_have_their_four_actions_in_order(trained: tuple[Vocabulary, np.ndarray]) -> None:
@@ -73,9 +74,9 @@ def test_both_punches_have_their_four_actions_in_order(trained: tuple[Vocabulary
 
 def test_groups_evolve_over_the_iterations(trained: tuple[Vocabulary, np.ndarray]) -> None:
     vocab, _ = trained
-    history = vocab.manifest.extra["behavior_history"]
-    assert [h["embedding"] for h in history] == [2, 3, 4, 5]
-    assert all(h["n_groups"] >= 1 for h in history)
+    history = vocab.manifest.behavior_history
+    assert [h.embedding for h in history] == [2, 3, 4, 5]
+    assert all(h.n_groups >= 1 for h in history)
 
 
 def test_an_instantiated_behavior_is_continuous(trained: tuple[Vocabulary, np.ndarray]) -> None:

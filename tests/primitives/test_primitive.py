@@ -11,7 +11,7 @@ from primitives.data.synthetic import default_training_set
 from primitives.synthesis.action import ActionPrimitive, align_turns
 from primitives.synthesis.interpolation import fit_rbf, shepard_weights
 from primitives.training.trainer import train
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 
 
 def test_shepard_and_rbf_reproduce_the_examples() -> None:

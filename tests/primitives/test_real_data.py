@@ -36,7 +36,10 @@ def test_cmu_units_agree_with_labels_better_with_st_isomap(cmu_vocab) -> None:  
     plain_isomap = TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7, behavior_iterations=0)
     plain = train(data.motions, data.ranges, plain_isomap)
     raw = np.mean(
-        [adjusted_rand_index(st.point_labels, kmeans(st.body_train, len(st.manifest.labels), seed=s)) for s in range(3)]
+        [
+            adjusted_rand_index(st.points.labels, kmeans(st.runtime.training.points, len(st.manifest.labels), seed=s))
+            for s in range(3)
+        ]
     )
     st_ari, plain_ari = unit_agreement(st)["ari"], unit_agreement(plain)["ari"]
     assert st_ari > plain_ari + 0.15

@@ -8,7 +8,7 @@ import pytest
 from primitives.data.synthetic import PROGRAM, perform
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
 from primitives.training.trainer import TrainerConfig, train
-from primitives.vocab.model import UNKNOWN, Vocabulary
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
 
 @pytest.fixture(scope="module")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+import weakref
 from dataclasses import replace
 
 import numpy as np
@@ -10,10 +12,12 @@ import pytest
 from primitives.data.synthetic import perform
 from primitives.isomap.projection import StackedProjector
 from primitives.recognize.recognizer import assign
-from primitives.recognize.streaming import _PLANS, EncoderPlan, WindowEncoder, resample_matrix
+from primitives.recognize.streaming import WindowEncoder
+from primitives.represent.window_plan import resample_matrix
 from primitives.segment.resampling import resample
 from primitives.training.trainer import TrainerConfig, train
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.manifest import RecognizerSettings
+from primitives.vocab.vocabulary import Vocabulary
 
 
 @pytest.fixture(scope="module")
@@ -59,19 +63,18 @@ def test_performers_share_one_plan_per_vocabulary_and_length(vocab: Vocabulary, 
     b.push(values[0])
     assert not np.allclose(np.hstack(a.points()), np.hstack(b.points()))
     with pytest.raises(ValueError, match="length must be >= 1"):
-        EncoderPlan.build(vocab, 0)
+        vocab.runtime.encoder_plan(0)
     with pytest.raises(ValueError, match="length must be >= 1"):
         WindowEncoder(vocab, 0)
-    # The plan goes with its vocabulary.
+    # The plan goes with its vocabulary: another has its own, and nothing global keeps it alive.
     other = Vocabulary.load(vocab.save(tmp_path / "other.vocab"))
-    WindowEncoder(other)
-    key = (id(other), other.manifest.window_frames)
-    assert key in _PLANS
+    length = other.manifest.window_frames
+    assert WindowEncoder(other)._traj is other.runtime.encoder_plan(length).traj
+    assert other.runtime.encoder_plan(length) is not vocab.runtime.encoder_plan(length)
+    runtime = weakref.ref(other.runtime)
     del other
-    import gc
-
     gc.collect()
-    assert key not in _PLANS
+    assert runtime() is None
 
 
 def test_stacked_projection_equals_each_projector(vocab: Vocabulary) -> None:
@@ -84,7 +87,8 @@ def test_stacked_projection_equals_each_projector(vocab: Vocabulary) -> None:
     each = [p.project(x[:, a:b])[0] for p, a, b in zip(projectors, bounds[:-1], bounds[1:], strict=True)]
     assert np.allclose(stacked.project(x), np.stack(each, axis=1), rtol=0, atol=1e-10)
     # The vocabulary's substructures hold views of the stack, not copies.
-    assert all(np.shares_memory(p.geodesic, vocab._stacked.geodesic) for p in projectors)
+    assert vocab.stacked is not None
+    assert all(np.shares_memory(p.geodesic, vocab.stacked.geodesic) for p in projectors)
     other = replace(projectors[1], pinv=projectors[1].pinv[:-1])
     assert StackedProjector.stack([projectors[0], other]) is None
     with pytest.raises(ValueError, match=r"the projectors expect \(m, "):
@@ -96,19 +100,13 @@ def test_assign_votes_among_the_nearest_reference_points(vocab: Vocabulary) -> N
     feats = vocab.frame_features(values)
     ends = np.arange(60, len(values), 37)
     reduced = vocab.window_points(feats, ends, vocab.manifest.window_frames)
-    reference, _, units, threshold = vocab.reference(stream=True)
+    ref = vocab.runtime.reference(stream=True)
+    reference, units, threshold = ref.points, ref.units, ref.unknown_distance
     body = np.hstack(reduced)
     distances = np.linalg.norm(body[:, None, :] - reference[None], axis=2)
-    before = vocab.manifest.trainer.get("recognize_neighbors")
+    assert vocab.recognizer.recognize_neighbors == 1
     for k in (1, 5):
-        vocab.manifest.trainer["recognize_neighbors"] = k
-        try:
-            decisions = assign(vocab, reduced, stream=True)
-        finally:
-            if before is None:
-                vocab.manifest.trainer.pop("recognize_neighbors")
-            else:
-                vocab.manifest.trainer["recognize_neighbors"] = before
+        decisions = assign(vocab.with_recognizer(RecognizerSettings(recognize_neighbors=k)), reduced, stream=True)
         for row, decision in enumerate(decisions):
             nearest = np.argsort(distances[row])[:k]
             votes: dict[int, float] = {}

@@ -43,15 +43,15 @@ def test_windows_mode_makes_overlapping_points_in_sequence(performance) -> None:
     # One sequence per contiguous stretch of labelled actions: each behavior instance (the
     # performer relaxes, unlabelled, between them); windows never straddle a gap.
     instances = len({s[4] for s in performance.segments})
-    assert np.array_equal(np.unique(vocab.sequence), np.arange(instances))
-    assert np.all(np.diff(vocab.sequence) >= 0)
+    assert np.array_equal(np.unique(vocab.points.sequence), np.arange(instances))
+    assert np.all(np.diff(vocab.points.sequence) >= 0)
     counts = vocab.manifest.substructures[0].graph
     assert counts["atn_edges"] == vocab.manifest.n_points - instances and counts["ctn_edges"] > 0
 
 
 def test_velocity_segmentation_cuts_near_action_boundaries(performance) -> None:  # type: ignore[no-untyped-def]
     vocab = train([performance.motion], None, TrainerConfig(segmentation="velocity"))
-    cuts = vocab.segments[1:, 1]
+    cuts = vocab.points.segments[1:, 1]
     truth = np.array([s[0] for s in performance.segments[1:]])
     # Most automatic cuts fall within 0.25 s of a true action boundary.
     near = np.min(np.abs(cuts[:, None] - truth[None, :]), axis=1) <= 0.25 * performance.motion.fps

@@ -13,7 +13,7 @@ from primitives.data.synthetic import perform
 from primitives.errors import VocabularyError
 from primitives.recognize.recognizer import classify_segment
 from primitives.training.trainer import TrainerConfig, train
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 
 
 @pytest.fixture(scope="module")
@@ -105,3 +105,56 @@ def test_pickles_are_refused(tmp_path: Path) -> None:
         np.savez(handle, __manifest__=np.array([{"format": "motion-primitives-vocabulary"}], dtype=object))
     with pytest.raises(VocabularyError, match="not a readable vocabulary file"):
         Vocabulary.load(path)
+
+
+def _with_manifest(vocab: Vocabulary, path: Path, change: dict[str, object]) -> Path:
+    """``vocab`` saved to ``path`` with manifest fields replaced, its checksum made valid again."""
+    import io
+
+    from primitives.vocab.file import checksum
+
+    manifest = json.loads(vocab.manifest.model_dump_json()) | change
+    members = _members(vocab.save(path))
+    with np.load(path) as archive:
+        arrays = {n: archive[n] for n in archive.files if not n.startswith("__")}
+    raw = json.dumps(manifest).encode()
+    digest = checksum(raw, arrays)
+    for key, payload in (("__manifest__.npy", raw), ("__checksum__.npy", digest.encode())):
+        buffer = io.BytesIO()
+        np.save(buffer, np.frombuffer(payload, dtype=np.uint8))
+        members[key] = buffer.getvalue()
+    _rewrite(path, members)
+    return path
+
+
+def test_an_older_format_asks_to_train_again(vocab: Vocabulary, tmp_path: Path) -> None:
+    older = _with_manifest(vocab, tmp_path / "older.vocab", {"format_version": 1})
+    with pytest.raises(VocabularyError, match=r"older\.vocab: format version 1 is older .*train it again"):
+        Vocabulary.load(older)
+    # The helper itself makes loadable files: the same path without a change loads.
+    assert Vocabulary.load(_with_manifest(vocab, tmp_path / "same.vocab", {})).manifest == vocab.manifest
+
+
+def test_manifest_values_out_of_bounds_are_refused_on_load(vocab: Vocabulary, tmp_path: Path) -> None:
+    for change in ({"window_frames": 10**9}, {"n_points": 10**12}, {"fps": -1.0}, {"segmentation": "other"}):
+        bad = _with_manifest(vocab, tmp_path / "bad.vocab", change)
+        with pytest.raises(VocabularyError, match=r"bad\.vocab: invalid manifest"):
+            Vocabulary.load(bad)
+
+
+def test_the_manifest_is_typed_throughout(vocab: Vocabulary) -> None:
+    """No free-form dicts: every part of the manifest is a model, a list or a plain value."""
+    from pydantic import BaseModel
+
+    from primitives.training.config import TrainerConfig
+    from primitives.vocab.manifest import Manifest, RecognizerSettings
+
+    m = vocab.manifest
+    assert isinstance(m.training, TrainerConfig) and isinstance(m.recognizer, RecognizerSettings)
+    assert m.training.c_atn is not None and m.training.nontrivial_window is not None  # resolved
+    assert m.stream_unknown_distance is not None and vocab.stream is not None  # segments: stream windows
+    assert vocab.primitives and set(vocab.primitives) <= {u.id for u in m.units}
+    assert all(isinstance(b, BaseModel) for b in m.behaviors) and m.behavior_history
+    assert "extra" not in Manifest.model_fields and "trainer" not in Manifest.model_fields
+    with pytest.raises(ValueError):
+        Manifest.model_validate(json.loads(m.model_dump_json()) | {"extra": {}})

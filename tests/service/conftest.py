@@ -12,7 +12,7 @@ import zenoh
 
 from primitives.data.synthetic import default_training_set
 from primitives.training.trainer import train
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 from service.zconfig import zenoh_config
 
 

@@ -13,7 +13,7 @@ import zenoh
 
 from primitives.data.synthetic import perform
 from primitives.recognize.recognizer import OnlineRecognizer
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import encode, parse
 from service.node import ServiceNode

@@ -11,7 +11,7 @@ from pathlib import Path
 import zenoh
 
 from primitives.data.synthetic import perform
-from primitives.vocab.model import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import parse
 from service.schemas import Status

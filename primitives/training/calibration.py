@@ -1,0 +1,126 @@
+"""Training stage 5: how far from the training points known motion lies (the ``unknown`` rule).
+
+The recognizer calls a window ``unknown`` when it lies farther from every reference point than
+the vocabulary's threshold. For the training points the threshold comes from their distances to
+other training motions; a vocabulary of whole segments also gets stream reference windows (cut
+as a live window is) with a threshold of their own. New open-set calibrations plug in here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from primitives.data.motion import Motion
+from primitives.isomap.graph import positions
+from primitives.isomap.neighbors import nontrivial_knn
+from primitives.represent.descriptors import DescriptorSpec, window_descriptors
+from primitives.segment.spans import Segment
+from primitives.training.config import TrainerConfig
+from primitives.training.embedding import Embedding
+from primitives.training.segmentation import Representation, Segmentation
+from primitives.training.units import Units
+from primitives.vocab.parts import StreamReference, SubstructureModel
+
+__all__ = ["Calibration", "calibrate"]
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The unknown thresholds and the stream reference.
+
+    Attributes
+    ----------
+    unknown_distance : float
+        Threshold for the training points.
+    stream : StreamReference or None
+        Reference windows (vocabularies of whole segments only).
+    stream_unknown_distance : float or None
+        Threshold for the stream reference windows.
+    """
+
+    unknown_distance: float
+    stream: StreamReference | None
+    stream_unknown_distance: float | None
+
+
+def calibrate(
+    motions: Sequence[Motion],
+    rep: Representation,
+    seg: Segmentation,
+    emb: Embedding,
+    units: Units,
+    config: TrainerConfig,
+) -> Calibration:
+    """Thresholds from the training data alone (no labels)."""
+    body = np.hstack([m.projector.train for m in emb.models])
+    unknown = _unknown_distance(body, seg.sequence, seg.segments, seg.nontrivial_window, config)
+    if seg.mode == "windows":
+        return Calibration(unknown, None, None)
+    hop = max(1, round(config.hop_seconds * rep.fps))
+    points, point_units, point_motion = _stream_reference(
+        motions, rep.features, seg.segments, units.of_point, emb.models, emb.spec, seg.length, hop
+    )
+    order = np.argsort(point_motion, kind="stable")
+    stream_unknown = _unknown_distance(
+        points[order], point_motion[order], [Segment(int(m), 0, 1) for m in point_motion[order]], 0, config
+    )
+    return Calibration(unknown, StreamReference(points, point_units), stream_unknown)
+
+
+def _stream_reference(
+    motions: Sequence[Motion],
+    feats: list[list[np.ndarray]],
+    segments: list[Segment],
+    units: np.ndarray,
+    models: list[SubstructureModel],
+    spec: DescriptorSpec,
+    length: int,
+    hop: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sliding windows over the training segments' frames, for streaming recognition.
+
+    A vocabulary of whole segments is compared, live, with windows that straddle action
+    boundaries; these reference windows are cut the same way. Each takes the unit of the
+    segment its last frame lies in (what a causal recognizer should say at that frame).
+    """
+    points, out_units, out_motion = [], [], []
+    for motion in sorted({s.motion for s in segments}):
+        members = [i for i, s in enumerate(segments) if s.motion == motion]
+        frame_unit = np.full(motions[motion].n_frames, -1, dtype=np.int64)
+        for i in members:
+            frame_unit[segments[i].start : segments[i].stop] = units[i]
+        ends = np.flatnonzero(frame_unit >= 0)[::hop]
+        if ends.size == 0:
+            continue
+        reduced = [m.reduce(window_descriptors(feats[motion][k], ends, length, spec)) for k, m in enumerate(models)]
+        points.append(np.hstack(reduced))
+        out_units.append(frame_unit[ends])
+        out_motion.append(np.full(len(ends), motion))
+    return np.vstack(points), np.concatenate(out_units), np.concatenate(out_motion)
+
+
+def _unknown_distance(
+    body: np.ndarray, sequence: np.ndarray, segments: list[Segment], window: int, config: TrainerConfig
+) -> float:
+    """How far from the training points new motion of a known action typically lies.
+
+    With several training motions: each point's distance to the nearest point of another
+    motion (a new performance of a known action is like another training motion). With one:
+    its nearest non-trivial neighbour. The threshold is ``unknown_factor`` times the
+    ``unknown_quantile`` of those distances.
+    """
+    motion = np.array([s.motion for s in segments])
+    if len(np.unique(motion)) > 1:
+        # Neighbours "trivial" when in the same motion: sequence = motion, window = every point.
+        order = np.argsort(motion, kind="stable")
+        _, dist = nontrivial_knn(body[order], 1, motion[order], np.zeros(len(order), dtype=np.int64), 1)
+    else:
+        position = positions(sequence)
+        _, dist = nontrivial_knn(body, 1, sequence, position, window)
+    finite = dist[:, 0][np.isfinite(dist[:, 0])]
+    if finite.size == 0:
+        return 1.0
+    return float(max(np.quantile(finite, config.unknown_quantile) * config.unknown_factor, 1e-9))

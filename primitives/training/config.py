@@ -1,0 +1,72 @@
+"""The trainer's settings: one pydantic model, from which the CLI flags are made.
+
+Every default is the project's documented choice (README, "Method and defaults"). The
+recognizer's run-time settings are not here: they are :class:`~primitives.vocab.manifest.RecognizerSettings`.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = ["ATOMIC_SECONDS", "SEGMENTS_C_ATN", "WINDOWS_C_ATN", "TrainerConfig"]
+
+#: Longest median segment duration, seconds, that ``segmentation="auto"`` takes as atomic
+#: actions (used as given); longer labelled ranges are runs of repetitions and are windowed.
+ATOMIC_SECONDS = 2.5
+#: Default division of edges between consecutive points (adjacent temporal neighbours). For
+#: overlapping windows, nested cross-validation on the CMU training trials chose 10
+#: (``bench/tune.py``). For segments, 1 (Jenkins' setting for segmented data): consecutive
+#: segments are different actions, and pulling them together merged an action into the one
+#: performed before it (on the synthetic performance, assume-posture into the preceding wave).
+WINDOWS_C_ATN = 10.0
+SEGMENTS_C_ATN = 1.0
+
+
+class TrainerConfig(BaseModel):
+    """Settings of :func:`train`; every default is the project's documented choice.
+
+    See the README ("Method and defaults") for how each default was chosen.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    substructures: str | None = Field(
+        default=None, description="preset name or 'name=bone,...;name=...'; default: by skeleton"
+    )
+    segmentation: Literal["auto", "labels", "windows", "velocity"] = Field(
+        default="auto",
+        description="auto: the given segments when they are whole files or atomic (median <= 2.5 s), else windows",
+    )
+    window_seconds: float = Field(default=0.5, gt=0, description="window length (windows mode)")
+    hop_seconds: float = Field(default=0.1, gt=0, description="window spacing (windows mode)")
+    max_points: int = Field(default=6000, ge=10, description="the hop grows to stay below this")
+    descriptor_samples: int = Field(default=8, ge=2)
+    descriptor_spread: float = Field(default=8.0, ge=0)
+    pca_components: int = Field(default=40, ge=1)
+    pca_variance: float = Field(default=0.99, gt=0, le=1)
+    n_components: int = Field(default=5, ge=1)
+    n_neighbors: int = Field(default=3, ge=1)
+    nontrivial_window: int | None = Field(
+        default=None, ge=0, description="points; default: the windows a window overlaps, else 0"
+    )
+    c_ctn: float = Field(default=10.0, gt=0)
+    c_atn: float | None = Field(
+        default=None,
+        gt=0,
+        description="default: 10 for windows (nested CV on CMU), 1 for segments (Jenkins' segmented setting)",
+    )
+    phase_velocity_weight: float | None = Field(default=None, gt=0)
+    n_landmarks: int | None = Field(default=None, ge=2)
+    n_projection_landmarks: int = Field(default=1000, ge=2)
+    clustering: Literal["sweep-prune", "kmeans"] = "sweep-prune"
+    n_clusters: int | None = Field(default=None, ge=1, description="k-means only")
+    cluster_radius: float | None = Field(default=None, gt=0)
+    cluster_min_core: int | None = Field(default=None, ge=1)
+    unknown_quantile: float = Field(default=0.95, gt=0, le=1)
+    unknown_factor: float = Field(default=1.0, gt=0)
+    primitive_samples: int = Field(default=32, ge=2, description="frames of a time-normalized primitive instance")
+    primitive_instances: int = Field(default=24, ge=1, description="instances kept per primitive")
+    behavior_iterations: int = Field(default=4, ge=0, description="further embeddings for behaviors; 0: none")
+    seed: int = 0

@@ -1,0 +1,196 @@
+"""Training stages 1-2: represent the motions (features per substructure), then cut them into points."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from primitives.data.motion import Motion
+from primitives.represent.features import FeatureLayout
+from primitives.represent.substructures import Substructure, default_substructures, parse_substructures, resolve
+from primitives.segment.segmentation import fixed_windows, velocity_segments
+from primitives.segment.spans import Segment, TrainingRange
+from primitives.training.config import ATOMIC_SECONDS, SEGMENTS_C_ATN, WINDOWS_C_ATN, TrainerConfig
+from primitives.training.progress import Progress
+
+__all__ = ["Representation", "Segmentation", "check_motions", "represent", "segment"]
+
+Mode = Literal["labels", "windows", "velocity"]
+
+
+@dataclass(frozen=True)
+class Representation:
+    """The training motions as per-frame features of each substructure.
+
+    Attributes
+    ----------
+    substructures : tuple of Substructure
+    layouts : list of FeatureLayout
+        One per substructure.
+    features : list of list of ndarray
+        ``features[motion][substructure]``: (n_frames, n_features) per-frame features.
+    fps : float
+    """
+
+    substructures: tuple[Substructure, ...]
+    layouts: list[FeatureLayout]
+    features: list[list[np.ndarray]]
+    fps: float
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """The training points and the settings that depend on how they were cut.
+
+    Attributes
+    ----------
+    mode : {"labels", "windows", "velocity"}
+        ``auto`` resolved.
+    segments : list of Segment
+        Training points in performance order.
+    sequence : ndarray of shape (n_points,)
+        Sequence id of each point (consecutive points of one motion share one).
+    length, hop : int
+        Window length and spacing, frames (for segments: the median segment length, for the
+        live recognizer's windows).
+    nontrivial_window : int
+        Points within which a neighbour is trivial (the windows a window overlaps).
+    c_atn : float
+        The adjacent-temporal-neighbour division, resolved for the mode.
+    """
+
+    mode: Mode
+    segments: list[Segment]
+    sequence: np.ndarray
+    length: int
+    hop: int
+    nontrivial_window: int
+    c_atn: float
+
+
+def check_motions(motions: Sequence[Motion]) -> None:
+    """Refuse an empty set or motions of different layouts, frame rates or Euler conventions."""
+    if not motions:
+        raise ValueError("motions is empty: nothing to train on")
+    first = motions[0]
+    for m in motions[1:]:
+        if m.channels != first.channels:
+            raise ValueError(
+                f"motion {m.name!r} has another channel layout than {first.name!r} "
+                f"({len(m.channels)} vs {len(first.channels)} channels)"
+            )
+        if not math.isclose(m.fps, first.fps, rel_tol=1e-6):
+            raise ValueError(f"motion {m.name!r} has {m.fps} fps, {first.name!r} has {first.fps}")
+        if m.euler != first.euler:
+            raise ValueError(f"motion {m.name!r} uses {m.euler} Euler angles, {first.name!r} {first.euler}")
+
+
+def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress) -> Representation:
+    """Per-frame features of every motion, per substructure (the skeleton's preset unless configured)."""
+    first = motions[0]
+    named = parse_substructures(config.substructures) if config.substructures else default_substructures(first.bones)
+    substructures = resolve(named, first.bones)
+    layouts = [FeatureLayout.from_channels(first.channels, s.bones, first.euler) for s in substructures]
+    report("features", 0.0)
+    features = []
+    for i, m in enumerate(motions):
+        features.append([lay.transform(m.values) for lay in layouts])
+        report("features", (i + 1) / len(motions))
+    return Representation(substructures, layouts, features, first.fps)
+
+
+def segment(
+    motions: Sequence[Motion], ranges: Sequence[TrainingRange], config: TrainerConfig, rep: Representation
+) -> Segmentation:
+    """Cut the ranges into training points as ``config.segmentation`` says (``auto`` resolved)."""
+    if not ranges:
+        raise ValueError("ranges is empty: nothing to train on")
+    mode: Mode
+    if config.segmentation == "auto":
+        whole = all(r.start is None and r.stop is None for r in ranges)
+        lengths = [((r.stop or motions[r.motion].n_frames) - (r.start or 0)) / rep.fps for r in ranges]
+        mode = "labels" if whole or float(np.median(lengths)) <= ATOMIC_SECONDS else "windows"
+    else:
+        mode = config.segmentation
+    segments, length, hop = _segments(motions, ranges, config, mode, rep.features)
+    need = max(3, config.n_components + 2)
+    if len(segments) < need:
+        raise ValueError(f"only {len(segments)} training segments; need at least {need}")
+    window = config.nontrivial_window
+    if window is None:
+        window = math.ceil(length / hop) if mode == "windows" else 0
+    c_atn = config.c_atn if config.c_atn is not None else (WINDOWS_C_ATN if mode == "windows" else SEGMENTS_C_ATN)
+    return Segmentation(mode, segments, _sequences(segments), length, hop, window, c_atn)
+
+
+def _segments(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    mode: str,
+    feats: list[list[np.ndarray]],
+) -> tuple[list[Segment], int, int]:
+    fps = motions[0].fps
+    length = max(2, round(config.window_seconds * fps))
+    hop = max(1, round(config.hop_seconds * fps))
+    total = sum(((r.stop or motions[r.motion].n_frames) - (r.start or 0)) for r in ranges)
+    if mode == "windows" and total / hop > config.max_points:
+        hop = math.ceil(total / config.max_points)
+    out: list[Segment] = []
+    for r in ranges:
+        start = r.start or 0
+        stop = r.stop if r.stop is not None else motions[r.motion].n_frames
+        if not 0 <= start < stop <= motions[r.motion].n_frames:
+            raise ValueError(
+                f"range [{start}, {stop}) is outside motion {motions[r.motion].name!r} "
+                f"({motions[r.motion].n_frames} frames)"
+            )
+        if mode == "labels":
+            out.append(Segment(r.motion, start, stop, r.label))
+        elif mode == "velocity":
+            body = np.hstack([f[start:stop] for f in feats[r.motion]])
+            out.extend(velocity_segments(body, fps, r.motion, start, r.label))
+    if mode == "windows":
+        out = _span_windows(motions, ranges, length, hop)
+    out.sort(key=lambda s: (s.motion, s.start))
+    if mode != "windows":
+        # Streaming windows as long as a typical given (or found) segment.
+        length = int(np.median([s.length for s in out]))
+    return out, length, hop
+
+
+def _span_windows(motions: Sequence[Motion], ranges: Sequence[TrainingRange], length: int, hop: int) -> list[Segment]:
+    """Windows sliding over each contiguous span of labelled frames, labelled at their centre.
+
+    Adjacent ranges of one motion form one span, so a performance stays one sequence across its
+    label changes and the windows over transitions are kept.
+    """
+    out: list[Segment] = []
+    for motion in sorted({r.motion for r in ranges}):
+        n = motions[motion].n_frames
+        labels = np.full(n, None, dtype=object)
+        covered = np.zeros(n, dtype=bool)
+        for r in ranges:
+            if r.motion == motion:
+                a, b = r.start or 0, r.stop if r.stop is not None else n
+                labels[a:b] = r.label
+                covered[a:b] = True
+        edges = np.flatnonzero(np.diff(np.r_[0, covered.astype(np.int8), 0]))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            for w in fixed_windows(int(b - a), length, hop, motion, int(a)):
+                out.append(Segment(motion, w.start, w.stop, labels[(w.start + w.stop - 1) // 2]))
+    return out
+
+
+def _sequences(segments: list[Segment]) -> np.ndarray:
+    # Consecutive points share a sequence while they follow each other in one motion.
+    seq = np.zeros(len(segments), dtype=np.int64)
+    for i in range(1, len(segments)):
+        a, b = segments[i - 1], segments[i]
+        contiguous = a.motion == b.motion and b.start <= a.stop
+        seq[i] = seq[i - 1] + (0 if contiguous else 1)
+    return seq

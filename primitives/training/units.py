@@ -1,0 +1,82 @@
+"""Training stage 4: action units from the body-level embedding, named after their members' labels."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from primitives.segment.spans import Segment
+from primitives.training.config import TrainerConfig
+from primitives.training.embedding import Embedding
+from primitives.training.progress import Progress
+from primitives.training.segmentation import Segmentation
+from primitives.units.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
+from primitives.vocab.manifest import ClusteringEntry, UnitEntry
+
+__all__ = ["Units", "cluster"]
+
+
+@dataclass(frozen=True)
+class Units:
+    """The action units.
+
+    Attributes
+    ----------
+    of_point : ndarray of shape (n_points,) of int
+        Unit of each training point, ids by decreasing size.
+    entries : list of UnitEntry
+        One per unit: its name (majority label, else ``unit-<id>``), size and purity.
+    clustering : ClusteringEntry
+        How they were found.
+    labels : list of str
+        The training labels, sorted.
+    point_labels : ndarray of shape (n_points,) of int
+        Index into ``labels`` of each point, ``-1`` when unlabeled.
+    """
+
+    of_point: np.ndarray
+    entries: list[UnitEntry]
+    clustering: ClusteringEntry
+    labels: list[str]
+    point_labels: np.ndarray
+
+
+def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Progress) -> Units:
+    """Sweep-and-prune clustering of the body-level embedding (k-means when configured).
+
+    Labels play no part in it: they only name the units afterwards.
+    """
+    report("cluster", 0.0)
+    n = len(seg.segments)
+    if config.clustering == "kmeans":
+        k = config.n_clusters or len({s.label for s in seg.segments if s.label}) or 8
+        of_point = relabel_by_size(kmeans(emb.body, min(k, n), seed=config.seed))
+        info = ClusteringEntry(method="kmeans", k=int(k))
+    else:
+        result = sweep_and_prune_clusters(emb.body, radius=config.cluster_radius, min_core=config.cluster_min_core)
+        of_point = result.labels
+        info = ClusteringEntry(method="sweep-prune", radius=result.radius, min_core=result.min_core)
+    labels = sorted({s.label for s in seg.segments if s.label is not None})
+    index = {name: i for i, name in enumerate(labels)}
+    point_labels = np.array([index[s.label] if s.label else -1 for s in seg.segments], dtype=np.int64)
+    report("cluster", 1.0)
+    return Units(of_point, _name_units(of_point, seg.segments), info, labels, point_labels)
+
+
+def _name_units(units: np.ndarray, segments: list[Segment]) -> list[UnitEntry]:
+    entries = []
+    used: Counter[str] = Counter()
+    for unit in range(int(units.max()) + 1):
+        members = np.flatnonzero(units == unit)
+        counts: Counter[str] = Counter(label for i in members if (label := segments[i].label) is not None)
+        if counts:
+            top, top_count = counts.most_common(1)[0]
+            used[top] += 1
+            name = top if used[top] == 1 else f"{top}#{used[top]}"
+            purity: float | None = top_count / len(members)
+        else:
+            name, purity = f"unit-{unit}", None
+        entries.append(UnitEntry(id=unit, name=name, size=len(members), purity=purity, label_counts=dict(counts)))
+    return entries

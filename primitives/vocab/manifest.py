@@ -1,0 +1,139 @@
+"""The vocabulary's JSON part: every setting and summary, typed and validated on load.
+
+The arrays (embeddings, projectors, primitive instances) are not here; they are the typed parts
+of :mod:`primitives.vocab.parts`, stored through the one mapping of :mod:`primitives.vocab.arrays`.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from primitives.training.config import TrainerConfig
+
+__all__ = [
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "BehaviorEntry",
+    "BehaviorStage",
+    "ClusteringEntry",
+    "Manifest",
+    "MotionEntry",
+    "RecognizerSettings",
+    "SubstructureEntry",
+    "UnitEntry",
+]
+
+FORMAT_NAME = "motion-primitives-vocabulary"
+#: 2: typed manifest (training settings, recognizer settings, behaviors, stream reference as
+#: fields of their own). Version 1 files are refused with a request to train again.
+FORMAT_VERSION = 2
+
+#: Upper bounds on sizes in a manifest: a file that claims more is refused before any array is
+#: allocated from its numbers.
+MAX_FRAMES = 1_000_000
+MAX_COUNT = 10_000_000
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SubstructureEntry(_Model):
+    """One kinematic substructure and its embedding's summary."""
+
+    name: str
+    bones: list[str] = Field(min_length=1)
+    pca_components: int = Field(ge=1, le=10_000)
+    n_components: int = Field(ge=1, le=1_000)
+    n_neighbors: int = Field(ge=1, le=10_000)
+    eigenvalues: list[float]
+    scale: float = Field(gt=0)
+    graph: dict[str, int]
+
+
+class UnitEntry(_Model):
+    """An action unit: a cluster of training segments."""
+
+    id: int = Field(ge=0)
+    name: str
+    size: int = Field(ge=1)
+    purity: float | None = Field(default=None, ge=0, le=1)
+    label_counts: dict[str, int] = Field(default_factory=dict)
+
+
+class MotionEntry(_Model):
+    """A training motion."""
+
+    name: str
+    n_frames: int = Field(ge=1)
+
+
+class ClusteringEntry(_Model):
+    """How the action units were found."""
+
+    method: Literal["sweep-prune", "kmeans"]
+    radius: float | None = Field(default=None, gt=0, description="sweep-and-prune box radius")
+    min_core: int | None = Field(default=None, ge=1, description="sweep-and-prune core threshold")
+    k: int | None = Field(default=None, ge=1, description="k-means clusters")
+
+
+class BehaviorEntry(_Model):
+    """A behavior unit's primitive: its actions in order and their transitions."""
+
+    id: int = Field(ge=0)
+    name: str
+    actions: list[int] = Field(min_length=1)
+    action_names: list[str]
+    transitions: list[list[int]]
+    runs: int = Field(ge=0)
+    size: int = Field(ge=1)
+    coherent: bool
+
+
+class BehaviorStage(_Model):
+    """One of the further embeddings of the behavior stage: how many groups it gave."""
+
+    embedding: int = Field(ge=2)
+    n_groups: int = Field(ge=1)
+    ari: float | None = None
+
+
+class RecognizerSettings(_Model):
+    """How the recognizer decides with this vocabulary (run-time settings, not training ones)."""
+
+    recognize_neighbors: int = Field(
+        default=1, ge=1, le=1000, description="nearest reference points that vote for a unit"
+    )
+
+
+class Manifest(_Model):
+    """The validated JSON part of a vocabulary file."""
+
+    format: Literal["motion-primitives-vocabulary"] = "motion-primitives-vocabulary"
+    format_version: int = Field(ge=FORMAT_VERSION, le=FORMAT_VERSION)
+    created: str
+    training: TrainerConfig = Field(description="the settings as used, segmentation-dependent defaults resolved")
+    recognizer: RecognizerSettings = RecognizerSettings()
+    fps: float = Field(gt=0, le=100_000)
+    channels: list[str] = Field(min_length=1, max_length=4096)
+    euler: Literal["acclaim", "bvh"]
+    substructures: list[SubstructureEntry] = Field(min_length=1)
+    descriptor_samples: int = Field(ge=2, le=1000)
+    descriptor_spread: float = Field(ge=0)
+    segmentation: Literal["labels", "windows", "velocity"]
+    window_frames: int = Field(ge=1, le=MAX_FRAMES)
+    hop_frames: int = Field(ge=1, le=MAX_FRAMES)
+    motions: list[MotionEntry]
+    labels: list[str]
+    units: list[UnitEntry] = Field(min_length=1)
+    unknown_distance: float = Field(gt=0)
+    stream_unknown_distance: float | None = Field(
+        default=None, gt=0, description="the unknown threshold of the stream reference windows, when there are some"
+    )
+    n_points: int = Field(ge=2, le=MAX_COUNT)
+    clustering: ClusteringEntry
+    max_step_degrees: float = Field(gt=0, description="largest frame-to-frame joint change in training")
+    behaviors: list[BehaviorEntry] = Field(default_factory=list)
+    behavior_history: list[BehaviorStage] = Field(default_factory=list)

@@ -1,0 +1,125 @@
+"""What recognition derives from a vocabulary, built once per vocabulary object.
+
+:class:`Runtime` holds the reference points with their squared norms, the per-substructure
+scales, the stacked projector and one encoder plan per window length. A vocabulary makes it on
+first use (``Vocabulary.runtime``); every performer of a service shares it. :meth:`Runtime.warm`
+fits every primitive's interpolant ahead of the first command.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from primitives.isomap.projection import StackedProjector
+from primitives.represent.descriptors import DescriptorSpec
+from primitives.represent.window_plan import EncoderPlan
+from primitives.synthesis.action import ActionPrimitive
+from primitives.vocab.parts import StreamReference, SubstructureModel
+
+__all__ = ["Reference", "Runtime"]
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Points a new window is compared with, and the distance beyond which it is unknown.
+
+    Attributes
+    ----------
+    points : ndarray of shape (m, n_reduced)
+    sq : ndarray of shape (m,)
+        Squared norms of ``points``.
+    units : ndarray of shape (m,) of int
+    unknown_distance : float
+    """
+
+    points: np.ndarray
+    sq: np.ndarray
+    units: np.ndarray
+    unknown_distance: float
+
+    @classmethod
+    def of(cls, points: np.ndarray, units: np.ndarray, unknown_distance: float) -> Reference:
+        """A reference with its squared norms computed."""
+        return cls(points, np.einsum("ij,ij->i", points, points), units, unknown_distance)
+
+
+class Runtime:
+    """Derived, read-only state of one vocabulary for recognition and synthesis.
+
+    Parameters
+    ----------
+    substructures : sequence of SubstructureModel
+    stacked : StackedProjector or None
+        All substructures' projectors in one, when they are alike.
+    spec : DescriptorSpec
+    units : ndarray of shape (n_points,)
+        Unit of each training point.
+    unknown_distance : float
+        The training points' unknown threshold.
+    stream : StreamReference or None
+        The stream reference windows, with ``stream_unknown_distance``.
+    stream_unknown_distance : float or None
+    primitives : mapping of int to ActionPrimitive
+    """
+
+    def __init__(
+        self,
+        substructures: Sequence[SubstructureModel],
+        stacked: StackedProjector | None,
+        spec: DescriptorSpec,
+        units: np.ndarray,
+        unknown_distance: float,
+        stream: StreamReference | None,
+        stream_unknown_distance: float | None,
+        primitives: Mapping[int, ActionPrimitive],
+    ) -> None:
+        self._substructures = list(substructures)
+        self.stacked = stacked
+        self.spec = spec
+        self.scales = np.array([s.scale for s in substructures])
+        self.training = Reference.of(np.hstack([s.projector.train for s in substructures]), units, unknown_distance)
+        if stream is not None:
+            if stream_unknown_distance is None:
+                raise ValueError("a stream reference needs its stream_unknown_distance")
+            self.stream: Reference | None = Reference.of(stream.points, stream.units, stream_unknown_distance)
+        else:
+            self.stream = None
+        self._primitives = primitives
+        self._plans: dict[int, EncoderPlan] = {}
+
+    def reference(self, stream: bool = False) -> Reference:
+        """The stream reference windows when asked for and present, else the training points."""
+        return self.stream if stream and self.stream is not None else self.training
+
+    def encoder_plan(self, length: int) -> EncoderPlan:
+        """The shared encoder plan for windows of ``length`` frames (built on first use)."""
+        plan = self._plans.get(length)
+        if plan is None:
+            plan = self._plans[length] = EncoderPlan.build(
+                [s.layout for s in self._substructures],
+                [(s.pca_mean, s.pca_components) for s in self._substructures],
+                self.spec,
+                length,
+            )
+        return plan
+
+    def project(self, reduced: list[np.ndarray]) -> np.ndarray:
+        """Out-of-sample projection at body level, (m, n_substructures * n_components).
+
+        ``reduced`` holds one (m, p_s) array of reduced descriptors per substructure; each
+        substructure's projection is divided by its scale.
+        """
+        if self.stacked is None:
+            return np.hstack(
+                [s.projector.project(r)[0] / s.scale for s, r in zip(self._substructures, reduced, strict=True)]
+            )
+        y = self.stacked.project(np.hstack(reduced)) / self.scales[None, :, None]
+        return y.reshape(y.shape[0], -1)
+
+    def warm(self) -> None:
+        """Fit every primitive's interpolant now (a unit's first command otherwise pays for it)."""
+        for primitive in self._primitives.values():
+            primitive.interpolate()
