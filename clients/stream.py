@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from service.zconfig import add_zenoh_arguments, config_from_args
+from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_settings
 
 __all__ = ["stream_command", "stream_motion"]
 
@@ -89,7 +89,7 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
         from service import keys
 
         motion = read_motion(args.file)
-        prefix = args.prefix or "primitives"
+        prefix = zenoh_settings(args).prefix
         with zenoh.open(config_from_args(args)) as s:
             probe = s.declare_publisher(keys.frames(prefix, args.performer))
             deadline = time.monotonic() + args.wait

@@ -9,7 +9,7 @@ import threading
 import time
 from typing import Any
 
-from service.zconfig import add_zenoh_arguments, config_from_args
+from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_settings
 
 __all__ = ["event_record", "watch_command"]
 
@@ -45,7 +45,7 @@ def watch_command(parser: argparse.ArgumentParser) -> Any:
         from service import keys
         from service.codec import CodecError, parse
 
-        prefix = args.prefix or "primitives"
+        prefix = zenoh_settings(args).prefix
         lock = threading.Lock()
 
         def show(sample: zenoh.Sample) -> None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from models.mapping import ChannelMap
 from models.sim import AdonisSim
-from service.zconfig import add_zenoh_arguments, config_from_args
+from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_settings
 
 __all__ = ["CommandFollower", "robot_command", "run_robot"]
 
@@ -180,7 +180,7 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
             signal.signal(sig, lambda *_: stop.set())
         config = config_from_args(args)
         with zenoh.open(config) as session:
-            result = run_robot(session, args.robot, args.prefix or "primitives", args.fast, args.seconds,
+            result = run_robot(session, args.robot, zenoh_settings(args).prefix, args.fast, args.seconds,
                                args.state_rate, stop)  # fmt: skip
         print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in result.items()), flush=True)
         return 0

@@ -10,6 +10,8 @@ import signal
 import threading
 from typing import Any
 
+from primitives.cli.options import add_model_options, model_from_args
+from service.settings import ServiceSettings, ZenohSettings
 from service.zconfig import add_zenoh_arguments, zenoh_config
 
 __all__ = ["router_command", "serve_command"]
@@ -40,15 +42,8 @@ def serve_command(parser: argparse.ArgumentParser) -> Any:
 
     Settings come from these flags and from PRIMITIVES_* environment variables (flags win).
     """
-    parser.add_argument("--vocab", help="vocabulary file (env PRIMITIVES_VOCAB)")
-    parser.add_argument("--instance", help="instance name for the status key (default service-0)")
-    parser.add_argument("--performers", help="key-expression chunk of performers this instance owns (default *)")
-    parser.add_argument("--shard", help="i/n: own the performers whose hash is i modulo n")
-    parser.add_argument("--robot", help="robot id for imitation commands (default adonis)")
-    parser.add_argument("--recognize-on", choices=("measured", "filtered"), help="angles the recognizer sees")
-    parser.add_argument("--no-commands", action="store_true", help="publish no imitation commands")
-    parser.add_argument("--log-json", action="store_true", help="structured (JSON) log lines")
     parser.add_argument("--status-every", type=float, default=0.0, help="log the status every N seconds")
+    add_model_options(parser, ServiceSettings, "service", skip=set(ZenohSettings.model_fields))
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
@@ -57,25 +52,10 @@ def serve_command(parser: argparse.ArgumentParser) -> Any:
         from primitives.errors import PrimitivesError
         from primitives.vocab.vocabulary import Vocabulary
         from service.node import ServiceNode
-        from service.settings import ServiceSettings
 
         # One BLAS thread: with another process busy, two made single queries ~300x slower.
         threadpool_limits(1)
-        given = {
-            k: v
-            for k, v in {
-                "vocab": args.vocab, "instance": args.instance, "performers": args.performers, "shard": args.shard,
-                "robot": args.robot, "recognize_on": args.recognize_on, "connect": args.connect,
-                "listen": args.listen, "mode": args.mode, "multicast": args.multicast, "prefix": args.prefix,
-                "shared_memory": args.shared_memory,
-                "commands": False if args.no_commands else None, "log_json": True if args.log_json else None,
-            }.items()
-            if v is not None
-        }  # fmt: skip
-        try:
-            settings = ServiceSettings(**given)
-        except ValueError as error:
-            raise PrimitivesError(f"invalid settings: {error}") from None
+        settings = model_from_args(args, ServiceSettings, "service")
         if settings.log_json:
             for handler in logging.getLogger().handlers:
                 handler.setFormatter(_JsonFormatter())

@@ -25,10 +25,10 @@ from pydantic import BaseModel
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import CodecError, encode, parse
-from service.pipeline import PerformerPipeline, PipelineSettings
+from service.pipeline import PerformerPipeline
 from service.schemas import ActionEvent, ErrorReport, Frame, ImitationCommand, Reason, Status, layout_id
 from service.settings import ServiceSettings
-from service.zconfig import zenoh_config
+from service.zconfig import config_of
 
 __all__ = ["ServiceNode", "layout_id"]
 
@@ -52,14 +52,7 @@ class ServiceNode:
         self.settings = settings
         self.vocab_name = vocab_name
         self.layout = layout_id(vocab.channels)
-        self.pipeline_settings = PipelineSettings(
-            robot=settings.robot,
-            control_dt=settings.control_dt,
-            reorder=settings.reorder,
-            max_bridge=settings.max_bridge,
-            recognize_on=settings.recognize_on,
-            commands=settings.commands,
-        )
+        self.pipeline_settings = settings.pipeline()
         self.pipelines: dict[str, PerformerPipeline] = {}
         self.layouts: dict[str, np.ndarray] = {self.layout: np.arange(len(vocab.channels))}
         self.rejected: Counter[str] = Counter()
@@ -85,7 +78,7 @@ class ServiceNode:
         """Warm up, open the session and declare everything."""
         s = self.settings
         self._warm_up()
-        self._session = zenoh.open(zenoh_config(s.mode, s.connect, s.listen, s.multicast, s.shared_memory))
+        self._session = zenoh.open(config_of(s.zenoh()))
         self._declared.append(self._session.declare_subscriber(keys.frames(s.prefix, s.performers), self._on_frame))
         self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
         self._publisher(keys.errors(s.prefix), command=False)

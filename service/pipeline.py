@@ -12,7 +12,6 @@ smoothed angles are used instead when ``recognize_on="filtered"``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel
@@ -24,20 +23,9 @@ from service.imitation import command_for
 from service.ingest import Reorderer
 from service.matching import BehaviorMatcher, Match
 from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand
+from service.settings import PipelineSettings
 
-__all__ = ["PerformerPipeline", "PipelineSettings"]
-
-
-@dataclass(frozen=True)
-class PipelineSettings:
-    """Settings of a performer's processing."""
-
-    robot: str = "adonis"
-    control_dt: float = 0.01
-    reorder: int = 4
-    max_bridge: int = 12
-    recognize_on: Literal["measured", "filtered"] = "measured"
-    commands: bool = True
+__all__ = ["PerformerPipeline"]
 
 
 @dataclass

@@ -1,40 +1,76 @@
-"""Settings of the service process: flags and environment (``PRIMITIVES_*``), read in one place."""
+"""Settings of the service and its clients, each written once: flags and ``PRIMITIVES_*`` come from these.
+
+- :class:`ZenohSettings`: how a command reaches Zenoh (every command's ``--connect``, ``--listen``, ...).
+- :class:`PipelineSettings`: one performer's processing.
+- :class:`ServiceSettings`: everything ``primitives serve`` can be told (both of the above and
+  the node's own), read from flags and from environment variables ``PRIMITIVES_<NAME>``; flags win.
+
+The flags are made from the fields by :func:`primitives.cli.options.add_model_options`.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-__all__ = ["ServiceSettings"]
+__all__ = ["PipelineSettings", "ServiceSettings", "ZenohSettings"]
 
 
-class ServiceSettings(BaseSettings):
+class ZenohSettings(BaseModel):
+    """How a command connects to Zenoh."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    connect: list[str] = Field(
+        default_factory=list, description="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)"
+    )
+    listen: list[str] = Field(default_factory=list, description="endpoint to listen on (repeatable)")
+    mode: Literal["peer", "client"] = Field(default="peer", description="zenoh session mode")
+    multicast: bool = Field(default=False, description="enable multicast scouting")
+    shared_memory: bool = Field(
+        default=False, description="let zenoh move messages over 3 KB between local processes through shared memory"
+    )
+    prefix: str = Field(default="primitives", description="key prefix")
+
+
+class PipelineSettings(BaseModel):
+    """Settings of a performer's processing."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    robot: str = Field(default="adonis", description="robot id for imitation commands")
+    control_dt: float = Field(default=0.01, gt=0, le=0.1, description="seconds between a command's targets")
+    reorder: int = Field(default=4, ge=0, le=64, description="frames that may arrive early and wait")
+    max_bridge: int = Field(default=12, ge=0, le=240, description="longest gap bridged by the filter, frames")
+    recognize_on: Literal["measured", "filtered"] = Field(default="measured", description="angles the recognizer sees")
+    commands: bool = Field(default=True, description="publish imitation commands")
+
+
+class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
     """Everything ``primitives serve`` can be told; environment variables ``PRIMITIVES_<NAME>``.
 
     Lists (``connect``, ``listen``) take JSON in the environment, e.g.
     ``PRIMITIVES_CONNECT='["tcp/router:7447"]'``.
     """
 
-    model_config = SettingsConfigDict(env_prefix="PRIMITIVES_", extra="ignore")
+    model_config = SettingsConfigDict(env_prefix="PRIMITIVES_", extra="ignore", frozen=True)
 
-    vocab: Path | None = None
-    prefix: str = "primitives"
-    mode: Literal["peer", "client"] = "peer"
-    connect: list[str] = Field(default_factory=list)
-    listen: list[str] = Field(default_factory=list)
-    multicast: bool = False
-    shared_memory: bool = False
-    instance: str = "service-0"
+    vocab: Path | None = Field(default=None, description="vocabulary file (env PRIMITIVES_VOCAB)")
+    instance: str = Field(default="service-0", description="instance name for the status key")
     performers: str = Field(default="*", description="key-expression chunk of the performers this instance owns")
-    shard: str | None = Field(default=None, pattern=r"^\d+/\d+$", description="'i/n': own performers hashing to i of n")
-    robot: str = "adonis"
-    control_dt: float = Field(default=0.01, gt=0, le=0.1)
-    reorder: int = Field(default=4, ge=0, le=64)
-    max_bridge: int = Field(default=12, ge=0, le=240)
-    recognize_on: Literal["measured", "filtered"] = "measured"
-    commands: bool = True
-    queue: int = Field(default=100_000, ge=100)
-    log_json: bool = False
+    shard: str | None = Field(
+        default=None, pattern=r"^\d+/\d+$", description="i/n: own the performers whose hash is i modulo n"
+    )
+    queue: int = Field(default=100_000, ge=100, description="frames that may wait for the worker")
+    log_json: bool = Field(default=False, description="structured (JSON) log lines")
+
+    def pipeline(self) -> PipelineSettings:
+        """The performer-processing part."""
+        return PipelineSettings(**self.model_dump(include=set(PipelineSettings.model_fields)))
+
+    def zenoh(self) -> ZenohSettings:
+        """The Zenoh part."""
+        return ZenohSettings(**self.model_dump(include=set(ZenohSettings.model_fields)))

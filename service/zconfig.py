@@ -8,7 +8,10 @@ from collections.abc import Sequence
 
 import zenoh
 
-__all__ = ["add_zenoh_arguments", "config_from_args", "zenoh_config"]
+from primitives.cli.options import add_model_options, model_from_args
+from service.settings import ZenohSettings
+
+__all__ = ["add_zenoh_arguments", "config_from_args", "config_of", "zenoh_config", "zenoh_settings"]
 
 
 def zenoh_config(
@@ -44,32 +47,20 @@ def zenoh_config(
 
 
 def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--connect``, ``--listen``, ``--mode``, ``--multicast``, ``--shared-memory``, ``--prefix`` for every command."""
-    group = parser.add_argument_group("zenoh")
-    group.add_argument(
-        "--connect",
-        "-e",
-        action="append",
-        default=None,
-        metavar="ENDPOINT",
-        help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
-    )
-    group.add_argument(
-        "--listen", "-l", action="append", default=None, metavar="ENDPOINT", help="endpoint to listen on (repeatable)"
-    )
-    group.add_argument("--mode", choices=("peer", "client"), default=None, help="zenoh session mode (default: peer)")
-    group.add_argument("--multicast", action="store_true", default=None, help="enable multicast scouting")
-    group.add_argument(
-        "--shared-memory",
-        action="store_true",
-        default=None,
-        help="let zenoh move messages over 3 KB between local processes through shared memory",
-    )
-    group.add_argument("--prefix", default=None, help="key prefix (default: primitives)")
+    """The :class:`~service.settings.ZenohSettings` options of every command (``-e``/``-l`` for short)."""
+    add_model_options(parser, ZenohSettings, "zenoh", aliases={"connect": ["-e"], "listen": ["-l"]})
+
+
+def zenoh_settings(args: argparse.Namespace) -> ZenohSettings:
+    """The :class:`~service.settings.ZenohSettings` of the flags of :func:`add_zenoh_arguments`."""
+    return model_from_args(args, ZenohSettings, "zenoh")
+
+
+def config_of(settings: ZenohSettings) -> zenoh.Config:
+    """The configuration for some :class:`~service.settings.ZenohSettings`."""
+    return zenoh_config(settings.mode, settings.connect, settings.listen, settings.multicast, settings.shared_memory)
 
 
 def config_from_args(args: argparse.Namespace) -> zenoh.Config:
     """The configuration for the flags of :func:`add_zenoh_arguments` (a peer unless ``--mode``)."""
-    return zenoh_config(
-        args.mode or "peer", args.connect or (), args.listen or (), bool(args.multicast), bool(args.shared_memory)
-    )
+    return config_of(zenoh_settings(args))

@@ -5,13 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Callable
 from pathlib import Path
-from types import UnionType
-from typing import Any, Literal, TypeVar, Union, get_args, get_origin
+from typing import Any
 
-from pydantic import BaseModel
-
+from primitives.cli.options import add_model_options, model_from_args
 from primitives.cli.progress import ProgressBar
 from primitives.errors import PrimitivesError
 from primitives.synthesis.action import ActionPrimitive
@@ -19,35 +16,7 @@ from primitives.training.config import TrainerConfig
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
 
-M = TypeVar("M", bound=BaseModel)
-
 __all__ = ["evaluate_command", "inspect_command", "plot_command", "train_command"]
-
-
-def _argument_type(annotation: Any) -> tuple[Callable[[str], Any], list[Any] | None]:
-    """The argparse ``type`` and ``choices`` of a field's annotation (``X | None`` is ``X``)."""
-    if get_origin(annotation) is Literal:
-        return str, [str(a) for a in get_args(annotation)]
-    if get_origin(annotation) in (Union, UnionType):
-        args = [a for a in get_args(annotation) if a is not type(None)]
-        return _argument_type(args[0]) if len(args) == 1 else (str, None)
-    if annotation in (int, float):
-        return annotation, None
-    return str, None
-
-
-def add_model_options(parser: argparse.ArgumentParser, model: type[BaseModel], title: str) -> None:
-    """One ``--option`` per field of a pydantic model, its description and default in ``--help``.
-
-    Unset options stay ``None``, so the model's own defaults (and validation) apply.
-    """
-    group = parser.add_argument_group(title)
-    for name, field in model.model_fields.items():
-        kind, choices = _argument_type(field.annotation)
-        help_text = (field.description + "; " if field.description else "") + f"default: {field.default}"
-        group.add_argument(
-            "--" + name.replace("_", "-"), dest=name, type=kind, choices=choices, default=None, help=help_text
-        )
 
 
 def add_trainer_options(parser: argparse.ArgumentParser) -> None:
@@ -56,22 +25,14 @@ def add_trainer_options(parser: argparse.ArgumentParser) -> None:
     add_model_options(parser, RecognizerSettings, "recognizer settings (stored in the vocabulary)")
 
 
-def _settings(args: argparse.Namespace, model: type[M], what: str) -> M:
-    given = {name: getattr(args, name) for name in model.model_fields if getattr(args, name, None) is not None}
-    try:
-        return model(**given)
-    except ValueError as error:
-        raise PrimitivesError(f"invalid {what} settings: {error}") from None
-
-
 def trainer_config(args: argparse.Namespace) -> TrainerConfig:
     """The :class:`TrainerConfig` of the given options (unset ones keep their defaults)."""
-    return _settings(args, TrainerConfig, "method")
+    return model_from_args(args, TrainerConfig, "method")
 
 
 def recognizer_settings(args: argparse.Namespace) -> RecognizerSettings:
     """The :class:`RecognizerSettings` of the given options."""
-    return _settings(args, RecognizerSettings, "recognizer")
+    return model_from_args(args, RecognizerSettings, "recognizer")
 
 
 def _load_training(data: list[str]) -> tuple[list[Any], list[Any] | None]:

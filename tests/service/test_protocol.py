@@ -70,6 +70,29 @@ def test_settings_come_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> 
         ServiceSettings()
 
 
+def test_serve_flags_are_made_from_the_settings_and_win_over_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    import argparse
+
+    from primitives.cli.options import model_from_args
+    from service.commands import serve_command
+
+    parser = argparse.ArgumentParser()
+    serve_command(parser)
+    flags = {a.dest for a in parser._actions}
+    assert set(ServiceSettings.model_fields) <= flags  # every setting is a flag
+    monkeypatch.setenv("PRIMITIVES_ROBOT", "r2")
+    monkeypatch.setenv("PRIMITIVES_REORDER", "2")
+    args = parser.parse_args(
+        ["--no-commands", "-e", "tcp/127.0.0.1:1", "--connect", "tcp/127.0.0.1:2", "--reorder", "8"]
+    )
+    s = model_from_args(args, ServiceSettings, "service")
+    assert s.connect == ["tcp/127.0.0.1:1", "tcp/127.0.0.1:2"] and s.commands is False
+    assert s.reorder == 8 and s.robot == "r2"  # the flag wins; the environment fills in
+    assert s.pipeline().reorder == 8 and s.zenoh().connect == s.connect
+    with pytest.raises(ValueError, match=r"(?s)invalid service settings.*reorder"):
+        model_from_args(parser.parse_args(["--reorder", "1000"]), ServiceSettings, "service")
+
+
 def test_reorderer_orders_drops_and_reports() -> None:
     r = Reorderer(reorder=2)
     v = np.zeros(1)
