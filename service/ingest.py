@@ -1,112 +1,160 @@
-"""Ordering a performer's frames: duplicates dropped, late frames reordered within a bound, gaps found.
+"""From a frame's payload to its performer's pipeline: parsing, channel layouts, rejection accounting.
 
-Frames arrive with sequence numbers. A frame whose number was already accepted is a duplicate.
-A frame older than the last released is late beyond the bound and rejected. Frames ahead of
-the next expected number wait in a small buffer until the missing ones arrive. When the buffer
-holds more than ``reorder`` frames, the missing numbers are declared a gap and skipped; the
-filter bridges them.
+:class:`Ingest` is the service without its transport. It parses and validates each payload,
+maps the frame's channels onto the vocabulary's (by a layout id, or by channel names sent once),
+creates a performer's pipeline on its first good frame, and counts every rejection by reason,
+in total and per performer. The node only moves bytes: it hands payloads in and publishes what
+comes out.
 """
 
 from __future__ import annotations
 
-from collections import deque
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydantic import BaseModel
 
-__all__ = ["Released", "Reorderer"]
+from primitives.vocab.vocabulary import Vocabulary
+from service.codec import CodecError, parse
+from service.pipeline import PerformerPipeline
+from service.schemas import ActionEvent, ErrorReport, Frame, Reason, layout_id
+from service.settings import PipelineSettings
 
-
-@dataclass(frozen=True)
-class Released:
-    """A frame ready for processing, or a gap of ``missing`` frames before it."""
-
-    seq: int
-    t: float
-    values: np.ndarray
-    missing: int = 0
+__all__ = ["Accepted", "Ingest", "LayoutMap"]
 
 
-@dataclass
-class Reorderer:
-    """Sequence-number ordering with a bounded reorder window.
+class LayoutMap:
+    """Channel layouts seen so far, each as the column order that gives the vocabulary's channels.
 
     Parameters
     ----------
-    reorder : int, default=4
-        Frames that may arrive early before the missing ones are given up.
+    channels : sequence of str
+        The vocabulary's channels; their own layout id is known from the start.
     """
 
-    reorder: int = 4
-    next_seq: int | None = None
-    _pending: dict[int, tuple[float, np.ndarray]] = field(default_factory=dict)
-    # Recently released numbers, to tell a duplicate from a late frame (bounded memory).
-    _recent: deque[int] = field(default_factory=lambda: deque(maxlen=1024))
-    _recent_set: set[int] = field(default_factory=set)
-    duplicates: int = 0
-    late: int = 0
-    gaps: int = 0
-    missing: int = 0
+    def __init__(self, channels: tuple[str, ...]) -> None:
+        self.channels = channels
+        self.own = layout_id(channels)
+        self._orders: dict[str, np.ndarray] = {self.own: np.arange(len(channels))}
 
-    def push(self, seq: int, t: float, values: np.ndarray) -> tuple[str, list[Released]]:
-        """Offer a frame. Returns (verdict, frames released in order).
+    def __len__(self) -> int:
+        return len(self._orders)
 
-        verdict is ``"ok"``, ``"duplicate"`` or ``"late"``.
-        """
-        if self.next_seq is None:
-            self.next_seq = seq
-        if seq < self.next_seq:
-            if seq in self._pending:
-                self.duplicates += 1
-                return "duplicate", []
-            if seq in self._recent_set:
-                self.duplicates += 1
-                return "duplicate", []
-            self.late += 1
-            return "late", []
-        if seq in self._pending:
-            self.duplicates += 1
-            return "duplicate", []
-        self._pending[seq] = (t, values)
-        return "ok", self._release()
+    def values(self, frame: Frame) -> np.ndarray | ErrorReport:
+        """The frame's values in the vocabulary's channel order, or the report of why not."""
+        n = len(self.channels)
+        if frame.channels is not None:
+            if len(frame.channels) != len(frame.values):
+                return _report(frame, "channels", f"{len(frame.channels)} channel names for {len(frame.values)} values")
+            lid = layout_id(frame.channels)
+            if lid not in self._orders:
+                index = {c: i for i, c in enumerate(frame.channels)}
+                missing = [c for c in self.channels if c not in index]
+                if missing:
+                    return _report(
+                        frame, "channels", f"frame lacks {len(missing)} vocabulary channel(s), e.g. {missing[:3]}"
+                    )
+                self._orders[lid] = np.array([index[c] for c in self.channels])
+            order = self._orders[lid]
+        else:
+            lid = frame.layout or self.own
+            known = self._orders.get(lid)
+            if known is None:
+                return _report(frame, "layout", f"unknown layout {lid!r}: send the channel names once")
+            order = known
+            if lid == self.own and len(frame.values) != n:
+                return _report(frame, "channels", f"frame has {len(frame.values)} values, the vocabulary {n} channels")
+        values = np.asarray(frame.values, dtype=np.float64)
+        if order.max(initial=-1) >= len(values):
+            return _report(frame, "channels", f"frame has {len(values)} values for its layout")
+        return values[order]
 
-    def _remember(self, seq: int) -> None:
-        if len(self._recent) == self._recent.maxlen:
-            self._recent_set.discard(self._recent[0])
-        self._recent.append(seq)
-        self._recent_set.add(seq)
 
-    def _release(self) -> list[Released]:
-        out: list[Released] = []
-        assert self.next_seq is not None
-        while True:
-            if self.next_seq in self._pending:
-                t, v = self._pending.pop(self.next_seq)
-                out.append(Released(self.next_seq, t, v))
-                self._remember(self.next_seq)
-                self.next_seq += 1
-            elif len(self._pending) > self.reorder:
-                first = min(self._pending)
-                gap = first - self.next_seq
-                self.gaps += 1
-                self.missing += gap
-                t, v = self._pending.pop(first)
-                out.append(Released(first, t, v, missing=gap))
-                self._remember(first)
-                self.next_seq = first + 1
-            else:
-                return out
+def _report(frame: Frame | None, reason: Reason, detail: str, performer: str | None = None) -> ErrorReport:
+    name = performer if performer is not None else (frame.performer if frame is not None else None)
+    return ErrorReport(performer=name, reason=reason, detail=detail[:500], count=1)
 
-    def flush(self) -> list[Released]:
-        """Release everything still waiting (end of stream), gaps included."""
-        out: list[Released] = []
-        while self._pending:
-            first = min(self._pending)
-            gap = first - (self.next_seq or first)
-            if gap:
-                self.gaps += 1
-                self.missing += gap
-            t, v = self._pending.pop(first)
-            out.append(Released(first, t, v, missing=gap))
-            self.next_seq = first + 1
+
+@dataclass
+class Accepted:
+    """What one frame gave: the events to publish, in order, and the reports of what was wrong.
+
+    The pipeline's imitation command is taken after the action events are published
+    (``pipeline.take_command()``), so that its synthesis does not delay them.
+    """
+
+    pipeline: PerformerPipeline | None
+    actions: list[ActionEvent] = field(default_factory=list)
+    others: list[BaseModel] = field(default_factory=list)
+    errors: list[ErrorReport] = field(default_factory=list)
+
+
+class Ingest:
+    """Payloads of performers' frames to their pipelines' events, with every rejection counted.
+
+    Parameters
+    ----------
+    vocab : Vocabulary
+    settings : PipelineSettings
+    """
+
+    def __init__(self, vocab: Vocabulary, settings: PipelineSettings) -> None:
+        self.vocab = vocab
+        self.settings = settings
+        self.layouts = LayoutMap(vocab.channels)
+        self.pipelines: dict[str, PerformerPipeline] = {}
+        self.rejected: Counter[str] = Counter()
+        self.rejected_by: dict[str, Counter[str]] = {}
+        self.frames = 0
+
+    def count(self, report: ErrorReport) -> ErrorReport:
+        """Count a rejection (a gap counts its missing frames) and return its report."""
+        n = report.count if report.reason == "gap" else 1
+        self.rejected[report.reason] += n
+        if report.performer is not None:
+            self.rejected_by.setdefault(report.performer, Counter())[report.reason] += n
+        return report
+
+    def push(self, performer: str, payload: bytes) -> Accepted:
+        """Handle one payload that arrived on ``performer``'s frame key."""
+        try:
+            frame = parse(payload, Frame)
+        except CodecError as error:
+            return Accepted(None, errors=[self.count(_report(None, error.reason, str(error), performer))])
+        assert isinstance(frame, Frame)
+        if frame.performer != performer:
+            detail = f"frame names performer {frame.performer!r} on key of {performer!r}"
+            return Accepted(None, errors=[self.count(_report(None, "schema", detail, performer))])
+        values = self.layouts.values(frame)
+        if isinstance(values, ErrorReport):
+            return Accepted(None, errors=[self.count(values)])
+        pipeline = self.pipelines.get(performer)
+        if pipeline is None:
+            pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.settings)
+        self.frames += 1
+        outputs, errors = pipeline.push(frame, values)
+        return Accepted(
+            pipeline,
+            [m for m in outputs if isinstance(m, ActionEvent)],
+            [m for m in outputs if not isinstance(m, ActionEvent)],
+            [self.count(e) for e in errors],
+        )
+
+    def flush(self) -> dict[str, list[BaseModel]]:
+        """Close every performer's open action (at shutdown), by performer."""
+        return {name: pipeline.flush() for name, pipeline in self.pipelines.items()}
+
+    def performer_counts(self) -> dict[str, dict[str, int | float | str]]:
+        """Per performer: the pipeline's counts, its rejections by reason, and its current label."""
+        out: dict[str, dict[str, int | float | str]] = {}
+        for name, p in list(self.pipelines.items()):
+            entry: dict[str, int | float | str] = dict(p.counts)
+            entry.update({f"rejected_{k}": v for k, v in self.rejected_by.get(name, Counter()).items()})
+            entry["dropped"] = p.order.missing
+            entry["current"] = p.current_label
+            out[name] = entry
+        for name, counts in list(self.rejected_by.items()):
+            if name not in out:
+                out[name] = {f"rejected_{k}": v for k, v in counts.items()}
         return out

@@ -1,8 +1,9 @@
-"""The streaming service on Zenoh: subscribe to frames, run each performer's pipeline, publish.
+"""The streaming service's transport on Zenoh: subscribe to frames, hand them to ingest, publish.
 
 Callbacks only enqueue (a bounded queue; a full queue counts the frame as ``overload``); one
-worker thread validates, orders and recognizes. Bad input is rejected, counted per reason and
-performer, and reported on the error key; nothing already accepted is affected. Events use
+worker thread passes each payload to :class:`~service.ingest.Ingest`, which validates, maps,
+orders, recognizes and counts every rejection, and publishes what comes out: error reports on
+the error key, then action events, the imitation command and behavior events. Events use
 ``CongestionControl.BLOCK`` (none may be lost); imitation commands use ``DROP`` with real-time
 priority, since a stale command is worse than a missing one.
 """
@@ -24,9 +25,10 @@ from pydantic import BaseModel
 
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
-from service.codec import CodecError, encode, parse
+from service.codec import encode, parse
+from service.ingest import Ingest
 from service.pipeline import PerformerPipeline
-from service.schemas import ActionEvent, ErrorReport, Frame, ImitationCommand, Reason, Status, layout_id
+from service.schemas import Frame, ImitationCommand, Status, layout_id
 from service.settings import ServiceSettings
 from service.zconfig import config_of
 
@@ -53,11 +55,7 @@ class ServiceNode:
         self.vocab_name = vocab_name
         self.layout = layout_id(vocab.channels)
         self.pipeline_settings = settings.pipeline()
-        self.pipelines: dict[str, PerformerPipeline] = {}
-        self.layouts: dict[str, np.ndarray] = {self.layout: np.arange(len(vocab.channels))}
-        self.rejected: Counter[str] = Counter()
-        self.rejected_by: dict[str, Counter[str]] = {}
-        self.frames = 0
+        self.ingest = Ingest(vocab, self.pipeline_settings)
         self.published = Counter[str]()
         self._queue: queue.Queue[Any] = queue.Queue(maxsize=settings.queue)
         self._publishers: dict[str, zenoh.Publisher] = {}
@@ -180,7 +178,7 @@ class ServiceNode:
         try:
             self._queue.put_nowait((str(sample.key_expr), sample.payload.to_bytes(), time.perf_counter()))
         except queue.Full:
-            self.rejected["overload"] += 1
+            self.ingest.rejected["overload"] += 1
 
     def _run(self) -> None:
         while True:
@@ -192,96 +190,30 @@ class ServiceNode:
                 self._handle(*item)
             except Exception:
                 log.exception("unexpected error while processing a frame")
-                self.rejected["internal"] += 1
+                self.ingest.rejected["internal"] += 1
             finally:
                 self._queue.task_done()
-
-    def _reject(self, performer: str | None, reason: Reason, detail: str) -> None:
-        self.rejected[reason] += 1
-        if performer is not None:
-            self.rejected_by.setdefault(performer, Counter())[reason] += 1
-        self._publish(
-            keys.errors(self.settings.prefix),
-            ErrorReport(performer=performer, reason=reason, detail=detail[:500], count=1),
-        )
 
     def _handle(self, key: str, payload: bytes, received: float) -> None:
         performer = keys.performer_of(key, self.settings.prefix)
         if performer is None or not self.owns(performer):
             return
-        try:
-            frame = parse(payload, Frame)
-        except CodecError as error:
-            self._reject(performer, error.reason, str(error))
-            return
-        assert isinstance(frame, Frame)
-        if frame.performer != performer:
-            self._reject(performer, "schema", f"frame names performer {frame.performer!r} on key of {performer!r}")
-            return
-        values = self._values(frame)
-        if values is None:
-            return
-        pipeline = self.pipelines.get(performer)
-        if pipeline is None:
-            pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.pipeline_settings)
-        self.frames += 1
-        outputs, errors = pipeline.push(frame, values)
-        for report in errors:
-            count = report.count if report.reason == "gap" else 1
-            self.rejected[report.reason] += count
-            self.rejected_by.setdefault(performer, Counter())[report.reason] += count
+        got = self.ingest.push(performer, payload)
+        for report in got.errors:
             self._publish(keys.errors(self.settings.prefix), report)
+        if got.pipeline is None:
+            return
         # Action events first, then the robot's command, then behavior progress: the command
         # does not wait for the behavior events' publication.
-        actions = [m for m in outputs if isinstance(m, ActionEvent)]
-        self._emit(performer, actions)
-        if actions:
+        self._emit(performer, got.actions)
+        if got.actions:
             self._latency["action"].append(time.perf_counter() - received)
-        command = pipeline.take_command()
+        command = got.pipeline.take_command()
         if command is not None:
             self._publish(keys.commands(self.settings.prefix, self.settings.robot), command)
             self._latency["command"].append(time.perf_counter() - received)
-        self._emit(performer, [m for m in outputs if not isinstance(m, ActionEvent)])
+        self._emit(performer, got.others)
         self._declare_pending()
-
-    def _values(self, frame: Frame) -> np.ndarray | None:
-        n = len(self.vocab.channels)
-        if frame.channels is not None:
-            if len(frame.channels) != len(frame.values):
-                self._reject(
-                    frame.performer, "channels", f"{len(frame.channels)} channel names for {len(frame.values)} values"
-                )
-                return None
-            lid = layout_id(frame.channels)
-            if lid not in self.layouts:
-                index = {c: i for i, c in enumerate(frame.channels)}
-                missing = [c for c in self.vocab.channels if c not in index]
-                if missing:
-                    self._reject(
-                        frame.performer,
-                        "channels",
-                        f"frame lacks {len(missing)} vocabulary channel(s), e.g. {missing[:3]}",
-                    )
-                    return None
-                self.layouts[lid] = np.array([index[c] for c in self.vocab.channels])
-            order = self.layouts[lid]
-        else:
-            lid = frame.layout or self.layout
-            known = self.layouts.get(lid)
-            if known is None:
-                self._reject(frame.performer, "layout", f"unknown layout {lid!r}: send the channel names once")
-                return None
-            order = known
-            if lid == self.layout and len(frame.values) != n:
-                self._reject(
-                    frame.performer, "channels", f"frame has {len(frame.values)} values, the vocabulary {n} channels"
-                )
-                return None
-        values = np.asarray(frame.values, dtype=np.float64)
-        if order.max(initial=-1) >= len(values):
-            self._reject(frame.performer, "channels", f"frame has {len(values)} values for its layout")
-            return None
-        return values[order]
 
     # -- output -------------------------------------------------------------------------
     @staticmethod
@@ -329,28 +261,18 @@ class ServiceNode:
                 self._publish(keys.behaviors(prefix, performer), message)
 
     def _flush_all(self) -> None:
-        for performer, pipeline in self.pipelines.items():
-            self._emit(performer, pipeline.flush())
+        for performer, events in self.ingest.flush().items():
+            self._emit(performer, events)
 
     # -- status -------------------------------------------------------------------------
     def status(self) -> Status:
         """Counters now."""
-        performers: dict[str, dict[str, int | float | str]] = {}
-        for name, p in self.pipelines.items():
-            entry: dict[str, int | float | str] = dict(p.counts)
-            entry.update({f"rejected_{k}": v for k, v in self.rejected_by.get(name, Counter()).items()})
-            entry["dropped"] = p.order.missing
-            entry["current"] = p._current.label if p._current is not None else ""
-            performers[name] = entry
-        for name, counts in self.rejected_by.items():
-            if name not in performers:
-                performers[name] = {f"rejected_{k}": v for k, v in counts.items()}
         return Status(
             instance=self.settings.instance,
             uptime_s=time.monotonic() - self._started,
-            frames=self.frames,
-            rejected=dict(self.rejected),
-            performers=performers,
+            frames=self.ingest.frames,
+            rejected=dict(self.ingest.rejected),
+            performers=self.ingest.performer_counts(),
             vocabulary=self.vocab_name,
             latency_ms={kind: _summary(list(times)) for kind, times in self._latency.items() if times},
         )

@@ -1,6 +1,6 @@
 """One performer's processing, without any networking: frames in, events and commands out.
 
-ordering (:mod:`service.ingest`) -> Kalman filter (:mod:`service.filtering`) -> the online
+ordering (:mod:`service.ordering`) -> Kalman filter (:mod:`service.filtering`) -> the online
 recognizer of ``primitives`` -> action events on change -> behavior matching -> imitation
 (:meth:`PerformerPipeline.take_command`, built after the action events are published so that
 the synthesis does not delay them; the node publishes it before the behavior events).
@@ -20,8 +20,8 @@ from primitives.recognize.recognizer import Decision, OnlineRecognizer
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 from service.filtering import JointKalman
 from service.imitation import command_for
-from service.ingest import Reorderer
 from service.matching import BehaviorMatcher, Match
+from service.ordering import Reorderer
 from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand
 from service.settings import PipelineSettings
 
@@ -54,6 +54,11 @@ class PerformerPipeline:
         self._behavior_start = 0.0
         self.last_t = 0.0
         self._pending_command: tuple[Decision, float] | None = None
+
+    @property
+    def current_label(self) -> str:
+        """The label of the action in progress, ``""`` before the first decision."""
+        return self._current.label if self._current is not None else ""
 
     def push(self, frame: Frame, values: np.ndarray) -> tuple[list[BaseModel], list[ErrorReport]]:
         """Offer a validated frame (values already in the vocabulary's channel order)."""

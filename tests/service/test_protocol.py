@@ -10,8 +10,8 @@ from primitives.synthesis.behavior import BehaviorPrimitive
 from service import keys
 from service.codec import MAX_PAYLOAD, CodecError, encode, parse
 from service.filtering import JointKalman
-from service.ingest import Reorderer
 from service.matching import BehaviorMatcher
+from service.ordering import Reorderer
 from service.schemas import SCHEMA_VERSION, ActionEvent, Frame, ImitationCommand
 from service.settings import ServiceSettings
 
