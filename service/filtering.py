@@ -1,9 +1,10 @@
 """Kalman filtering of joint angles: smoothing, velocity, and bridging dropped frames.
 
 A constant-velocity model per channel (state: angle, angular velocity). All channels share the
-noise model, so one filterpy :class:`~filterpy.kalman.KalmanFilter` of two states carries the
-covariance and gain, and the gain is applied to every channel's state at once. A dropped frame
-is a predict step without an update; a long gap resets the filter.
+noise model, so one filterpy :class:`~filterpy.kalman.KalmanFilter` of two states propagates the
+covariance and computes the gain (its ``predict`` and ``update``), and the gain is applied to
+every channel's state at once. A dropped frame is a predict step without an update; a long gap
+resets the filter.
 """
 
 from __future__ import annotations
@@ -44,7 +45,9 @@ class JointKalman:
         q = acceleration_std**2
         kf.Q = q * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
         self._kf = kf
-        self._q0 = kf.Q.copy()
+        self._zero = np.zeros((1, 1))
+        self._no_gain = np.zeros((2, 1))
+        self._steady: np.ndarray | None = None
         self.x = np.zeros((2, n_channels))
         self.initialized = False
 
@@ -52,26 +55,44 @@ class JointKalman:
         """Forget the state (next update starts fresh)."""
         self.initialized = False
 
+    def _gain(self, measured: bool) -> np.ndarray:
+        """Advance the shared covariance one frame with filterpy; the Kalman gain (2, 1) of a measured frame.
+
+        The covariance and gain do not depend on the measured values, so filterpy's
+        ``predict``/``update`` run on a two-state filter with a zero measurement. Once the
+        covariance stops changing (the steady state, after a few hundred frames), the gain is
+        reused until a dropped frame moves the covariance again.
+        """
+        kf = self._kf
+        if measured and self._steady is not None:
+            return self._steady
+        before = kf.P.copy()
+        kf.predict()
+        if not measured:
+            self._steady = None
+            return self._no_gain
+        kf.update(self._zero)
+        if np.allclose(kf.P, before, rtol=1e-12, atol=0.0):
+            self._steady = kf.K.copy()
+        return kf.K
+
     def update(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predict one frame and correct with measurement ``z`` (n_channels,); returns (angle, velocity)."""
         z = np.asarray(z, dtype=np.float64)
         if not self.initialized:
             self.x = np.vstack([z, np.zeros_like(z)])
             self._kf.P = np.diag([self._kf.R[0, 0], 1e4])
+            self._kf.x = np.zeros((2, 1))
+            self._steady = None
             self.initialized = True
             return self.x[0].copy(), self.x[1].copy()
-        self.predict()
-        kf = self._kf
-        s = kf.H @ kf.P @ kf.H.T + kf.R
-        gain = kf.P @ kf.H.T / s[0, 0]  # (2, 1), the same for every channel
-        innovation = z - self.x[0]
-        self.x = self.x + gain @ innovation[None, :]
-        kf.P = (np.eye(2) - gain @ kf.H) @ kf.P
+        gain = self._gain(measured=True)  # (2, 1), the same for every channel
+        self.x = self._kf.F @ self.x
+        self.x = self.x + gain @ (z - self.x[0])[None, :]
         return self.x[0].copy(), self.x[1].copy()
 
     def predict(self) -> tuple[np.ndarray, np.ndarray]:
         """Advance one frame without a measurement (a dropped frame); returns (angle, velocity)."""
-        kf = self._kf
-        self.x = kf.F @ self.x
-        kf.P = kf.F @ kf.P @ kf.F.T + kf.Q
+        self._gain(measured=False)
+        self.x = self._kf.F @ self.x
         return self.x[0].copy(), self.x[1].copy()

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from primitives.data.motion import Motion, split_channel
 
@@ -25,20 +26,12 @@ _AXES = {"rx": 0, "ry": 1, "rz": 2}
 UP_AXIS = 1
 
 
-def _axis_rotation(axis: int, radians: np.ndarray) -> np.ndarray:
-    c, s = np.cos(radians), np.sin(radians)
-    out = np.zeros((*radians.shape, 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    out[..., axis, axis] = 1.0
-    out[..., i, i] = c
-    out[..., j, j] = c
-    out[..., i, j] = -s
-    out[..., j, i] = s
-    return out
-
-
 def euler_matrices(degrees: np.ndarray, axes: tuple[int, ...], convention: str) -> np.ndarray:
-    """Rotation matrices of Euler angles.
+    """Rotation matrices of Euler angles (:class:`scipy.spatial.transform.Rotation`).
+
+    This is the definition; :meth:`FeatureLayout.transform` computes the same matrices for all
+    bones at once by Rodrigues' formula (tested equal), several times faster for the live
+    path's single frame than one SciPy call per bone (``python bench/library_paths.py``).
 
     Parameters
     ----------
@@ -47,18 +40,21 @@ def euler_matrices(degrees: np.ndarray, axes: tuple[int, ...], convention: str) 
     axes : tuple of int
         0, 1, 2 for x, y, z, per column.
     convention : {"acclaim", "bvh"}
-        ``"acclaim"``: ``R = R_last ... R_first``; ``"bvh"``: ``R = R_first ... R_last``.
+        ``"acclaim"``: ``R = R_last ... R_first`` (rotations about the fixed axes, extrinsic);
+        ``"bvh"``: ``R = R_first ... R_last`` (about the moving axes, intrinsic).
 
     Returns
     -------
     ndarray of shape (n_frames, 3, 3)
     """
-    radians = np.deg2rad(degrees)
-    r = np.broadcast_to(np.eye(3), (degrees.shape[0], 3, 3)).copy()
-    for col, axis in enumerate(axes):
-        m = _axis_rotation(axis, radians[:, col])
-        r = m @ r if convention == "acclaim" else r @ m
-    return r
+    if convention not in ("acclaim", "bvh"):
+        raise ValueError(f"convention must be 'acclaim' or 'bvh', got {convention!r}")
+    degrees = np.asarray(degrees, dtype=np.float64)
+    if degrees.ndim != 2 or degrees.shape[1] != len(axes) or not axes:
+        raise ValueError(f"degrees has shape {degrees.shape}, expected (n_frames, {len(axes)}) for axes {axes}")
+    letters = "xyz" if convention == "acclaim" else "XYZ"
+    seq = "".join(letters[a] for a in axes)
+    return Rotation.from_euler(seq, degrees, degrees=True).as_matrix().reshape(degrees.shape[0], 3, 3)
 
 
 @dataclass(frozen=True)

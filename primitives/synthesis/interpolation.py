@@ -8,6 +8,7 @@ values are reproduced exactly at their parameters and blended smoothly between t
 from __future__ import annotations
 
 import numpy as np
+from scipy.interpolate import RBFInterpolator
 
 __all__ = ["RBFInterpolant", "fit_rbf", "shepard_weights"]
 
@@ -39,16 +40,16 @@ def shepard_weights(params: np.ndarray, examples: np.ndarray, power: float = 2.0
 class RBFInterpolant:
     """``f(p) = sum_i w_i phi(|p - p_i|) + a + B p`` with ``phi(r) = r`` (a polyharmonic kernel).
 
-    Built by :func:`fit_rbf`; evaluate with :meth:`__call__`.
+    Built by :func:`fit_rbf` around :class:`scipy.interpolate.RBFInterpolator` (kernel
+    ``linear``, ``degree=1``); evaluate one parameter point with :meth:`__call__`.
     """
 
-    def __init__(self, centres: np.ndarray, weights: np.ndarray, poly: np.ndarray) -> None:
-        self.centres, self.weights, self.poly = centres, weights, poly
+    def __init__(self, interpolator: RBFInterpolator) -> None:
+        self._interpolator = interpolator
 
     def __call__(self, params: np.ndarray) -> np.ndarray:
         """Interpolated values at ``params`` (d,), shape (n_values,)."""
-        r = np.sqrt(((self.centres - params) ** 2).sum(axis=1))
-        return r @ self.weights + np.r_[1.0, params] @ self.poly
+        return self._interpolator(np.asarray(params, dtype=np.float64)[None, :])[0]
 
 
 def fit_rbf(params: np.ndarray, values: np.ndarray, smoothing: float = 0.0) -> RBFInterpolant:
@@ -63,15 +64,21 @@ def fit_rbf(params: np.ndarray, values: np.ndarray, smoothing: float = 0.0) -> R
 
     Notes
     -----
-    The linear part needs ``n >= d + 1`` affinely independent examples; with fewer, or when the
-    system is singular, the least-squares solution is used.
+    The linear part needs ``n >= d + 1`` affinely independent examples. When the system is
+    singular (coincident examples), a ridge of 1e-8 times the parameters' spread is added;
+    when the examples are affinely dependent or too few, the polynomial part is a constant.
     """
+    params = np.asarray(params, dtype=np.float64)
+    values = np.asarray(values, dtype=np.float64)
+    if params.ndim != 2 or values.ndim != 2 or values.shape[0] != params.shape[0]:
+        raise ValueError(f"params has shape {params.shape}, values {values.shape}: expected (n, d) and (n, n_values)")
     n, d = params.shape
-    if values.shape[0] != n:
-        raise ValueError(f"values has {values.shape[0]} rows, params {n}")
-    k = np.sqrt(((params[:, None, :] - params[None, :, :]) ** 2).sum(axis=2)) + smoothing * np.eye(n)
-    p = np.hstack([np.ones((n, 1)), params])
-    system = np.block([[k, p], [p.T, np.zeros((d + 1, d + 1))]])
-    rhs = np.vstack([values, np.zeros((d + 1, values.shape[1]))])
-    solution = np.linalg.lstsq(system, rhs, rcond=None)[0]
-    return RBFInterpolant(params.copy(), solution[:n], solution[n:])
+    ridge = max(smoothing, 1e-8 * float(np.ptp(params)) + 1e-12)
+    attempts = [(1, smoothing), (1, ridge), (0, ridge)] if n >= d + 1 else [(0, smoothing), (0, ridge)]
+    for degree, amount in attempts[:-1]:
+        try:
+            return RBFInterpolant(RBFInterpolator(params, values, kernel="linear", degree=degree, smoothing=amount))
+        except np.linalg.LinAlgError:
+            continue
+    degree, amount = attempts[-1]
+    return RBFInterpolant(RBFInterpolator(params, values, kernel="linear", degree=degree, smoothing=amount))

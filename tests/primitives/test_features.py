@@ -50,3 +50,22 @@ def test_bone_distance_is_the_rotation_angle() -> None:
     # ||R1 - R2||_F^2 = 4 (1 - cos theta)
     assert np.isclose(np.sum((a - b) ** 2), 4 * (1 - np.cos(np.radians(60))))
     assert layout.size == 4  # a hinge varies 4 of 9 matrix entries
+
+
+def test_the_all_bones_path_equals_scipy_rotations_bone_by_bone() -> None:
+    """FeatureLayout's Rodrigues product is scipy's Euler rotation, in both conventions and any axis order."""
+    rng = np.random.default_rng(3)
+    channels = ("root tx", "root ty", "root tz", "root rx", "root ry", "root rz")
+    bones = {"a": "rz rx ry", "b": "ry", "c": "rx rz", "d": "ry rx rz"}
+    channels += tuple(f"{bone} {dof}" for bone, dofs in bones.items() for dof in dofs.split())
+    values = rng.uniform(-400, 400, size=(50, len(channels)))
+    for convention in ("acclaim", "bvh"):
+        layout = FeatureLayout.from_channels(channels, convention=convention)
+        got = layout.transform(values)
+        at = 0
+        for bone in layout.bones:
+            r = euler_matrices(values[:, list(bone.columns)], bone.axes, convention).reshape(len(values), 9)
+            want = r[:, [3, 4, 5]] * np.sqrt(2.0) if bone.bone == "root" else r[:, list(bone.entries)]
+            np.testing.assert_allclose(got[:, at : at + bone.size], want, atol=1e-12)
+            at += bone.size
+        assert at == layout.size

@@ -127,3 +127,14 @@ def test_primitives_and_behaviors_survive_the_file(tmp_path: Path) -> None:
         b = back.primitives[unit].synthesize(method="shepard").frames
         np.testing.assert_allclose(a, b, atol=1e-4)  # instances are stored as float32
     assert [b.actions for b in back.behaviors] == [b.actions for b in vocab.behaviors]
+
+
+def test_rbf_survives_coincident_and_too_few_examples() -> None:
+    values = np.array([[1.0, 0.0], [1.0, 0.0], [3.0, 2.0]])
+    coincident = fit_rbf(np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]), values)  # a singular system
+    got = coincident(np.array([0.0, 0.0]))
+    assert np.all(np.isfinite(got)) and np.allclose(got, [1.0, 0.0], atol=1e-4)
+    few = fit_rbf(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[1.0], [2.0]]))  # fewer than d + 1
+    assert np.isclose(few(np.array([0.0, 0.0]))[0], 1.0) and np.isclose(few(np.array([1.0, 0.0]))[0], 2.0)
+    with pytest.raises(ValueError, match="expected \\(n, d\\) and \\(n, n_values\\)"):
+        fit_rbf(np.zeros((3, 2)), np.zeros((4, 1)))
