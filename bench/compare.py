@@ -24,6 +24,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import HDM05, cmu_folds, need, single_thread
@@ -31,7 +32,7 @@ from common import HDM05, cmu_folds, need, single_thread
 single_thread()
 
 import numpy as np  # noqa: E402
-from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, RawNN, time_normalized  # noqa: E402
+from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normalized  # noqa: E402
 
 from primitives.data.dataset import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
@@ -66,7 +67,7 @@ def table_hdm05() -> None:
     need(HDM05)
     train_data, test_data = load_labeled(HDM05 / "train.csv"), load_labeled(HDM05 / "test.csv")
 
-    def segs(data):  # type: ignore[no-untyped-def]
+    def segs(data):
         out = []
         for r in data.ranges:
             m = data.motions[r.motion]
@@ -102,7 +103,7 @@ def table_hdm05() -> None:
     vec_tr, vec_te = time_normalized(feats_tr), time_normalized(feats_te)
     desc_tr = np.array([descriptor(vocab, v)[0] for v, _ in tr])
     desc_te = np.array([descriptor(vocab, v)[0] for v, _ in te])
-    peers = [
+    peers: list[tuple[Peer, Any, Any, Any]] = [
         (PCANN(), vec_tr, vec_te, lambda m: m.transform(vec_tr)),
         (IsomapNN(), vec_tr, vec_te, lambda m: m.iso.embedding_),
         (DTW1NN(), feats_tr, feats_te, None),
@@ -160,7 +161,7 @@ def table_cmu() -> None:
         t0 = time.perf_counter()
         assign(vocab, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
         timing.setdefault("project (ST-Isomap units)", []).append(1000 * (time.perf_counter() - t0) / len(ends))
-        peers = [
+        peers: list[tuple[Peer, Any, Any]] = [
             (PCANN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
             (IsomapNN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
             (DTW1NN(), windows_tr, windows_te),

@@ -42,7 +42,7 @@ def cmu_points() -> np.ndarray:
     return (x - mean) @ comps
 
 
-def measure(fn):  # type: ignore[no-untyped-def]
+def measure(fn):
     tracemalloc.start()
     t0 = time.perf_counter()
     out = fn()
@@ -52,7 +52,7 @@ def measure(fn):  # type: ignore[no-untyped-def]
     return out, seconds, peak / 2**20
 
 
-def per_point(fn, queries: np.ndarray) -> float:  # type: ignore[no-untyped-def]
+def per_point(fn, queries: np.ndarray) -> float:
     fn(queries[:1])
     times = []
     for q in queries:

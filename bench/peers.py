@@ -7,13 +7,25 @@ stream peers get the same causal window the project's recognizer sees.
 
 from __future__ import annotations
 
+from typing import Any, Protocol
+
 import numpy as np
 
 from primitives.isomap.neighbors import pairwise_sq_distances
 from primitives.represent.pca import fit_pca
 from primitives.segment.resampling import resample
 
-__all__ = ["DTW1NN", "PCANN", "HMMPerClass", "IsomapNN", "RawNN", "time_normalized"]
+__all__ = ["DTW1NN", "PCANN", "HMMPerClass", "IsomapNN", "Peer", "RawNN", "time_normalized"]
+
+
+class Peer(Protocol):
+    """What the comparison asks of a peer method: a name, ``fit`` and ``predict``."""
+
+    name: str
+
+    def fit(self, x: Any, y: np.ndarray) -> Any: ...
+
+    def predict(self, x: Any) -> np.ndarray: ...
 
 
 def time_normalized(frames: list[np.ndarray], n: int = 16) -> np.ndarray:

@@ -202,9 +202,9 @@ def main() -> None:
                     p50, p90, p99 = np.percentile(v, [50, 90, 99])
                     print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p90 {p90:.3f}  ", end="")
                     print(f"p99 {p99:.3f}  max {v.max():.3f}   (p99 / 5 ms target = {p99 / 5.0:.2f})")
-            for kind, v in inside.items():
-                print(f"  inside the service, frame arrival -> {kind} published ({v['n']:.0f} events): ", end="")
-                print(f"p50 {v['p50']:.3f}  p99 {v['p99']:.3f}  max {v['max']:.3f}")
+            for kind, summary in inside.items():
+                print(f"  inside the service, frame arrival -> {kind} published ({summary['n']:.0f} events): ", end="")
+                print(f"p50 {summary['p50']:.3f}  p99 {summary['p99']:.3f}  max {summary['max']:.3f}")
             print(f"capacity, {args.seconds:g} s at 120 Hz per performer:")
             best = 0
             n = 4

@@ -31,19 +31,19 @@ def main() -> None:
     data = load_labeled(need(CMU) / "segments.csv")
     t_read = time.perf_counter()
     stages: dict[str, float] = {}
-    last = [time.perf_counter(), ""]
+    since, current = [time.perf_counter()], [""]
 
     def progress(stage: str, fraction: float) -> None:
         name = stage.split()[0]
-        if name != last[1]:
+        if name != current[0]:
             now = time.perf_counter()
-            if last[1]:
-                stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
-            last[0], last[1] = now, name
+            if current[0]:
+                stages[current[0]] = stages.get(current[0], 0.0) + now - since[0]
+            since[0], current[0] = now, name
 
     vocab = train(data.motions, data.ranges, progress=progress)
     now = time.perf_counter()
-    stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
+    stages[current[0]] = stages.get(current[0], 0.0) + now - since[0]
     with tempfile.TemporaryDirectory() as folder:
         path = vocab.save(Path(folder) / "cmu.vocab")
         size = path.stat().st_size

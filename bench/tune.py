@@ -39,13 +39,14 @@ def main() -> None:
         scores = []
         for cand in candidates:
             inner = [
-                evaluate(tr, te, True, TrainerConfig(**cand))["accuracy_known"] for _, tr, te in cmu_folds(inner_trials)
+                evaluate(tr, te, True, TrainerConfig.model_validate(cand))["accuracy_known"]
+                for _, tr, te in cmu_folds(inner_trials)
             ]
             scores.append((float(sum(inner) / len(inner)), cand))
             print(f"  {Path(held_out).stem} inner {cand} -> {scores[-1][0]:.3f}", flush=True)
         best_score, best = max(scores, key=lambda s: s[0])
         ((_, tr, te),) = [f for f in cmu_folds(trials) if f[0] == Path(held_out).stem]
-        outer = evaluate(tr, te, True, TrainerConfig(**best))
+        outer = evaluate(tr, te, True, TrainerConfig.model_validate(best))
         report.append(
             {
                 "held_out": Path(held_out).stem,

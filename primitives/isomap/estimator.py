@@ -157,24 +157,9 @@ class STIsomap:
         -------
         self
         """
-        x = np.asarray(x, dtype=np.float64)
-        if x.ndim != 2:
-            raise ValueError(f"x must be 2-D (n_samples, n_features), got shape {x.shape}")
-        if not np.all(np.isfinite(x)):
-            raise ValueError("x contains NaN or infinity")
+        x, seq = _checked(x, sequence, velocity)
         n = x.shape[0]
         self._check_params(n)
-        seq = None
-        if sequence is not None:
-            seq = np.asarray(sequence)
-            if seq.shape != (n,):
-                raise ValueError(f"sequence has shape {seq.shape}, expected ({n},)")
-            changes = np.flatnonzero(seq[1:] != seq[:-1]) + 1
-            starts = np.concatenate([[0], changes])
-            if len(np.unique(seq[starts])) != len(starts):
-                raise ValueError("the points of each sequence must be contiguous")
-        if velocity is not None and np.shape(velocity) != x.shape:
-            raise ValueError(f"velocity has shape {np.shape(velocity)}, expected {x.shape}")
         space = self._space(x, velocity, seq)
         position = None
         if seq is not None:
@@ -242,3 +227,27 @@ class STIsomap:
         if not hasattr(self, "projector_"):
             raise RuntimeError("this STIsomap is not fitted yet; call fit first")
         return self.projector_
+
+
+def _checked(
+    x: np.ndarray, sequence: np.ndarray | None, velocity: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """``x`` as float, and ``sequence`` as an array, after checking their shapes and values."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"x must be 2-D (n_samples, n_features), got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x contains NaN or infinity")
+    n = x.shape[0]
+    seq = None
+    if sequence is not None:
+        seq = np.asarray(sequence)
+        if seq.shape != (n,):
+            raise ValueError(f"sequence has shape {seq.shape}, expected ({n},)")
+        changes = np.flatnonzero(seq[1:] != seq[:-1]) + 1
+        starts = np.concatenate([[0], changes])
+        if len(np.unique(seq[starts])) != len(starts):
+            raise ValueError("the points of each sequence must be contiguous")
+    if velocity is not None and np.shape(velocity) != x.shape:
+        raise ValueError(f"velocity has shape {np.shape(velocity)}, expected {x.shape}")
+    return x, seq

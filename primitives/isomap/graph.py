@@ -74,6 +74,19 @@ def phase_space(x: np.ndarray, velocity: np.ndarray, w_vel: float, w_cross: floa
     return np.hstack([x + w_cross * velocity, np.sqrt(w_vel - w_cross**2) * velocity])
 
 
+def _knn_graph(indices: np.ndarray, distances: np.ndarray, n: int) -> sp.csr_matrix:
+    """The symmetric graph of the neighbour edges (``-1`` = none)."""
+    rows = np.repeat(np.arange(n), indices.shape[1])
+    cols = indices.ravel()
+    vals = distances.ravel()
+    keep = cols >= 0
+    rows, cols, vals = rows[keep], cols[keep], vals[keep]
+    # Tiny positive floor: scipy treats explicit zeros as missing edges.
+    vals = np.maximum(vals, 1e-12)
+    graph = sp.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
+    return graph.maximum(graph.T).tocsr()
+
+
 def temporal_graph(
     x: np.ndarray,
     indices: np.ndarray,
@@ -105,15 +118,7 @@ def temporal_graph(
     n = x.shape[0]
     if c_ctn <= 0 or c_atn <= 0:
         raise ValueError(f"c_ctn and c_atn must be positive, got {c_ctn} and {c_atn}")
-    rows = np.repeat(np.arange(n), indices.shape[1])
-    cols = indices.ravel()
-    vals = distances.ravel()
-    keep = cols >= 0
-    rows, cols, vals = rows[keep], cols[keep], vals[keep]
-    # Tiny positive floor: scipy treats explicit zeros as missing edges.
-    vals = np.maximum(vals, 1e-12)
-    knn_graph = sp.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
-    knn_graph = knn_graph.maximum(knn_graph.T).tocsr()
+    knn_graph = _knn_graph(indices, distances, n)
     counts = {"knn_edges": int(knn_graph.nnz // 2), "ctn_edges": 0, "atn_edges": 0}
     if sequence is None:
         return knn_graph, counts

@@ -54,6 +54,48 @@ def knn(x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     return nontrivial_knn(x, k, sequence=None, position=None, window=0)
 
 
+def _candidates(x: np.ndarray, x_sq: np.ndarray, start: int, stop: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``m`` nearest other points of rows ``start:stop``, nearest first: indices, squared distances."""
+    n = x.shape[0]
+    d = pairwise_sq_distances(x[start:stop], x, x_sq)
+    rows = np.arange(stop - start)
+    d[rows, np.arange(start, stop)] = np.inf  # a point is not its own neighbour
+    cand = np.argpartition(d, m - 1, axis=1)[:, :m] if m < n else np.tile(np.arange(n), (stop - start, 1))
+    cand_d = np.take_along_axis(d, cand, axis=1)
+    order = np.argsort(cand_d, axis=1)
+    return np.take_along_axis(cand, order, axis=1), np.take_along_axis(cand_d, order, axis=1)
+
+
+def _pick(
+    i: int,
+    cand: np.ndarray,
+    cand_d: np.ndarray,
+    sequence: np.ndarray,
+    position: np.ndarray,
+    window: int,
+    indices: np.ndarray,
+    distances: np.ndarray,
+    k: int,
+) -> None:
+    """Row ``i``'s first ``k`` candidates that are not trivial to it nor to one already taken."""
+    taken_seq: list[int] = [int(sequence[i])]
+    taken_pos: list[int] = [int(position[i])]
+    count = 0
+    for j, dj in zip(cand, cand_d, strict=True):
+        if not np.isfinite(dj):
+            break
+        sj, pj = int(sequence[j]), int(position[j])
+        if any(s == sj and abs(p - pj) <= window for s, p in zip(taken_seq, taken_pos, strict=True)):
+            continue
+        indices[i, count] = j
+        distances[i, count] = np.sqrt(dj)
+        taken_seq.append(sj)
+        taken_pos.append(pj)
+        count += 1
+        if count == k:
+            break
+
+
 def nontrivial_knn(
     x: np.ndarray,
     k: int,
@@ -96,38 +138,12 @@ def nontrivial_knn(
     x_sq = np.einsum("ij,ij->i", x, x)
     for start in range(0, n, _BLOCK):
         stop = min(n, start + _BLOCK)
-        d = pairwise_sq_distances(x[start:stop], x, x_sq)
-        rows = np.arange(stop - start)
-        d[rows, np.arange(start, stop)] = np.inf  # a point is not its own neighbour
-        if m < n:
-            cand = np.argpartition(d, m - 1, axis=1)[:, :m]
-        else:
-            cand = np.tile(np.arange(n), (stop - start, 1))
-        cand_d = np.take_along_axis(d, cand, axis=1)
-        order = np.argsort(cand_d, axis=1)
-        cand = np.take_along_axis(cand, order, axis=1)
-        cand_d = np.take_along_axis(cand_d, order, axis=1)
+        cand, cand_d = _candidates(x, x_sq, start, stop, m)
         if not temporal:
             indices[start:stop, :k_eff] = cand[:, :k_eff]
             distances[start:stop, :k_eff] = np.sqrt(cand_d[:, :k_eff])
             continue
         assert sequence is not None and position is not None
         for r in range(stop - start):
-            i = start + r
-            taken_seq: list[int] = [int(sequence[i])]
-            taken_pos: list[int] = [int(position[i])]
-            count = 0
-            for j, dj in zip(cand[r], cand_d[r], strict=True):
-                if not np.isfinite(dj):
-                    break
-                sj, pj = int(sequence[j]), int(position[j])
-                if any(s == sj and abs(p - pj) <= window for s, p in zip(taken_seq, taken_pos, strict=True)):
-                    continue
-                indices[i, count] = j
-                distances[i, count] = np.sqrt(dj)
-                taken_seq.append(sj)
-                taken_pos.append(pj)
-                count += 1
-                if count == k_eff:
-                    break
+            _pick(start + r, cand[r], cand_d[r], sequence, position, window, indices, distances, k_eff)
     return indices, distances

@@ -22,7 +22,20 @@ __all__ = ["Projector", "StackedProjector", "make_projector"]
 
 
 @dataclass(frozen=True)
-class Projector:
+class _Arrays:
+    """The arrays of a projection (one block, or several stacked along a first axis)."""
+
+    train: np.ndarray
+    train_sq: np.ndarray
+    geodesic: np.ndarray
+    pinv: np.ndarray
+    mu: np.ndarray
+    centre: np.ndarray
+    n_neighbors: int
+
+
+@dataclass(frozen=True)
+class Projector(_Arrays):
     """Everything needed to project new points; arrays only, so it saves as ``.npz``.
 
     Attributes
@@ -41,14 +54,6 @@ class Projector:
         Mean landmark embedding.
     n_neighbors : int
     """
-
-    train: np.ndarray
-    train_sq: np.ndarray
-    geodesic: np.ndarray
-    pinv: np.ndarray
-    mu: np.ndarray
-    centre: np.ndarray
-    n_neighbors: int
 
     @property
     def n_components(self) -> int:
@@ -117,7 +122,7 @@ def make_projector(
 
 
 @dataclass(frozen=True)
-class StackedProjector:
+class StackedProjector(_Arrays):
     """Projectors of several feature blocks over the same training points, applied together.
 
     The substructures of a vocabulary share their training points (the segments) and their
@@ -141,13 +146,6 @@ class StackedProjector:
     """
 
     mask: np.ndarray
-    train: np.ndarray
-    train_sq: np.ndarray
-    geodesic: np.ndarray
-    pinv: np.ndarray
-    mu: np.ndarray
-    centre: np.ndarray
-    n_neighbors: int
 
     #: Rows projected at once (bounds the gathered geodesics to a few MB per block).
     chunk = 256

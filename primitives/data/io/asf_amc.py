@@ -83,6 +83,26 @@ def _read_lines(path: Path) -> list[str]:
     return raw.decode("latin-1").splitlines()
 
 
+def _limit(path: Path, line: str, first: bool, number: int) -> tuple[float, float]:
+    """One ``(low high)`` pair of a bone's ``limits`` (``first``: the line that starts with ``limits``)."""
+    text = line[len("limits") :] if first else line
+    try:
+        low, high = (float(v) for v in text.replace("(", " ").replace(")", " ").split())
+    except ValueError:
+        raise MotionFormatError(path, f"cannot read limits {line!r}", number) from None
+    return low, high
+
+
+def _check_dofs(path: Path, dofs: dict[str, tuple[str, ...]]) -> None:
+    """A skeleton needs its root's order, and only the six known dof names."""
+    if "root" not in dofs:
+        raise MotionFormatError(path, "no ':root' section with an 'order' line")
+    for bone_name, dof_names in dofs.items():
+        unknown = [d for d in dof_names if d not in ("tx", "ty", "tz", "rx", "ry", "rz")]
+        if unknown:
+            raise MotionFormatError(path, f"bone {bone_name!r} has unknown dof(s) {unknown}")
+
+
 def read_asf(path: str | Path) -> Skeleton:
     """Read an Acclaim ASF skeleton file.
 
@@ -134,21 +154,33 @@ def read_asf(path: str | Path) -> Skeleton:
                 if bone is None:
                     raise MotionFormatError(path, "'limits' before the bone's 'name'", number)
                 in_limits = True
-                text = line[len("limits") :] if key == "limits" else line
-                try:
-                    low, high = (float(v) for v in text.replace("(", " ").replace(")", " ").split())
-                except ValueError:
-                    raise MotionFormatError(path, f"cannot read limits {line!r}", number) from None
-                limits.setdefault(bone, []).append((low, high))
+                limits.setdefault(bone, []).append(_limit(path, line, key == "limits", number))
             else:
                 in_limits = False
-    if "root" not in dofs:
-        raise MotionFormatError(path, "no ':root' section with an 'order' line")
-    for bone_name, dof_names in dofs.items():
-        unknown = [d for d in dof_names if d not in ("tx", "ty", "tz", "rx", "ry", "rz")]
-        if unknown:
-            raise MotionFormatError(path, f"bone {bone_name!r} has unknown dof(s) {unknown}")
+    _check_dofs(path, dofs)
     return Skeleton(dofs=dofs, limits=limits, name=name)
+
+
+def _bone_values(path: Path, words: list[str], dofs: dict[str, tuple[str, ...]], number: int) -> list[float]:
+    """The values of one ``<bone> v1 v2 ...`` line of an AMC frame, checked against the skeleton."""
+    bone = words[0]
+    line = " ".join(words)
+    if bone not in dofs:
+        raise MotionFormatError(path, f"bone {bone!r} is not in the skeleton", number)
+    if len(words) - 1 != len(dofs[bone]):
+        raise MotionFormatError(
+            path,
+            f"bone {bone!r} has {len(words) - 1} values, the skeleton gives it "
+            f"{len(dofs[bone])} ({' '.join(dofs[bone])})",
+            number,
+        )
+    try:
+        values = [float(w) for w in words[1:]]
+    except ValueError:
+        raise MotionFormatError(path, f"not a number in {line[:60]!r}", number) from None
+    if not all(np.isfinite(values)):
+        raise MotionFormatError(path, f"non-finite value in {line[:60]!r}", number)
+    return values
 
 
 def read_amc(path: str | Path, skeleton: Skeleton | None = None, fps: float = AMC_FPS) -> Motion:
@@ -203,24 +235,8 @@ def read_amc(path: str | Path, skeleton: Skeleton | None = None, fps: float = AM
             continue
         if not frame_line:
             raise MotionFormatError(path, f"data before the first frame number: {line[:40]!r}", number)
-        bone = words[0]
-        if bone not in dofs:
-            raise MotionFormatError(path, f"bone {bone!r} is not in the skeleton", number)
-        if len(words) - 1 != len(dofs[bone]):
-            raise MotionFormatError(
-                path,
-                f"bone {bone!r} has {len(words) - 1} values, the skeleton gives it "
-                f"{len(dofs[bone])} ({' '.join(dofs[bone])})",
-                number,
-            )
-        try:
-            values = [float(w) for w in words[1:]]
-        except ValueError:
-            raise MotionFormatError(path, f"not a number in {line[:60]!r}", number) from None
-        if not all(np.isfinite(values)):
-            raise MotionFormatError(path, f"non-finite value in {line[:60]!r}", number)
-        current.extend(values)
-        seen.append(bone)
+        current.extend(_bone_values(path, words, dofs, number))
+        seen.append(words[0])
     if frame_line:
         close_frame(len(lines))
     if not frames or layout is None:

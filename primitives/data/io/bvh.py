@@ -40,6 +40,14 @@ def read_bvh(path: str | Path) -> Motion:
         lines = path.read_bytes().decode("latin-1").splitlines()
     except OSError as error:
         raise MotionFormatError(path, f"cannot be read ({error.strerror})") from None
+    channels, motion_at = _hierarchy(path, lines)
+    n_frames, frame_time, row = _motion_header(path, lines, motion_at)
+    values = _frames(path, lines, row, n_frames, len(channels))
+    return Motion(values, tuple(channels), 1.0 / frame_time, name=str(path), euler="bvh")
+
+
+def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], int]:
+    """The channels the HIERARCHY declares, ``"<joint> <dof>"`` in order, and the MOTION line number."""
     channels: list[str] = []
     joint_stack: list[str] = []
     pending: str | None = None
@@ -87,6 +95,11 @@ def read_bvh(path: str | Path) -> Motion:
         raise MotionFormatError(path, "hierarchy not closed before MOTION", motion_at)
     if not channels:
         raise MotionFormatError(path, "the hierarchy declares no channels", motion_at)
+    return channels, motion_at
+
+
+def _motion_header(path: Path, lines: list[str], motion_at: int) -> tuple[int, float, int]:
+    """``Frames:`` and ``Frame Time:`` after MOTION, and the line (0-based index) after them."""
     header: dict[str, str] = {}
     row = motion_at
     while row < len(lines) and len(header) < 2:
@@ -103,7 +116,12 @@ def read_bvh(path: str | Path) -> Motion:
         raise MotionFormatError(path, "expected 'Frames:' and 'Frame Time:' after MOTION", row) from None
     if frame_time <= 0:
         raise MotionFormatError(path, f"Frame Time must be positive, got {frame_time}", row)
-    values = np.empty((n_frames, len(channels)))
+    return n_frames, frame_time, row
+
+
+def _frames(path: Path, lines: list[str], row: int, n_frames: int, n_channels: int) -> np.ndarray:
+    """The frame lines after the MOTION header, ``(n_frames, n_channels)``."""
+    values = np.empty((n_frames, n_channels))
     frame = 0
     for number in range(row + 1, len(lines) + 1):
         words = lines[number - 1].split()
@@ -111,10 +129,10 @@ def read_bvh(path: str | Path) -> Motion:
             continue
         if frame >= n_frames:
             raise MotionFormatError(path, f"more frame lines than the {n_frames} announced", number)
-        if len(words) != len(channels):
+        if len(words) != n_channels:
             raise MotionFormatError(
                 path,
-                f"frame {frame + 1} has {len(words)} values, the hierarchy declares {len(channels)} channels",
+                f"frame {frame + 1} has {len(words)} values, the hierarchy declares {n_channels} channels",
                 number,
             )
         try:
@@ -126,4 +144,4 @@ def read_bvh(path: str | Path) -> Motion:
         frame += 1
     if frame != n_frames:
         raise MotionFormatError(path, f"{frame} frame lines, {n_frames} announced (truncated?)", len(lines))
-    return Motion(values, tuple(channels), 1.0 / frame_time, name=str(path), euler="bvh")
+    return values

@@ -18,6 +18,29 @@ from primitives.errors import MotionFormatError
 __all__ = ["read_csv_motion", "write_csv_motion"]
 
 
+def _comment_fps(path: Path, row: list[str], number: int, fps: float | None) -> float | None:
+    """The frame rate of a ``# fps: 120`` comment row; ``fps`` when the comment is another."""
+    comment = ",".join(row).lstrip("# ").lower()
+    if not comment.startswith("fps"):
+        return fps
+    try:
+        return float(comment.split(":", 1)[-1].split("=", 1)[-1])
+    except ValueError:
+        raise MotionFormatError(path, f"cannot read frame rate {comment!r}", number) from None
+
+
+def _header(path: Path, row: list[str], number: int) -> tuple[list[str], bool]:
+    """The column names, and whether the first is a ``frame`` or ``time`` column; channels checked."""
+    header = [c.strip() for c in row]
+    skip_first = header[0].lower() in ("frame", "time")
+    for name in header[1:] if skip_first else header:
+        try:
+            split_channel(name)
+        except ValueError as error:
+            raise MotionFormatError(path, str(error), number) from None
+    return header, skip_first
+
+
 def read_csv_motion(path: str | Path, fps: float | None = None) -> Motion:
     """Read a joint-angle CSV file.
 
@@ -47,22 +70,10 @@ def read_csv_motion(path: str | Path, fps: float | None = None) -> Motion:
         if not row or not "".join(row).strip():
             continue
         if row[0].lstrip().startswith("#"):
-            comment = ",".join(row).lstrip("# ").lower()
-            if comment.startswith("fps"):
-                try:
-                    file_fps = float(comment.split(":", 1)[-1].split("=", 1)[-1])
-                except ValueError:
-                    raise MotionFormatError(path, f"cannot read frame rate {comment!r}", number) from None
+            file_fps = _comment_fps(path, row, number, file_fps)
             continue
         if header is None:
-            header = [c.strip() for c in row]
-            first = header[0].lower()
-            skip_first = first in ("frame", "time")
-            for name in header[1:] if skip_first else header:
-                try:
-                    split_channel(name)
-                except ValueError as error:
-                    raise MotionFormatError(path, str(error), number) from None
+            header, skip_first = _header(path, row, number)
             continue
         if len(row) != len(header):
             raise MotionFormatError(path, f"row has {len(row)} values, the header names {len(header)} columns", number)
