@@ -77,8 +77,8 @@ def main() -> None:
     for k in range(args.seeds):
         seed = 10 * k
         motions, ranges = default_training_set(seed=seed)
-        segments = [s for j in range(2) for s in perform(seed=seed + j).segments]
-        actions, behaviors = np.array([s[2] for s in segments]), np.array([s[3] for s in segments])
+        performed = [a for j in range(2) for a in perform(seed=seed + j).actions]
+        actions, behaviors = np.array([a.action for a in performed]), np.array([a.behavior for a in performed])
         for name, config in (("default", TrainerConfig()), ("c_atn=10", TrainerConfig(c_atn=10.0))):
             vocab = train(motions, ranges, config)
             result = check(vocab, behaviors)

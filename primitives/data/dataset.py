@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from primitives.data.io import read_motion
-from primitives.data.labels import LabeledSegment, read_labels
+from primitives.data.labels import LabelRow, read_labels
 from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
 from primitives.segment.spans import TrainingRange
@@ -20,7 +20,7 @@ class LabeledData:
 
     motions: list[Motion]
     ranges: list[TrainingRange]
-    rows: list[LabeledSegment]
+    rows: list[LabelRow]
 
 
 def load_labeled(csv_path: str | Path) -> LabeledData:

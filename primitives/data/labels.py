@@ -14,11 +14,11 @@ from pathlib import Path
 from primitives.data.io import MOTION_SUFFIXES
 from primitives.errors import MotionFormatError
 
-__all__ = ["LabeledSegment", "read_labels"]
+__all__ = ["LabelRow", "read_labels"]
 
 
 @dataclass(frozen=True)
-class LabeledSegment:
+class LabelRow:
     """One row of a labels file.
 
     Attributes
@@ -39,7 +39,7 @@ class LabeledSegment:
     line: int
 
 
-def read_labels(csv_path: str | Path) -> list[LabeledSegment]:
+def read_labels(csv_path: str | Path) -> list[LabelRow]:
     """Read a labels CSV file.
 
     Raises
@@ -61,7 +61,7 @@ def read_labels(csv_path: str | Path) -> list[LabeledSegment]:
             raise MotionFormatError(csv_path, f"header has no {needed!r} column: {rows[0]}", 1)
     has_range = "start" in header and "end" in header
     col = {name: header.index(name) for name in header}
-    out: list[LabeledSegment] = []
+    out: list[LabelRow] = []
     folder = csv_path.parent
     for number, row in enumerate(rows[1:], start=2):
         if not row or not "".join(row).strip():
@@ -85,7 +85,7 @@ def read_labels(csv_path: str | Path) -> list[LabeledSegment]:
         label = row[col["label"]].strip()
         if not label:
             raise MotionFormatError(csv_path, "empty label", number)
-        out.append(LabeledSegment(path, label, start, stop, number))
+        out.append(LabelRow(path, label, start, stop, number))
     if not out:
         raise MotionFormatError(csv_path, "no rows")
     return out

@@ -17,13 +17,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from primitives.data.motion import Motion
 from primitives.segment.spans import TrainingRange
 
-__all__ = ["ADONIS_CHANNELS", "Performance", "default_training_set", "perform"]
+__all__ = ["ADONIS_CHANNELS", "Performance", "PerformedAction", "default_training_set", "perform"]
 
 #: The 20 channels of the synthetic performer and of the Adonis robot.
 ADONIS_CHANNELS: tuple[str, ...] = (
@@ -246,6 +247,16 @@ PROGRAM: tuple[tuple[str, int], ...] = (
 )  # fmt: skip
 
 
+class PerformedAction(NamedTuple):
+    """One labelled action of a synthetic performance: frames ``start:stop`` (0-based, half open)."""
+
+    start: int
+    stop: int
+    action: str
+    behavior: str
+    instance: int
+
+
 @dataclass(frozen=True)
 class Performance:
     """A synthetic performance with its ground truth.
@@ -253,25 +264,25 @@ class Performance:
     Attributes
     ----------
     motion : Motion
-    segments : list of (start, stop, action label, behavior label, behavior instance)
+    actions : list of PerformedAction
         The actions, in order. The frames between behaviors, where the performer relaxes to
         the rest pose, belong to no segment, so each behavior instance is a separate
         contiguous stretch of training segments (like a take of a capture session).
     """
 
     motion: Motion
-    segments: list[tuple[int, int, str, str, int]]
+    actions: list[PerformedAction]
 
     def frame_labels(self) -> np.ndarray:
         """Action label per frame; ``""`` while the performer relaxes between behaviors."""
         out = np.full(self.motion.n_frames, "", dtype=object)
-        for start, stop, action, _, _ in self.segments:
-            out[start:stop] = action
+        for a in self.actions:
+            out[a.start : a.stop] = a.action
         return out
 
     def ranges(self, motion: int = 0) -> list[TrainingRange]:
         """The segments as labelled training ranges."""
-        return [TrainingRange(motion, a, b, label) for a, b, label, _, _ in self.segments]
+        return [TrainingRange(motion, a.start, a.stop, a.action) for a in self.actions]
 
 
 def perform(
@@ -299,7 +310,7 @@ def perform(
     behaviors = _behaviors()
     pose = _REST.copy()
     frames: list[np.ndarray] = []
-    segments: list[tuple[int, int, str, str, int]] = []
+    actions: list[PerformedAction] = []
     count = 0
     for instance, (behavior_name, repetitions) in enumerate(program):
         if behavior_name not in behaviors:
@@ -313,7 +324,7 @@ def perform(
             out = action(u, amp, pose)
             frames.append(out)
             if label is not None:  # relaxing between behaviors is no action of the vocabulary
-                segments.append((count, count + n, label, behavior_name, instance))
+                actions.append(PerformedAction(count, count + n, label, behavior_name, instance))
             count += n
             pose = out[-1]
     values = np.vstack(frames)
@@ -323,7 +334,7 @@ def perform(
     # Smoothed noise, rescaled so its per-frame standard deviation is noise_degrees.
     noise = np.apply_along_axis(lambda c: np.convolve(c, kernel, mode="same"), 0, noise) / np.sqrt(np.sum(kernel**2))
     motion = Motion(values + noise, ADONIS_CHANNELS, fps, name=name or f"synthetic-performance-{seed}")
-    return Performance(motion, segments)
+    return Performance(motion, actions)
 
 
 def default_training_set(seed: int = 0, n_performances: int = 2) -> tuple[list[Motion], list[TrainingRange]]:

@@ -20,7 +20,8 @@ from primitives.represent.descriptors import DescriptorSpec, window_descriptors
 from primitives.segment.spans import Segment
 from primitives.training.config import TrainerConfig
 from primitives.training.embedding import Embedding
-from primitives.training.segmentation import Representation, Segmentation
+from primitives.training.representation import Representation
+from primitives.training.segmentation import Segmentation
 from primitives.training.units import Units
 from primitives.vocab.parts import StreamReference, SubstructureModel
 

@@ -14,7 +14,8 @@ from primitives.represent.pca import fit_pca
 from primitives.segment.spans import Segment
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
-from primitives.training.segmentation import Representation, Segmentation
+from primitives.training.representation import Representation
+from primitives.training.segmentation import Segmentation
 from primitives.vocab.manifest import SubstructureEntry
 from primitives.vocab.parts import SubstructureModel
 

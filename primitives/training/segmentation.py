@@ -1,4 +1,4 @@
-"""Training stages 1-2: represent the motions (features per substructure), then cut them into points."""
+"""Training stage 2: cut the training ranges into points (segments or windows) and their sequences."""
 
 from __future__ import annotations
 
@@ -10,36 +10,14 @@ from typing import Literal
 import numpy as np
 
 from primitives.data.motion import Motion
-from primitives.represent.features import FeatureLayout
-from primitives.represent.substructures import Substructure, default_substructures, parse_substructures, resolve
 from primitives.segment.segmentation import fixed_windows, velocity_segments
 from primitives.segment.spans import Segment, TrainingRange
 from primitives.training.config import ATOMIC_SECONDS, SEGMENTS_C_ATN, WINDOWS_C_ATN, TrainerConfig
-from primitives.training.progress import Progress
+from primitives.training.representation import Representation
 
-__all__ = ["Representation", "Segmentation", "check_motions", "represent", "segment"]
+__all__ = ["Segmentation", "segment"]
 
 Mode = Literal["labels", "windows", "velocity"]
-
-
-@dataclass(frozen=True)
-class Representation:
-    """The training motions as per-frame features of each substructure.
-
-    Attributes
-    ----------
-    substructures : tuple of Substructure
-    layouts : list of FeatureLayout
-        One per substructure.
-    features : list of list of ndarray
-        ``features[motion][substructure]``: (n_frames, n_features) per-frame features.
-    fps : float
-    """
-
-    substructures: tuple[Substructure, ...]
-    layouts: list[FeatureLayout]
-    features: list[list[np.ndarray]]
-    fps: float
 
 
 @dataclass(frozen=True)
@@ -70,37 +48,6 @@ class Segmentation:
     hop: int
     nontrivial_window: int
     c_atn: float
-
-
-def check_motions(motions: Sequence[Motion]) -> None:
-    """Refuse an empty set or motions of different layouts, frame rates or Euler conventions."""
-    if not motions:
-        raise ValueError("motions is empty: nothing to train on")
-    first = motions[0]
-    for m in motions[1:]:
-        if m.channels != first.channels:
-            raise ValueError(
-                f"motion {m.name!r} has another channel layout than {first.name!r} "
-                f"({len(m.channels)} vs {len(first.channels)} channels)"
-            )
-        if not math.isclose(m.fps, first.fps, rel_tol=1e-6):
-            raise ValueError(f"motion {m.name!r} has {m.fps} fps, {first.name!r} has {first.fps}")
-        if m.euler != first.euler:
-            raise ValueError(f"motion {m.name!r} uses {m.euler} Euler angles, {first.name!r} {first.euler}")
-
-
-def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress) -> Representation:
-    """Per-frame features of every motion, per substructure (the skeleton's preset unless configured)."""
-    first = motions[0]
-    named = parse_substructures(config.substructures) if config.substructures else default_substructures(first.bones)
-    substructures = resolve(named, first.bones)
-    layouts = [FeatureLayout.from_channels(first.channels, s.bones, first.euler) for s in substructures]
-    report("features", 0.0)
-    features = []
-    for i, m in enumerate(motions):
-        features.append([lay.transform(m.values) for lay in layouts])
-        report("features", (i + 1) / len(motions))
-    return Representation(substructures, layouts, features, first.fps)
 
 
 def segment(

@@ -2,7 +2,7 @@
 
 | stage | function | result |
 | --- | --- | --- |
-| represent | :func:`~primitives.training.segmentation.represent` | per-frame features per substructure |
+| represent | :func:`~primitives.training.representation.represent` | per-frame features per substructure |
 | segment | :func:`~primitives.training.segmentation.segment` | training points, sequences, window settings |
 | embed | :func:`~primitives.training.embedding.embed` | ST-Isomap per substructure, body level |
 | cluster | :func:`~primitives.training.units.cluster` | action units, named by their members' labels |
@@ -29,7 +29,8 @@ from primitives.training.calibration import Calibration, calibrate
 from primitives.training.config import TrainerConfig
 from primitives.training.embedding import Embedding, embed
 from primitives.training.progress import Progress, silent
-from primitives.training.segmentation import Segmentation, check_motions, represent, segment
+from primitives.training.representation import check_motions, represent
+from primitives.training.segmentation import Segmentation, segment
 from primitives.training.units import Units, cluster
 from primitives.vocab.arrays import Parts, behavior_entry
 from primitives.vocab.manifest import FORMAT_VERSION, Manifest, MotionEntry, RecognizerSettings

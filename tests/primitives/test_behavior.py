@@ -17,7 +17,7 @@ from primitives.vocab.vocabulary import Vocabulary
 @pytest.fixture(scope="module")
 def trained() -> tuple[Vocabulary, np.ndarray]:
     motions, ranges = default_training_set()
-    truth = np.array([s[3] for k in range(2) for s in perform(seed=k).segments])
+    truth = np.array([a.behavior for k in range(2) for a in perform(seed=k).actions])
     return train(motions, ranges), truth
 
 

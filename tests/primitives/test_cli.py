@@ -19,7 +19,7 @@ def labelled_csv(folder: Path, seed: int, name: str) -> Path:
     p = perform(seed=seed)
     write_csv_motion(p.motion, folder / f"{name}.csv")
     labels = folder / f"{name}-labels.csv"
-    rows = [f"{name}.csv,{label},{a + 1},{b}" for a, b, label, _, _ in p.segments]
+    rows = [f"{name}.csv,{label},{a + 1},{b}" for a, b, label, _, _ in p.actions]
     labels.write_text("file,label,start,end\n" + "\n".join(rows) + "\n")
     return labels
 
@@ -44,7 +44,7 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     assert main(["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert {"accuracy", "ari", "nmi", "n_units", "n_train", "n_test"} <= set(result)
-    assert result["n_train"] == result["n_test"] == len(perform(seed=0).segments)
+    assert result["n_train"] == result["n_test"] == len(perform(seed=0).actions)
     assert result["accuracy"] > 0.6
     args = ["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--stream", "--json"]
     assert main(args) == 0

@@ -21,7 +21,7 @@ def test_segments_of_a_new_performance_are_recognized(vocab: Vocabulary) -> None
     test = perform(seed=11)
     hits = [
         classify_segment(vocab, test.motion.values[a:b]).label.split("#")[0] == label
-        for a, b, label, _, _ in test.segments
+        for a, b, label, _, _ in test.actions
     ]
     assert np.mean(hits) > 0.8
 

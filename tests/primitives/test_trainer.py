@@ -42,7 +42,7 @@ def test_windows_mode_makes_overlapping_points_in_sequence(performance) -> None:
     assert vocab.manifest.window_frames == 30 and vocab.manifest.hop_frames == 6
     # One sequence per contiguous stretch of labelled actions: each behavior instance (the
     # performer relaxes, unlabelled, between them); windows never straddle a gap.
-    instances = len({s[4] for s in performance.segments})
+    instances = len({a.instance for a in performance.actions})
     assert np.array_equal(np.unique(vocab.points.sequence), np.arange(instances))
     assert np.all(np.diff(vocab.points.sequence) >= 0)
     counts = vocab.manifest.substructures[0].graph
@@ -52,7 +52,7 @@ def test_windows_mode_makes_overlapping_points_in_sequence(performance) -> None:
 def test_velocity_segmentation_cuts_near_action_boundaries(performance) -> None:  # type: ignore[no-untyped-def]
     vocab = train([performance.motion], None, TrainerConfig(segmentation="velocity"))
     cuts = vocab.points.segments[1:, 1]
-    truth = np.array([s[0] for s in performance.segments[1:]])
+    truth = np.array([a.start for a in performance.actions[1:]])
     # Most automatic cuts fall within 0.25 s of a true action boundary.
     near = np.min(np.abs(cuts[:, None] - truth[None, :]), axis=1) <= 0.25 * performance.motion.fps
     assert near.mean() > 0.6

@@ -1,0 +1,68 @@
+"""Training stage 1: the motions as per-frame rotation features of each kinematic substructure."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from primitives.data.motion import Motion
+from primitives.represent.features import FeatureLayout
+from primitives.represent.substructures import Substructure, default_substructures, parse_substructures, resolve
+from primitives.training.config import TrainerConfig
+from primitives.training.progress import Progress
+
+__all__ = ["Representation", "check_motions", "represent"]
+
+
+@dataclass(frozen=True)
+class Representation:
+    """The training motions as per-frame features of each substructure.
+
+    Attributes
+    ----------
+    substructures : tuple of Substructure
+    layouts : list of FeatureLayout
+        One per substructure.
+    features : list of list of ndarray
+        ``features[motion][substructure]``: (n_frames, n_features) per-frame features.
+    fps : float
+    """
+
+    substructures: tuple[Substructure, ...]
+    layouts: list[FeatureLayout]
+    features: list[list[np.ndarray]]
+    fps: float
+
+
+def check_motions(motions: Sequence[Motion]) -> None:
+    """Refuse an empty set or motions of different layouts, frame rates or Euler conventions."""
+    if not motions:
+        raise ValueError("motions is empty: nothing to train on")
+    first = motions[0]
+    for m in motions[1:]:
+        if m.channels != first.channels:
+            raise ValueError(
+                f"motion {m.name!r} has another channel layout than {first.name!r} "
+                f"({len(m.channels)} vs {len(first.channels)} channels)"
+            )
+        if not math.isclose(m.fps, first.fps, rel_tol=1e-6):
+            raise ValueError(f"motion {m.name!r} has {m.fps} fps, {first.name!r} has {first.fps}")
+        if m.euler != first.euler:
+            raise ValueError(f"motion {m.name!r} uses {m.euler} Euler angles, {first.name!r} {first.euler}")
+
+
+def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress) -> Representation:
+    """Per-frame features of every motion, per substructure (the skeleton's preset unless configured)."""
+    first = motions[0]
+    named = parse_substructures(config.substructures) if config.substructures else default_substructures(first.bones)
+    substructures = resolve(named, first.bones)
+    layouts = [FeatureLayout.from_channels(first.channels, s.bones, first.euler) for s in substructures]
+    report("features", 0.0)
+    features = []
+    for i, m in enumerate(motions):
+        features.append([lay.transform(m.values) for lay in layouts])
+        report("features", (i + 1) / len(motions))
+    return Representation(substructures, layouts, features, first.fps)
