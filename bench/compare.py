@@ -34,7 +34,7 @@ single_thread()
 import numpy as np  # noqa: E402
 from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normalized  # noqa: E402
 
-from primitives.data.dataset import load_labeled  # noqa: E402
+from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information  # noqa: E402
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402

@@ -26,7 +26,7 @@ single_thread()
 
 import numpy as np  # noqa: E402
 
-from primitives.data.dataset import load_labeled  # noqa: E402
+from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index  # noqa: E402
 from primitives.training.trainer import TrainerConfig, train  # noqa: E402

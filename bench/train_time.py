@@ -21,7 +21,7 @@ from common import CMU, need, single_thread
 
 single_thread()
 
-from primitives.data.dataset import load_labeled  # noqa: E402
+from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 
 

@@ -75,7 +75,7 @@ def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
     """Train on all CMU trials but the last; stream the last."""
     import tempfile
 
-    from primitives.data.dataset import load_labeled
+    from primitives.data.loading import load_labeled
     from primitives.training.trainer import train
 
     folder = data / "cmu_mocap6_exercises" if (data / "cmu_mocap6_exercises").exists() else data

@@ -15,8 +15,8 @@ descriptors) -> ``segment`` -> ``isomap`` (embed) -> ``units`` (cluster) -> ``sy
 trained artifact and its file) -> ``recognize`` -> ``evaluation``; ``cli`` is the command line.
 """
 
-from primitives.data.dataset import LabeledData, load_labeled, load_motions
 from primitives.data.io import read_motion
+from primitives.data.loading import LabeledData, load_labeled, load_motions
 from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError, PrimitivesError, VocabularyError
 from primitives.evaluation.contract import evaluate, evaluate_vocabulary

@@ -46,7 +46,7 @@ def write_amc(path: Path, frames: np.ndarray, bones: list[tuple[str, int]], crlf
 @pytest.fixture(scope="session")
 def cmu_vocab():  # type: ignore[no-untyped-def]
     """A vocabulary trained with the defaults on every CMU exercise frame (trained once)."""
-    from primitives.data.dataset import load_labeled
+    from primitives.data.loading import load_labeled
     from primitives.training.trainer import train
 
     data = load_labeled(need(CMU) / "segments.csv")

@@ -36,7 +36,7 @@ def recognizer_settings(args: argparse.Namespace) -> RecognizerSettings:
 
 
 def _load_training(data: list[str]) -> tuple[list[Any], list[Any] | None]:
-    from primitives.data.dataset import load_labeled, load_motions
+    from primitives.data.loading import load_labeled, load_motions
 
     csvs = [d for d in data if d.lower().endswith(".csv") and _is_labels_csv(Path(d))]
     if csvs:
@@ -213,9 +213,17 @@ def plot_command(parser: argparse.ArgumentParser) -> Any:
 
 
 def evaluate_command(parser: argparse.ArgumentParser) -> Any:
-    """Train on one labels CSV and score on another (the evaluation contract; --json for one object)."""
-    parser.add_argument("--train", required=True, help="labels CSV of the training data")
-    parser.add_argument("--test", required=True, help="labels CSV of the test data")
+    """Score the method on labelled data (the evaluation contract; --json for one object).
+
+    --train A.csv --test B.csv: train on A, score on B. --vocab FILE --test B.csv: score a saved
+    vocabulary. --cv A.csv: leave one group out over A (groups from its 'group' column, or
+    --group-by COLUMN; else every file is a group), printing the folds and their mean.
+    """
+    parser.add_argument("--train", help="labels CSV of the training data")
+    parser.add_argument("--test", help="labels CSV of the test data")
+    parser.add_argument("--vocab", help="score this vocabulary file on --test instead of training one")
+    parser.add_argument("--cv", metavar="CSV", help="leave-one-group-out cross-validation over this labels CSV")
+    parser.add_argument("--group-by", metavar="COLUMN", help="the labels CSV column that names the groups")
     parser.add_argument(
         "--stream", action="store_true", help="feed test files frame by frame through the online recognizer"
     )
@@ -223,17 +231,56 @@ def evaluate_command(parser: argparse.ArgumentParser) -> Any:
     add_trainer_options(parser)
 
     def run(args: argparse.Namespace) -> int:
-        from primitives.evaluation.contract import evaluate
+        from primitives.data.loading import load_labeled
+        from primitives.evaluation.contract import cross_validate, evaluate, evaluate_vocabulary
 
         bar = ProgressBar(enabled=False if args.json else None)
-        result = evaluate(args.train, args.test, args.stream, trainer_config(args), bar, recognizer_settings(args))
+        if args.cv is not None:
+            if args.train or args.test or args.vocab:
+                raise PrimitivesError("--cv takes one labels CSV: give it without --train, --test or --vocab")
+            result = cross_validate(
+                args.cv, args.stream, trainer_config(args), bar, recognizer_settings(args), args.group_by
+            )
+        elif args.vocab is not None:
+            if args.train or not args.test:
+                raise PrimitivesError("--vocab FILE is scored on --test CSV (and takes no --train)")
+            result = evaluate_vocabulary(Vocabulary.load(args.vocab), args.test, args.stream)
+        else:
+            if not args.train or not args.test:
+                raise PrimitivesError("give --train A.csv --test B.csv, --vocab FILE --test B.csv, or --cv A.csv")
+            train_data = load_labeled(args.train, args.group_by)
+            result = evaluate(train_data, args.test, args.stream, trainer_config(args), bar, recognizer_settings(args))
         bar.close()
-        clean = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in result.items()}
+        clean = _finite(result)
         if args.json:
             print(json.dumps(clean))
         else:
-            for key, value in clean.items():
-                print(f"{key:>24}: {value:.4f}" if isinstance(value, float) else f"{key:>24}: {value}")
+            _print_result(clean)
         return 0
 
     return run
+
+
+def _finite(value: Any) -> Any:
+    """NaN and infinities as ``None`` (JSON has neither), in nested objects too."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return value
+
+
+def _print_result(result: dict[str, Any], indent: str = "") -> None:
+    for key, value in result.items():
+        if isinstance(value, dict):
+            print(f"{indent}{key}:")
+            _print_result(value, indent + "  ")
+        elif isinstance(value, list) and value and isinstance(value[0], dict):
+            for fold in value:
+                print(f"{indent}{key} {fold.get('group', '')}:")
+                _print_result(fold, indent + "  ")
+        else:
+            text = f"{value:.4f}" if isinstance(value, float) else f"{value}"
+            print(f"{indent}{key:>24}: {text}")

@@ -30,6 +30,9 @@ class LabelRow:
         0-based half-open frame range (``None``: the whole file).
     line : int
         Line in the CSV, for messages.
+    group : str
+        The row's group (actor, subject, session) for group validation and calibration: the
+        ``group`` column, or the column :func:`read_labels` is told to use, else the file.
     """
 
     path: Path
@@ -37,10 +40,18 @@ class LabelRow:
     start: int | None
     stop: int | None
     line: int
+    group: str
 
 
-def read_labels(csv_path: str | Path) -> list[LabelRow]:
+def read_labels(csv_path: str | Path, group_by: str | None = None) -> list[LabelRow]:
     """Read a labels CSV file.
+
+    Parameters
+    ----------
+    csv_path : str or Path
+    group_by : str, optional
+        The column that names each row's group; default the ``group`` column when there is
+        one, else every file is its own group.
 
     Raises
     ------
@@ -61,6 +72,9 @@ def read_labels(csv_path: str | Path) -> list[LabelRow]:
             raise MotionFormatError(csv_path, f"header has no {needed!r} column: {rows[0]}", 1)
     has_range = "start" in header and "end" in header
     col = {name: header.index(name) for name in header}
+    group_column = group_by.strip().lower() if group_by is not None else ("group" if "group" in col else None)
+    if group_column is not None and group_column not in col:
+        raise MotionFormatError(csv_path, f"header has no {group_by!r} column to group by: {rows[0]}", 1)
     out: list[LabelRow] = []
     folder = csv_path.parent
     for number, row in enumerate(rows[1:], start=2):
@@ -85,7 +99,10 @@ def read_labels(csv_path: str | Path) -> list[LabelRow]:
         label = row[col["label"]].strip()
         if not label:
             raise MotionFormatError(csv_path, "empty label", number)
-        out.append(LabelRow(path, label, start, stop, number))
+        group = row[col[group_column]].strip() if group_column is not None else str(path)
+        if not group:
+            raise MotionFormatError(csv_path, f"empty {group_column!r} (group) value", number)
+        out.append(LabelRow(path, label, start, stop, number, group))
     if not out:
         raise MotionFormatError(csv_path, "no rows")
     return out

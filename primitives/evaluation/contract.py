@@ -7,13 +7,14 @@ frame through :class:`~primitives.recognize.recognizer.OnlineRecognizer` and sco
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from primitives.data.dataset import load_labeled
+from primitives.data.loading import LabeledData, load_labeled
 from primitives.evaluation.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
 from primitives.training.config import TrainerConfig
@@ -22,7 +23,7 @@ from primitives.training.trainer import train
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
 
-__all__ = ["evaluate", "evaluate_vocabulary", "unit_agreement"]
+__all__ = ["cross_validate", "evaluate", "evaluate_vocabulary", "unit_agreement"]
 
 
 def unit_agreement(vocab: Vocabulary) -> dict[str, float]:
@@ -39,9 +40,9 @@ def unit_agreement(vocab: Vocabulary) -> dict[str, float]:
     }
 
 
-def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path, stream: bool = False) -> dict[str, Any]:
-    """Score a trained vocabulary on a labels CSV."""
-    test = load_labeled(test_csv)
+def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path | LabeledData, stream: bool = False) -> dict[str, Any]:
+    """Score a trained vocabulary on a labels CSV (or labelled data already loaded)."""
+    test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
     known = set(vocab.manifest.labels)
     result: dict[str, Any] = {"n_test": len(test.ranges)}
     if not stream:
@@ -95,15 +96,15 @@ def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path, stream: bool = 
 
 
 def evaluate(
-    train_csv: str | Path,
-    test_csv: str | Path,
+    train_csv: str | Path | LabeledData,
+    test_csv: str | Path | LabeledData,
     stream: bool = False,
     config: TrainerConfig | None = None,
     progress: Progress | None = None,
     recognizer: RecognizerSettings | None = None,
 ) -> dict[str, Any]:
     """Train on ``train_csv`` and score on ``test_csv``; the output of ``primitives evaluate``."""
-    data = load_labeled(train_csv)
+    data = train_csv if isinstance(train_csv, LabeledData) else load_labeled(train_csv)
     t0 = time.perf_counter()
     vocab = train(data.motions, data.ranges, config, progress, recognizer)
     fit_seconds = time.perf_counter() - t0
@@ -117,3 +118,45 @@ def evaluate(
     }
     result.update(evaluate_vocabulary(vocab, test_csv, stream))
     return result
+
+
+def cross_validate(
+    csv_path: str | Path,
+    stream: bool = False,
+    config: TrainerConfig | None = None,
+    progress: Progress | None = None,
+    recognizer: RecognizerSettings | None = None,
+    group_by: str | None = None,
+) -> dict[str, Any]:
+    """Leave one group out over a labels CSV: ``primitives evaluate --cv``.
+
+    Groups come from the ``group`` column, or from the column ``group_by`` names; without
+    either, every file is its own group. Each fold trains on the other groups (which are the
+    calibration's groups too) and scores the held-out one.
+
+    Returns
+    -------
+    dict
+        ``folds``: one :func:`evaluate` object per group, with ``group``; ``mean``: the mean of
+        every numeric key over the folds (``None`` where no fold has it); ``n_groups``; ``stream``.
+    """
+    data = load_labeled(csv_path, group_by)
+    groups = data.groups
+    if len(groups) < 2:
+        raise ValueError(f"{csv_path}: cross-validation needs at least 2 groups, found {len(groups)}")
+    folds = []
+    for group in groups:
+        train_part, test_part = data.split(group)
+        folds.append({"group": group, **evaluate(train_part, test_part, stream, config, progress, recognizer)})
+    return {"folds": folds, "mean": _mean(folds), "n_groups": len(groups), "stream": stream}
+
+
+def _mean(folds: list[dict[str, Any]]) -> dict[str, float | None]:
+    keys = list(
+        dict.fromkeys(k for f in folds for k, v in f.items() if isinstance(v, int | float) and not isinstance(v, bool))
+    )
+    out: dict[str, float | None] = {}
+    for key in keys:
+        values = [float(f[key]) for f in folds if isinstance(f.get(key), int | float) and math.isfinite(f[key])]
+        out[key] = float(np.mean(values)) if values else None
+    return out

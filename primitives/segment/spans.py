@@ -17,13 +17,16 @@ __all__ = ["Segment", "TrainingRange"]
 class TrainingRange:
     """A stretch of a training motion, with its label when known.
 
-    ``start``/``stop`` are 0-based half-open frames; ``None`` means the whole motion.
+    ``start``/``stop`` are 0-based half-open frames; ``None`` means the whole motion. ``group``
+    (actor, subject, session) tells which motions are of one performer: new motion of a known
+    action is calibrated like another group. ``None``: the motion is its own group.
     """
 
     motion: int
     start: int | None = None
     stop: int | None = None
     label: str | None = None
+    group: str | None = None
 
 
 @dataclass(frozen=True)

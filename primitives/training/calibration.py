@@ -57,17 +57,17 @@ def calibrate(
 ) -> Calibration:
     """Thresholds from the training data alone (no labels)."""
     body = np.hstack([m.projector.train for m in emb.models])
-    unknown = _unknown_distance(body, seg.sequence, seg.segments, seg.nontrivial_window, config)
+    motions_of = np.array([s.motion for s in seg.segments])
+    unknown = _unknown_distance(
+        body, seg.motion_groups[motions_of], motions_of, seg.sequence, seg.nontrivial_window, config
+    )
     if seg.mode == "windows":
         return Calibration(unknown, None, None)
     hop = max(1, round(config.hop_seconds * rep.fps))
     points, point_units, point_motion = _stream_reference(
         motions, rep.features, seg.segments, units.of_point, emb.models, emb.spec, seg.length, hop
     )
-    order = np.argsort(point_motion, kind="stable")
-    stream_unknown = _unknown_distance(
-        points[order], point_motion[order], [Segment(int(m), 0, 1) for m in point_motion[order]], 0, config
-    )
+    stream_unknown = _unknown_distance(points, seg.motion_groups[point_motion], point_motion, point_motion, 0, config)
     return Calibration(unknown, StreamReference(points, point_units), stream_unknown)
 
 
@@ -104,23 +104,28 @@ def _stream_reference(
 
 
 def _unknown_distance(
-    body: np.ndarray, sequence: np.ndarray, segments: list[Segment], window: int, config: TrainerConfig
+    body: np.ndarray,
+    groups: np.ndarray,
+    motions: np.ndarray,
+    sequence: np.ndarray,
+    window: int,
+    config: TrainerConfig,
 ) -> float:
     """How far from the training points new motion of a known action typically lies.
 
-    With several training motions: each point's distance to the nearest point of another
-    motion (a new performance of a known action is like another training motion). With one:
-    its nearest non-trivial neighbour. The threshold is ``unknown_factor`` times the
-    ``unknown_quantile`` of those distances.
+    With several groups (actors, subjects, sessions): each point's distance to the nearest point
+    of another group, since a new performer of a known action is like another group, not like
+    another take of the same performer. With one group but several motions: the distance to the
+    nearest point of another motion. With one motion: its nearest non-trivial neighbour. The
+    threshold is ``unknown_factor`` times the ``unknown_quantile`` of those distances.
     """
-    motion = np.array([s.motion for s in segments])
-    if len(np.unique(motion)) > 1:
-        # Neighbours "trivial" when in the same motion: sequence = motion, window = every point.
-        order = np.argsort(motion, kind="stable")
-        _, dist = nontrivial_knn(body[order], 1, motion[order], np.zeros(len(order), dtype=np.int64), 1)
+    apart = groups if len(np.unique(groups)) > 1 else motions
+    if len(np.unique(apart)) > 1:
+        # Neighbours "trivial" when in the same group (or motion): sequence = it, window = every point.
+        order = np.argsort(apart, kind="stable")
+        _, dist = nontrivial_knn(body[order], 1, apart[order], np.zeros(len(order), dtype=np.int64), 1)
     else:
-        position = positions(sequence)
-        _, dist = nontrivial_knn(body, 1, sequence, position, window)
+        _, dist = nontrivial_knn(body, 1, sequence, positions(sequence), window)
     finite = dist[:, 0][np.isfinite(dist[:, 0])]
     if finite.size == 0:
         return 1.0

@@ -15,7 +15,7 @@ from primitives.segment.spans import Segment, TrainingRange
 from primitives.training.config import ATOMIC_SECONDS, SEGMENTS_C_ATN, WINDOWS_C_ATN, TrainerConfig
 from primitives.training.representation import Representation
 
-__all__ = ["Segmentation", "segment"]
+__all__ = ["Segmentation", "motion_groups", "segment"]
 
 Mode = Literal["labels", "windows", "velocity"]
 
@@ -39,6 +39,8 @@ class Segmentation:
         Points within which a neighbour is trivial (the windows a window overlaps).
     c_atn : float
         The adjacent-temporal-neighbour division, resolved for the mode.
+    motion_groups : ndarray of shape (n_motions,) of int
+        The group of each motion (a motion without one is its own group).
     """
 
     mode: Mode
@@ -48,6 +50,7 @@ class Segmentation:
     hop: int
     nontrivial_window: int
     c_atn: float
+    motion_groups: np.ndarray
 
 
 def segment(
@@ -71,7 +74,25 @@ def segment(
     if window is None:
         window = math.ceil(length / hop) if mode == "windows" else 0
     c_atn = config.c_atn if config.c_atn is not None else (WINDOWS_C_ATN if mode == "windows" else SEGMENTS_C_ATN)
-    return Segmentation(mode, segments, _sequences(segments), length, hop, window, c_atn)
+    groups = motion_groups(ranges, len(motions))
+    return Segmentation(mode, segments, _sequences(segments), length, hop, window, c_atn, groups)
+
+
+def motion_groups(ranges: Sequence[TrainingRange], n_motions: int) -> np.ndarray:
+    """Group id of each motion from its ranges' ``group`` (ids in order of first appearance).
+
+    A motion whose ranges name no group is its own group; one whose ranges name two is refused.
+    """
+    names: list[str | None] = [None] * n_motions
+    for r in ranges:
+        if r.group is None:
+            continue
+        if names[r.motion] not in (None, r.group):
+            raise ValueError(f"motion {r.motion} is in groups {names[r.motion]!r} and {r.group!r}: a motion has one")
+        names[r.motion] = r.group
+    keys = [name if name is not None else ("", i) for i, name in enumerate(names)]
+    ids: dict[object, int] = {}
+    return np.array([ids.setdefault(k, len(ids)) for k in keys], dtype=np.int64)
 
 
 def _segments(

@@ -55,6 +55,48 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     assert 0 < streamed["latency_ms_p50"] <= streamed["latency_ms_p99"]
 
 
+def test_evaluate_scores_a_saved_vocabulary_like_the_one_it_trains(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    train_csv = labelled_csv(tmp_path, 0, "train")
+    test_csv = labelled_csv(tmp_path, 9, "test")
+    vocab = tmp_path / "v.vocab"
+    assert main(["train", str(train_csv), "--out", str(vocab), "--quiet"]) == 0
+    assert main(["evaluate", "--vocab", str(vocab), "--test", str(test_csv), "--json"]) == 0
+    saved = json.loads(capsys.readouterr().out)
+    assert main(["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--json"]) == 0
+    trained = json.loads(capsys.readouterr().out)
+    assert saved["accuracy"] == trained["accuracy"] and saved["n_test"] == trained["n_test"]
+    assert "n_train" not in saved and "fit_seconds" not in saved  # nothing was trained
+    for wrong in (
+        ["--vocab", str(vocab)],
+        ["--cv", str(train_csv), "--test", str(test_csv)],
+        ["--test", str(test_csv)],
+    ):
+        assert main(["evaluate", *wrong]) == 2
+        assert "primitives evaluate: error:" in capsys.readouterr().err
+
+
+def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rows = []
+    for seed, name in ((0, "alice"), (1, "bob"), (2, "carol")):
+        labels = labelled_csv(tmp_path, seed, name).read_text().splitlines()[1:]
+        rows += [f"{row},{name}" for row in labels]
+    both = tmp_path / "all.csv"
+    both.write_text("file,label,start,end,performer\n" + "\n".join(rows) + "\n")
+    assert main(["evaluate", "--cv", str(both), "--group-by", "performer", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert [f["group"] for f in result["folds"]] == ["alice", "bob", "carol"] and result["n_groups"] == 3
+    n = len(perform(seed=0).actions)
+    assert all(f["n_test"] == n and f["n_train"] == 2 * n for f in result["folds"])
+    assert result["mean"]["accuracy"] == pytest.approx(np.mean([f["accuracy"] for f in result["folds"]]))
+    # Without a group column every file is a group: the same three folds here.
+    assert main(["evaluate", "--cv", str(both), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n_groups"] == 3
+    assert main(["evaluate", "--cv", str(both), "--group-by", "actor"]) == 2
+    assert "no 'actor' column" in capsys.readouterr().err
+
+
 def test_trainer_options_come_from_the_config(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit):
         main(["train", "--help"])

@@ -71,3 +71,28 @@ def test_input_errors_name_what_is_wrong() -> None:
         train([a], [TrainingRange(0, 0, 50, "x")], TrainerConfig(segmentation="labels"))
     with pytest.raises(ValueError, match="n_neighbors"):
         TrainerConfig(n_neighbors=0)
+
+
+def test_the_unknown_threshold_is_calibrated_across_groups() -> None:
+    """Two takes of one performer lie close; another performer farther: the threshold follows the groups."""
+    from primitives.training.calibration import _unknown_distance
+    from primitives.training.segmentation import motion_groups
+
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=(40, 3))
+    takes = [base, base + 0.01, base + 1.0, base + 1.01]  # two takes of alice, two of bob
+    body = np.vstack(takes)
+    motions = np.repeat(np.arange(4), 40)
+    sequence = motions.copy()
+    config = TrainerConfig()
+    ranges = [TrainingRange(m, group=name) for m, name in enumerate(["alice", "alice", "bob", "bob"])]
+    groups = motion_groups(ranges, 4)
+    assert groups.tolist() == [0, 0, 1, 1]
+    by_motion = _unknown_distance(body, motions, motions, sequence, 0, config)
+    by_group = _unknown_distance(body, groups[motions], motions, sequence, 0, config)
+    # Another take of the same performer is near; another performer is not.
+    assert by_motion == pytest.approx(0.01 * np.sqrt(3)) and by_group > 0.5 > 20 * by_motion
+    # Without groups every motion is its own group: the threshold of before.
+    assert motion_groups([TrainingRange(0), TrainingRange(1), TrainingRange(2)], 3).tolist() == [0, 1, 2]
+    with pytest.raises(ValueError, match="motion 0 is in groups 'alice' and 'bob'"):
+        motion_groups([TrainingRange(0, 0, 5, group="alice"), TrainingRange(0, 5, 9, group="bob")], 1)
