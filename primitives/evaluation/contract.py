@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 from primitives.data.loading import LabeledData, load_labeled
-from primitives.evaluation.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information
+from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information
+from primitives.evaluation.segmental import edit_score, runs, segmental_counts
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
@@ -43,56 +44,104 @@ def unit_agreement(vocab: Vocabulary) -> dict[str, float]:
 def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path | LabeledData, stream: bool = False) -> dict[str, Any]:
     """Score a trained vocabulary on a labels CSV (or labelled data already loaded)."""
     test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
-    known = set(vocab.manifest.labels)
     result: dict[str, Any] = {"n_test": len(test.ranges)}
-    if not stream:
-        truth, predicted, seconds = [], [], []
-        for r in test.ranges:
-            m = test.motions[r.motion]
-            start, stop = r.start or 0, r.stop if r.stop is not None else m.n_frames
-            t0 = time.perf_counter()
-            decision = classify_segment(vocab, m.values[start:stop])
-            seconds.append(time.perf_counter() - t0)
-            truth.append(str(r.label))
-            predicted.append(base_label(decision.label))
-        truth_a, pred_a = np.array(truth), np.array(predicted)
-        result.update(
-            accuracy=float(np.mean(truth_a == pred_a)),
-            macro_f1=macro_f1(truth, predicted),
-            predict_ms_per_segment=1000.0 * float(np.mean(seconds)),
-        )
-        return result
-    frame_truth: list[str] = []
-    frame_pred: list[str] = []
-    latencies: list[float] = []
+    result.update(_score_stream(vocab, test) if stream else _score_segments(vocab, test))
+    return result
+
+
+def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, known: np.ndarray) -> dict[str, Any]:
+    """Unknown detection: recall on unseen labels, false unknowns on known ones, AUROC of the distance."""
+    return {
+        "unknown_recall": float(np.mean(predicted[~known] == UNKNOWN)) if (~known).any() else None,
+        "false_unknown_rate": float(np.mean(predicted[known] == UNKNOWN)) if known.any() else None,
+        "unknown_auroc": auroc(distance, ~known),
+    }
+
+
+def _score_segments(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
+    truth, predicted, distance, seconds = [], [], [], []
+    for r in test.ranges:
+        m = test.motions[r.motion]
+        start, stop = r.start or 0, r.stop if r.stop is not None else m.n_frames
+        t0 = time.perf_counter()
+        decision = classify_segment(vocab, m.values[start:stop])
+        seconds.append(time.perf_counter() - t0)
+        truth.append(str(r.label))
+        predicted.append(base_label(decision.label))
+        distance.append(decision.distance)
+    truth_a, pred_a = np.array(truth), np.array(predicted)
+    known = np.isin(truth_a, vocab.manifest.labels)
+    return {
+        "accuracy": float(np.mean(truth_a == pred_a)),
+        "macro_f1": macro_f1(truth, predicted),
+        "predict_ms_per_segment": 1000.0 * float(np.mean(seconds)),
+        **_open_set(truth_a, pred_a, np.array(distance), known),
+    }
+
+
+def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
     labels_per_motion: dict[int, np.ndarray] = {}
     for r in test.ranges:
         m = test.motions[r.motion]
         lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
         lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
+    truth, predicted, distance, latencies, spans = [], [], [], [], []
     for index, lab in labels_per_motion.items():
         recognizer = OnlineRecognizer(vocab)
-        for frame, truth_label in zip(test.motions[index].values, lab, strict=True):
+        pred = np.empty(len(lab), dtype=object)
+        dist = np.empty(len(lab))
+        for t, frame in enumerate(test.motions[index].values):
             t0 = time.perf_counter()
             decision = recognizer.push(frame)
             latencies.append(time.perf_counter() - t0)
-            if truth_label:
-                frame_truth.append(truth_label)
-                frame_pred.append(base_label(decision.label))
-    truth_a, pred_a = np.array(frame_truth), np.array(frame_pred)
-    is_known = np.isin(truth_a, list(known))
+            pred[t], dist[t] = base_label(decision.label), decision.distance
+        labelled = lab != ""
+        truth.append(lab[labelled])
+        predicted.append(pred[labelled])
+        distance.append(dist[labelled])
+        spans += [(lab[a:b], pred[a:b]) for a, b in _spans(labelled)]
+    truth_a, pred_a = np.concatenate(truth).astype(str), np.concatenate(predicted).astype(str)
+    known = np.isin(truth_a, vocab.manifest.labels)
     lat = np.array(latencies) * 1000.0
-    result.update(
-        accuracy=float(np.mean(truth_a == pred_a)),
-        accuracy_known=float(np.mean(truth_a[is_known] == pred_a[is_known])) if is_known.any() else None,
-        unknown_recall=float(np.mean(pred_a[~is_known] == UNKNOWN)) if (~is_known).any() else None,
-        macro_f1=macro_f1(frame_truth, frame_pred),
-        n_test_frames=int(truth_a.size),
-        n_unknown_frames=int((~is_known).sum()),
-        latency_ms_p50=float(np.percentile(lat, 50)),
-        latency_ms_p99=float(np.percentile(lat, 99)),
-    )
-    return result
+    return {
+        "accuracy": float(np.mean(truth_a == pred_a)),
+        "accuracy_known": float(np.mean(truth_a[known] == pred_a[known])) if known.any() else None,
+        **_open_set(truth_a, pred_a, np.concatenate(distance), known),
+        "macro_f1": macro_f1(list(truth_a), list(pred_a)),
+        **_segmentation(spans, set(vocab.manifest.labels)),
+        "n_test_frames": int(truth_a.size),
+        "n_unknown_frames": int((~known).sum()),
+        "latency_ms_p50": float(np.percentile(lat, 50)),
+        "latency_ms_p99": float(np.percentile(lat, 99)),
+    }
+
+
+def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of True in ``mask`` as (start, stop)."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def _segmentation(spans: list[tuple[np.ndarray, np.ndarray]], known: set[str]) -> dict[str, Any]:
+    """Edit score and segmental F1@{10,25,50} over the labelled stretches (Lea et al. 2017).
+
+    A true label absent from training counts as ``unknown``, so reporting it is a match. The
+    edit score is the frame-weighted mean over stretches; the F1 counts are pooled.
+    """
+    edit, frames, n_runs, n_true = 0.0, 0, 0, 0
+    counts = {k: np.zeros(3, dtype=np.int64) for k in (10, 25, 50)}
+    for truth, predicted in spans:
+        truth = np.array([t if t in known else UNKNOWN for t in truth], dtype=object)
+        edit += edit_score(predicted, truth) * len(truth)
+        frames += len(truth)
+        n_runs += len(runs(predicted))
+        n_true += len(runs(truth))
+        for k in counts:
+            counts[k] += segmental_counts(predicted, truth, k / 100)
+    out: dict[str, Any] = {"edit_score": edit / frames if frames else None}
+    for k, (tp, fp, fn) in counts.items():
+        out[f"f1_at_{k}"] = float(2 * tp / (2 * tp + fp + fn)) if tp else 0.0
+    return out | {"n_runs": n_runs, "n_true_segments": n_true}
 
 
 def evaluate(

@@ -1,15 +1,16 @@
-"""Agreement between a partition and labels: adjusted Rand index, normalized mutual information."""
+"""Agreement between a partition and labels (ARI, NMI, macro-F1), and the AUROC of a score."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.stats import rankdata
 
 #: Labels of points: a sequence or a 1-D array.
 Labels = Sequence[object] | np.ndarray
 
-__all__ = ["adjusted_rand_index", "contingency", "macro_f1", "normalized_mutual_information"]
+__all__ = ["adjusted_rand_index", "auroc", "contingency", "macro_f1", "normalized_mutual_information"]
 
 
 def contingency(a: Labels, b: Labels) -> np.ndarray:
@@ -67,3 +68,20 @@ def macro_f1(truth: Labels, predicted: Labels) -> float:
         fn = float(np.sum((truth_a == label) & (pred_a != label)))
         scores.append(0.0 if tp == 0 else 2 * tp / (2 * tp + fp + fn))
     return float(np.mean(scores)) if scores else 0.0
+
+
+def auroc(scores: Sequence[float] | np.ndarray, positive: Sequence[bool] | np.ndarray) -> float | None:
+    """Area under the ROC curve of ``scores`` for telling ``positive`` from the rest.
+
+    The probability that a random positive scores higher than a random negative (ties count
+    half): the Mann-Whitney statistic from the ranks. ``None`` without positives or negatives.
+    """
+    s = np.asarray(scores, dtype=np.float64)
+    y = np.asarray(positive, dtype=bool)
+    if s.shape != y.shape or s.ndim != 1:
+        raise ValueError(f"scores {s.shape} and positive {y.shape} must be 1-D of one length")
+    n_pos, n_neg = int(y.sum()), int((~y).sum())
+    if n_pos == 0 or n_neg == 0:
+        return None
+    ranks = rankdata(s)
+    return float((ranks[y].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))

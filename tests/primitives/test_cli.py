@@ -52,7 +52,11 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     for key in ("accuracy_known", "unknown_recall", "latency_ms_p50", "latency_ms_p99"):
         assert key in streamed
     assert streamed["unknown_recall"] is None  # every test label occurs in training
+    assert streamed["unknown_auroc"] is None and 0 <= streamed["false_unknown_rate"] < 0.2
     assert 0 < streamed["latency_ms_p50"] <= streamed["latency_ms_p99"]
+    # The temporal segmentation metrics: the recognized runs against the true ones.
+    assert 0 < streamed["edit_score"] <= 1 and 0 <= streamed["f1_at_50"] <= streamed["f1_at_10"] <= 1
+    assert streamed["n_runs"] >= streamed["n_true_segments"] > 10
 
 
 def test_evaluate_scores_a_saved_vocabulary_like_the_one_it_trains(
