@@ -12,12 +12,13 @@ Also printed: action-unit and behavior-unit ARI against the truth, and the count
 baseline, side by side: the same check with the adjacent-temporal-neighbour weight of windows
 (c_atn = 10) used for the segments.
 
-    python bench/behaviors.py [--seeds 10]
+    python bench/behaviors.py [--seeds 10] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections import Counter
 from pathlib import Path
@@ -72,7 +73,9 @@ def check(vocab: Vocabulary, behavior_truth: np.ndarray) -> dict[str, bool]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
+    per_seed: list[dict[str, object]] = []
     totals: dict[str, Counter[str]] = {"default": Counter(), "c_atn=10": Counter()}
     for k in range(args.seeds):
         seed = 10 * k
@@ -85,6 +88,8 @@ def main() -> None:
             totals[name].update(key for key, ok in result.items() if ok)
             ari_a = adjusted_rand_index(actions, vocab.units)
             ari_b = adjusted_rand_index(behaviors, result_groups(vocab))
+            per_seed.append({"seed": seed, "config": name, "n_units": vocab.n_units, "unit_ari": ari_a}
+                            | {"behavior_ari": ari_b, **result})  # fmt: skip
             print(
                 f"seed {seed:3d} {name:9s}: {vocab.n_units} units (ARI {ari_a:.3f}), "
                 f"{len(vocab.behaviors)} behavior groups (ARI {ari_b:.3f}); "
@@ -98,6 +103,8 @@ def main() -> None:
                 f"{key} in {counts[key]}/{args.seeds} seeds" for key in ("punch_left", "punch_right", "semaphore")
             )
         )
+    if args.json:
+        print(json.dumps({"seeds": per_seed, "totals": {name: dict(counts) for name, counts in totals.items()}}))
 
 
 if __name__ == "__main__":

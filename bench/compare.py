@@ -15,12 +15,13 @@ multivariate DTW on 30 fps frames, Sakoe-Chiba band 25%. HMM: hmmlearn GaussianH
 diagonal covariance, 12 PCA dims, 60 fps frames. Raw 1-NN: the project's own descriptors
 without the embedding. No setting is tuned on test data.
 
-    python bench/compare.py [--full]
+    python bench/compare.py [--full] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -63,7 +64,7 @@ def row(name: str, acc: float, f1: float, ari: float | None, nmi: float | None, 
     return f"| {name:<28} | {acc:6.3f} | {f1:6.3f} | {fmt(ari)} | {fmt(nmi)} | {fit:7.2f} | {predict_ms:9.2f} |"
 
 
-def table_hdm05() -> None:
+def table_hdm05() -> list[dict[str, object]]:
     need(HDM05)
     train_data, test_data = load_labeled(HDM05 / "train.csv"), load_labeled(HDM05 / "test.csv")
 
@@ -87,17 +88,12 @@ def table_hdm05() -> None:
     print("Table 1. HDM05 cut clips: train actors bd/bk/dg (57 clips), test mm/tr (38), 11 classes")
     print("| method                       | acc    | mF1    | ARI    | NMI    | fit s   | ms/segment |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
-    print(
-        row(
-            f"project (ST-Isomap, {vocab.n_units} units)",
-            float(np.mean(pred == y_te)),
-            macro_f1(y_te, pred),
-            ua["ari"],
-            ua["nmi"],
-            fit,
-            ms,
-        )
-    )
+    name = f"project (ST-Isomap, {vocab.n_units} units)"
+    out: list[dict[str, object]] = [
+        {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
+        | {"ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
+    ]
+    print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
     feats_tr = [body_features(vocab, v) for v, _ in tr]
     feats_te = [body_features(vocab, v) for v, _ in te]
     vec_tr, vec_te = time_normalized(feats_tr), time_normalized(feats_te)
@@ -125,10 +121,15 @@ def table_hdm05() -> None:
             " (project descriptors)" if isinstance(model, RawNN) and not isinstance(model, PCANN | IsomapNN) else ""
         )
         print(row(name[:28], float(np.mean(pred == y_te)), macro_f1(y_te, pred), ari, nmi, fit, ms))
+        out.append(
+            {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
+            | {"ari": ari, "nmi": nmi, "fit_s": fit, "ms_per_segment": ms}
+        )
     print()
+    return out
 
 
-def table_cmu() -> None:
+def table_cmu() -> list[dict[str, object]]:
     print("Table 2. CMU exercises, leave one trial out, streamed (causal 0.5 s windows, a decision every 12 frames)")
     print("| method                       | 13_29  | 13_30  | 13_31  | 14_14  | mean   | ms/decision |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
@@ -184,22 +185,34 @@ def table_cmu() -> None:
         print(f"| {name[:28]:<28} | {cells} | {np.mean(accs):6.3f} | {np.median(timing[name]):11.3f} |")
     print("Unknown motion: only the project reports it (see README, unknown recall); the peers always name a class.")
     print()
+    return [
+        {
+            "method": name,
+            "accuracy_known": accs,
+            "mean": float(np.mean(accs)),
+            "ms_per_decision": float(np.median(timing[name])),
+        }
+        for name, accs in results.items()
+    ]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="table 3 with exact MDS and scikit-learn at N = 20,000")
+    parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     t0 = time.perf_counter()
     print(f"bench/compare.py, {time.strftime('%Y-%m-%d')}, one BLAS thread\n")
-    table_hdm05()
-    table_cmu()
+    hdm05 = table_hdm05()
+    cmu = table_cmu()
     print("Table 3. Speed and scale (fit, peak traced memory, out-of-sample projection of one point)")
     from isomap_speed import run
 
     limit = 20000 if args.full else 5000
-    run([1000, 5000, 20000], sklearn_max=limit, exact_max=limit)
+    speed = run([1000, 5000, 20000], sklearn_max=limit, exact_max=limit)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
+    if args.json:
+        print(json.dumps({"hdm05": hdm05, "cmu": cmu, "speed": speed, "seconds": time.perf_counter() - t0}))
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ point (median of 200 single-point calls) by each. Ratios are scikit-learn / proj
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 import tracemalloc
@@ -62,14 +63,16 @@ def per_point(fn, queries: np.ndarray) -> float:
     return 1000.0 * float(np.median(times))
 
 
-def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> None:
-    """Print the speed and scale table for ``sizes``."""
+def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> dict[str, object]:
+    """Print the speed and scale table for ``sizes``; return its rows and the ratios at the largest N."""
     from sklearn.manifold import Isomap
 
     pool = cmu_points()
     rng = np.random.default_rng(0)
     print(f"data: {pool.shape[0]} CMU frames, {pool.shape[1]} PCA dims; k={K}, {COMPONENTS} components, 1 thread")
     print(f"{'N':>6} {'method':<22} {'fit s':>8} {'peak MB':>9} {'project 1 ms':>13}")
+    table: list[dict[str, object]] = []
+    ratios: dict[str, float] = {}
     for n in sizes:
         if n > pool.shape[0]:
             # More points than frames: jittered copies (the pool is 14,727 frames).
@@ -94,6 +97,7 @@ def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> Non
             del sk
         for name, (t, mb, ms) in rows.items():
             print(f"{n:>6} {name:<22} {t:>8.2f} {mb:>9.0f} {ms:>13.3f}")
+            table.append({"n": n, "method": name, "fit_s": t, "peak_mb": mb, "project_ms": ms})
         if "scikit-learn Isomap" in rows and "project exact" in rows:
             sk_t, sk_mb, sk_ms = rows["scikit-learn Isomap"]
             ex_t, ex_mb, ex_ms = rows["project exact"]
@@ -101,7 +105,9 @@ def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> Non
                 f"{n:>6} ratio sklearn/project  fit {sk_t / ex_t:.2f}x  memory {sk_mb / ex_mb:.2f}x  "
                 f"projection {sk_ms / ex_ms:.1f}x"
             )
+            ratios = {"n": n, "fit": sk_t / ex_t, "memory": sk_mb / ex_mb, "projection": sk_ms / ex_ms}
         sys.stdout.flush()
+    return {"rows": table, "ratios": ratios}
 
 
 def main() -> None:
@@ -109,8 +115,11 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000])
     parser.add_argument("--sklearn-max", type=int, default=5000, help="run scikit-learn up to this N")
     parser.add_argument("--exact-max", type=int, default=5000, help="run exact MDS up to this N")
+    parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
-    run(args.sizes, args.sklearn_max, args.exact_max)
+    report = run(args.sizes, args.sklearn_max, args.exact_max)
+    if args.json:
+        print(json.dumps(report))
 
 
 if __name__ == "__main__":

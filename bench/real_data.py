@@ -7,7 +7,7 @@
 4. The paper's claim on all CMU exercise frames: ARI of units derived with ST-Isomap vs plain
    Isomap (Jenkins' baseline K = 7, and K = 3) vs k-means (told the true k) on the raw features.
 
-    python bench/real_data.py [--quick]
+    python bench/real_data.py [--quick] [--json]
 """
 
 from __future__ import annotations
@@ -100,6 +100,7 @@ def cmu_claim() -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one held-out class for the unknown test")
+    parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
     args = parser.parse_args()
     t0 = time.perf_counter()
     report: dict[str, object] = {}
@@ -113,7 +114,7 @@ def main() -> None:
     print("CMU units vs labels (all frames)", flush=True)
     report["cmu_claim"] = cmu_claim()
     report["seconds"] = time.perf_counter() - t0
-    print(json.dumps(report, indent=1, default=float))
+    print(json.dumps(report, default=float) if args.json else json.dumps(report, indent=1, default=float))
 
 
 if __name__ == "__main__":

@@ -9,12 +9,13 @@ this process streams synthetic performances at 120 Hz and listens to the events.
 2. Capacity: N performers at 120 Hz each for ``--seconds``; N is sustained when every frame
    is processed (status counters) and the backlog drains within 0.5 s of the last frame.
 
-    python bench/service_bench.py [--seconds 8] [--max-performers 64]
+    python bench/service_bench.py [--seconds 8] [--max-performers 64] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import socket
 import subprocess
 import sys
@@ -161,7 +162,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=8.0)
     parser.add_argument("--max-performers", type=int, default=64)
+    parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
+    report: dict[str, object] = {}
     motions, ranges = default_training_set()
     vocab = train(motions, ranges)
     folder = Path(tempfile.mkdtemp(prefix="service-bench-"))
@@ -202,9 +205,11 @@ def main() -> None:
                     p50, p90, p99 = np.percentile(v, [50, 90, 99])
                     print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p90 {p90:.3f}  ", end="")
                     print(f"p99 {p99:.3f}  max {v.max():.3f}   (p99 / 5 ms target = {p99 / 5.0:.2f})")
+                    report[f"e2e_{kind}_p50_ms"], report[f"e2e_{kind}_p99_ms"] = float(p50), float(p99)
             for kind, summary in inside.items():
                 print(f"  inside the service, frame arrival -> {kind} published ({summary['n']:.0f} events): ", end="")
                 print(f"p50 {summary['p50']:.3f}  p99 {summary['p99']:.3f}  max {summary['max']:.3f}")
+                report[f"service_{kind}_p50_ms"], report[f"service_{kind}_p99_ms"] = summary["p50"], summary["p99"]
             print(f"capacity, {args.seconds:g} s at 120 Hz per performer:")
             best = 0
             n = 4
@@ -220,9 +225,13 @@ def main() -> None:
                 if n == best:
                     n += 8
             print(f"sustained: {best} performers at 120 Hz (target >= 16: ratio {best / 16:.2f})")
+            report["capacity_performers"] = best
+            report["baseline_p50_ms"], report["baseline_p99_ms"] = float(b50), float(b99)
     finally:
         service.terminate()
         service.wait(timeout=20)
+    if args.json:
+        print(json.dumps(report))
 
 
 if __name__ == "__main__":

@@ -4,11 +4,13 @@ Reading the four AMC files, features, windows, ST-Isomap per substructure, units
 and behaviors, and writing the vocabulary file, with the default settings and one BLAS thread.
 The target (issue: under 2 minutes on this 2-core machine).
 
-    python bench/train_time.py
+    python bench/train_time.py [--json]
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import resource
 import sys
 import tempfile
@@ -26,6 +28,9 @@ from primitives.training.trainer import train  # noqa: E402
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object last")
+    args = parser.parse_args()
     tracemalloc.start()
     t0 = time.perf_counter()
     data = load_labeled(need(CMU) / "segments.csv")
@@ -59,6 +64,19 @@ def main() -> None:
     )
     print(f"peak memory: {peak_traced:.0f} MB traced (numpy), {peak_rss:.0f} MB resident")
     print(f"target: total under 120 s -> {'met' if t_end - t0 < 120 else 'NOT met'}")
+    if args.json:
+        report = {
+            "seconds": t_end - t0,
+            "read_s": t_read - t0,
+            "train_s": now - t_read,
+            "stages_s": stages,
+            "peak_mb": peak_rss,
+            "peak_traced_mb": peak_traced,
+            "n_points": vocab.manifest.n_points,
+            "n_units": vocab.n_units,
+            "file_mb": size / 1e6,
+        }
+        print(json.dumps(report))
 
 
 if __name__ == "__main__":

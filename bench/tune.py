@@ -4,11 +4,12 @@ For each held-out trial, every candidate setting is scored by leave-one-trial-ou
 three remaining (training) trials only; the best inner mean ``accuracy_known`` is then scored
 once on the held-out trial. No held-out trial influences the setting it is scored with.
 
-    python bench/tune.py
+    python bench/tune.py [--json]
 """
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import json
 import sys
@@ -30,6 +31,9 @@ GRID = {
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
+    args = parser.parse_args()
     trials = sorted({r["file"] for r in cmu_rows()})
     candidates = [dict(zip(GRID, values, strict=True)) for values in itertools.product(*GRID.values())]
     report = []
@@ -57,7 +61,8 @@ def main() -> None:
             }
         )
         print(json.dumps(report[-1]), flush=True)
-    print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0}, indent=1))
+    final = {"folds": report, "seconds": time.perf_counter() - t0}
+    print(json.dumps(final) if args.json else json.dumps(final, indent=1))
 
 
 if __name__ == "__main__":
