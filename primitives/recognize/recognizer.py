@@ -11,42 +11,18 @@ the action's coordinates, which parameterize its primitive.
 
 from __future__ import annotations
 
-from collections import Counter, deque
-from dataclasses import dataclass
+from collections import Counter
 
 import numpy as np
 
 from primitives.isomap.neighbors import pairwise_sq_distances
+from primitives.recognize.decision import Decision
+from primitives.recognize.decoding import Decoder, HysteresisDecoder, MajorityDecoder
 from primitives.recognize.streaming import WindowEncoder
 from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
 __all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment"]
-
-
-@dataclass(frozen=True)
-class Decision:
-    """What the recognizer says about one window or segment.
-
-    Attributes
-    ----------
-    label : str
-        Unit name, or ``"unknown"``.
-    unit : int
-        Unit id, ``-1`` for unknown.
-    confidence : float
-        Vote share of the unit among the nearest training points, times 0 when unknown.
-    distance : float
-        Distance to the nearest training point, in units of ``unknown_distance``.
-    embedding : ndarray of shape (n_substructures * n_components,)
-        Out-of-sample projection, body level.
-    """
-
-    label: str
-    unit: int
-    confidence: float
-    distance: float
-    embedding: np.ndarray
 
 
 def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -> list[Decision]:
@@ -132,8 +108,10 @@ class OnlineRecognizer:
     """Frame-by-frame recognition with a causal sliding window.
 
     Every ``every`` frames the window of the vocabulary's ``window_frames`` frames ending at the
-    newest frame is described, projected and assigned; the reported label is the majority of
-    the decisions of the last ``smooth_seconds`` (a causal filter against flicker).
+    newest frame is described, projected and assigned; the vocabulary's decoder
+    (:mod:`primitives.recognize.decoding`, ``RecognizerSettings.decoder``) turns those decisions
+    into the reported one: by default the majority of the decisions of the last
+    ``smooth_seconds`` (a causal filter against flicker).
 
     Parameters
     ----------
@@ -155,16 +133,20 @@ class OnlineRecognizer:
         self.every = every if every is not None else max(1, min(vocab.manifest.hop_frames, 12))
         if self.every < 1:
             raise ValueError(f"every must be >= 1, got {every}")
-        n_smooth = max(1, round(smooth_seconds * vocab.manifest.fps / self.every))
+        settings = vocab.recognizer
+        self.decoder: Decoder
+        if settings.decoder == "hysteresis":
+            self.decoder = HysteresisDecoder(settings.min_decisions)
+        else:
+            self.decoder = MajorityDecoder(max(1, round(smooth_seconds * vocab.manifest.fps / self.every)))
         self._window = WindowEncoder(vocab, self.length)
-        self._recent: deque[Decision] = deque(maxlen=n_smooth)
         self._count = 0
         self._current: Decision | None = None
 
     def reset(self) -> None:
         """Forget the stream so far."""
         self._window.reset()
-        self._recent.clear()
+        self.decoder.reset()
         self._count = 0
         self._current = None
 
@@ -183,23 +165,5 @@ class OnlineRecognizer:
         self._window.push(frame)
         self._count += 1
         if self._current is None or self._count % self.every == 0:
-            decision = assign(self.vocab, self._window.points(), stream=True)[0]
-            self._recent.append(decision)
-            self._current = self._smoothed(decision)
+            self._current = self.decoder.push(assign(self.vocab, self._window.points(), stream=True)[0])
         return self._current
-
-    def _smoothed(self, newest: Decision) -> Decision:
-        counts = Counter(d.label for d in self._recent)
-        label, count = counts.most_common(1)[0]
-        if label == newest.label:
-            return Decision(
-                newest.label,
-                newest.unit,
-                newest.confidence * count / len(self._recent),
-                newest.distance,
-                newest.embedding,
-            )
-        last = next(d for d in reversed(self._recent) if d.label == label)
-        return Decision(
-            last.label, last.unit, last.confidence * count / len(self._recent), newest.distance, newest.embedding
-        )

@@ -106,6 +106,11 @@ class RecognizerSettings(_Model):
     recognize_neighbors: int = Field(
         default=1, ge=1, le=1000, description="nearest reference points that vote for a unit"
     )
+    decoder: Literal["majority", "hysteresis"] = Field(
+        default="majority",
+        description="streams: majority of the last 0.3 s of decisions, or hysteresis (min_decisions in a row)",
+    )
+    min_decisions: int = Field(default=3, ge=1, le=100, description="hysteresis decoder: decisions in a row to change")
 
 
 class Manifest(_Model):
