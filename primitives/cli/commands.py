@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from primitives.cli.options import add_model_options, model_from_args
 from primitives.cli.progress import ProgressBar
+from primitives.data.motion import Motion
 from primitives.errors import PrimitivesError
+from primitives.segment.spans import TrainingRange
 from primitives.synthesis.action import ActionPrimitive
 from primitives.training.config import TrainerConfig
 from primitives.vocab.manifest import RecognizerSettings
@@ -35,23 +38,23 @@ def recognizer_settings(args: argparse.Namespace) -> RecognizerSettings:
     return model_from_args(args, RecognizerSettings, "recognizer")
 
 
-def _load_training(data: list[str]) -> tuple[list[Any], list[Any] | None]:
+def _load_training(data: list[str], group_by: str | None = None) -> tuple[list[Motion], list[TrainingRange] | None]:
     from primitives.data.loading import load_labeled, load_motions
 
     csvs = [d for d in data if d.lower().endswith(".csv") and _is_labels_csv(Path(d))]
     if csvs:
         if len(csvs) != len(data):
             raise PrimitivesError("give either labels CSV files or motion files/folders, not both")
-        motions: list[Any] = []
-        ranges: list[Any] = []
-        from primitives.segment.spans import TrainingRange
-
+        motions: list[Motion] = []
+        ranges: list[TrainingRange] = []
         for csv_path in csvs:
-            part = load_labeled(csv_path)
+            part = load_labeled(csv_path, group_by)
             offset = len(motions)
             motions.extend(part.motions)
-            ranges.extend(TrainingRange(r.motion + offset, r.start, r.stop, r.label) for r in part.ranges)
+            ranges.extend(replace(r, motion=r.motion + offset) for r in part.ranges)
         return motions, ranges
+    if group_by is not None:
+        raise PrimitivesError("--group-by needs labels CSV files (it names one of their columns)")
     return load_motions(list(data)), None
 
 
@@ -76,6 +79,11 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
         "--out", "-o", default="vocabulary.vocab", help="vocabulary file to write (default: %(default)s)"
     )
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress bar or summary")
+    parser.add_argument(
+        "--group-by",
+        metavar="COLUMN",
+        help="the labels CSV column naming each row's group (default: 'group', else the file)",
+    )
     add_trainer_options(parser)
 
     def run(args: argparse.Namespace) -> int:
@@ -87,7 +95,7 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
         bar = ProgressBar(enabled=None if not args.quiet else False)
         t0 = time.perf_counter()
         if args.data:
-            motions, ranges = _load_training(args.data)
+            motions, ranges = _load_training(args.data, args.group_by)
         else:
             from primitives.data.synthetic import default_training_set
 

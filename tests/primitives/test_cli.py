@@ -155,3 +155,18 @@ def test_corrupt_vocabulary_is_an_error_naming_the_file(tmp_path: Path, capsys: 
     bad.write_bytes(b"PK\x03\x04 not really")
     assert main(["inspect", str(bad)]) == 2
     assert "corrupt.vocab" in capsys.readouterr().err
+
+
+def test_train_keeps_the_groups_of_its_labels_csv(tmp_path: Path) -> None:
+    from primitives.cli.commands import _load_training
+
+    rows = []
+    for seed, name in ((0, "alice"), (1, "bob")):
+        labels = labelled_csv(tmp_path, seed, name).read_text().splitlines()[1:]
+        rows += [f"{row},{name}" for row in labels]
+    both = tmp_path / "all.csv"
+    both.write_text("file,label,start,end,performer\n" + "\n".join(rows) + "\n")
+    motions, ranges = _load_training([str(both), str(both)], "performer")
+    assert len(motions) == 4 and ranges is not None
+    assert {r.group for r in ranges} == {"alice", "bob"} and max(r.motion for r in ranges) == 3
+    assert main(["train", str(both), "--group-by", "nothing", "--out", str(tmp_path / "x.vocab")]) == 2
