@@ -1,0 +1,86 @@
+"""Choose the stream decoder by nested cross-validation over the CMU training trials.
+
+Candidates: the majority filter (the default) and the hysteresis decoder with M = 2, 3, 5.
+For each held-out trial, every candidate is scored by leave-one-trial-out over the three
+remaining (training) trials only, and the best is then scored once on the held-out trial. The
+criterion, fixed before any run: the mean of ``accuracy_known`` and ``edit_score`` (frame
+accuracy and the order of the recognized actions count alike). The decoder does not change
+training, so each fold trains once and decodes with every candidate.
+
+    python bench/decoders.py [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import CMU, need, single_thread
+
+single_thread()
+
+from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
+from primitives.evaluation.contract import evaluate_vocabulary  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
+from primitives.vocab.manifest import RecognizerSettings  # noqa: E402
+
+CANDIDATES = {
+    "majority": RecognizerSettings(),
+    "hysteresis M=2": RecognizerSettings(decoder="hysteresis", min_decisions=2),
+    "hysteresis M=3": RecognizerSettings(decoder="hysteresis", min_decisions=3),
+    "hysteresis M=5": RecognizerSettings(decoder="hysteresis", min_decisions=5),
+}
+KEYS = ("accuracy_known", "edit_score", "f1_at_50", "n_runs", "n_true_segments", "false_unknown_rate")
+
+
+def criterion(result: dict[str, object]) -> float:
+    """The mean of accuracy_known and edit_score."""
+    return (float(result["accuracy_known"]) + float(result["edit_score"])) / 2  # type: ignore[arg-type]
+
+
+def scores(train_data: LabeledData, test_data: LabeledData) -> dict[str, dict[str, object]]:
+    """Every candidate's stream figures on ``test_data``, from one vocabulary of ``train_data``."""
+    vocab = train(train_data.motions, train_data.ranges)
+    out = {}
+    for name, settings in CANDIDATES.items():
+        result = evaluate_vocabulary(vocab.with_recognizer(settings), test_data, stream=True)
+        out[name] = {k: result[k] for k in KEYS}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object last")
+    args = parser.parse_args()
+    data = load_labeled(need(CMU) / "segments.csv")
+    trials = data.groups
+    t0 = time.perf_counter()
+    report = []
+    for held_out in trials:
+        outer_train, outer_test = data.split(held_out)
+        inner: dict[str, list[float]] = {name: [] for name in CANDIDATES}
+        for inner_held in [t for t in trials if t != held_out]:
+            inner_train, inner_test = outer_train.split(inner_held)
+            for name, result in scores(inner_train, inner_test).items():
+                inner[name].append(criterion(result))
+        means = {name: sum(v) / len(v) for name, v in inner.items()}
+        chosen = max(means, key=lambda name: means[name])
+        outer = scores(outer_train, outer_test)
+        fold = {"held_out": Path(held_out).stem, "inner": means, "chosen": chosen, "outer": outer}
+        report.append(fold)
+        print(
+            f"{Path(held_out).stem}: inner {', '.join(f'{k} {v:.3f}' for k, v in means.items())} -> {chosen}; "
+            f"held-out {chosen}: " + ", ".join(f"{k} {outer[chosen][k]}" for k in KEYS[:4]),
+            flush=True,
+        )
+    print(f"{time.perf_counter() - t0:.0f} s")
+    if args.json:
+        print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0}))
+
+
+if __name__ == "__main__":
+    main()
