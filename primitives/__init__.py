@@ -15,17 +15,68 @@ descriptors) -> ``segment`` -> ``isomap`` (embed) -> ``units`` (cluster) -> ``sy
 trained artifact and its file) -> ``recognize`` -> ``evaluation``; ``cli`` is the command line.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from primitives.data.io import read_motion
-from primitives.data.loading import LabeledData, load_labeled, load_motions
-from primitives.data.motion import Motion
-from primitives.errors import MotionFormatError, PrimitivesError, VocabularyError
-from primitives.evaluation.contract import evaluate, evaluate_vocabulary
-from primitives.recognize.recognizer import Decision, OnlineRecognizer, classify_segment
-from primitives.segment.spans import Segment, TrainingRange
-from primitives.synthesis.action import ActionPrimitive
-from primitives.synthesis.behavior import BehaviorPrimitive, link
-from primitives.training.trainer import TrainerConfig, train
-from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
+
+if TYPE_CHECKING:
+    from primitives.data.loading import LabeledData, load_labeled, load_motions
+    from primitives.data.motion import Motion
+    from primitives.errors import MotionFormatError, PrimitivesError, VocabularyError
+    from primitives.evaluation.contract import cross_validate, evaluate, evaluate_vocabulary
+    from primitives.recognize.decision import Decision
+    from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
+    from primitives.segment.spans import Segment, TrainingRange
+    from primitives.synthesis.action import ActionPrimitive
+    from primitives.synthesis.behavior import BehaviorPrimitive, link
+    from primitives.training.config import TrainerConfig
+    from primitives.training.trainer import train
+    from primitives.vocab.manifest import RecognizerSettings
+    from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
+
+#: Where each public name lives. They are imported on first use, so that importing one
+#: submodule (``primitives.errors`` from a client) does not load the trainer and SciPy.
+_PUBLIC = {
+    "LabeledData": "primitives.data.loading",
+    "load_labeled": "primitives.data.loading",
+    "load_motions": "primitives.data.loading",
+    "read_motion": "primitives.data.io",
+    "Motion": "primitives.data.motion",
+    "MotionFormatError": "primitives.errors",
+    "PrimitivesError": "primitives.errors",
+    "VocabularyError": "primitives.errors",
+    "cross_validate": "primitives.evaluation.contract",
+    "evaluate": "primitives.evaluation.contract",
+    "evaluate_vocabulary": "primitives.evaluation.contract",
+    "Decision": "primitives.recognize.decision",
+    "OnlineRecognizer": "primitives.recognize.recognizer",
+    "classify_segment": "primitives.recognize.recognizer",
+    "Segment": "primitives.segment.spans",
+    "TrainingRange": "primitives.segment.spans",
+    "ActionPrimitive": "primitives.synthesis.action",
+    "BehaviorPrimitive": "primitives.synthesis.behavior",
+    "link": "primitives.synthesis.behavior",
+    "TrainerConfig": "primitives.training.config",
+    "train": "primitives.training.trainer",
+    "RecognizerSettings": "primitives.vocab.manifest",
+    "UNKNOWN": "primitives.vocab.vocabulary",
+    "Vocabulary": "primitives.vocab.vocabulary",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'primitives' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_PUBLIC])
+
 
 __all__ = [
     "UNKNOWN",
@@ -37,12 +88,14 @@ __all__ = [
     "MotionFormatError",
     "OnlineRecognizer",
     "PrimitivesError",
+    "RecognizerSettings",
     "Segment",
     "TrainerConfig",
     "TrainingRange",
     "Vocabulary",
     "VocabularyError",
     "classify_segment",
+    "cross_validate",
     "evaluate",
     "evaluate_vocabulary",
     "link",
