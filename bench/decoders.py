@@ -1,6 +1,6 @@
 """Choose the stream decoder by nested cross-validation over the CMU training trials.
 
-Candidates: the majority filter (the default) and the hysteresis decoder with M = 2, 3, 5.
+Candidates: the majority filter (the default) and the hysteresis decoder with M = 2, 3, 5, 8, 12.
 For each held-out trial, every candidate is scored by leave-one-trial-out over the three
 remaining (training) trials only, and the best is then scored once on the held-out trial. The
 criterion, fixed before any run: the mean of ``accuracy_known`` and ``edit_score`` (frame
@@ -33,6 +33,8 @@ CANDIDATES = {
     "hysteresis M=2": RecognizerSettings(decoder="hysteresis", min_decisions=2),
     "hysteresis M=3": RecognizerSettings(decoder="hysteresis", min_decisions=3),
     "hysteresis M=5": RecognizerSettings(decoder="hysteresis", min_decisions=5),
+    "hysteresis M=8": RecognizerSettings(decoder="hysteresis", min_decisions=8),
+    "hysteresis M=12": RecognizerSettings(decoder="hysteresis", min_decisions=12),
 }
 KEYS = ("accuracy_known", "edit_score", "f1_at_50", "n_runs", "n_true_segments", "false_unknown_rate")
 
