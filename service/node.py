@@ -27,7 +27,6 @@ from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import encode, parse
 from service.ingest import Ingest
-from service.pipeline import PerformerPipeline
 from service.schemas import Frame, ImitationCommand, Status, layout_id
 from service.settings import ServiceSettings
 from service.zconfig import config_of
@@ -53,7 +52,6 @@ class ServiceNode:
         self.vocab = vocab
         self.settings = settings
         self.vocab_name = vocab_name
-        self.layout = layout_id(vocab.channels)
         self.pipeline_settings = settings.pipeline()
         self.ingest = Ingest(vocab, self.pipeline_settings)
         self.published = Counter[str]()
@@ -88,20 +86,21 @@ class ServiceNode:
         return self
 
     def _warm_up(self) -> None:
-        # One training instance through a throwaway pipeline, encoded and decoded like live
-        # input: the first real performer then finds every code path loaded and every lazy
-        # structure built (its first event otherwise took several times as long).
+        # One training instance through a throwaway ingest, encoded like live input and its
+        # outputs encoded like live output: the first real performer then finds every code path
+        # loaded and every lazy structure built (its first event otherwise took several times
+        # as long).
         primitive = next(iter(self.vocab.primitives.values()), None)
         n = self.vocab.manifest.window_frames + 1
         rows = primitive.instances[0] if primitive is not None else np.zeros((n, len(self.vocab.channels)))
-        pipeline = PerformerPipeline(self.vocab, "warm-up", self.pipeline_settings)
-        fps = self.vocab.manifest.fps
+        ingest = Ingest(self.vocab, self.pipeline_settings)
+        fps, layout = self.vocab.manifest.fps, ingest.layouts.own
         for i, row in enumerate(rows):
-            frame = parse(encode(Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=self.layout)))
-            assert isinstance(frame, Frame)
-            outputs, _ = pipeline.push(frame, np.asarray(frame.values))
-            command = pipeline.take_command()
-            for message in [*outputs, *([command] if command is not None else [])]:
+            got = ingest.push(
+                "warm-up", encode(Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=layout))
+            )
+            command = got.pipeline.take_command() if got.pipeline is not None else None
+            for message in [*got.actions, *got.others, *got.errors, *([command] if command is not None else [])]:
                 parse(encode(message))
         # Each primitive's interpolant is fitted on first use: a unit's first command paid for it
         # (up to 3.7 ms in the service's trace).

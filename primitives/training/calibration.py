@@ -2,8 +2,9 @@
 
 The recognizer calls a window ``unknown`` when it lies farther from every reference point than
 the vocabulary's threshold. For the training points the threshold comes from their distances to
-other training motions; a vocabulary of whole segments also gets stream reference windows (cut
-as a live window is) with a threshold of their own. New open-set calibrations plug in here.
+other groups (actors, subjects; with one group, to other training motions). A vocabulary of
+whole segments also gets stream reference windows (cut as a live window is) with a threshold of
+their own. New open-set calibrations plug in here.
 """
 
 from __future__ import annotations
