@@ -5,8 +5,10 @@ pelvis, 20 degrees of freedom: waist and neck gimbals (3 each), per arm a should
 an elbow hinge (1) and a wrist gimbal (3), i.e. 7 per arm. A gimbal is three orthogonal hinges
 in x, y, z order, matching the performer's Euler channels. Masses follow adult segment
 fractions for a 75 kg body; joint limits are typical human ranges. Each joint has a position
-servo (PD: ``kp``, ``kv``) with a torque limit; gravity acts on everything; as in the paper,
-there is no collision detection.
+servo (PD: ``kp``, ``kv``) with a torque limit, and a speed limit that its command follower
+keeps targets under, and an acceleration limit (a torso and neck slower than the arms, wrists
+the fastest, all near the peaks of human joint motion); gravity acts on everything; as in the paper, there is no
+collision detection.
 
 Joints are named after the channels (``"lshoulder rx"`` -> joint ``lshoulder_rx``), so the
 synthetic performer's and the service's 20-channel commands drive it directly; CMU/HDM05
@@ -25,7 +27,10 @@ TIMESTEP = 0.001
 
 @dataclass(frozen=True)
 class JointSpec:
-    """One hinge: channel name, axis, range (degrees), servo gains and torque limit (N m)."""
+    """One hinge: channel name, axis, range (degrees), servo gains, torque (N m), speed and acceleration limits.
+
+    Speeds are in degrees per second, accelerations in degrees per second squared.
+    """
 
     channel: str
     axis: str
@@ -34,6 +39,8 @@ class JointSpec:
     kp: float
     kv: float
     torque: float
+    speed: float
+    acceleration: float
 
     @property
     def name(self) -> str:
@@ -47,25 +54,25 @@ def _arm(side: str) -> list[JointSpec]:
     out = "1 0 0" if side == "l" else "-1 0 0"
     inward = "0 0 -1" if side == "l" else "0 0 1"
     return [
-        JointSpec(f"{side}shoulder rx", "0 -1 0", -60.0, 180.0, 2000.0, 100.0, 250.0),
-        JointSpec(f"{side}shoulder ry", inward, -90.0, 90.0, 1200.0, 60.0, 150.0),
-        JointSpec(f"{side}shoulder rz", out, -30.0, 180.0, 2000.0, 100.0, 250.0),
-        JointSpec(f"{side}elbow rx", "0 -1 0", -5.0, 150.0, 1000.0, 50.0, 120.0),
-        JointSpec(f"{side}wrist rx", "0 -1 0", -80.0, 80.0, 200.0, 6.0, 25.0),
-        JointSpec(f"{side}wrist ry", inward, -90.0, 90.0, 200.0, 6.0, 25.0),
-        JointSpec(f"{side}wrist rz", out, -40.0, 40.0, 200.0, 6.0, 25.0),
+        JointSpec(f"{side}shoulder rx", "0 -1 0", -60.0, 180.0, 2000.0, 100.0, 250.0, 720.0, 20000.0),
+        JointSpec(f"{side}shoulder ry", inward, -90.0, 90.0, 1200.0, 60.0, 150.0, 720.0, 20000.0),
+        JointSpec(f"{side}shoulder rz", out, -30.0, 180.0, 2000.0, 100.0, 250.0, 720.0, 20000.0),
+        JointSpec(f"{side}elbow rx", "0 -1 0", -5.0, 150.0, 1000.0, 50.0, 120.0, 720.0, 20000.0),
+        JointSpec(f"{side}wrist rx", "0 -1 0", -80.0, 80.0, 200.0, 6.0, 25.0, 900.0, 30000.0),
+        JointSpec(f"{side}wrist ry", inward, -90.0, 90.0, 200.0, 6.0, 25.0, 900.0, 30000.0),
+        JointSpec(f"{side}wrist rz", out, -40.0, 40.0, 200.0, 6.0, 25.0, 900.0, 30000.0),
     ]
 
 
 #: All 20 joints in channel order (the synthetic performer's ADONIS_CHANNELS).
 JOINTS: tuple[JointSpec, ...] = (
     # Forward bend (rx) about +y, twist (ry, left positive) about +z, side bend (rz) about +x.
-    JointSpec("waist rx", "0 1 0", -30.0, 90.0, 8000.0, 500.0, 1500.0),
-    JointSpec("waist ry", "0 0 1", -60.0, 60.0, 8000.0, 500.0, 1500.0),
-    JointSpec("waist rz", "1 0 0", -40.0, 40.0, 8000.0, 500.0, 1500.0),
-    JointSpec("neck rx", "0 1 0", -50.0, 60.0, 200.0, 12.0, 40.0),
-    JointSpec("neck ry", "0 0 1", -80.0, 80.0, 200.0, 12.0, 40.0),
-    JointSpec("neck rz", "1 0 0", -45.0, 45.0, 200.0, 12.0, 40.0),
+    JointSpec("waist rx", "0 1 0", -30.0, 90.0, 8000.0, 500.0, 1500.0, 240.0, 3000.0),
+    JointSpec("waist ry", "0 0 1", -60.0, 60.0, 8000.0, 500.0, 1500.0, 240.0, 3000.0),
+    JointSpec("waist rz", "1 0 0", -40.0, 40.0, 8000.0, 500.0, 1500.0, 240.0, 3000.0),
+    JointSpec("neck rx", "0 1 0", -50.0, 60.0, 200.0, 12.0, 40.0, 360.0, 6000.0),
+    JointSpec("neck ry", "0 0 1", -80.0, 80.0, 200.0, 12.0, 40.0, 360.0, 6000.0),
+    JointSpec("neck rz", "1 0 0", -45.0, 45.0, 200.0, 12.0, 40.0, 360.0, 6000.0),
     *_arm("l"),
     *_arm("r"),
 )

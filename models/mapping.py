@@ -82,11 +82,25 @@ class ChannelMap:
             )
         self.low = np.array([j.low for j in JOINTS])
         self.high = np.array([j.high for j in JOINTS])
+        self.middle = (self.low + self.high) / 2
+        self.n_channels = len(channels)
+
+    def speeds(self, per_channel: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Per-channel speeds (degrees/s, in the source channels' order) as Adonis joints' (20,).
+
+        A sign and an offset change no speed, so each joint takes its source channel's.
+        """
+        values = np.asarray(per_channel, dtype=np.float64)
+        if values.shape != (self.n_channels,):
+            raise ValueError(f"per_channel has shape {values.shape}, expected ({self.n_channels},)")
+        return np.abs(values[self.source])
 
     def __call__(self, rows: np.ndarray) -> np.ndarray:
         """Targets (n, 20) from rows (n, n_channels)."""
         rows = np.atleast_2d(rows)
-        # Whole turns removed first (HDM05 carries +-3000 degree channels).
+        # Whole turns removed first (HDM05 carries +-3000 degree channels), about the middle of
+        # each joint's range: an arm raised past 180 degrees stays raised (clamped to 180), where
+        # folding into [-180, 180) would throw it to the range's other end.
         angles = rows[:, self.source] * self.sign + self.offset
-        angles = (angles + 180.0) % 360.0 - 180.0
+        angles = (angles - self.middle + 180.0) % 360.0 - 180.0 + self.middle
         return np.clip(angles, self.low, self.high)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from models.adonis import JOINTS
 from models.mapping import ChannelMap
 from models.sim import AdonisSim
 from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_settings
@@ -38,7 +39,17 @@ class _Active:
 
 
 class CommandFollower:
-    """Turns imitation commands into servo targets over simulated time."""
+    """Turns imitation commands into servo targets over simulated time, never faster than allowed.
+
+    Each joint's target moves at most at its speed limit, the smaller of the joint's own
+    (:attr:`models.adonis.JointSpec.speed`) and the command's ``max_speed`` (the training
+    motion's largest), and speeds up or slows down at most at the joint's acceleration limit.
+    Blends into a new command, jumps between commands and returns to a held posture all go
+    through the same limits.
+    """
+
+    #: Seconds in which the target closes a small gap to the command's (the pull's gain is 1 / this).
+    TIME_CONSTANT = 0.02
 
     def __init__(self, sim: AdonisSim) -> None:
         self.sim = sim
@@ -46,41 +57,117 @@ class CommandFollower:
         self.active: _Active | None = None
         self._maps: dict[tuple[str, ...], ChannelMap] = {}
         self.commands = 0
+        self.joint_speed = np.array([j.speed for j in JOINTS])
+        self.speed = self.joint_speed.copy()
+        self.acceleration = np.array([j.acceleration for j in JOINTS])
+        self.low = np.array([j.low for j in JOINTS])
+        self.high = np.array([j.high for j in JOINTS])
+        self._target = self.hold.copy()
+        self._velocity = np.zeros_like(self.hold)
+        self._acceleration = np.zeros_like(self.hold)
+        self._time = sim.time
+        self.limited_steps = 0
+        #: Largest executed speed of each joint over the speed limit in effect (see :meth:`observe`).
+        self.peak_speed_ratio = np.zeros(len(JOINTS))
+        #: Likewise for accelerations, against the joints' acceleration limits.
+        self.peak_acceleration_ratio = np.zeros(len(JOINTS))
+        self._observed: np.ndarray | None = None
+        self._observed_at = sim.time
 
-    def accept(self, channels: list[str], targets: np.ndarray, dt: float, label: str) -> None:
+    def place(self, positions: np.ndarray) -> None:
+        """Hold ``positions`` (degrees) from rest, e.g. after :meth:`AdonisSim.set_positions`."""
+        self.hold = np.array(positions, dtype=np.float64)
+        self._target = self.hold.copy()
+        self._velocity = np.zeros_like(self.hold)
+        self._acceleration = np.zeros_like(self.hold)
+        self.active = None
+
+    def accept(
+        self, channels: list[str], targets: np.ndarray, dt: float, label: str, max_speed: list[float] | None = None
+    ) -> None:
         """A new command, starting now (simulated time)."""
         key = tuple(channels)
         if key not in self._maps:
             self._maps[key] = ChannelMap(channels)
-        rows = self._maps[key](np.asarray(targets, dtype=np.float64))
-        # Start from where the robot is: blend the first 0.1 s from the held posture.
+        mapping = self._maps[key]
+        rows = mapping(np.asarray(targets, dtype=np.float64))
+        # Start from where the robot is: blend the first 0.1 s from the current target.
         n_blend = min(len(rows), max(1, round(0.1 / dt)))
         w = np.linspace(0.0, 1.0, n_blend)[:, None]
-        rows[:n_blend] = (1 - w) * self.target_now()[None, :] + w * rows[:n_blend]
+        rows[:n_blend] = (1 - w) * self._target[None, :] + w * rows[:n_blend]
         velocity = np.gradient(rows, axis=0) / dt if len(rows) > 1 else np.zeros_like(rows)
         self.active = _Active(rows, velocity, dt, self.sim.time, label)
+        self.speed = self.joint_speed.copy()
+        if max_speed is not None:
+            self.speed = np.minimum(self.speed, mapping.speeds(max_speed))
         self.commands += 1
 
-    def target_now(self) -> np.ndarray:
-        """The servo target at the current simulated time."""
+    def _desired(self) -> tuple[np.ndarray, np.ndarray]:
         a = self.active
         if a is None:
-            return self.hold
+            return self.hold, np.zeros_like(self.hold)
         k = (self.sim.time - a.started) / a.dt
         if k >= len(a.targets) - 1:
             self.hold = a.targets[-1].copy()
             self.active = None
-            return self.hold
+            return self.hold, np.zeros_like(self.hold)
         i = int(k)
         frac = k - i
-        return a.targets[i] * (1 - frac) + a.targets[i + 1] * frac
+        return a.targets[i] * (1 - frac) + a.targets[i + 1] * frac, a.velocity[i]
 
-    def velocity_now(self) -> np.ndarray | None:
-        a = self.active
-        if a is None:
-            return None
-        i = min(int((self.sim.time - a.started) / a.dt), len(a.velocity) - 1)
-        return a.velocity[i]
+    def advance(self) -> tuple[np.ndarray, np.ndarray]:
+        """The servo target and target velocity (degrees, degrees/s) at the current simulated time.
+
+        The target chases the command's with the command's velocity plus a pull towards it that
+        brakes in time (at most ``sqrt(2 a |error|)``), the velocity bounded by the speed limits
+        and changing at most by the acceleration limits: no step in position or velocity, so no
+        kick from the servos' velocity feed-forward either. Near the end of a joint's range it
+        brakes so as to stop at the limit.
+        """
+        desired, velocity = self._desired()
+        step = self.sim.time - self._time
+        self._time = self.sim.time
+        if step <= 0:
+            return self._target.copy(), self._velocity.copy()
+        error = desired - self._target
+        size = np.abs(error)
+        pull = np.sign(error) * np.minimum(size / self.TIME_CONSTANT, np.sqrt(2.0 * self.acceleration * size))
+        want = np.clip(velocity + pull, -self.speed, self.speed)
+        # Brake in time for the joint's range: a target never runs into a limit at speed.
+        want = np.clip(want, -self._braking(self._target - self.low, step),
+                       self._braking(self.high - self._target, step))  # fmt: skip
+        change = self.acceleration * step
+        limited = np.abs(want - self._velocity) > change
+        velocity = self._velocity + np.clip(want - self._velocity, -change, change)
+        target = np.clip(self._target + velocity * step, self.low, self.high)
+        velocity = (target - self._target) / step
+        self._acceleration = (velocity - self._velocity) / step
+        self._velocity, self._target = velocity, target
+        self.limited_steps += int(limited.any())
+        return self._target.copy(), self._velocity.copy()
+
+    def _braking(self, room: np.ndarray, step: float) -> np.ndarray:
+        """The fastest speed from which steps of ``step`` s stop within ``room`` at 80% of the acceleration limits."""
+        a = 0.8 * self.acceleration * step
+        return a * (np.sqrt(0.25 + 2.0 * np.maximum(room, 0.0) / (a * step)) - 0.5)
+
+    @property
+    def acceleration_now(self) -> np.ndarray:
+        """The target's acceleration of the last :meth:`advance`, degrees/s^2."""
+        return self._acceleration.copy()
+
+    def observe(self) -> None:
+        """After a physics step: record the executed speeds and accelerations against the limits in effect.
+
+        Accelerations are the change of the joints' velocities over the step.
+        """
+        velocities = self.sim.velocities
+        np.maximum(self.peak_speed_ratio, np.abs(velocities) / self.speed, out=self.peak_speed_ratio)
+        step = self.sim.time - self._observed_at
+        if self._observed is not None and step > 0:
+            ratio = np.abs(velocities - self._observed) / step / self.acceleration
+            np.maximum(self.peak_acceleration_ratio, ratio, out=self.peak_acceleration_ratio)
+        self._observed, self._observed_at = velocities, self.sim.time
 
 
 def run_robot(
@@ -93,11 +180,17 @@ def run_robot(
     stop: threading.Event | None = None,
     frames: list[np.ndarray] | None = None,
     frame_every: float = 0.0,
+    performer: str | None = None,
 ) -> dict[str, float]:
-    """The control loop; returns counters. ``frames`` collects rendered images every ``frame_every`` s."""
+    """The control loop; returns counters. ``frames`` collects rendered images every ``frame_every`` s.
+
+    With ``performer``, the robot also subscribes to that performer's frames and reports its
+    imitation against them (:class:`models.monitor.ImitationMonitor`) in every state message.
+    """
+    from models.monitor import ImitationMonitor
     from service import keys
     from service.codec import CodecError, encode, parse
-    from service.schemas import ImitationCommand, RobotState
+    from service.schemas import Frame, ImitationCommand, RobotState
 
     sim = AdonisSim()
     follower = CommandFollower(sim)
@@ -118,6 +211,25 @@ def run_robot(
 
     sub = session.declare_subscriber(keys.commands(prefix, robot), on_command)
     pub = session.declare_publisher(keys.robot_state(prefix, robot))
+    monitor = ImitationMonitor() if performer is not None else None
+    watchers: list[Any] = []
+    if monitor is not None and performer is not None:
+        watch = monitor
+
+        def on_frame(sample: Any) -> None:
+            try:
+                frame: Any = parse(sample.payload.to_bytes(), Frame)
+            except CodecError:
+                return  # the service counts bad frames; the monitor only skips them
+            watch.add_frame(time.perf_counter(), frame.values, frame.layout, frame.channels)
+
+        watchers.append(session.declare_subscriber(keys.frames(prefix, performer), on_frame))
+
+        def score() -> None:  # off the control loop: a window's figure takes milliseconds
+            while not stop.wait(1.0):
+                watch.update()
+
+        threading.Thread(target=score, name="imitation-monitor", daemon=True).start()
     errors: list[float] = []
     steps_per_state = max(1, round(1.0 / (state_rate * sim.model.opt.timestep)))
     wall0 = time.perf_counter()
@@ -129,18 +241,29 @@ def run_robot(
                 command = inbox.pop() if inbox else None
             if command is not None:
                 try:
-                    follower.accept(command.channels, command.array(), command.dt, command.label)
+                    follower.accept(command.channels, command.array(), command.dt, command.label, command.max_speed)
                 except ValueError as error:
                     log.warning("command ignored: %s", error)
-            target = follower.target_now()
-            sim.step(target, target_velocity=follower.velocity_now())
+            target, velocity = follower.advance()
+            sim.step(target, target_velocity=velocity, target_acceleration=follower.acceleration_now)
+            follower.observe()
             step += 1
             tracking = float(np.sqrt(np.mean((sim.positions - target) ** 2)))
             errors.append(tracking)
             if step % steps_per_state == 0:
                 label = follower.active.label if follower.active else None
-                state = RobotState(robot=robot, t=sim.time, positions=sim.positions.round(3).tolist(),
-                                   tracking_error_deg=tracking, command_label=label)  # fmt: skip
+                fit = None
+                if monitor is not None:
+                    monitor.add_robot(time.perf_counter(), sim.positions)
+                    fit = monitor.latest
+                state = RobotState(
+                    robot=robot, t=sim.time, positions=sim.positions.round(3).tolist(),
+                    tracking_error_deg=tracking, command_label=label,
+                    imitation_rms_deg=round(fit.rms_deg, 3) if fit else None,
+                    imitation_lag_s=fit.lag_s if fit else None,
+                    imitation_within_10deg=round(fit.within_share, 3) if fit else None,
+                    imitation_seconds=monitor.seconds if fit and monitor else None,
+                )  # fmt: skip
                 pub.put(encode(state))
             if frames is not None and frame_every > 0 and sim.time >= next_frame:
                 frames.append(sim.render())
@@ -150,7 +273,9 @@ def run_robot(
                 if ahead > 0.002:
                     time.sleep(ahead)
     finally:
-        sub.undeclare()
+        stop.set()
+        for watcher in [sub, *watchers]:
+            watcher.undeclare()
         pub.undeclare()
         sim.close()
     wall = time.perf_counter() - wall0
@@ -161,7 +286,17 @@ def run_robot(
         "commands": follower.commands,
         "bad_commands": bad,
         "tracking_rms_deg": float(np.sqrt(np.mean(np.square(errors)))) if errors else 0.0,
+        "peak_speed_ratio": float(follower.peak_speed_ratio.max()),
+        "peak_acceleration_ratio": float(follower.peak_acceleration_ratio.max()),
+        **_imitation_result(monitor),
     }
+
+
+def _imitation_result(monitor: Any) -> dict[str, float]:
+    fit = monitor.update() if monitor is not None else None
+    if fit is None:
+        return {}
+    return {"imitation_rms_deg": fit.rms_deg, "imitation_lag_s": fit.lag_s, "imitation_within_10deg": fit.within_share}
 
 
 def robot_command(parser: argparse.ArgumentParser) -> Any:
@@ -170,6 +305,9 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument("--fast", action="store_true", help="step as fast as possible, not in real time")
     parser.add_argument("--seconds", type=float, default=0.0, help="stop after this much simulated time")
     parser.add_argument("--state-rate", type=float, default=50.0, help="state messages per second")
+    parser.add_argument(
+        "--performer", default=None, help="also watch this performer's frames and report the imitation against them"
+    )
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
@@ -181,7 +319,7 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
         config = config_from_args(args)
         with zenoh.open(config) as session:
             result = run_robot(session, args.robot, zenoh_settings(args).prefix, args.fast, args.seconds,
-                               args.state_rate, stop)  # fmt: skip
+                               args.state_rate, stop, performer=args.performer)  # fmt: skip
         print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in result.items()), flush=True)
         return 0
 

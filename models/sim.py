@@ -55,6 +55,11 @@ class AdonisSim:
         """Joint angles, degrees, channel order."""
         return np.degrees(self.data.qpos[self.qpos_index])
 
+    @property
+    def velocities(self) -> np.ndarray:
+        """Joint speeds, degrees/s, channel order."""
+        return np.degrees(self.data.qvel[self.qvel_index])
+
     def set_positions(self, degrees: np.ndarray) -> None:
         """Place the joints (kinematically) and hold them there."""
         self.data.qpos[self.qpos_index] = np.radians(np.clip(degrees, self.low, self.high))
@@ -62,11 +67,20 @@ class AdonisSim:
         self.data.ctrl[self.actuator_index] = np.clip(degrees, self.low, self.high)
         self.mujoco.mj_forward(self.model, self.data)
 
-    def step(self, target_degrees: np.ndarray, n: int = 1, target_velocity: np.ndarray | None = None) -> None:
+    def step(
+        self,
+        target_degrees: np.ndarray,
+        n: int = 1,
+        target_velocity: np.ndarray | None = None,
+        target_acceleration: np.ndarray | None = None,
+    ) -> None:
         """Advance ``n`` physics steps towards ``target_degrees`` (clipped to the joint limits).
 
         With ``target_velocity`` (degrees/s), the servo target leads by ``kv / kp`` times it, so
-        the position actuator applies the full PD law ``kp (q* - q) + kv (qd* - qd)``.
+        the position actuator applies the full PD law ``kp (q* - q) + kv (qd* - qd)``. With
+        ``target_acceleration`` (degrees/s^2) as well, the feed-forward is the inverse dynamics of
+        that acceleration (computed torque: inertia, the links' coupling, gravity), not gravity
+        and Coriolis alone, so that one joint's motion does not swing the light links beyond it.
         """
         target = np.clip(target_degrees, self.low, self.high)
         if target_velocity is not None:
@@ -74,7 +88,12 @@ class AdonisSim:
         # Targets are in radians, like qpos (the compiler's degree setting covers ranges only).
         self.data.ctrl[self.actuator_index] = np.radians(target)
         for _ in range(n):
-            if self.gravity_compensation:
+            if self.gravity_compensation and target_acceleration is not None:
+                self.data.qacc[:] = 0.0
+                self.data.qacc[self.qvel_index] = np.radians(target_acceleration)
+                self.mujoco.mj_inverse(self.model, self.data)
+                self.data.qfrc_applied[:] = self.data.qfrc_inverse
+            elif self.gravity_compensation:
                 self.data.qfrc_applied[:] = self.data.qfrc_bias
             self.mujoco.mj_step(self.model, self.data)
 

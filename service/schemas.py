@@ -118,9 +118,15 @@ class ImitationCommand(_Message):
     n_targets: int = Field(ge=1, le=MAX_TARGETS)
     targets: bytes = Field(max_length=4 * MAX_TARGETS * MAX_CHANNELS)
     clamped: bool = False
+    #: Largest speed of each channel the robot should move at (degrees/s): the training motion's.
+    max_speed: list[Annotated[float, Field(ge=0.0, allow_inf_nan=False)]] | None = Field(
+        default=None, max_length=MAX_CHANNELS
+    )
 
     @model_validator(mode="after")
     def _shape(self) -> ImitationCommand:
+        if self.max_speed is not None and len(self.max_speed) != len(self.channels):
+            raise ValueError(f"max_speed has {len(self.max_speed)} entries for {len(self.channels)} channels")
         expected = 4 * self.n_targets * len(self.channels)
         if len(self.targets) != expected:
             raise ValueError(
@@ -154,6 +160,13 @@ class RobotState(_Message):
     positions: list[Finite] = Field(max_length=MAX_CHANNELS)
     tracking_error_deg: float = Field(ge=0.0)
     command_label: str | None = None
+    #: Against the performer's frames, when the robot receives them (:mod:`models.fidelity`), over
+    #: the last ``imitation_seconds``: RMS at the best lag, that lag, and the share of frames with
+    #: every joint within 10 degrees.
+    imitation_rms_deg: float | None = Field(default=None, ge=0.0)
+    imitation_lag_s: float | None = Field(default=None, ge=0.0)
+    imitation_within_10deg: float | None = Field(default=None, ge=0.0, le=1.0)
+    imitation_seconds: float | None = Field(default=None, ge=0.0)
 
 
 class ErrorReport(_Message):

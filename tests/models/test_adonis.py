@@ -46,14 +46,12 @@ def test_tracks_the_synthetic_performance_within_three_degrees_per_joint() -> No
     velocity = np.gradient(targets, axis=0) / sim.model.opt.timestep
     sim.set_positions(targets[0])
     actual = []
-    t0 = time.perf_counter()
     for q, qd in zip(targets, velocity, strict=True):
         sim.step(q, target_velocity=qd)
         actual.append(sim.positions)
-    wall = time.perf_counter() - t0
     rms = tracking_rms(np.array(actual), np.clip(targets, sim.low, sim.high))
     assert rms.max() < 3.0, dict(zip(sim.channels, rms.round(2), strict=True))
-    assert motion.duration / wall >= 20.0  # faster than real time at a 1 kHz step, unpaced
+    # How much faster than real time the loop runs is measured by bench/imitation.py (realtime_factor).
 
 
 def test_without_gravity_compensation_the_arms_sag() -> None:
@@ -140,3 +138,42 @@ def test_robot_process_follows_commands_survives_and_resumes(tmp_path: Path) -> 
     finally:
         for p in reversed(processes):
             _stop(p)
+
+
+def test_the_robot_reports_its_imitation_of_the_performer_it_watches() -> None:
+    import threading
+
+    from clients.stream import stream_motion
+    from models.robot import run_robot
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    motion = perform(seed=2).motion.slice(0, 240)  # 4 s
+    states: list[RobotState] = []
+    stop = threading.Event()
+    result: dict[str, float] = {}
+    with (
+        zenoh.open(zenoh_config("peer", listen=[endpoint])) as hub,
+        zenoh.open(zenoh_config("peer", connect=[endpoint])) as robot_session,
+    ):
+        sub = hub.declare_subscriber(
+            keys.robot_state(robot="adonis"),
+            lambda s: states.append(parse(s.payload.to_bytes())),  # type: ignore[arg-type]
+        )
+        robot = threading.Thread(
+            target=lambda: result.update(run_robot(robot_session, stop=stop, performer="p1")), daemon=True
+        )
+        robot.start()
+        time.sleep(1.0)
+        # The command is the performance itself, sent as the performer starts: a near-perfect imitation.
+        command = ImitationCommand.pack(motion.values, robot="adonis", performer="p1", label="all", t0=0.0,
+                                        dt=1.0 / motion.fps, channels=list(motion.channels))  # fmt: skip
+        hub.declare_publisher(keys.commands(robot="adonis")).put(encode(command))
+        stream_motion(hub, "p1", motion.values, list(motion.channels), motion.fps)
+        time.sleep(1.5)
+        stop.set()
+        robot.join(timeout=10)
+        sub.undeclare()
+    scored = [s for s in states if s.imitation_rms_deg is not None]
+    assert scored, "no state carried an imitation figure"
+    assert scored[-1].imitation_rms_deg < 3.0 and (scored[-1].imitation_lag_s or 0.0) < 0.3, scored[-1]
+    assert result["imitation_rms_deg"] < 3.0 and result["peak_speed_ratio"] < 1.5
