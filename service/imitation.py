@@ -2,13 +2,19 @@
 
 The parameters come from the observed window's projection into the embedding
 (:meth:`~primitives.synthesis.action.ActionPrimitive.params_of`), so the robot performs the instance
-of the action nearest to what was seen; the trajectory is resampled to the robot's control rate.
+of the action nearest to what was seen. With the newest observed frames, the trajectory starts
+where the performer is within the action (:func:`~primitives.synthesis.phase.align_phase`), not at
+the action's beginning a window ago. The trajectory is resampled to the robot's control rate and
+carries the training motion's largest joint speeds, which the robot keeps below.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from primitives.recognize.recognizer import Decision
 from primitives.segment.resampling import resample
+from primitives.synthesis.phase import align_phase
 from primitives.vocab.vocabulary import Vocabulary
 from service.codec import MAX_PAYLOAD
 from service.schemas import MAX_TARGETS, ImitationCommand
@@ -20,26 +26,66 @@ _ENVELOPE = 1024
 
 
 def command_for(
-    vocab: Vocabulary, decision: Decision, robot: str, performer: str, t0: float, dt: float
+    vocab: Vocabulary,
+    decision: Decision,
+    robot: str,
+    performer: str,
+    t0: float,
+    dt: float,
+    recent: np.ndarray | None = None,
+    anchor: float = 0.0,
 ) -> ImitationCommand | None:
-    """The command imitating ``decision``'s action, or None for unknown motion or a unit without primitive."""
+    """The command imitating ``decision``'s action, or None for unknown motion or a unit without primitive.
+
+    Parameters
+    ----------
+    vocab : Vocabulary
+    decision : Decision
+    robot, performer : str
+    t0 : float
+        Time of the newest frame, seconds.
+    dt : float
+        Seconds between the command's targets.
+    recent : ndarray of shape (w, n_channels), optional
+        The newest observed frames, oldest first: the command then starts at the performer's
+        phase of the action. Without them it starts at the action's beginning.
+    anchor : float, default=0.0
+        Seconds over which the command's start is moved onto the newest observed posture: the
+        difference at the start, fading linearly to none (needs ``recent``; 0: the primitive as
+        synthesized).
+    """
     primitive = vocab.primitives.get(decision.unit) if decision.unit >= 0 else None
     if primitive is None:
         return None
-    # Resampled once, from the time-normalized instances straight to the control rate.
     shape = primitive.interpolate(primitive.params_of(decision.embedding))
-    n = max(2, round(shape.duration / dt))
+    if recent is not None and len(recent) > 0:
+        fps = vocab.manifest.fps
+        frames = resample(shape.trajectory, max(2, round(shape.duration * fps)))
+        rest = frames[align_phase(frames, recent) :]
+        if len(rest) < 2:
+            rest = np.vstack([rest, rest[-1:]])
+        if anchor > 0:
+            offset = recent[-1] - rest[0]
+            offset -= 360.0 * np.round(offset / 360.0)  # the posture, not whole turns
+            fade = np.clip(1.0 - np.arange(len(rest)) / (anchor * fps), 0.0, 1.0)
+            rest = rest + fade[:, None] * offset[None, :]
+        trajectory, duration = rest, (len(rest) - 1) / fps
+    else:
+        trajectory, duration = shape.trajectory, shape.duration
+    n = max(2, round(duration / dt) + 1)
     # Every command must fit one message: a long action is sent at a coarser step instead.
-    most = min(MAX_TARGETS, (MAX_PAYLOAD - _ENVELOPE - 64 * len(vocab.channels)) // (4 * len(vocab.channels)))
+    most = min(MAX_TARGETS, (MAX_PAYLOAD - _ENVELOPE - 72 * len(vocab.channels)) // (4 * len(vocab.channels)))
     if n > most:
-        n, dt = most, shape.duration / most
+        n, dt = most, duration / (most - 1)
+    speeds = vocab.manifest.max_speed_degrees
     return ImitationCommand.pack(
-        resample(shape.trajectory, n),
+        resample(trajectory, n),
         robot=robot,
         performer=performer,
         label=decision.label,
         t0=t0,
-        dt=dt,
+        dt=max(dt, 1e-6),
         channels=list(vocab.channels),
         clamped=shape.clamped,
+        max_speed=list(speeds) if speeds is not None else None,
     )

@@ -11,6 +11,7 @@ smoothed angles are used instead when ``recognize_on="filtered"``.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,9 @@ class PerformerPipeline:
         self._behavior_start = 0.0
         self.last_t = 0.0
         self._pending_command: tuple[Decision, float] | None = None
+        self._commanded_at = -np.inf
+        # The newest frames as observed, for the phase of an imitation command.
+        self._recent: deque[np.ndarray] = deque(maxlen=self.vocab.manifest.window_frames)
 
     @property
     def current_label(self) -> str:
@@ -99,11 +103,13 @@ class PerformerPipeline:
         if missing > self.settings.max_bridge or not self.kalman.initialized:
             self.kalman.reset()
             self.recognizer.reset()
+            self._recent.clear()
             self.counts["resets"] += 1
             return []
         out: list[BaseModel] = []
         for _ in range(missing):
             angles, _ = self.kalman.predict()
+            self._recent.append(angles)
             self.counts["bridged"] += 1
             out.extend(self._decide(self.recognizer.push(angles), t, self.order.next_seq or 0))
         return out
@@ -112,11 +118,17 @@ class PerformerPipeline:
         self.counts["frames"] += 1
         self.last_t = t
         filtered, _velocity = self.kalman.update(values)
-        decision = self.recognizer.push(filtered if self.settings.recognize_on == "filtered" else values)
-        return self._decide(decision, t, seq)
+        observed = filtered if self.settings.recognize_on == "filtered" else values
+        self._recent.append(observed)
+        return self._decide(self.recognizer.push(observed), t, seq)
 
     def _decide(self, decision: Decision, t: float, seq: int) -> list[BaseModel]:
         if self._current is not None and decision.label == self._current.label:
+            # The action goes on: a fresh command now and then keeps the robot in phase with it.
+            resync = self.settings.resync_seconds
+            if self.settings.commands and decision.unit >= 0 and resync > 0 and t - self._commanded_at >= resync:
+                self._pending_command = (decision, t)
+                self._commanded_at = t
             return []
         out: list[BaseModel] = []
         if self._current is not None:
@@ -129,6 +141,7 @@ class PerformerPipeline:
             out.append(self._behavior_event(match, t))
         if self.settings.commands and decision.unit >= 0:
             self._pending_command = (decision, t)
+            self._commanded_at = t
         return out
 
     def take_command(self) -> ImitationCommand | None:
@@ -137,7 +150,11 @@ class PerformerPipeline:
             return None
         decision, t = self._pending_command
         self._pending_command = None
-        command = command_for(self.vocab, decision, self.settings.robot, self.performer, t, self.settings.control_dt)
+        recent = np.array(self._recent) if self.settings.phase_aligned and self._recent else None
+        command = command_for(
+            self.vocab, decision, self.settings.robot, self.performer, t, self.settings.control_dt, recent,
+            self.settings.anchor_seconds,
+        )  # fmt: skip
         if command is not None:
             self.counts["commands"] += 1
         return command

@@ -47,6 +47,16 @@ class PipelineSettings(BaseModel):
     max_bridge: int = Field(default=12, ge=0, le=240, description="longest gap bridged by the filter, frames")
     recognize_on: Literal["measured", "filtered"] = Field(default="measured", description="angles the recognizer sees")
     commands: bool = Field(default=True, description="publish imitation commands")
+    phase_aligned: bool = Field(
+        default=True, description="start a command where the performer is within the action, not at its start"
+    )
+    anchor_seconds: float = Field(
+        default=2.0, ge=0.0, le=10.0,
+        description="a command starts at the observed posture, fading to the primitive over this long (0: off)",
+    )  # fmt: skip
+    resync_seconds: float = Field(
+        default=0.1, ge=0.0, le=60.0, description="a new command this often while an action goes on (0: on change)"
+    )
 
 
 class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):

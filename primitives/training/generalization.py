@@ -17,7 +17,7 @@ from primitives.training.units import Units
 from primitives.vocab.manifest import BehaviorStage
 from primitives.vocab.parts import BehaviorModel
 
-__all__ = ["behaviors", "max_frame_step", "primitives"]
+__all__ = ["behaviors", "max_channel_speed", "max_frame_step", "primitives"]
 
 
 def primitives(
@@ -59,6 +59,18 @@ def behaviors(
     stages = [BehaviorStage(embedding=h["embedding"], n_groups=h["n_groups"], ari=h.get("ari")) for h in history]
     report("behaviors", 1.0)
     return BehaviorModel(behavior_units.astype(np.int64), last, found, stages)
+
+
+def max_channel_speed(motions: Sequence[Motion]) -> list[float]:
+    """Largest speed of each channel over the motions (degrees/s, central differences, turns unwrapped)."""
+    speeds = [
+        np.abs(np.gradient(np.unwrap(m.values, period=360.0, axis=0), 1.0 / m.fps, axis=0)).max(axis=0)
+        for m in motions
+        if m.n_frames > 2
+    ]
+    if not speeds:
+        return [0.0] * len(motions[0].channels)
+    return [round(float(v), 3) for v in np.max(speeds, axis=0)]
 
 
 def max_frame_step(motions: Sequence[Motion]) -> float:

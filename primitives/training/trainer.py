@@ -117,6 +117,7 @@ def assemble(
         n_points=len(seg.segments),
         clustering=units.clustering,
         max_step_degrees=max(generalization.max_frame_step(motions), 1e-6),
+        max_speed_degrees=generalization.max_channel_speed(motions),
         behaviors=[behavior_entry(b, names) for b in behaviors.primitives] if behaviors is not None else [],
         behavior_history=behaviors.history if behaviors is not None else [],
     )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from primitives.training.config import TrainerConfig
 
@@ -140,5 +140,20 @@ class Manifest(_Model):
     n_points: int = Field(ge=2, le=MAX_COUNT)
     clustering: ClusteringEntry
     max_step_degrees: float = Field(gt=0, description="largest frame-to-frame joint change in training")
+    max_speed_degrees: list[float] | None = Field(
+        default=None,
+        max_length=4096,
+        description="largest speed of each channel in training, degrees per second (imitation keeps below it)",
+    )
     behaviors: list[BehaviorEntry] = Field(default_factory=list)
     behavior_history: list[BehaviorStage] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _per_channel(self) -> Manifest:
+        speeds = self.max_speed_degrees
+        if speeds is not None and (len(speeds) != len(self.channels) or min(speeds, default=0.0) < 0):
+            raise ValueError(
+                f"max_speed_degrees must hold one non-negative speed per channel ({len(self.channels)}), "
+                f"got {len(speeds)}"
+            )
+        return self

@@ -138,3 +138,19 @@ def test_rbf_survives_coincident_and_too_few_examples() -> None:
     assert np.isclose(few(np.array([0.0, 0.0]))[0], 1.0) and np.isclose(few(np.array([1.0, 0.0]))[0], 2.0)
     with pytest.raises(ValueError, match="expected \\(n, d\\) and \\(n, n_values\\)"):
         fit_rbf(np.zeros((3, 2)), np.zeros((4, 1)))
+
+
+def test_the_phase_of_an_observed_window_is_found_along_the_trajectory() -> None:
+    from primitives.synthesis.phase import align_phase
+
+    t = np.linspace(0, 1, 90)[:, None]
+    trajectory = np.hstack([90 * np.sin(np.pi * t), 40 * t, 3000 + 20 * t])  # a +3000 degree channel too
+    for end in (0, 10, 45, 89):
+        window = trajectory[max(0, end - 29) : end + 1].copy()
+        window[:, 2] -= 3600.0  # ten whole turns away: the same posture
+        assert abs(align_phase(trajectory, window) - end) <= 1
+    # Frames before the action (the performer held its start pose) align with its beginning.
+    held = np.vstack([np.repeat(trajectory[:1], 20, axis=0), trajectory[:5]])
+    assert align_phase(trajectory, held) == 4
+    with pytest.raises(ValueError, match="same C"):
+        align_phase(trajectory, trajectory[:, :2])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import msgpack
 import numpy as np
 import pytest
@@ -143,14 +145,21 @@ def test_a_status_of_many_performers_decodes() -> None:
     assert parse(encode(status)) == status
 
 
-def test_every_imitation_command_fits_one_message() -> None:
+@pytest.fixture(scope="module")
+def labelled_performance() -> tuple[Any, Any]:
+    """A performance and the vocabulary of its labelled actions."""
     from primitives.data.synthetic import perform
-    from primitives.recognize.recognizer import OnlineRecognizer
     from primitives.training.trainer import TrainerConfig, train
-    from service.imitation import command_for
 
     p = perform(seed=0)
-    vocab = train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
+    return p, train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
+
+
+def test_every_imitation_command_fits_one_message(labelled_performance: tuple[Any, Any]) -> None:
+    from primitives.recognize.recognizer import OnlineRecognizer
+    from service.imitation import command_for
+
+    p, vocab = labelled_performance
     rec = OnlineRecognizer(vocab)
     decision = [rec.push(f) for f in p.motion.values[:200]][-1]
     assert decision.unit >= 0
@@ -162,3 +171,33 @@ def test_every_imitation_command_fits_one_message() -> None:
         assert command.n_targets * command.dt == pytest.approx(duration, rel=0.02)
         assert np.isfinite(command.array()).all() and command.array().shape == (command.n_targets, 20)
     assert command.dt > 1e-5  # the long one went out at a coarser step
+
+
+def test_a_command_starts_where_the_performer_is_and_carries_the_training_speeds(
+    labelled_performance: tuple[Any, Any],
+) -> None:
+    from primitives.recognize.recognizer import OnlineRecognizer
+    from service.imitation import command_for
+
+    p, vocab = labelled_performance
+    rec = OnlineRecognizer(vocab)
+    decisions = [rec.push(f) for f in p.motion.values[:200]]
+    end = max(i for i, d in enumerate(decisions) if d.unit >= 0)
+    recent = p.motion.values[end - vocab.manifest.window_frames + 1 : end + 1]
+    aligned = command_for(vocab, decisions[end], "adonis", "p", 1.0, 0.01, recent)
+    whole = command_for(vocab, decisions[end], "adonis", "p", 1.0, 0.01)
+    anchored = command_for(vocab, decisions[end], "adonis", "p", 1.0, 0.01, recent, anchor=0.5)
+    assert aligned is not None and whole is not None and anchored is not None
+    now = p.motion.values[end]
+    # The aligned command's first target is nearer the performer's posture now than the action's start.
+    assert np.abs(aligned.array()[0] - now).mean() < np.abs(whole.array()[0] - now).mean()
+    assert aligned.n_targets < whole.n_targets
+    # Anchored, it starts at that posture (float32 on the wire) and fades to the primitive within 0.5 s.
+    np.testing.assert_allclose(anchored.array()[0], now, atol=1e-3)
+    later = round(0.6 / anchored.dt)
+    if later < anchored.n_targets:
+        np.testing.assert_allclose(anchored.array()[later], aligned.array()[later], atol=1e-3)
+    assert aligned.max_speed == vocab.manifest.max_speed_degrees and len(aligned.max_speed or []) == 20
+    with pytest.raises(ValueError, match="max_speed has 1 entries"):
+        ImitationCommand.pack(np.zeros((2, 2)), robot="r", performer="p", label="x", t0=0, dt=0.01,
+                              channels=["a", "b"], max_speed=[1.0])  # fmt: skip

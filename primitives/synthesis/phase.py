@@ -1,0 +1,58 @@
+"""Where a performer is within an action: the phase of an observed window along a synthesized trajectory.
+
+A recognizer names an action once it has seen a window of it, so an imitation that starts the
+action's primitive from its beginning trails the performer by that window. Matching the newest
+observed frames against the primitive's trajectory at the same frame rate gives the frame of the
+trajectory the performer has reached; the imitation continues from there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+__all__ = ["align_phase"]
+
+
+def align_phase(trajectory: np.ndarray, observed: np.ndarray, samples: int = 10) -> int:
+    """Index of the trajectory frame matching the newest observed frame, given the frames before it.
+
+    Every end index ``e`` of the trajectory is scored by the squared difference between the
+    observed window (shifted by whole turns to the trajectory's) and the trajectory's frames
+    ending at ``e``, at up to ``samples`` frames spread over the window, newer frames weighing
+    more (weights rising linearly from 1/2 to 1). Before its first frame the
+    trajectory is taken to hold its start pose, so a window that reaches back into the previous
+    action aligns with the action's beginning.
+
+    Parameters
+    ----------
+    trajectory : ndarray of shape (n, C)
+        Joint angles of the action, degrees, at the observed frame rate.
+    observed : ndarray of shape (w, C)
+        The newest observed frames, oldest first.
+    samples : int, default=10
+
+    Returns
+    -------
+    int
+        In ``[0, n)``.
+    """
+    trajectory = np.asarray(trajectory, dtype=np.float64)
+    observed = np.asarray(observed, dtype=np.float64)
+    if trajectory.ndim != 2 or observed.ndim != 2 or trajectory.shape[1] != observed.shape[1]:
+        raise ValueError(
+            "trajectory and observed must be (n, C) and (w, C) with the same C, "
+            f"got {trajectory.shape} and {observed.shape}"
+        )
+    if trajectory.shape[0] < 1 or observed.shape[0] < 1:
+        raise ValueError(f"trajectory and observed need a frame each, got {trajectory.shape} and {observed.shape}")
+    # Whole turns first (HDM05's +-3000 degree channels), then plain differences.
+    observed = observed - 360.0 * np.round((observed.mean(axis=0) - trajectory.mean(axis=0)) / 360.0)
+    w, c = observed.shape
+    padded = np.vstack([np.repeat(trajectory[:1], w - 1, axis=0), trajectory])
+    # Up to ``samples`` frames of the window, evenly spread and always the newest, carry the shape.
+    rows = np.unique(np.round(np.linspace(0, w - 1, min(w, samples))).astype(np.int64))
+    windows = sliding_window_view(padded, (w, c))[:, 0][:, rows]  # (n, len(rows), C)
+    weights = np.linspace(0.5, 1.0, w)[rows]
+    cost = np.einsum("nwc,w->n", (windows - observed[rows]) ** 2, weights)
+    return int(np.argmin(cost))
