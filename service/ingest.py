@@ -9,6 +9,8 @@ comes out.
 
 from __future__ import annotations
 
+import re
+import threading
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -18,10 +20,12 @@ from pydantic import BaseModel
 from primitives.vocab.vocabulary import Vocabulary
 from service.codec import CodecError, parse
 from service.pipeline import PerformerPipeline
-from service.schemas import ActionEvent, ErrorReport, Frame, Reason, layout_id
+from service.schemas import PERFORMER_ID, ActionEvent, ErrorReport, Frame, Reason, layout_id
 from service.settings import PipelineSettings
 
 __all__ = ["Accepted", "Ingest", "LayoutMap"]
+
+_PERFORMER_ID = re.compile(PERFORMER_ID)
 
 
 class LayoutMap:
@@ -107,6 +111,8 @@ class Ingest:
         self.rejected: Counter[str] = Counter()
         self.rejected_by: dict[str, Counter[str]] = {}
         self.frames = 0
+        # The tables change on the worker and are read by status queries on Zenoh's threads.
+        self.lock = threading.Lock()
 
     def count(self, report: ErrorReport) -> ErrorReport:
         """Count a rejection (a gap counts its missing frames) and return its report."""
@@ -118,6 +124,13 @@ class Ingest:
 
     def push(self, performer: str, payload: bytes) -> Accepted:
         """Handle one payload that arrived on ``performer``'s frame key."""
+        with self.lock:
+            return self._push(performer, payload)
+
+    def _push(self, performer: str, payload: bytes) -> Accepted:
+        if not _PERFORMER_ID.match(performer):
+            detail = f"performer id {performer[:80]!r} (length {len(performer)}) is not 1-64 of [A-Za-z0-9_.-]"
+            return Accepted(None, errors=[self.count(_report(None, "schema", detail))])
         try:
             frame = parse(payload, Frame)
         except CodecError as error:
@@ -129,6 +142,11 @@ class Ingest:
         values = self.layouts.values(frame)
         if isinstance(values, ErrorReport):
             return Accepted(None, errors=[self.count(values)])
+        # Finite but huge angles would overflow the filter: refused with the math's bound.
+        largest = float(np.abs(values).max(initial=0.0))
+        if largest > self.settings.max_abs_angle:
+            detail = f"|angle| {largest:.3g} beyond max_abs_angle {self.settings.max_abs_angle:g} degrees"
+            return Accepted(None, errors=[self.count(_report(frame, "out_of_range", detail))])
         pipeline = self.pipelines.get(performer)
         if pipeline is None:
             pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.settings)
@@ -143,10 +161,20 @@ class Ingest:
 
     def flush(self) -> dict[str, list[BaseModel]]:
         """Close every performer's open action (at shutdown), by performer."""
-        return {name: pipeline.flush() for name, pipeline in self.pipelines.items()}
+        with self.lock:
+            return {name: pipeline.flush() for name, pipeline in self.pipelines.items()}
+
+    def totals(self) -> tuple[int, dict[str, int]]:
+        """Frames accepted and rejections by reason, read consistently."""
+        with self.lock:
+            return self.frames, dict(self.rejected)
 
     def performer_counts(self) -> dict[str, dict[str, int | float | str]]:
         """Per performer: the pipeline's counts, its rejections by reason, and its current label."""
+        with self.lock:
+            return self._performer_counts()
+
+    def _performer_counts(self) -> dict[str, dict[str, int | float | str]]:
         out: dict[str, dict[str, int | float | str]] = {}
         for name, p in list(self.pipelines.items()):
             entry: dict[str, int | float | str] = dict(p.counts)

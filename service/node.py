@@ -57,6 +57,7 @@ class ServiceNode:
         self.published = Counter[str]()
         self._queue: queue.Queue[Any] = queue.Queue(maxsize=settings.queue)
         self._publishers: dict[str, zenoh.Publisher] = {}
+        self._overload = 0
         self._session: zenoh.Session | None = None
         self._declared: list[Any] = []
         self._worker: threading.Thread | None = None
@@ -177,7 +178,7 @@ class ServiceNode:
         try:
             self._queue.put_nowait((str(sample.key_expr), sample.payload.to_bytes(), time.perf_counter()))
         except queue.Full:
-            self.ingest.rejected["overload"] += 1
+            self._overload += 1  # an int of its own: the worker's tables are not touched here
 
     def _run(self) -> None:
         while True:
@@ -189,7 +190,8 @@ class ServiceNode:
                 self._handle(*item)
             except Exception:
                 log.exception("unexpected error while processing a frame")
-                self.ingest.rejected["internal"] += 1
+                with self.ingest.lock:
+                    self.ingest.rejected["internal"] += 1
             finally:
                 self._queue.task_done()
 
@@ -266,14 +268,17 @@ class ServiceNode:
     # -- status -------------------------------------------------------------------------
     def status(self) -> Status:
         """Counters now."""
+        frames, rejected = self.ingest.totals()
+        if self._overload:
+            rejected["overload"] = rejected.get("overload", 0) + self._overload
         return Status(
             instance=self.settings.instance,
             uptime_s=time.monotonic() - self._started,
-            frames=self.ingest.frames,
-            rejected=dict(self.ingest.rejected),
+            frames=frames,
+            rejected=rejected,
             performers=self.ingest.performer_counts(),
             vocabulary=self.vocab_name,
-            latency_ms={kind: _summary(list(times)) for kind, times in self._latency.items() if times},
+            latency_ms={kind: _summary(list(times)) for kind, times in list(self._latency.items()) if times},
         )
 
     def _on_status(self, query: zenoh.Query) -> None:

@@ -35,7 +35,9 @@ MAX_TARGETS = 2000
 TARGET_DTYPE = np.dtype("<f4")
 
 #: Why an input was rejected.
-Reason = Literal["malformed", "schema", "channels", "non_finite", "too_large", "duplicate", "late", "gap", "layout"]
+Reason = Literal[
+    "malformed", "schema", "channels", "non_finite", "out_of_range", "too_large", "duplicate", "late", "gap", "layout"
+]
 
 
 def layout_id(channels: list[str] | tuple[str, ...]) -> str:
@@ -43,7 +45,9 @@ def layout_id(channels: list[str] | tuple[str, ...]) -> str:
     return hashlib.sha1("\n".join(channels).encode()).hexdigest()[:16]
 
 
-PerformerId = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+#: What a performer or robot id may be: one Zenoh key chunk of letters, digits, ``_``, ``.``, ``-``.
+PERFORMER_ID = r"^[A-Za-z0-9_.-]{1,64}$"
+PerformerId = Annotated[str, Field(min_length=1, max_length=64, pattern=PERFORMER_ID)]
 Seconds = Annotated[float, Field(ge=0.0, le=1e10, allow_inf_nan=False)]
 #: A finite number (NaN and infinities are refused by the validator itself, in compiled code).
 Finite = Annotated[float, Field(allow_inf_nan=False)]

@@ -45,6 +45,9 @@ class PipelineSettings(BaseModel):
     control_dt: float = Field(default=0.01, gt=0, le=0.1, description="seconds between a command's targets")
     reorder: int = Field(default=4, ge=0, le=64, description="frames that may arrive early and wait")
     max_bridge: int = Field(default=12, ge=0, le=240, description="longest gap bridged by the filter, frames")
+    max_abs_angle: float = Field(
+        default=1e5, gt=0.0, le=1e12, description="frames with a joint angle beyond this many degrees are refused"
+    )
     recognize_on: Literal["measured", "filtered"] = Field(default="measured", description="angles the recognizer sees")
     commands: bool = Field(default=True, description="publish imitation commands")
     phase_aligned: bool = Field(

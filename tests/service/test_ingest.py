@@ -58,3 +58,54 @@ def test_every_rejection_is_counted_by_reason_and_performer(synthetic_vocab: Voc
     assert ingest.performer_counts()["ann"] == {f"rejected_{r}": 1 for r in cases}
     good = ingest.push("ann", _frame(vocab, 0, row))
     assert good.pipeline is not None and ingest.performer_counts()["ann"]["frames"] == 1
+
+
+def test_huge_angles_and_bad_ids_are_rejected_with_a_reason_never_internally(synthetic_vocab: Vocabulary) -> None:
+    vocab = synthetic_vocab
+    ingest = Ingest(vocab, PipelineSettings())
+    values = perform(seed=3).motion.values[:120]
+    for seq, row in enumerate(values[:60]):
+        assert not ingest.push("ann", _frame(vocab, seq, row)).errors
+    # Finite but far beyond any joint angle: it would overflow the Kalman filter.
+    got = ingest.push("ann", _frame(vocab, 60, np.full(len(vocab.channels), 1e308)))
+    assert [e.reason for e in got.errors] == ["out_of_range"] and "max_abs_angle" in got.errors[0].detail
+    for bad in ("x" * 65, "x" * 10_000, "é", "a b", ""):
+        got = ingest.push(bad, _frame(vocab, 0, values[0]))
+        assert [e.reason for e in got.errors] == ["schema"] and got.errors[0].performer is None
+    assert ingest.rejected == {"out_of_range": 1, "schema": 5}
+    # The performer goes on as if the bad frames had not come.
+    clean = Ingest(vocab, PipelineSettings())
+    labels, expected = [], []
+    for seq, row in enumerate(values):
+        events = [(e.label, e.seq) for e in clean.push("ann", _frame(vocab, seq, row)).actions]
+        if seq >= 60:
+            expected += events
+            labels += [(e.label, e.seq) for e in ingest.push("ann", _frame(vocab, seq, row)).actions]
+    assert labels == expected and ingest.pipelines["ann"].counts == clean.pipelines["ann"].counts
+
+
+def test_status_reads_while_new_performers_arrive_never_fail(synthetic_vocab: Vocabulary) -> None:
+    import threading
+
+    vocab = synthetic_vocab
+    ingest = Ingest(vocab, PipelineSettings())
+    row = np.zeros(len(vocab.channels))
+    done = threading.Event()
+    failures: list[BaseException] = []
+
+    def read() -> None:
+        while not done.is_set():
+            try:
+                ingest.performer_counts()
+                ingest.totals()
+            except BaseException as error:  # the status query thread must never see one
+                failures.append(error)
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    for i in range(400):
+        ingest.push(f"p{i}", _frame(vocab, 0, row, performer=f"p{i}"))
+        ingest.push(f"p{i}", b"\x00bad")  # a new per-performer rejection counter as well
+    done.set()
+    reader.join()
+    assert not failures and len(ingest.performer_counts()) == 400
