@@ -71,13 +71,12 @@ def _default_vocab(log: Any) -> Any:
     return vocab
 
 
-def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
-    """Train on all CMU trials but the last; stream the last."""
+def split_trials(data: Path) -> tuple[Path, Path, str]:
+    """Labels CSVs of the CMU exercises: every trial but the last (train), and the last (test)."""
     import tempfile
 
-    from primitives.data.loading import load_labeled
-    from primitives.training.trainer import train
-
+    # Absolute: the rows are written into CSVs elsewhere, where a relative path would not hold.
+    data = data.resolve()
     folder = data / "cmu_mocap6_exercises" if (data / "cmu_mocap6_exercises").exists() else data
     csv = folder / "segments.csv"
     if not csv.exists():
@@ -92,12 +91,21 @@ def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
     (tmp / "test.csv").write_text(
         "\n".join([rows[0]] + [f"{folder}/{r}" for r in rows[1:] if r.startswith(held)]) + "\n"
     )
+    return tmp / "train.csv", tmp / "test.csv", held
+
+
+def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
+    """Train on all CMU trials but the last; stream the last."""
+    from primitives.data.loading import load_labeled
+    from primitives.training.trainer import train
+
+    train_csv, test_csv, held = split_trials(data)
     t0 = time.perf_counter()
-    data_train = load_labeled(tmp / "train.csv")
+    data_train = load_labeled(train_csv)
     vocab = train(data_train.motions, data_train.ranges)
     seconds = time.perf_counter() - t0
     log(f"vocabulary: trained on {len(data_train.motions)} CMU trials in {seconds:.1f} s; streaming {held}")
-    test = load_labeled(tmp / "test.csv")
+    test = load_labeled(test_csv)
     motion = test.motions[0]
     truth = np.full(motion.n_frames, "", dtype=object)
     for r in test.ranges:
@@ -111,8 +119,9 @@ def run_demo(
     out: Path = Path("demo.png"),
     viewer: bool = False,
     quiet: bool = False,
+    summary_json: bool = False,
 ) -> dict[str, Any]:
-    """Run the closed loop once; returns the summary."""
+    """Run the closed loop once; returns the summary (printed unless ``quiet`` or ``summary_json``)."""
     # Offscreen rendering: MuJoCo picks its GL backend when first imported (by the robot).
     os.environ.setdefault("MUJOCO_GL", "egl")
     import zenoh
@@ -126,9 +135,13 @@ def run_demo(
     from service.settings import ServiceSettings
     from service.zconfig import zenoh_config
 
+    printer = threading.Lock()
+
     def log(text: str) -> None:
+        # Events arrive on Zenoh's threads: one line at a time owns stdout.
         if not quiet:
-            print(text, flush=True)
+            with printer:
+                print(text, flush=True)
 
     if data is not None:
         vocab, motion, truth = _real_data(data, log)
@@ -177,6 +190,7 @@ def run_demo(
         time.sleep(0.5)
         seconds = motion.duration / max(speed, 1e-9)
         log(f"streaming {motion.n_frames} frames ({seconds:.0f} s) of a performance the vocabulary has not seen")
+        t_stream = time.perf_counter() - t_start
         sent = stream_motion(streamer, "performer", motion.values, list(motion.channels), motion.fps, speed=speed)
         node.wait_idle(30, received=sent["sent"])
         time.sleep(1.0)
@@ -186,7 +200,8 @@ def run_demo(
             s.undeclare()
     node.stop()
     elapsed = time.perf_counter() - t_start
-    summary = _summary(vocab, motion, truth, events, states, robot_result, elapsed)
+    frame_times = t_stream + np.arange(motion.n_frames) / (motion.fps * max(speed, 1e-9))
+    summary = _summary(vocab, motion, truth, events, states, robot_result, elapsed, frame_times)
     try:
         _image_strip(motion, states, out, speed)
         summary["image"] = str(out)
@@ -194,7 +209,8 @@ def run_demo(
         summary["image"] = f"not written ({type(error).__name__}: {error}); set MUJOCO_GL=egl or osmesa"
     if viewer and os.environ.get("DISPLAY"):
         _replay_in_viewer(states)
-    log(_format_summary(summary))
+    if not summary_json:
+        log(_format_summary(summary))
     return summary
 
 
@@ -206,6 +222,7 @@ def _summary(
     states: list[Any],
     robot: dict[str, float],
     elapsed: float,
+    frame_times: np.ndarray,
 ) -> dict[str, Any]:
     from primitives.vocab.vocabulary import base_label
 
@@ -228,18 +245,42 @@ def _summary(
 
     behaviors = [e.label for e in events if e.kind == "behavior" and e.phase == "start"]
     errors = [s[2] for s in states]
-    return {
+    summary: dict[str, Any] = {
         "frames": motion.n_frames,
         "seconds": round(elapsed, 1),
         "accuracy": round(exact, 3),
+        "frames_right": round(exact, 3),
         "accuracy_within_window": round(float(np.mean(recent)), 3),
         "truth_sequence": runs(truth),
         "recognized_sequence": runs(predicted),
         "behaviors_started": len(behaviors),
         "commands": int(robot.get("commands", 0)),
         "tracking_error_deg_mean": round(float(np.mean(errors)), 3) if errors else None,
+        "tracking_rms_deg": round(robot.get("tracking_rms_deg", 0.0), 3),
+        "peak_speed_ratio": round(robot.get("peak_speed_ratio", 0.0), 3),
         "realtime_factor": round(robot.get("realtime_factor", 0.0), 2),
     }
+    summary.update(_imitation(motion, truth, predicted, states, frame_times))
+    return summary
+
+
+def _imitation(
+    motion: Any, truth: np.ndarray, predicted: np.ndarray, states: list[Any], frame_times: np.ndarray
+) -> dict[str, Any]:
+    """The robot against the performer (:mod:`models.fidelity`), split by whether recognition was right."""
+    from models.adonis import JOINTS
+    from models.fidelity import imitation_report
+    from models.mapping import ChannelMap
+
+    if len(states) < 3:
+        return {"imitation_rms_deg": None, "imitation_lag_s": None}
+    times = np.array([s[0] for s in states])
+    executed = np.array([s[1] for s in states], dtype=np.float64)
+    order = np.flatnonzero(np.diff(times, prepend=-np.inf) > 0)
+    reference = ChannelMap(list(motion.channels))(motion.values)
+    channels = [j.channel for j in JOINTS]
+    report = imitation_report(reference, frame_times, executed[order], times[order], predicted, truth, channels)
+    return report.figures()
 
 
 def _format_summary(s: dict[str, Any]) -> str:
@@ -252,6 +293,11 @@ def _format_summary(s: dict[str, Any]) -> str:
         f"  recognized: {' > '.join(s['recognized_sequence'][:24])}",
         f"  {s['behaviors_started']} behaviors started; {s['commands']} imitation commands followed; "
         f"tracking error {s['tracking_error_deg_mean']} deg (mean RMS over joints)",
+        f"  imitation against the performer: {s['imitation_rms_deg']} deg RMS at a lag of {s['imitation_lag_s']} s; "
+        f"right unit {s.get('imitation_rms_deg_recognized_right')} deg, "
+        f"wrong unit {s.get('imitation_rms_deg_recognized_wrong')} deg; "
+        f"all joints within 10 deg on {s.get('imitation_within_10deg', 0) or 0:.1%} of frames",
+        f"  fastest joint at {s['peak_speed_ratio']:.2f} x its limit (the training motion's largest speed)",
         f"  image: {s.get('image')}",
     ]
     return "\n".join(lines)
@@ -311,9 +357,14 @@ def demo_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument("--speed", type=float, default=1.0, help="playback speed of the performance")
     parser.add_argument("--out", type=Path, default=Path("demo.png"), help="image strip to write (default %(default)s)")
     parser.add_argument("--viewer", action="store_true", help="replay in the MuJoCo viewer (needs a display)")
+    parser.add_argument("--json", action="store_true", help="print the summary as one JSON object, last")
 
     def run(args: argparse.Namespace) -> int:
-        run_demo(args.data, args.speed, args.out, args.viewer)
+        import json
+
+        summary = run_demo(args.data, args.speed, args.out, args.viewer, summary_json=args.json)
+        if args.json:
+            print(json.dumps(summary), flush=True)
         return 0
 
     return run

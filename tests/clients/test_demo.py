@@ -20,6 +20,10 @@ def test_demo_recognizes_the_performance_and_the_robot_follows(tmp_path: Path, m
     assert {"punch_left", "punch_right", "circle_right", "wave_right_high"} <= recognized
     assert summary["commands"] >= 10
     assert summary["tracking_error_deg_mean"] < 3.0
+    # Against the performer: a figure at a lag, and no joint faster than the training motion's fastest.
+    assert 0.0 < summary["imitation_rms_deg"] < 60.0 and 0.0 <= summary["imitation_lag_s"] <= 2.0
+    assert 0.0 <= summary["imitation_within_10deg"] <= 1.0
+    assert summary["peak_speed_ratio"] <= 1.1, summary
     assert summary["image"] == str(tmp_path / "demo.png")
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
     # A second run uses the cached vocabulary.
@@ -40,3 +44,19 @@ def test_the_demo_command_writes_its_image_without_any_setup(tmp_path: Path) -> 
     assert done.returncode == 0, done.stderr[-2000:]
     assert "summary" in done.stdout and "not written" not in done.stdout, done.stdout[-1500:]
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_real_data_split_holds_with_a_relative_data_path(cmu: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # As typed in the README: `primitives demo --data ../shared/mocap`, from the checkout.
+    import csv
+
+    from clients.demo import split_trials
+
+    monkeypatch.chdir(cmu.parents[1])
+    train_csv, test_csv, held = split_trials(Path(cmu.parent.name))
+    for path in (train_csv, test_csv):
+        with path.open() as handle:
+            files = {row["file"] for row in csv.DictReader(handle)}
+        assert files and all(Path(f).is_absolute() and Path(f).exists() for f in files), files
+    with test_csv.open() as handle:
+        assert {Path(r["file"]).name for r in csv.DictReader(handle)} == {Path(held).name}
