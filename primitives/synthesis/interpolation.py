@@ -38,10 +38,10 @@ def shepard_weights(params: np.ndarray, examples: np.ndarray, power: float = 2.0
 
 
 class RBFInterpolant:
-    """``f(p) = sum_i w_i phi(|p - p_i|) + a + B p`` with ``phi(r) = r`` (a polyharmonic kernel).
+    """``f(p) = sum_i w_i phi(|p - p_i|) + a`` (``+ B p`` with degree 1), ``phi(r) = r`` (polyharmonic).
 
     Built by :func:`fit_rbf` around :class:`scipy.interpolate.RBFInterpolator` (kernel
-    ``linear``, ``degree=1``); evaluate one parameter point with :meth:`__call__`.
+    ``linear``); evaluate one parameter point with :meth:`__call__`.
     """
 
     def __init__(self, interpolator: RBFInterpolator) -> None:
@@ -52,7 +52,7 @@ class RBFInterpolant:
         return self._interpolator(np.asarray(params, dtype=np.float64)[None, :])[0]
 
 
-def fit_rbf(params: np.ndarray, values: np.ndarray, smoothing: float = 0.0) -> RBFInterpolant:
+def fit_rbf(params: np.ndarray, values: np.ndarray, smoothing: float = 0.0, degree: int = 0) -> RBFInterpolant:
     """Fit a radial-basis interpolant through (params_i, values_i).
 
     Parameters
@@ -61,6 +61,12 @@ def fit_rbf(params: np.ndarray, values: np.ndarray, smoothing: float = 0.0) -> R
     values : ndarray of shape (n, n_values)
     smoothing : float, default=0.0
         Ridge on the kernel (0: exact interpolation).
+    degree : {0, 1}, default=0
+        The polynomial part: a constant, or linear as in Rose et al. Measured by leaving one
+        instance out of each primitive (``bench/primitive_generalization.py``), the linear part
+        extrapolated far off where a unit has few instances for its three parameters (HDM05:
+        62 degrees RMS against 30 with a constant) and was no better where it has many (CMU:
+        7.2 against 7.1), so the constant is the default.
 
     Notes
     -----
@@ -72,9 +78,12 @@ def fit_rbf(params: np.ndarray, values: np.ndarray, smoothing: float = 0.0) -> R
     values = np.asarray(values, dtype=np.float64)
     if params.ndim != 2 or values.ndim != 2 or values.shape[0] != params.shape[0]:
         raise ValueError(f"params has shape {params.shape}, values {values.shape}: expected (n, d) and (n, n_values)")
+    if degree not in (0, 1):
+        raise ValueError(f"degree must be 0 or 1, got {degree}")
     n, d = params.shape
     ridge = max(smoothing, 1e-8 * float(np.ptp(params)) + 1e-12)
-    attempts = [(1, smoothing), (1, ridge), (0, ridge)] if n >= d + 1 else [(0, smoothing), (0, ridge)]
+    linear = degree == 1 and n >= d + 1
+    attempts = [(1, smoothing), (1, ridge), (0, ridge)] if linear else [(0, smoothing), (0, ridge)]
     for degree, amount in attempts[:-1]:
         try:
             return RBFInterpolant(RBFInterpolator(params, values, kernel="linear", degree=degree, smoothing=amount))

@@ -24,9 +24,13 @@ def test_shepard_and_rbf_reproduce_the_examples() -> None:
         np.testing.assert_allclose(rbf(params[i]), values[i], atol=1e-8)
     w = shepard_weights(np.zeros(2), params)
     assert np.all(w >= 0) and np.isclose(w.sum(), 1.0)
-    # The linear part is reproduced exactly between the examples.
+    # With a linear polynomial part, a linear function is reproduced exactly between the examples;
+    # with the default constant part, a constant is.
     linear = params @ np.array([[1.0], [-2.0]]) + 0.5
-    assert np.isclose(fit_rbf(params, linear)(np.array([0.3, -0.1]))[0], 0.3 + 0.2 + 0.5)
+    assert np.isclose(fit_rbf(params, linear, degree=1)(np.array([0.3, -0.1]))[0], 0.3 + 0.2 + 0.5)
+    assert np.isclose(fit_rbf(params, np.full((6, 1), 4.0))(np.array([0.3, -0.1]))[0], 4.0)
+    with pytest.raises(ValueError, match="degree must be 0 or 1"):
+        fit_rbf(params, values, degree=2)
 
 
 def test_whole_turns_are_aligned_before_interpolating() -> None:
