@@ -70,9 +70,7 @@ def closed_loop(vocab: Vocabulary, motion: Motion, truth: np.ndarray, settings: 
     for i, row in enumerate(motion.values):
         t = i / motion.fps
         while sim.time < t - 1e-9:
-            target, velocity = follower.advance()
-            sim.step(target, target_velocity=velocity, target_acceleration=follower.acceleration_now)
-            follower.observe()
+            target = follower.step()
             tracking.append(float(np.sqrt(np.mean((sim.positions - target) ** 2))))
         executed[i] = sim.positions
         frame = Frame(performer="performer", seq=i, t=t, values=[0.0])
@@ -124,9 +122,7 @@ def linked_behaviors(vocab: Vocabulary) -> dict[str, Any]:
         follower.place(sim.positions)
         follower.accept(channels, trajectory, 1.0 / vocab.manifest.fps, f"behavior {behavior.id}", limit.tolist())
         while sim.time < len(trajectory) / vocab.manifest.fps + 0.5:
-            target, velocity = follower.advance()
-            sim.step(target, target_velocity=velocity, target_acceleration=follower.acceleration_now)
-            follower.observe()
+            follower.step()
         sim.close()
         executed.append(float(follower.peak_speed_ratio.max()))
         accelerations.append(float(follower.peak_acceleration_ratio.max()))

@@ -151,10 +151,15 @@ class CommandFollower:
         a = 0.8 * self.acceleration * step
         return a * (np.sqrt(0.25 + 2.0 * np.maximum(room, 0.0) / (a * step)) - 0.5)
 
-    @property
-    def acceleration_now(self) -> np.ndarray:
-        """The target's acceleration of the last :meth:`advance`, degrees/s^2."""
-        return self._acceleration.copy()
+    def step(self) -> np.ndarray:
+        """One physics step following the commands: :meth:`advance`, the servos, :meth:`observe`.
+
+        Returns the servo target of the step (degrees).
+        """
+        target, velocity = self.advance()
+        self.sim.step(target, target_velocity=velocity, target_acceleration=self._acceleration)
+        self.observe()
+        return target
 
     def observe(self) -> None:
         """After a physics step: record the executed speeds and accelerations against the limits in effect.
@@ -244,9 +249,7 @@ def run_robot(
                     follower.accept(command.channels, command.array(), command.dt, command.label, command.max_speed)
                 except ValueError as error:
                     log.warning("command ignored: %s", error)
-            target, velocity = follower.advance()
-            sim.step(target, target_velocity=velocity, target_acceleration=follower.acceleration_now)
-            follower.observe()
+            target = follower.step()
             step += 1
             tracking = float(np.sqrt(np.mean((sim.positions - target) ** 2)))
             errors.append(tracking)

@@ -84,9 +84,7 @@ def _follow(targets: np.ndarray, dt: float, max_speed: list[float] | None, secon
     lowest = np.inf
     elbow = ADONIS_CHANNELS.index("lelbow rx")
     while sim.time < seconds:
-        target, velocity = follower.advance()
-        sim.step(target, target_velocity=velocity, target_acceleration=follower.acceleration_now)
-        follower.observe()
+        follower.step()
         lowest = min(lowest, sim.positions[elbow])
     sim.close()
     return float(follower.peak_speed_ratio.max()), float(lowest)
