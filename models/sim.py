@@ -42,6 +42,8 @@ class AdonisSim:
         self.channels = tuple(j.channel for j in JOINTS)
         self.lead = np.array([j.kv / j.kp for j in JOINTS])
         self._renderer: Any = None
+        self._desired_acc = np.zeros(self.model.nv)
+        self._inertial = np.zeros(self.model.nv)
         self._camera: Any = None
         mujoco.mj_forward(self.model, self.data)
 
@@ -78,9 +80,10 @@ class AdonisSim:
 
         With ``target_velocity`` (degrees/s), the servo target leads by ``kv / kp`` times it, so
         the position actuator applies the full PD law ``kp (q* - q) + kv (qd* - qd)``. With
-        ``target_acceleration`` (degrees/s^2) as well, the feed-forward is the inverse dynamics of
-        that acceleration (computed torque: inertia, the links' coupling, gravity), not gravity
-        and Coriolis alone, so that one joint's motion does not swing the light links beyond it.
+        ``target_acceleration`` (degrees/s^2) as well, the feed-forward is the rigid-body inverse
+        dynamics of that acceleration, ``M(q) qdd* + bias`` (computed torque: inertia, the links'
+        coupling, gravity), not gravity and Coriolis alone, so that one joint's motion does not
+        swing the light links beyond it.
         """
         target = np.clip(target_degrees, self.low, self.high)
         if target_velocity is not None:
@@ -89,10 +92,11 @@ class AdonisSim:
         self.data.ctrl[self.actuator_index] = np.radians(target)
         for _ in range(n):
             if self.gravity_compensation and target_acceleration is not None:
-                self.data.qacc[:] = 0.0
-                self.data.qacc[self.qvel_index] = np.radians(target_acceleration)
-                self.mujoco.mj_inverse(self.model, self.data)
-                self.data.qfrc_applied[:] = self.data.qfrc_inverse
+                # M(q) qdd* + bias: the rigid-body part only. mj_inverse would also fold in the
+                # joint-limit constraint forces, which kicked a joint resting past its soft limit.
+                self._desired_acc[self.qvel_index] = np.radians(target_acceleration)
+                self.mujoco.mj_mulM(self.model, self.data, self._inertial, self._desired_acc)
+                self.data.qfrc_applied[:] = self._inertial + self.data.qfrc_bias
             elif self.gravity_compensation:
                 self.data.qfrc_applied[:] = self.data.qfrc_bias
             self.mujoco.mj_step(self.model, self.data)
