@@ -43,15 +43,14 @@ class ImitationMonitor:
 
     def add_frame(self, t: float, values: list[float], layout: str | None, channels: list[str] | None) -> None:
         """A performer frame received at ``t`` (robot clock); frames of a layout not yet named are counted."""
-        if channels is not None:
-            key = layout or "\n".join(channels)
-            if key not in self._layouts:
-                try:
-                    self._layouts[key] = ChannelMap(channels)
-                except ValueError:
-                    self.unmapped += 1
-                    return
-        mapping = self._layouts.get(layout or "\n".join(channels or []))
+        key = layout or "\n".join(channels or [])
+        if channels is not None and key not in self._layouts:
+            try:
+                self._layouts[key] = ChannelMap(channels)
+            except ValueError:
+                self.unmapped += 1
+                return
+        mapping = self._layouts.get(key)
         if mapping is None or len(values) != mapping.n_channels:
             self.unmapped += 1
             return
@@ -75,10 +74,9 @@ class ImitationMonitor:
             frames, robot = list(self._frames), list(self._robot)
         if len(frames) < 3 or len(robot) < 3:
             return self.latest
-        ft = np.array([f[0] for f in frames])
+        # Both are already trimmed to the window (and the lags tried) by add_frame and add_robot.
+        ft, fv = np.array([f[0] for f in frames]), np.array([f[1] for f in frames])
         rt = np.array([r[0] for r in robot])
-        keep = ft >= rt[-1] - self.seconds - self.max_lag
-        ft, fv = ft[keep], np.array([f[1] for f in frames])[keep]
         fsel = np.flatnonzero(np.diff(ft, prepend=-np.inf) > 0)
         rsel = np.flatnonzero(np.diff(rt, prepend=-np.inf) > 0)
         try:
