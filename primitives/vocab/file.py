@@ -28,6 +28,38 @@ _MANIFEST_KEY = "__manifest__"
 _CHECKSUM_KEY = "__checksum__"
 
 
+_ZIP_MAGIC = b"PK\x03\x04"
+_MAGICS = (
+    (b"\x93NUMPY", "a single NumPy array (.npy)"),
+    (b"\x1f\x8b", "gzip data"),
+    (b"\x89PNG", "a PNG image"),
+    (b"\x7fELF", "an executable (ELF)"),
+    (b"%PDF", "a PDF document"),
+    (b"\x80", "a Python pickle"),
+    (b"SQLite format 3", "an SQLite database"),
+)
+
+
+def _looks_like(raw: bytes) -> str:
+    """What a file that is not a zip archive seems to be, for the error message."""
+    if not raw:
+        return "the file is empty"
+    for magic, what in _MAGICS:
+        if raw.startswith(magic):
+            return f"the file is {what}"
+    if len(raw) > 262 and raw[257:262] == b"ustar":
+        return "the file is a tar archive"
+    head = raw[:512]
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        return f"the file starts with bytes {raw[:8]!r}"
+    stripped = text.lstrip()
+    if stripped.startswith(("{", "[")):
+        return "the file is text (JSON?)"
+    return "the file is text"
+
+
 def checksum(manifest_bytes: bytes, arrays: dict[str, np.ndarray]) -> str:
     """SHA-256 (hex) over the manifest bytes and every array's name, dtype, shape and bytes."""
     digest = hashlib.sha256()
@@ -82,10 +114,16 @@ def load_arrays(path: str | Path) -> tuple[Manifest, dict[str, np.ndarray]]:
         raw = path.read_bytes()
     except OSError as error:
         raise VocabularyError(path, f"cannot be read ({error.strerror})") from None
+    if not raw.startswith(_ZIP_MAGIC):
+        raise VocabularyError(path, f"not a vocabulary file: {_looks_like(raw)}, not an .npz (zip) archive")
     try:
         with np.load(io.BytesIO(raw), allow_pickle=False) as archive:
             arrays = {name: archive[name] for name in archive.files}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as error:
+    except ValueError as error:
+        if "allow_pickle" in str(error):
+            raise VocabularyError(path, "holds pickled (object) arrays, which are never loaded") from None
+        raise VocabularyError(path, f"not a readable vocabulary file ({error})") from None
+    except (zipfile.BadZipFile, OSError, EOFError, KeyError) as error:
         raise VocabularyError(path, f"not a readable vocabulary file ({error})") from None
     except Exception as error:  # zlib.error and friends on damaged members
         raise VocabularyError(path, f"damaged vocabulary file ({type(error).__name__}: {error})") from None

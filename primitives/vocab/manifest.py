@@ -34,6 +34,10 @@ FORMAT_VERSION = 2
 #: allocated from its numbers.
 MAX_FRAMES = 1_000_000
 MAX_COUNT = 10_000_000
+#: The recognition window is held per performer (frames x channels of float64): at most this
+#: long, and at most ``MAX_WINDOW_VALUES`` values (16 MB) in all.
+MAX_WINDOW = 10_000
+MAX_WINDOW_VALUES = 2_000_000
 
 
 class _Model(BaseModel):
@@ -128,7 +132,7 @@ class Manifest(_Model):
     descriptor_samples: int = Field(ge=2, le=1000)
     descriptor_spread: float = Field(ge=0)
     segmentation: Literal["labels", "windows", "velocity"]
-    window_frames: int = Field(ge=1, le=MAX_FRAMES)
+    window_frames: int = Field(ge=1, le=MAX_WINDOW)
     hop_frames: int = Field(ge=1, le=MAX_FRAMES)
     motions: list[MotionEntry]
     labels: list[str]
@@ -150,6 +154,10 @@ class Manifest(_Model):
 
     @model_validator(mode="after")
     def _per_channel(self) -> Manifest:
+        if self.window_frames * len(self.channels) > MAX_WINDOW_VALUES:
+            raise ValueError(
+                f"window_frames x channels = {self.window_frames} x {len(self.channels)} exceeds {MAX_WINDOW_VALUES}"
+            )
         speeds = self.max_speed_degrees
         if speeds is not None and (len(speeds) != len(self.channels) or min(speeds, default=0.0) < 0):
             raise ValueError(

@@ -170,3 +170,34 @@ def test_train_keeps_the_groups_of_its_labels_csv(tmp_path: Path) -> None:
     assert len(motions) == 4 and ranges is not None
     assert {r.group for r in ranges} == {"alice", "bob"} and max(r.motion for r in ranges) == 3
     assert main(["train", str(both), "--group-by", "nothing", "--out", str(tmp_path / "x.vocab")]) == 2
+
+
+def test_bad_vocabulary_files_of_every_kind_are_one_line_exit_2_for_every_command(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import gzip
+
+    labels = labelled_csv(tmp_path, 3, "t")
+    pickled = tmp_path / "pickled.vocab"
+    with pickled.open("wb") as handle:
+        np.savez(handle, x=np.array([{"a": 1}], dtype=object))
+    kinds = {
+        "empty": b"",
+        "truncated": b"PK\x03\x04\x14\x00",
+        "csv": b"a,b\n1,2\n",
+        "gzip": gzip.compress(b"x"),
+        "elf": b"\x7fELF" + bytes(40),
+    }
+    files = [pickled, tmp_path]  # a pickled array, a directory
+    for name, raw in kinds.items():
+        (tmp_path / f"{name}.vocab").write_bytes(raw)
+        files.append(tmp_path / f"{name}.vocab")
+    for path in files:
+        for argv in (
+            ["inspect", str(path)],
+            ["evaluate", "--vocab", str(path), "--test", str(labels)],
+            ["serve", "--vocab", str(path)],
+        ):
+            assert main(argv) == 2, argv
+            err = capsys.readouterr().err
+            assert err.count("\n") == 1 and str(path.name) in err and "Traceback" not in err, (argv, err)

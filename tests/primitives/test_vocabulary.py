@@ -103,8 +103,41 @@ def test_pickles_are_refused(tmp_path: Path) -> None:
     path = tmp_path / "pickle.vocab"
     with path.open("wb") as handle:
         np.savez(handle, __manifest__=np.array([{"format": "motion-primitives-vocabulary"}], dtype=object))
-    with pytest.raises(VocabularyError, match="not a readable vocabulary file"):
+    with pytest.raises(VocabularyError, match=r"pickle\.vocab: holds pickled \(object\) arrays, which are never"):
         Vocabulary.load(path)
+
+
+def test_files_of_other_kinds_say_what_they_are(tmp_path: Path) -> None:
+    import gzip
+    import io
+    import tarfile
+
+    tar = io.BytesIO()
+    with tarfile.open(fileobj=tar, mode="w") as archive:
+        member = tarfile.TarInfo("x")
+        member.size = 3
+        archive.addfile(member, io.BytesIO(b"abc"))
+    npy = io.BytesIO()
+    np.save(npy, np.arange(10))
+    cases = {
+        "empty": (b"", "the file is empty"),
+        "csv": (b"a,b\n1,2\n", "the file is text"),
+        "json": (b'{"format": 1}', r"the file is text \(JSON\?\)"),
+        "png": (b"\x89PNG\r\n\x1a\n" + bytes(64), "a PNG image"),
+        "elf": (b"\x7fELF" + bytes(64), r"an executable \(ELF\)"),
+        "gz": (gzip.compress(b"hello"), "gzip data"),
+        "tar": (tar.getvalue(), "a tar archive"),
+        "npy": (npy.getvalue(), r"a single NumPy array \(\.npy\)"),
+        "random": (bytes([7, 187, 141, 72, 168, 153, 252, 23]) * 100, "starts with bytes"),
+    }
+    for name, (raw, what) in cases.items():
+        path = tmp_path / f"{name}.vocab"
+        path.write_bytes(raw)
+        with pytest.raises(VocabularyError, match=rf"{name}\.vocab: not a vocabulary file: .*{what}.*not an \.npz"):
+            Vocabulary.load(path)
+    (tmp_path / "dir.vocab").mkdir()
+    with pytest.raises(VocabularyError, match=r"dir\.vocab: cannot be read"):
+        Vocabulary.load(tmp_path / "dir.vocab")
 
 
 def _with_manifest(vocab: Vocabulary, path: Path, change: dict[str, object]) -> Path:
@@ -136,7 +169,8 @@ def test_an_older_format_asks_to_train_again(vocab: Vocabulary, tmp_path: Path) 
 
 
 def test_manifest_values_out_of_bounds_are_refused_on_load(vocab: Vocabulary, tmp_path: Path) -> None:
-    for change in ({"window_frames": 10**9}, {"n_points": 10**12}, {"fps": -1.0}, {"segmentation": "other"}):
+    changes = ({"window_frames": 10**9}, {"window_frames": 10**5}, {"n_points": 10**12}, {"fps": -1.0})
+    for change in (*changes, {"segmentation": "other"}):
         bad = _with_manifest(vocab, tmp_path / "bad.vocab", change)
         with pytest.raises(VocabularyError, match=r"bad\.vocab: invalid manifest"):
             Vocabulary.load(bad)
