@@ -124,7 +124,6 @@ def run_demo(
     """Run the closed loop once; returns the summary (printed unless ``quiet`` or ``summary_json``)."""
     # Offscreen rendering: MuJoCo picks its GL backend when first imported (by the robot).
     os.environ.setdefault("MUJOCO_GL", "egl")
-    import zenoh
 
     from clients.stream import stream_motion
     from models.robot import run_robot
@@ -133,7 +132,7 @@ def run_demo(
     from service.codec import parse
     from service.node import ServiceNode
     from service.settings import ServiceSettings
-    from service.zconfig import zenoh_config
+    from service.zconfig import open_session, zenoh_config
 
     printer = threading.Lock()
 
@@ -174,9 +173,9 @@ def run_demo(
     stop_robot = threading.Event()
     robot_result: dict[str, float] = {}
     with (
-        zenoh.open(zenoh_config("peer", connect=[endpoint])) as watcher,
-        zenoh.open(zenoh_config("peer", connect=[endpoint])) as robot_session,
-        zenoh.open(zenoh_config("peer", connect=[endpoint])) as streamer,
+        open_session(zenoh_config("peer", connect=[endpoint])) as watcher,
+        open_session(zenoh_config("peer", connect=[endpoint])) as robot_session,
+        open_session(zenoh_config("peer", connect=[endpoint])) as streamer,
     ):
         subs = [
             watcher.declare_subscriber(keys.actions(), on_event),

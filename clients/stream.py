@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_settings
+from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
 __all__ = ["stream_command", "stream_motion"]
 
@@ -29,6 +29,10 @@ def stream_motion(
     """Publish frames in real time (``speed`` x; 0 = as fast as possible), with optional losses and jitter.
 
     The first frame and every 120th carry the channel names; the others only the layout id.
+
+    Returns ``sent``, ``dropped`` (left out by ``drop``) and ``unmatched``: frames sent while no
+    subscriber (no service) was matched, which reached nobody. Whether the others were processed
+    only the service's status can tell.
     """
     import zenoh
 
@@ -43,7 +47,7 @@ def stream_motion(
         congestion_control=zenoh.CongestionControl.BLOCK,
         priority=zenoh.Priority.DATA_HIGH,
     )
-    sent = dropped = 0
+    sent = dropped = unmatched = 0
     t_start = time.perf_counter()
     try:
         for i, row in enumerate(values):
@@ -66,9 +70,11 @@ def stream_motion(
             )
             pub.put(encode(frame))
             sent += 1
+            if not pub.matching_status.matching:
+                unmatched += 1
     finally:
         pub.undeclare()
-    return {"sent": sent, "dropped": dropped}
+    return {"sent": sent, "dropped": dropped, "unmatched": unmatched}
 
 
 def stream_command(parser: argparse.ArgumentParser) -> Any:
@@ -83,20 +89,19 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
-        import zenoh
 
         from primitives.data.io import read_motion
         from service import keys
 
         motion = read_motion(args.file)
         prefix = zenoh_settings(args).prefix
-        with zenoh.open(config_from_args(args)) as s:
+        with open_session(config_from_args(args)) as s:
             probe = s.declare_publisher(keys.frames(prefix, args.performer))
             deadline = time.monotonic() + args.wait
             while not probe.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
                 time.sleep(0.05)
             probe.undeclare()
-            total = {"sent": 0, "dropped": 0}
+            total = {"sent": 0, "dropped": 0, "unmatched": 0}
             for k in range(args.loop):
                 r = stream_motion(
                     s,
@@ -112,7 +117,11 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
                     start_seq=k * motion.n_frames,
                 )
                 total = {key: total[key] + r[key] for key in total}
-            print(f"streamed {args.file} as {args.performer}: {total['sent']} frames sent, {total['dropped']} dropped")
+            print(
+                f"streamed {args.file} as {args.performer}: {total['sent']} frames sent "
+                f"({total['unmatched']} while no service was subscribed), {total['dropped']} left out by --drop; "
+                "the service's status tells what it processed"
+            )
         return 0
 
     return run

@@ -9,7 +9,7 @@ import threading
 import time
 from typing import Any
 
-from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_settings
+from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
 __all__ = ["event_record", "watch_command"]
 
@@ -69,7 +69,7 @@ def watch_command(parser: argparse.ArgumentParser) -> Any:
         stop = threading.Event()
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-        with zenoh.open(config_from_args(args)) as s:
+        with open_session(config_from_args(args)) as s:
             subs = [s.declare_subscriber(keys.actions(prefix, args.performer), show),
                     s.declare_subscriber(keys.behaviors(prefix, args.performer), show)]  # fmt: skip
             deadline = time.monotonic() + args.seconds if args.seconds > 0 else None

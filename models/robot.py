@@ -3,7 +3,9 @@
 The command callback only stores the newest command; the control loop steps the physics at
 1 kHz, paced to the wall clock (or as fast as possible with ``--fast``), follows the command's
 targets by their time from its arrival, holds the last target when a command ends or none
-comes, and publishes its state (posture, tracking error) at ``--state-rate``. It never waits
+comes, holds where it is when no new command came for ``--hold-after`` seconds (the service
+re-sends commands every 0.1 s while an action goes on, so silence means the service or the
+performer is gone), and publishes its state (posture, tracking error) at ``--state-rate``. It never waits
 for the network.
 """
 
@@ -22,7 +24,7 @@ import numpy as np
 from models.adonis import JOINTS
 from models.mapping import ChannelMap
 from models.sim import AdonisSim
-from service.zconfig import add_zenoh_arguments, config_from_args, zenoh_settings
+from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
 __all__ = ["CommandFollower", "robot_command", "run_robot"]
 
@@ -46,13 +48,25 @@ class CommandFollower:
     motion's largest), and speeds up or slows down at most at the joint's acceleration limit.
     Blends into a new command, jumps between commands and returns to a held posture all go
     through the same limits.
+
+    Parameters
+    ----------
+    sim : AdonisSim
+    hold_after : float, optional
+        Seconds (simulated) after a command's arrival at which the robot stops following it and
+        holds where it is, if no newer command came; None: follow every command to its end.
     """
 
     #: Seconds in which the target closes a small gap to the command's (the pull's gain is 1 / this).
     TIME_CONSTANT = 0.02
 
-    def __init__(self, sim: AdonisSim) -> None:
+    def __init__(self, sim: AdonisSim, hold_after: float | None = None) -> None:
+        if hold_after is not None and not hold_after > 0:
+            raise ValueError(f"hold_after must be > 0 seconds or None, got {hold_after}")
         self.sim = sim
+        self.hold_after = hold_after
+        #: Commands abandoned because no newer one came within ``hold_after``.
+        self.abandoned = 0
         self.hold = sim.positions.copy()
         self.active: _Active | None = None
         self._maps: dict[tuple[str, ...], ChannelMap] = {}
@@ -105,6 +119,13 @@ class CommandFollower:
     def _desired(self) -> tuple[np.ndarray, np.ndarray]:
         a = self.active
         if a is None:
+            return self.hold, np.zeros_like(self.hold)
+        if self.hold_after is not None and self.sim.time - a.started > self.hold_after:
+            # Silence: hold where the target is now (braking within the limits), not where the
+            # command was going.
+            self.hold = self._target.copy()
+            self.active = None
+            self.abandoned += 1
             return self.hold, np.zeros_like(self.hold)
         k = (self.sim.time - a.started) / a.dt
         if k >= len(a.targets) - 1:
@@ -186,11 +207,13 @@ def run_robot(
     frames: list[np.ndarray] | None = None,
     frame_every: float = 0.0,
     performer: str | None = None,
+    hold_after: float | None = 1.0,
 ) -> dict[str, float]:
     """The control loop; returns counters. ``frames`` collects rendered images every ``frame_every`` s.
 
     With ``performer``, the robot also subscribes to that performer's frames and reports its
     imitation against them (:class:`models.monitor.ImitationMonitor`) in every state message.
+    ``hold_after``: see :class:`CommandFollower`.
     """
     from models.monitor import ImitationMonitor
     from service import keys
@@ -198,7 +221,7 @@ def run_robot(
     from service.schemas import Frame, ImitationCommand, RobotState
 
     sim = AdonisSim()
-    follower = CommandFollower(sim)
+    follower = CommandFollower(sim, hold_after)
     inbox: list[ImitationCommand] = []
     lock = threading.Lock()
     stop = stop or threading.Event()
@@ -287,6 +310,7 @@ def run_robot(
         "wall_seconds": wall,
         "realtime_factor": sim.time / wall if wall > 0 else 0.0,
         "commands": follower.commands,
+        "commands_abandoned": follower.abandoned,
         "bad_commands": bad,
         "tracking_rms_deg": float(np.sqrt(np.mean(np.square(errors)))) if errors else 0.0,
         "peak_speed_ratio": float(follower.peak_speed_ratio.max()),
@@ -311,18 +335,27 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument(
         "--performer", default=None, help="also watch this performer's frames and report the imitation against them"
     )
+    parser.add_argument(
+        "--hold-after",
+        type=float,
+        default=1.0,
+        help="hold posture when no new command came for this many seconds (0: follow every command to its end)",
+    )
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
-        import zenoh
+        if args.hold_after < 0:
+            from primitives.errors import PrimitivesError
 
+            raise PrimitivesError(f"--hold-after must be >= 0 seconds, got {args.hold_after}")
         stop = threading.Event()
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
         config = config_from_args(args)
-        with zenoh.open(config) as session:
+        with open_session(config) as session:
             result = run_robot(session, args.robot, zenoh_settings(args).prefix, args.fast, args.seconds,
-                               args.state_rate, stop, performer=args.performer)  # fmt: skip
+                               args.state_rate, stop, performer=args.performer,
+                               hold_after=args.hold_after or None)  # fmt: skip
         print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in result.items()), flush=True)
         return 0
 

@@ -54,14 +54,22 @@ def decode(payload: bytes, max_bytes: int = MAX_PAYLOAD) -> dict[str, Any]:
 
 
 def parse(payload: bytes, expect: type[BaseModel] | None = None, max_bytes: int = MAX_PAYLOAD) -> BaseModel:
-    """Decode and validate one message (of type ``expect`` when given)."""
+    """Decode and validate one message (of type ``expect`` when given).
+
+    The schema is strict: ``v`` and ``kind`` are required, and no value is converted (a number
+    sent as a string or a boolean is refused); integers are accepted where floats are expected.
+    """
     obj = decode(payload, max_bytes)
+    for name in ("v", "kind"):
+        if name not in obj:
+            raise CodecError("schema", f"{name}: field required")
     kind = obj.get("kind")
     model = expect if expect is not None else (_KINDS.get(kind) if isinstance(kind, str) else None)
     if model is None:
         raise CodecError("schema", f"unknown message kind {kind!r}")
     try:
-        return model.model_validate(obj)
+        # Strict: a number sent as a string or a boolean is refused, not converted.
+        return model.model_validate(obj, strict=True)
     except ValidationError as error:
         first = error.errors()[0]
         where = ".".join(str(p) for p in first.get("loc", ()))

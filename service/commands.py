@@ -12,7 +12,7 @@ from typing import Any
 
 from primitives.cli.options import add_model_options, model_from_args
 from service.settings import ServiceSettings, ZenohSettings
-from service.zconfig import add_zenoh_arguments, zenoh_config
+from service.zconfig import add_zenoh_arguments, insert_setting, load_config_file, open_session, zenoh_config
 
 __all__ = ["router_command", "serve_command"]
 
@@ -98,13 +98,31 @@ def router_command(parser: argparse.ArgumentParser) -> Any:
         help="endpoint to listen on (default tcp/0.0.0.0:7447)",
     )
     parser.add_argument("--connect", "-e", action="append", default=None, metavar="ENDPOINT", help="other routers")
+    parser.add_argument(
+        "--zenoh-config",
+        default=None,
+        metavar="FILE",
+        help="Zenoh configuration file (JSON5: TLS, access control, authentication); --listen and --connect "
+        "apply over it (default: $ZENOH_CONFIG when set)",
+    )
 
     def run(args: argparse.Namespace) -> int:
-        import zenoh
+        import os
 
-        config = zenoh_config("router", args.connect or (), args.listen or ["tcp/0.0.0.0:7447"])
-        with zenoh.open(config):
-            print(f"router listening on {', '.join(args.listen or ['tcp/0.0.0.0:7447'])}", flush=True)
+        path = args.zenoh_config or os.environ.get("ZENOH_CONFIG") or None
+        if path is None:
+            listen = args.listen or ["tcp/0.0.0.0:7447"]
+            config = zenoh_config("router", args.connect or (), listen)
+        else:
+            config = load_config_file(path)
+            insert_setting(config, "mode", "router")
+            if args.listen:
+                insert_setting(config, "listen/endpoints", args.listen)
+            if args.connect:
+                insert_setting(config, "connect/endpoints", args.connect)
+            listen = args.listen or [f"the endpoints of {path}"]
+        with open_session(config):
+            print(f"router listening on {', '.join(listen)}", flush=True)
             _wait_for_signal()
         return 0
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import re
 import threading
+import time
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -35,10 +36,16 @@ class LayoutMap:
     ----------
     channels : sequence of str
         The vocabulary's channels; their own layout id is known from the start.
+    max_layouts : int, optional
+        Layouts remembered at most (the vocabulary's own included); a frame with a layout beyond
+        them is refused, so that a layout per frame cannot grow the table without limit.
     """
 
-    def __init__(self, channels: tuple[str, ...]) -> None:
+    def __init__(self, channels: tuple[str, ...], max_layouts: int = 64) -> None:
+        if max_layouts < 1:
+            raise ValueError(f"max_layouts must be >= 1, got {max_layouts}")
         self.channels = channels
+        self.max_layouts = max_layouts
         self.own = layout_id(channels)
         self._orders: dict[str, np.ndarray] = {self.own: np.arange(len(channels))}
 
@@ -53,6 +60,8 @@ class LayoutMap:
                 return _report(frame, "channels", f"{len(frame.channels)} channel names for {len(frame.values)} values")
             lid = layout_id(frame.channels)
             if lid not in self._orders:
+                if len(self._orders) >= self.max_layouts:
+                    return _report(frame, "layout", f"too many channel layouts (max_layouts {self.max_layouts})")
                 index = {c: i for i, c in enumerate(frame.channels)}
                 missing = [c for c in self.channels if c not in index]
                 if missing:
@@ -101,16 +110,29 @@ class Ingest:
     ----------
     vocab : Vocabulary
     settings : PipelineSettings
+    max_layouts : int, optional
+        Channel layouts remembered at most (:class:`LayoutMap`).
+    max_tracked : int, optional
+        Performers whose rejections are counted one by one at most; beyond them, rejections
+        count in the totals only.
     """
 
-    def __init__(self, vocab: Vocabulary, settings: PipelineSettings) -> None:
+    def __init__(
+        self, vocab: Vocabulary, settings: PipelineSettings, max_layouts: int = 64, max_tracked: int = 10_000
+    ) -> None:
         self.vocab = vocab
         self.settings = settings
-        self.layouts = LayoutMap(vocab.channels)
+        self.layouts = LayoutMap(vocab.channels, max_layouts)
+        self.max_tracked = max_tracked
         self.pipelines: dict[str, PerformerPipeline] = {}
         self.rejected: Counter[str] = Counter()
         self.rejected_by: dict[str, Counter[str]] = {}
         self.frames = 0
+        #: When each performer's last payload came (``time.monotonic``).
+        self.last_seen: dict[str, float] = {}
+        #: Pipeline counts of the performers evicted so far, summed; and how many were.
+        self.retired: Counter[str] = Counter()
+        self.evicted = 0
         # The tables change on the worker and are read by status queries on Zenoh's threads.
         self.lock = threading.Lock()
 
@@ -118,8 +140,9 @@ class Ingest:
         """Count a rejection (a gap counts its missing frames) and return its report."""
         n = report.count if report.reason == "gap" else 1
         self.rejected[report.reason] += n
-        if report.performer is not None:
-            self.rejected_by.setdefault(report.performer, Counter())[report.reason] += n
+        name = report.performer
+        if name is not None and (name in self.rejected_by or len(self.rejected_by) < self.max_tracked):
+            self.rejected_by.setdefault(name, Counter())[report.reason] += n
         return report
 
     def push(self, performer: str, payload: bytes) -> Accepted:
@@ -127,7 +150,34 @@ class Ingest:
         with self.lock:
             return self._push(performer, payload)
 
+    def idle(self, now: float, seconds: float) -> list[str]:
+        """Performers whose last payload is more than ``seconds`` before ``now`` (``time.monotonic``)."""
+        with self.lock:
+            return [name for name, seen in self.last_seen.items() if now - seen > seconds]
+
+    def evict(self, performer: str) -> list[BaseModel]:
+        """Forget a performer: its open action and behavior are ended (the events returned) and
+        its counts folded into :attr:`retired`; its rejections stay in the totals."""
+        with self.lock:
+            self.last_seen.pop(performer, None)
+            self.rejected_by.pop(performer, None)
+            pipeline = self.pipelines.pop(performer, None)
+            if pipeline is None:
+                return []
+            events = pipeline.flush()
+            self.retired.update(pipeline.counts)
+            self.retired["dropped"] += pipeline.order.missing
+            self.evicted += 1
+            return events
+
+    def has_pipeline(self, performer: str) -> bool:
+        """Whether ``performer`` has a pipeline (sent a good frame and was not evicted since)."""
+        with self.lock:
+            return performer in self.pipelines
+
     def _push(self, performer: str, payload: bytes) -> Accepted:
+        # Every performer that reaches ingest has a lane (bounded); eviction removes the entry.
+        self.last_seen[performer] = time.monotonic()
         if not _PERFORMER_ID.match(performer):
             detail = f"performer id {performer[:80]!r} (length {len(performer)}) is not 1-64 of [A-Za-z0-9_.-]"
             return Accepted(None, errors=[self.count(_report(None, "schema", detail))])
@@ -169,20 +219,29 @@ class Ingest:
         with self.lock:
             return self.frames, dict(self.rejected)
 
-    def performer_counts(self) -> dict[str, dict[str, int | float | str]]:
-        """Per performer: the pipeline's counts, its rejections by reason, and its current label."""
+    def performer_counts(self, names: list[str] | None = None) -> dict[str, dict[str, int | float | str]]:
+        """Per performer (all, or those of ``names`` that are known): the pipeline's counts, its
+        rejections by reason, and its current label."""
         with self.lock:
-            return self._performer_counts()
+            return self._performer_counts(names)
 
-    def _performer_counts(self) -> dict[str, dict[str, int | float | str]]:
+    def performer_names(self) -> list[str]:
+        """Every performer with a pipeline or counted rejections."""
+        with self.lock:
+            return list(dict.fromkeys([*self.pipelines, *self.rejected_by]))
+
+    def _performer_counts(self, names: list[str] | None) -> dict[str, dict[str, int | float | str]]:
         out: dict[str, dict[str, int | float | str]] = {}
+        wanted = set(names) if names is not None else None
         for name, p in list(self.pipelines.items()):
+            if wanted is not None and name not in wanted:
+                continue
             entry: dict[str, int | float | str] = dict(p.counts)
             entry.update({f"rejected_{k}": v for k, v in self.rejected_by.get(name, Counter()).items()})
             entry["dropped"] = p.order.missing
             entry["current"] = p.current_label
             out[name] = entry
         for name, counts in list(self.rejected_by.items()):
-            if name not in out:
+            if name not in out and (wanted is None or name in wanted):
                 out[name] = {f"rejected_{k}": v for k, v in counts.items()}
         return out

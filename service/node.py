@@ -1,17 +1,27 @@
 """The streaming service's transport on Zenoh: subscribe to frames, hand them to ingest, publish.
 
-Callbacks only enqueue (a bounded queue; a full queue counts the frame as ``overload``); one
-worker thread passes each payload to :class:`~service.ingest.Ingest`, which validates, maps,
-orders, recognizes and counts every rejection, and publishes what comes out: error reports on
-the error key, then action events, the imitation command and behavior events. Events use
+Callbacks check what costs nothing to check (the key's performer id, the payload's size) and
+put the payload in its performer's lane of a :class:`~service.scheduler.FairQueue`, which
+bounds the live performers, the rate new ones are admitted at, and the frames and bytes that
+wait; whatever it refuses is counted by reason (``capacity``, ``rate``, ``overload``) and
+reported on the error key once a second, summed. One worker thread takes the lanes round robin
+and passes each payload to :class:`~service.ingest.Ingest`, which validates, maps, orders,
+recognizes and counts every rejection, and publishes what comes out: error reports on the
+error key, then action events, the imitation command and behavior events. Events use
 ``CongestionControl.BLOCK`` (none may be lost); imitation commands use ``DROP`` with real-time
 priority, since a stale command is worse than a missing one.
+
+A performer silent for ``idle_seconds`` is evicted: its open action and behavior are ended
+(the events published), its publishers undeclared and its counts folded into the totals; one
+whose frames were all refused, after one second. At
+shutdown the worker finishes the queued frames for up to ``drain_seconds``, then drops the
+rest (counted as ``shutdown``), ends every open action, and the final counters are logged.
 """
 
 from __future__ import annotations
 
 import logging
-import queue
+import re
 import threading
 import time
 import zlib
@@ -25,16 +35,19 @@ from pydantic import BaseModel
 
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
-from service.codec import encode, parse
+from service.codec import MAX_PAYLOAD, encode, parse
 from service.ingest import Ingest
-from service.schemas import Frame, ImitationCommand, Status, layout_id
+from service.scheduler import FairQueue, Waiting
+from service.schemas import PERFORMER_ID, ErrorReport, Frame, ImitationCommand, Status, layout_id
 from service.settings import ServiceSettings
-from service.zconfig import config_of
+from service.zconfig import config_of, open_session
 
 __all__ = ["ServiceNode", "layout_id"]
 
 log = logging.getLogger("primitives.service")
-_STOP = object()
+_PERFORMER_ID = re.compile(PERFORMER_ID)
+#: Seconds between the worker's housekeeping (idle eviction, summed reports of early refusals).
+_HOUSEKEEPING = 1.0
 
 
 class ServiceNode:
@@ -53,11 +66,23 @@ class ServiceNode:
         self.settings = settings
         self.vocab_name = vocab_name
         self.pipeline_settings = settings.pipeline()
-        self.ingest = Ingest(vocab, self.pipeline_settings)
+        self.ingest = Ingest(vocab, self.pipeline_settings, settings.max_layouts, max_tracked=settings.max_performers)
         self.published = Counter[str]()
-        self._queue: queue.Queue[Any] = queue.Queue(maxsize=settings.queue)
+        self._queue = FairQueue(
+            max_lanes=settings.max_performers,
+            lane_items=settings.performer_queue,
+            max_items=settings.queue,
+            max_bytes=settings.queue_bytes,
+            new_per_second=settings.new_performers_per_s,
+            new_burst=max(1.0, settings.new_performers_per_s),
+        )
         self._publishers: dict[str, zenoh.Publisher] = {}
-        self._overload = 0
+        # Refusals on Zenoh's threads, before the worker: counted here (under their own lock),
+        # added to the totals in the status and reported, summed, by the worker.
+        self._refused = Counter[str]()
+        self._unreported = Counter[str]()
+        self._refused_lock = threading.Lock()
+        self._stopping = threading.Event()
         self._session: zenoh.Session | None = None
         self._declared: list[Any] = []
         self._worker: threading.Thread | None = None
@@ -75,7 +100,7 @@ class ServiceNode:
         """Warm up, open the session and declare everything."""
         s = self.settings
         self._warm_up()
-        self._session = zenoh.open(config_of(s.zenoh()))
+        self._session = open_session(config_of(s.zenoh()))
         self._declared.append(self._session.declare_subscriber(keys.frames(s.prefix, s.performers), self._on_frame))
         self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
         self._publisher(keys.errors(s.prefix), command=False)
@@ -108,18 +133,26 @@ class ServiceNode:
         self.vocab.runtime.warm()
 
     def stop(self) -> None:
-        """Finish queued frames, close open actions, undeclare and close the session."""
-        if self._worker is not None:
-            self._queue.put(_STOP)
-            self._worker.join(timeout=30)
-            self._worker = None
+        """Stop taking frames, finish the queued ones (``drain_seconds`` at most, the rest dropped
+        and counted as ``shutdown``), end open actions, undeclare and close the session."""
+        # The subscriber first: nothing new arrives while the backlog drains.
         for item in self._declared:
             try:
                 item.undeclare()
             except Exception:
                 log.debug("undeclare failed", exc_info=True)
         self._declared.clear()
-        for pub in self._publishers.values():
+        self._queue.close()
+        self._stopping.set()
+        if self._worker is not None:
+            self._worker.join(timeout=self.settings.drain_seconds + 30.0)
+            if self._worker.is_alive():
+                # Still inside one frame: the session stays open for it (closing it under a
+                # running publisher aborts the process).
+                log.error("worker still busy after stop; the session stays open")
+                return
+            self._worker = None
+        for pub in list(self._publishers.values()):
             try:
                 pub.undeclare()
             except Exception:
@@ -158,7 +191,7 @@ class ServiceNode:
         while time.monotonic() < deadline:
             arrived = received is None or self._received >= received
             since = time.monotonic() - max(self._last_arrival, called)
-            if arrived and self._queue.unfinished_tasks == 0 and since >= quiet:
+            if arrived and self._queue.pending == 0 and since >= quiet:
                 return True
             time.sleep(0.005)
         return False
@@ -172,34 +205,112 @@ class ServiceNode:
         return zlib.crc32(performer.encode()) % count == index
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
-        # Zenoh's thread: only enqueue.
+        # Zenoh's thread: checks that cost nothing, then the performer's lane; no worker table
+        # is touched here.
         self._last_arrival = time.monotonic()
         self._received += 1
-        try:
-            self._queue.put_nowait((str(sample.key_expr), sample.payload.to_bytes(), time.perf_counter()))
-        except queue.Full:
-            self._overload += 1  # an int of its own: the worker's tables are not touched here
-
-    def _run(self) -> None:
-        while True:
-            item = self._queue.get()
-            try:
-                if item is _STOP:
-                    self._flush_all()
-                    return
-                self._handle(*item)
-            except Exception:
-                log.exception("unexpected error while processing a frame")
-                with self.ingest.lock:
-                    self.ingest.rejected["internal"] += 1
-            finally:
-                self._queue.task_done()
-
-    def _handle(self, key: str, payload: bytes, received: float) -> None:
+        key = str(sample.key_expr)
         performer = keys.performer_of(key, self.settings.prefix)
         if performer is None or not self.owns(performer):
             return
-        got = self.ingest.push(performer, payload)
+        if not _PERFORMER_ID.match(performer):
+            self._refuse("schema")
+            return
+        if len(sample.payload) > MAX_PAYLOAD:
+            # Refused before it is copied or queued: big payloads cannot pile up behind the worker.
+            self._refuse("too_large")
+            return
+        verdict = self._queue.put(Waiting(performer, key, sample.payload.to_bytes(), time.perf_counter()))
+        if verdict != "ok":
+            self._refuse("shutdown" if verdict == "closed" else verdict)
+
+    def _refuse(self, reason: str) -> None:
+        with self._refused_lock:
+            self._refused[reason] += 1
+            self._unreported[reason] += 1
+
+    def _run(self) -> None:
+        next_housekeeping = time.monotonic() + _HOUSEKEEPING
+        drain_until: float | None = None
+        while True:
+            if self._stopping.is_set() and drain_until is None:
+                drain_until = time.monotonic() + self.settings.drain_seconds
+            if drain_until is not None and time.monotonic() > drain_until:
+                dropped = self._queue.drop_all()
+                if dropped:
+                    log.warning("shutdown: %d queued frame(s) dropped", dropped)
+                    with self._refused_lock:
+                        self._refused["shutdown"] += dropped
+            item = self._queue.get(timeout=0.2)
+            if item is None:
+                if self._stopping.is_set():
+                    self._guarded(self._flush_all)
+                    self._guarded(self._report_refused)
+                    return
+            else:
+                try:
+                    self._guarded(self._handle, item)
+                finally:
+                    self._queue.done()
+            if time.monotonic() >= next_housekeeping:
+                next_housekeeping = time.monotonic() + _HOUSEKEEPING
+                self._guarded(self._housekeeping)
+
+    def _guarded(self, work: Any, *args: Any) -> None:
+        try:
+            work(*args)
+        except Exception:
+            log.exception("unexpected error in the service's worker")
+            with self.ingest.lock:
+                self.ingest.rejected["internal"] += 1
+
+    def _housekeeping(self) -> None:
+        self._report_refused()
+        now = time.monotonic()
+        # A performer whose frames were all refused holds its place only while it sends: after
+        # a second of silence its lane and its counts go (the totals keep them).
+        for performer in self.ingest.idle(now, _HOUSEKEEPING):
+            if not self.ingest.has_pipeline(performer):
+                self._evict(performer)
+        if self.settings.idle_seconds > 0:
+            for performer in self.ingest.idle(now, self.settings.idle_seconds):
+                self._evict(performer)
+
+    def _evict(self, performer: str) -> None:
+        # Only a lane with nothing waiting is closed; a frame that arrives after opens a new one.
+        if not self._queue.release(performer):
+            return
+        self._emit(performer, self.ingest.evict(performer))
+        prefix = self.settings.prefix
+        for key in (keys.actions(prefix, performer), keys.behaviors(prefix, performer)):
+            pub = self._publishers.pop(key, None)
+            self._pending.pop(key, None)
+            if pub is not None:
+                try:
+                    pub.undeclare()
+                except Exception:
+                    log.debug("undeclare failed", exc_info=True)
+
+    def _report_refused(self) -> None:
+        with self._refused_lock:
+            unreported = dict(self._unreported)
+            self._unreported.clear()
+        for reason, count in unreported.items():
+            detail = {
+                "capacity": f"{count} frame(s) of new performers refused: {self.settings.max_performers} live",
+                "rate": f"{count} frame(s) of new performers refused: over {self.settings.new_performers_per_s:g}/s",
+                "overload": f"{count} frame(s) dropped: the service's queue is full",
+                "too_large": f"{count} payload(s) over {MAX_PAYLOAD} bytes refused",
+                "schema": f"{count} frame(s) on keys whose performer id is not 1-64 of [A-Za-z0-9_.-]",
+                "shutdown": f"{count} frame(s) dropped at shutdown",
+            }.get(reason, f"{count} frame(s) refused")
+            report = ErrorReport(performer=None, reason=reason, detail=detail, count=count)  # type: ignore[arg-type]
+            self._publish(keys.errors(self.settings.prefix), report)
+
+    def _handle(self, item: Waiting) -> None:
+        performer = item.performer
+        received = item.received
+        got = self.ingest.push(performer, item.payload)
         for report in got.errors:
             self._publish(keys.errors(self.settings.prefix), report)
         if got.pipeline is None:
@@ -264,25 +375,70 @@ class ServiceNode:
     def _flush_all(self) -> None:
         for performer, events in self.ingest.flush().items():
             self._emit(performer, events)
+        self._declare_pending()
 
     # -- status -------------------------------------------------------------------------
-    def status(self) -> Status:
-        """Counters now."""
+    def status(self, page: int | None = None, performer: str | None = None) -> Status:
+        """Counters now, with one page of performers.
+
+        Parameters
+        ----------
+        page : int, optional
+            The page (from 0) of performers ordered by id, ``status_page`` per page; by default
+            the performers with the most frames.
+        performer : str, optional
+            Only this performer (an empty ``performers`` when it is not known).
+        """
         frames, rejected = self.ingest.totals()
-        if self._overload:
-            rejected["overload"] = rejected.get("overload", 0) + self._overload
+        with self._refused_lock:
+            for reason, count in self._refused.items():
+                rejected[reason] = rejected.get(reason, 0) + count
+        names = self.ingest.performer_names()
+        size = self.settings.status_page
+        pages = max(1, -(-len(names) // size))
+        if performer is not None:
+            shown = self.ingest.performer_counts([performer])
+        elif page is not None:
+            shown = self.ingest.performer_counts(sorted(names)[page * size : (page + 1) * size])
+        else:
+            counts = self.ingest.performer_counts()
+            top = sorted(counts, key=lambda name: (-float(counts[name].get("frames", 0)), name))[:size]
+            shown = {name: counts[name] for name in top}
         return Status(
             instance=self.settings.instance,
             uptime_s=time.monotonic() - self._started,
             frames=frames,
             rejected=rejected,
-            performers=self.ingest.performer_counts(),
+            performers=shown,
             vocabulary=self.vocab_name,
             latency_ms={kind: _summary(list(times)) for kind, times in list(self._latency.items()) if times},
+            n_performers=len(names),
+            performers_evicted=self.ingest.evicted,
+            page=page,
+            pages=pages,
         )
 
     def _on_status(self, query: zenoh.Query) -> None:
-        query.reply(keys.status(self.settings.prefix, self.settings.instance), encode(self.status()))
+        key = keys.status(self.settings.prefix, self.settings.instance)
+        try:
+            page, performer = _status_query(query.parameters)
+        except ValueError as error:
+            query.reply_err(encode(ErrorReport(reason="schema", detail=str(error)[:500], count=1)))
+            return
+        query.reply(key, encode(self.status(page, performer)))
+
+
+def _status_query(parameters: zenoh.Parameters) -> tuple[int | None, str | None]:
+    """``page`` and ``performer`` of a status query's parameters, validated."""
+    page_text, performer = parameters.get("page"), parameters.get("performer")
+    page = None
+    if page_text is not None:
+        if not page_text.isdigit() or len(page_text) > 9:
+            raise ValueError(f"status query: page must be a number from 0, got {page_text[:20]!r}")
+        page = int(page_text)
+    if performer is not None and not _PERFORMER_ID.match(performer):
+        raise ValueError(f"status query: performer {performer[:20]!r} is not 1-64 of [A-Za-z0-9_.-]")
+    return page, performer
 
 
 def _summary(seconds: list[float]) -> dict[str, float]:

@@ -36,8 +36,9 @@ TARGET_DTYPE = np.dtype("<f4")
 
 #: Why an input was rejected.
 Reason = Literal[
-    "malformed", "schema", "channels", "non_finite", "out_of_range", "too_large", "duplicate", "late", "gap", "layout"
-]
+    "malformed", "schema", "channels", "non_finite", "out_of_range", "too_large", "duplicate", "late", "gap", "layout",
+    "overload", "capacity", "rate", "shutdown",
+]  # fmt: skip
 
 
 def layout_id(channels: list[str] | tuple[str, ...]) -> str:
@@ -184,7 +185,12 @@ class ErrorReport(_Message):
 
 
 class Status(_Message):
-    """The service's health: counters overall and per performer."""
+    """The service's health: counters overall, and per performer for one page of performers.
+
+    ``frames`` and ``rejected`` count everything since start, evicted performers included.
+    ``performers`` holds at most one page: by default the performers with the most frames; the
+    queries ``status?page=N`` (by id, from 0, of ``pages``) and ``status?performer=ID`` pick others.
+    """
 
     kind: Literal["status"] = "status"
     instance: str
@@ -193,6 +199,10 @@ class Status(_Message):
     rejected: dict[str, int]
     performers: dict[str, dict[str, int | float | str]]
     vocabulary: str
+    n_performers: int = Field(default=0, ge=0, description="performers known now (live or with rejections)")
+    performers_evicted: int = Field(default=0, ge=0, description="performers evicted after going idle")
+    page: int | None = Field(default=None, ge=0, description="the page of performers shown, None for the top ones")
+    pages: int = Field(default=1, ge=1, description="pages of performers by id")
     latency_ms: dict[str, dict[str, float]] = Field(
         default_factory=dict,
         description="per event kind, a frame's arrival to its event's publication: p50, p99, max, n (recent events)",

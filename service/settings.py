@@ -34,6 +34,11 @@ class ZenohSettings(BaseModel):
         default=False, description="let zenoh move messages over 3 KB between local processes through shared memory"
     )
     prefix: str = Field(default="primitives", description="key prefix")
+    zenoh_config: Path | None = Field(
+        default=None,
+        description="Zenoh configuration file (JSON5: TLS, access control, authentication, ...); "
+        "the flags given are applied over it (default: $ZENOH_CONFIG when set)",
+    )
 
 
 class PipelineSettings(BaseModel):
@@ -78,6 +83,22 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
         default=None, pattern=r"^\d+/\d+$", description="i/n: own the performers whose hash is i modulo n"
     )
     queue: int = Field(default=100_000, ge=100, description="frames that may wait for the worker")
+    queue_bytes: int = Field(
+        default=64 * 1024 * 1024, ge=65_536, description="bytes of payload that may wait for the worker"
+    )
+    performer_queue: int = Field(default=16_384, ge=16, description="frames of one performer that may wait")
+    max_performers: int = Field(default=1000, ge=1, description="performers live at once; more are refused")
+    new_performers_per_s: float = Field(
+        default=200.0, gt=0.0, description="new performers admitted per second at most (burst: as many)"
+    )
+    idle_seconds: float = Field(
+        default=30.0, ge=0.0, description="a performer silent this long is evicted, its actions ended (0: never)"
+    )
+    max_layouts: int = Field(default=64, ge=1, le=100_000, description="channel layouts remembered at most")
+    drain_seconds: float = Field(
+        default=5.0, ge=0.0, le=600.0, description="at shutdown, seconds to finish queued frames before dropping them"
+    )
+    status_page: int = Field(default=50, ge=1, le=200, description="performers per status reply")
     log_json: bool = Field(default=False, description="structured (JSON) log lines")
 
     def pipeline(self) -> PipelineSettings:
@@ -85,5 +106,6 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
         return PipelineSettings(**self.model_dump(include=set(PipelineSettings.model_fields)))
 
     def zenoh(self) -> ZenohSettings:
-        """The Zenoh part."""
-        return ZenohSettings(**self.model_dump(include=set(ZenohSettings.model_fields)))
+        """The Zenoh part, with only the fields that were given marked as set (a configuration
+        file keeps what no flag or variable changed)."""
+        return ZenohSettings(**self.model_dump(include=self.model_fields_set & set(ZenohSettings.model_fields)))

@@ -7,6 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from primitives.data.synthetic import default_training_set
+from primitives.training.trainer import train
+from primitives.vocab.vocabulary import Vocabulary
+
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
 CMU = MOCAP / "cmu_mocap6_exercises"
 HDM05 = MOCAP / "hdm05_cut_subset"
@@ -17,6 +21,13 @@ def need(path: Path) -> Path:
     if not path.exists():
         pytest.skip(f"real motion capture not found at {path} (see shared/mocap/README.md)")
     return path
+
+
+@pytest.fixture(scope="session")
+def synthetic_vocab() -> Vocabulary:
+    """The embedded default vocabulary, trained once per test run."""
+    motions, ranges = default_training_set()
+    return train(motions, ranges)
 
 
 @pytest.fixture

@@ -160,7 +160,10 @@ def test_the_robot_reports_its_imitation_of_the_performer_it_watches() -> None:
             lambda s: states.append(parse(s.payload.to_bytes())),  # type: ignore[arg-type]
         )
         robot = threading.Thread(
-            target=lambda: result.update(run_robot(robot_session, stop=stop, performer="p1")), daemon=True
+            # One command for the whole performance, not one every 0.1 s as the service sends:
+            # the robot follows it to its end.
+            target=lambda: result.update(run_robot(robot_session, stop=stop, performer="p1", hold_after=None)),
+            daemon=True,
         )
         robot.start()
         time.sleep(1.0)

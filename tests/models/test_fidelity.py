@@ -111,3 +111,31 @@ def test_the_synthetic_performance_is_executed_within_the_training_speeds() -> N
     speeds, _ = joint_speeds(values, 1.0 / motion.fps)
     ratio, _ = _follow(values, 1.0 / motion.fps, speeds.tolist(), 400 / motion.fps)
     assert ratio <= 1.1
+
+
+def test_without_new_commands_the_robot_holds_where_it_is() -> None:
+    # A slow 4 s sweep of the elbow; the sender goes silent after its first command.
+    elbow = ADONIS_CHANNELS.index("lelbow rx")
+    targets = np.zeros((400, 20))
+    targets[:, elbow] = np.linspace(0.0, 120.0, 400)
+    positions = {}
+    for hold_after in (None, 0.5):
+        sim = AdonisSim()
+        follower = CommandFollower(sim, hold_after=hold_after)
+        follower.accept(list(ADONIS_CHANNELS), targets, 0.01, "sweep")
+        trace = []
+        while sim.time < 3.0:
+            follower.step()
+            trace.append(sim.positions[elbow])
+        sim.close()
+        positions[hold_after] = np.array(trace)
+        if hold_after is not None:
+            assert follower.abandoned == 1
+    followed, held = positions[None], positions[0.5]
+    assert followed[-1] > 80.0  # followed to 3 s of its 4
+    assert 15.0 < held[-1] < 30.0  # stopped near where it was at 0.5 s (15 degrees), braking
+    assert np.ptp(held[-1000:]) < 0.5  # and holds still
+    sim = AdonisSim()
+    with pytest.raises(ValueError, match="hold_after must be > 0"):
+        CommandFollower(sim, hold_after=0.0)
+    sim.close()

@@ -91,6 +91,7 @@ def test_pre_and_postconditions_are_where_instances_start_and_end() -> None:
 
 
 @pytest.mark.mocap
+@pytest.mark.slow  # trains on all four CMU trials (over 2 min on a slow day): python -m pytest -m slow
 def test_real_primitives_stay_within_the_span_of_their_instances(cmu_vocab) -> None:  # type: ignore[no-untyped-def]
     _, vocab = cmu_vocab
     rng = np.random.default_rng(0)

@@ -30,6 +30,7 @@ def test_hdm05_new_actors_are_recognized(hdm05: Path, capsys: pytest.CaptureFixt
     assert result["ari"] > 0.55 and result["n_units"] >= 8
 
 
+@pytest.mark.slow  # trains on all four CMU trials (over 2 min on a slow day): python -m pytest -m slow
 def test_cmu_units_agree_with_labels_better_with_st_isomap(cmu_vocab) -> None:  # type: ignore[no-untyped-def]
     # The paper's central claim, on every CMU exercise frame.
     data, st = cmu_vocab

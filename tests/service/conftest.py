@@ -10,9 +10,6 @@ from collections.abc import Callable, Iterator
 import pytest
 import zenoh
 
-from primitives.data.synthetic import default_training_set
-from primitives.training.trainer import train
-from primitives.vocab.vocabulary import Vocabulary
 from service.zconfig import zenoh_config
 
 
@@ -20,12 +17,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-@pytest.fixture(scope="session")
-def synthetic_vocab() -> Vocabulary:
-    motions, ranges = default_training_set()
-    return train(motions, ranges)
 
 
 @pytest.fixture

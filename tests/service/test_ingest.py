@@ -109,3 +109,43 @@ def test_status_reads_while_new_performers_arrive_never_fail(synthetic_vocab: Vo
     done.set()
     reader.join()
     assert not failures and len(ingest.performer_counts()) == 400
+
+
+def test_layouts_and_per_performer_counters_are_bounded(synthetic_vocab: Vocabulary) -> None:
+    vocab = synthetic_vocab
+    ingest = Ingest(vocab, PipelineSettings(), max_layouts=3, max_tracked=5)
+    row = np.zeros(len(vocab.channels))
+    names = list(vocab.channels)
+    for i in range(4):
+        # A layout of its own per frame: the vocabulary's channels and one extra name.
+        got = ingest.push("ann", _frame(vocab, i, np.append(row, 0.0), channels=[*names, f"extra{i}"]))
+        assert [e.reason for e in got.errors] == ([] if i < 2 else ["layout"])
+    assert len(ingest.layouts) == 3 and "max_layouts 3" in got.errors[0].detail
+    for i in range(20):
+        ingest.push(f"p{i}", b"\x00bad")
+    assert ingest.rejected["malformed"] == 20  # every rejection in the totals
+    assert len(ingest.rejected_by) == 5  # a few one by one
+    # Eviction forgets the silent ones: nothing per performer is left.
+    for name in ingest.idle(max(ingest.last_seen.values()) + 2.0, 1.0):
+        ingest.evict(name)
+    assert not ingest.last_seen and not ingest.rejected_by and ingest.rejected["malformed"] == 20
+
+
+def test_eviction_ends_the_open_action_and_folds_the_counts(synthetic_vocab: Vocabulary) -> None:
+    vocab = synthetic_vocab
+    ingest = Ingest(vocab, PipelineSettings())
+    values = perform(seed=4).motion.values[:200]
+    starts = 0
+    for seq, row in enumerate(values):
+        starts += sum(e.phase == "start" for e in ingest.push("ann", _frame(vocab, seq, row)).actions)
+    ingest.push("ann", b"\x00bad")
+    assert starts >= 1 and ingest.idle(ingest.last_seen["ann"] + 0.5, 1.0) == []
+    assert ingest.idle(ingest.last_seen["ann"] + 2.0, 1.0) == ["ann"]
+    events = ingest.evict("ann")
+    assert [getattr(e, "phase", None) for e in events if getattr(e, "kind", "") == "action"] == ["end"]
+    assert not ingest.pipelines and "ann" not in ingest.rejected_by and ingest.evicted == 1
+    assert ingest.retired["frames"] == len(values) and ingest.frames == len(values)
+    assert ingest.rejected["malformed"] == 1 and ingest.performer_names() == []
+    # Back after eviction: a new pipeline, counted from zero.
+    assert ingest.push("ann", _frame(vocab, 0, values[0])).pipeline is not None
+    assert ingest.performer_counts()["ann"]["frames"] == 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from primitives.data.synthetic import perform
 from primitives.recognize.recognizer import OnlineRecognizer
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
-from service.codec import encode, parse
+from service.codec import MAX_PAYLOAD, encode, parse
 from service.node import ServiceNode
 from service.schemas import ActionEvent, ErrorReport, Frame, Status, layout_id
 from service.settings import ServiceSettings
@@ -205,10 +206,17 @@ def test_status_queryable_and_sharding(synthetic_vocab: Vocabulary, endpoint: st
 
 
 @pytest.mark.mocap
-def test_cmu_trial_through_the_service_matches_offline(cmu_vocab, cmu: Path, endpoint: str, client, collector) -> None:  # type: ignore[no-untyped-def]
+def test_cmu_trial_through_the_service_matches_offline(cmu: Path, endpoint: str, client, collector, tmp_path) -> None:  # type: ignore[no-untyped-def]
     from primitives.data.io import read_motion
+    from primitives.data.loading import load_labeled
+    from primitives.training.trainer import train
 
-    _, vocab = cmu_vocab
+    # Trained on one trial (a quarter of the time of all four), streamed another.
+    rows = (cmu / "segments.csv").read_text(encoding="latin-1").splitlines()
+    labels = tmp_path / "13_29.csv"
+    labels.write_text("\n".join([rows[0], *(r.replace("amc/", f"{cmu}/amc/") for r in rows if "13_29" in r)]) + "\n")
+    data = load_labeled(labels)
+    vocab = train(data.motions, data.ranges)
     motion = read_motion(cmu / "amc" / "13_30.amc")
     node = start(vocab, endpoint)
     try:
@@ -219,6 +227,156 @@ def test_cmu_trial_through_the_service_matches_offline(cmu_vocab, cmu: Path, end
         stream(session, "cmu", motion.values, list(motion.channels), motion.fps)
         assert node.wait_idle(60, received=motion.n_frames)
         assert_matches_offline(actions, vocab, motion.values)
+        sub.undeclare()
+    finally:
+        node.stop()
+
+
+def _status(session: zenoh.Session, instance: str = "service-0", query: str = "") -> Status:
+    replies = list(session.get(keys.status(instance=instance) + (f"?{query}" if query else ""), timeout=5.0))
+    assert len(replies) == 1 and replies[0].ok is not None, replies
+    payload = replies[0].ok.payload.to_bytes()
+    assert len(payload) <= MAX_PAYLOAD  # the project's own codec reads every reply
+    status = parse(payload)
+    assert isinstance(status, Status)
+    return status
+
+
+def test_many_performers_status_pages_and_refusals(synthetic_vocab: Vocabulary, endpoint: str, client) -> None:  # type: ignore[no-untyped-def]
+    vocab = synthetic_vocab
+    node = start(vocab, endpoint, max_performers=1200, new_performers_per_s=1e6, status_page=50)
+    row = np.zeros(len(vocab.channels)).tolist()
+    lid = layout_id(list(vocab.channels))
+    try:
+        session = client()
+        time.sleep(0.3)
+        failures: list[BaseException] = []
+        answered = [0]
+        done = threading.Event()
+
+        def query_loop() -> None:  # status queries while performers come
+            while not done.is_set():
+                try:
+                    _status(session)
+                    answered[0] += 1
+                except BaseException as error:
+                    failures.append(error)
+
+        reader = threading.Thread(target=query_loop)
+        reader.start()
+        names = [f"p{i:04d}" for i in range(1500)]
+        for name in names:
+            frame = Frame(performer=name, seq=0, t=0.0, values=row, layout=lid)
+            session.put(keys.frames(performer=name), encode(frame), congestion_control=zenoh.CongestionControl.BLOCK)
+        assert node.wait_idle(60, received=len(names))
+        done.set()
+        reader.join()
+        assert not failures and answered[0] >= 10
+        status = _status(session)
+        # 1,200 live; the other 300 refused for capacity, counted and reported.
+        assert status.n_performers == 1200 and status.rejected["capacity"] == 300 and status.frames == 1200
+        assert len(status.performers) == 50 and status.pages == 24
+        seen: list[str] = []
+        for page in range(status.pages):
+            got = _status(session, query=f"page={page}")
+            assert got.page == page
+            seen += list(got.performers)
+        assert seen == names[:1200]
+        one = _status(session, query="performer=p0007")
+        assert list(one.performers) == ["p0007"] and one.performers["p0007"]["frames"] == 1
+        assert _status(session, query="performer=nobody").performers == {}
+        bad = list(session.get(keys.status(instance="service-0") + "?page=x", timeout=5.0))
+        assert len(bad) == 1 and bad[0].err is not None
+    finally:
+        node.stop()
+
+
+def test_idle_performers_are_evicted_with_their_actions_ended(  # type: ignore[no-untyped-def]
+    synthetic_vocab: Vocabulary, endpoint: str, client, collector
+) -> None:
+    test = perform(seed=24).motion
+    node = start(synthetic_vocab, endpoint, idle_seconds=0.5)
+    try:
+        session = client()
+        actions = collector()
+        sub = session.declare_subscriber(keys.actions(performer="p"), actions)
+        time.sleep(0.3)
+        stream(session, "p", test.values[:300], list(test.channels), test.fps)
+        assert node.wait_idle(30, received=300)
+        deadline = time.monotonic() + 10
+        while node.status().performers_evicted == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        # The open action was ended: as many ends as starts.
+        assert actions.wait(lambda got: sum(a.phase == "start" for a in got) == sum(a.phase == "end" for a in got))
+        status = node.status()
+        assert status.performers_evicted == 1 and status.n_performers == 0 and status.frames == 300
+        assert keys.actions(performer="p") not in node._publishers  # undeclared
+        sub.undeclare()
+    finally:
+        node.stop()
+
+
+def test_shutdown_with_a_backlog_drains_then_drops_and_counts(  # type: ignore[no-untyped-def]
+    synthetic_vocab: Vocabulary, endpoint: str, client, caplog
+) -> None:
+    test = perform(seed=25).motion
+    node = start(synthetic_vocab, endpoint, drain_seconds=0.3)
+    session = client()
+    pub = session.declare_publisher(keys.frames(performer="p"), congestion_control=zenoh.CongestionControl.BLOCK)
+    wait_for_match(pub)
+    lid = layout_id(list(test.channels))
+    for seq, values in enumerate(test.values):
+        pub.put(encode(Frame(performer="p", seq=seq, t=seq / test.fps, values=values.tolist(), layout=lid)))
+    deadline = time.monotonic() + 10
+    while node._received < test.n_frames and time.monotonic() < deadline:
+        time.sleep(0.01)
+    started = time.monotonic()
+    with caplog.at_level("WARNING", logger="primitives.service"):
+        node.stop()
+    assert time.monotonic() - started < 10
+    status = node.status()
+    handled = status.frames + status.rejected.get("shutdown", 0)
+    assert status.rejected.get("shutdown", 0) > 0 and handled == test.n_frames, status.rejected
+    assert "internal" not in status.rejected
+    assert any("dropped" in r.getMessage() for r in caplog.records)
+
+
+def test_a_fuzz_corpus_is_counted_by_reason_and_changes_nothing(  # type: ignore[no-untyped-def]
+    synthetic_vocab: Vocabulary, endpoint: str, client, collector, caplog
+) -> None:
+    from collections import Counter
+
+    from clients.fuzz import KINDS, hostile_messages
+
+    test = perform(seed=26).motion
+    values = test.values[:600]
+    hostile = list(hostile_messages(list(test.channels), 3000, seed=7))
+    node = start(synthetic_vocab, endpoint)
+    try:
+        session = client()
+        actions = collector()
+        sub = session.declare_subscriber(keys.actions(performer="good"), actions)
+        time.sleep(0.3)
+        good = session.declare_publisher(
+            keys.frames(performer="good"), congestion_control=zenoh.CongestionControl.BLOCK
+        )
+        wait_for_match(good)
+        lid = layout_id(list(test.channels))
+        block = zenoh.CongestionControl.BLOCK
+        per_frame = len(hostile) // len(values) + 1
+        with caplog.at_level("WARNING", logger="primitives.service"):
+            for i, row in enumerate(values):
+                good.put(encode(Frame(performer="good", seq=i, t=i / test.fps, values=row.tolist(), layout=lid)))
+                for bad in hostile[i * per_frame : (i + 1) * per_frame]:
+                    session.put(keys.frames(performer=bad.performer), bad.payload, congestion_control=block)
+            assert node.wait_idle(60, received=len(values) + len(hostile))
+        status = node.status()
+        expected = Counter(m.reason for m in hostile)
+        assert status.rejected == dict(expected) and len({m.kind for m in hostile}) == len(KINDS)
+        assert status.frames == len(values)
+        assert not [r for r in caplog.records if r.levelname in ("ERROR", "CRITICAL") or r.exc_info]
+        assert_matches_offline(actions, synthetic_vocab, values)  # exactly as without the corpus
+        good.undeclare()
         sub.undeclare()
     finally:
         node.stop()

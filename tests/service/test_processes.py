@@ -47,6 +47,13 @@ def stop(process: subprocess.Popen[bytes]) -> str:
     return out.decode(errors="replace")
 
 
+def kill(process: subprocess.Popen[bytes]) -> str:
+    """``kill -9``; what the process printed."""
+    process.kill()
+    out, _ = process.communicate(timeout=20)
+    return out.decode(errors="replace")
+
+
 def test_two_services_behind_a_router_share_the_performers(synthetic_vocab: Vocabulary, tmp_path: Path) -> None:
     from clients.stream import stream_motion
 
@@ -82,3 +89,103 @@ def test_two_services_behind_a_router_share_the_performers(synthetic_vocab: Voca
     finally:
         logs = [stop(p) for p in reversed(processes)]
     assert any("stopped:" in log for log in logs), logs
+
+
+def test_service_and_robot_killed_and_restarted_mid_stream(synthetic_vocab: Vocabulary, tmp_path: Path) -> None:
+    """kill -9 of the service: recognition resumes within one window of its restart and the robot
+    holds its posture meanwhile; kill -9 of the robot: the service goes on unaffected."""
+    import threading
+
+    import numpy as np
+
+    from service.codec import encode
+    from service.schemas import ActionEvent, Frame, RobotState, layout_id
+
+    vocab_file = synthetic_vocab.save(tmp_path / "v.vocab")
+    router = f"tcp/127.0.0.1:{free_port()}"
+    serve = ("serve", "--vocab", str(vocab_file), "--connect", router)
+    processes = {"router": spawn("router", "--listen", router)}
+    time.sleep(1.0)
+    processes["service"] = spawn(*serve)
+    processes["robot"] = spawn("robot", "--connect", router, "--state-rate", "20")
+    motion = perform(seed=41).motion
+    lid = layout_id(list(motion.channels))
+    window = synthetic_vocab.manifest.window_frames
+    actions: list[tuple[float, ActionEvent]] = []
+    states: list[tuple[float, RobotState]] = []
+    lock = threading.Lock()
+
+    def on_action(sample: zenoh.Sample) -> None:
+        message = parse(sample.payload.to_bytes())
+        assert isinstance(message, ActionEvent)
+        with lock:
+            actions.append((time.monotonic(), message))
+
+    def on_state(sample: zenoh.Sample) -> None:
+        message = parse(sample.payload.to_bytes())
+        assert isinstance(message, RobotState)
+        with lock:
+            states.append((time.monotonic(), message))
+
+    try:
+        with zenoh.open(zenoh_config("peer", connect=[router])) as session:
+            status_of(session, "service-0", timeout=60)
+            subs = [
+                session.declare_subscriber(keys.actions(performer="p"), on_action),
+                session.declare_subscriber(keys.robot_state(robot="adonis"), on_state),
+            ]
+            block = zenoh.CongestionControl.BLOCK
+            pub = session.declare_publisher(keys.frames(performer="p"), congestion_control=block)
+            seq = 0
+
+            def play(seconds: float) -> None:
+                nonlocal seq
+                start = time.monotonic()
+                while time.monotonic() - start < seconds:
+                    row = motion.values[seq % motion.n_frames]
+                    pub.put(encode(Frame(performer="p", seq=seq, t=seq / motion.fps, values=row.tolist(), layout=lid)))
+                    seq += 1
+                    time.sleep(1.0 / motion.fps)
+
+            play(3.0)
+            with lock:
+                assert actions and states, "no actions or no robot state before the faults"
+            kill(processes["service"])
+            killed_at = time.monotonic()
+            play(3.5)  # nobody recognizes these
+            with lock:
+                # No command for 1 s (the robot's --hold-after), then braking: it holds still.
+                held = [s.positions for t, s in states if t > killed_at + 2.0]
+            assert len(held) >= 10
+            assert float(np.max(np.abs(np.diff(np.array(held), axis=0)))) < 0.5  # degrees per state
+            processes["service"] = spawn(*serve)
+            status_of(session, "service-0", timeout=60)
+            resumed_from = seq
+            play(3.0)
+            with lock:
+                after = [a for t, a in actions if a.seq >= resumed_from and a.phase == "start"]
+            assert after, "recognition did not resume"
+            assert after[0].seq - resumed_from <= window + 5, (after[0].seq, resumed_from, window)
+            kill(processes["robot"])
+            robot_killed = seq
+            play(1.5)
+            processes["robot"] = spawn("robot", "--connect", router, "--state-rate", "20")
+            respawned = time.monotonic()
+            play(3.0)
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                with lock:
+                    if states[-1][0] > respawned:
+                        break
+                time.sleep(0.1)
+            pub.undeclare()
+            for sub in subs:
+                sub.undeclare()
+            status = status_of(session, "service-0")
+            assert status.frames >= seq - resumed_from - 5 and "internal" not in status.rejected
+            with lock:
+                assert [a for t, a in actions if a.seq >= robot_killed], "the service stopped with the robot"
+                assert states[-1][0] > respawned  # the restarted robot reports again
+    finally:
+        logs = {name: stop(p) for name, p in reversed(processes.items())}
+    assert "Traceback" not in logs["service"], logs["service"]

@@ -7,10 +7,12 @@ from typing import Any
 import msgpack
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from primitives.synthesis.behavior import BehaviorPrimitive
 from service import keys
-from service.codec import MAX_PAYLOAD, CodecError, encode, parse
+from service.codec import _KINDS, MAX_PAYLOAD, CodecError, encode, parse
 from service.filtering import JointKalman
 from service.matching import BehaviorMatcher
 from service.ordering import Reorderer
@@ -26,13 +28,14 @@ def test_round_trip_and_rejections() -> None:
     with pytest.raises(CodecError, match=r"^too_large"):
         parse(b"\x00" * (MAX_PAYLOAD + 1))
     with pytest.raises(CodecError, match=r"^schema: unknown message kind"):
-        parse(msgpack.packb({"kind": "nope"}))
+        parse(msgpack.packb({"v": 2, "kind": "nope"}))
     with pytest.raises(CodecError, match=r"^non_finite: values"):
-        parse(msgpack.packb({"kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [float("nan")]}))
+        parse(msgpack.packb({"v": 2, "kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [float("nan")]}))
     with pytest.raises(CodecError, match=r"^non_finite: values\.2"):
-        parse(msgpack.packb({"kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [0.0, 1.0, -np.inf]}))
+        inf = {"v": 2, "kind": "frame", "performer": "p", "seq": 0, "t": 0.0, "values": [0.0, 1.0, -np.inf]}
+        parse(msgpack.packb(inf))
     with pytest.raises(CodecError, match=r"^schema: performer"):
-        parse(msgpack.packb({"kind": "frame", "performer": "a/b", "seq": 0, "t": 0.0, "values": [1.0]}))
+        parse(msgpack.packb({"v": 2, "kind": "frame", "performer": "a/b", "seq": 0, "t": 0.0, "values": [1.0]}))
     with pytest.raises(CodecError, match=r"^schema: v"):
         parse(
             msgpack.packb(
@@ -41,6 +44,15 @@ def test_round_trip_and_rejections() -> None:
         )
     with pytest.raises(CodecError, match="schema"):
         parse(encode(frame), ActionEvent)
+    # Strict: v and kind are required, and nothing is converted.
+    good = {"v": 2, "kind": "frame", "performer": "p", "seq": 0, "t": 0, "values": [1, 2.5]}
+    assert parse(msgpack.packb(good)) == Frame(performer="p", seq=0, t=0.0, values=[1.0, 2.5])
+    for field in ("v", "kind"):
+        with pytest.raises(CodecError, match=rf"^schema: {field}: field required"):
+            parse(msgpack.packb({k: v for k, v in good.items() if k != field}))
+    for field, value in (("seq", "1"), ("seq", True), ("t", "0.5"), ("t", False), ("values", ["1.0"])):
+        with pytest.raises(CodecError, match=rf"^schema: {field}"):
+            parse(msgpack.packb({**good, field: value}))
     rows = np.array([[1.0, 2.0], [3.0, -4.5]])
     command = ImitationCommand.pack(rows, robot="r", performer="p", label="x", t0=0, dt=0.01, channels=["a", "b"])
     decoded = parse(encode(command))
@@ -201,3 +213,55 @@ def test_a_command_starts_where_the_performer_is_and_carries_the_training_speeds
     with pytest.raises(ValueError, match="max_speed has 1 entries"):
         ImitationCommand.pack(np.zeros((2, 2)), robot="r", performer="p", label="x", t0=0, dt=0.01,
                               channels=["a", "b"], max_speed=[1.0])  # fmt: skip
+
+
+# -- property-based: nothing a payload holds makes parsing fail in any other way than a CodecError --
+_scalars = (
+    st.none()
+    | st.booleans()
+    | st.integers(-(2**63), 2**64 - 1)
+    | st.floats()
+    | st.text(max_size=20)
+    | st.binary(max_size=20)
+)
+_values = st.recursive(
+    _scalars,
+    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=8), inner, max_size=5),
+    max_leaves=20,
+)
+_frame_like = st.fixed_dictionaries(
+    {},
+    optional={
+        "v": st.sampled_from([2, 1, 3, "2", True]) | _scalars,
+        "kind": st.sampled_from(list(_KINDS)) | _scalars,
+        "performer": st.sampled_from(["p", "a/b", "x" * 65, ""]) | _scalars,
+        "seq": st.integers(-5, 2**64 - 1) | _scalars,
+        "t": st.floats() | _scalars,
+        "values": st.lists(st.floats(), max_size=600) | _values,
+        "layout": st.text(max_size=80) | _scalars,
+        "channels": st.lists(st.text(max_size=70), max_size=5) | _values,
+        "extra": _values,
+    },
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.binary(max_size=2048))
+def test_any_bytes_parse_or_raise_a_codec_error(payload: bytes) -> None:
+    try:
+        parse(payload)
+    except CodecError as error:
+        assert error.reason in ("malformed", "schema", "non_finite", "too_large")
+
+
+@settings(max_examples=400, deadline=None)
+@given(_frame_like)
+def test_any_message_like_map_validates_or_raises_a_codec_error(obj: dict[str, Any]) -> None:
+    payload = msgpack.packb(obj, use_bin_type=True)
+    for expect in (None, Frame):
+        try:
+            message = parse(payload, expect)
+        except CodecError as error:
+            assert error.reason in ("malformed", "schema", "non_finite", "too_large")
+        else:  # what validates survives a round trip unchanged
+            assert parse(encode(message), type(message)) == message

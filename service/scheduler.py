@@ -1,0 +1,229 @@
+"""Frames waiting for the service's worker: one lane per performer, served round robin, all bounded.
+
+Zenoh's threads put payloads into :class:`FairQueue`; the worker takes them one at a time. Each
+performer has a lane of its own, and the lanes that hold frames are served in turn, one frame
+each, so a performer that sends a burst (or a flood of new performers, each with one frame)
+waits behind itself and does not delay the frames of the performers already live. The queue is
+bounded four ways, each refusal a reason the node counts:
+
+- ``capacity``: the number of lanes (live performers) is at its limit;
+- ``rate``: new lanes are opened at most ``new_per_second`` (a token bucket with ``new_burst``);
+- ``overload``: a lane holds ``lane_items`` frames, all lanes ``max_items``, or their payloads
+  ``max_bytes``.
+
+Lanes are closed by the worker (:meth:`FairQueue.release`) when their performer is evicted or
+never got a pipeline; a lane that has frames waiting is never closed.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+__all__ = ["FairQueue", "TokenBucket", "Verdict", "Waiting"]
+
+#: What :meth:`FairQueue.put` says of a payload.
+Verdict = Literal["ok", "overload", "capacity", "rate", "closed"]
+
+
+@dataclass(frozen=True, slots=True)
+class Waiting:
+    """One payload as it arrived: its performer, key, bytes and arrival time (``perf_counter``)."""
+
+    performer: str
+    key: str
+    payload: bytes
+    received: float
+
+
+class TokenBucket:
+    """At most ``rate`` events per second on average, ``burst`` at once.
+
+    Parameters
+    ----------
+    rate : float
+        Tokens added per second (> 0).
+    burst : float
+        Tokens the bucket holds at most (>= 1); it starts full.
+    clock : callable, optional
+        Seconds, monotonic.
+    """
+
+    def __init__(self, rate: float, burst: float, clock: Callable[[], float] = time.monotonic) -> None:
+        if not rate > 0:
+            raise ValueError(f"rate must be > 0, got {rate}")
+        if not burst >= 1:
+            raise ValueError(f"burst must be >= 1, got {burst}")
+        self.rate = float(rate)
+        self.burst = float(burst)
+        self._clock = clock
+        self._tokens = self.burst
+        self._at = clock()
+
+    def take(self) -> bool:
+        """Spend a token if there is one."""
+        now = self._clock()
+        self._tokens = min(self.burst, self._tokens + (now - self._at) * self.rate)
+        self._at = now
+        if self._tokens >= 1.0:
+            self._tokens -= 1.0
+            return True
+        return False
+
+
+class FairQueue:
+    """Per-performer lanes of waiting payloads, served round robin; thread-safe.
+
+    Parameters
+    ----------
+    max_lanes : int
+        Performers that may have a lane at once.
+    lane_items : int
+        Payloads one lane may hold.
+    max_items : int
+        Payloads all lanes may hold together.
+    max_bytes : int
+        Bytes all waiting payloads may hold together.
+    new_per_second : float
+        Lanes opened per second at most (on average).
+    new_burst : float
+        Lanes opened at once at most.
+    clock : callable, optional
+        Seconds, monotonic (for the token bucket).
+    """
+
+    def __init__(
+        self,
+        max_lanes: int,
+        lane_items: int,
+        max_items: int,
+        max_bytes: int,
+        new_per_second: float,
+        new_burst: float,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        for name, value in (
+            ("max_lanes", max_lanes),
+            ("lane_items", lane_items),
+            ("max_items", max_items),
+            ("max_bytes", max_bytes),
+        ):
+            if value < 1:
+                raise ValueError(f"{name} must be >= 1, got {value}")
+        self.max_lanes = max_lanes
+        self.lane_items = lane_items
+        self.max_items = max_items
+        self.max_bytes = max_bytes
+        self._bucket = TokenBucket(new_per_second, new_burst, clock)
+        self._lanes: dict[str, deque[Waiting]] = {}
+        self._ring: deque[str] = deque()  # lanes that hold payloads, each once, in serving order
+        self._cond = threading.Condition()
+        self._items = 0
+        self._bytes = 0
+        self._busy = 0  # taken by the worker, not yet done
+        self._closed = False
+
+    # -- producers (Zenoh's threads) ----------------------------------------------------
+    def put(self, item: Waiting) -> Verdict:
+        """Queue a payload in its performer's lane (opening one if allowed)."""
+        size = len(item.payload)
+        with self._cond:
+            if self._closed:
+                return "closed"
+            lane = self._lanes.get(item.performer)
+            if lane is None:
+                if len(self._lanes) >= self.max_lanes:
+                    return "capacity"
+                if self._items >= self.max_items or self._bytes + size > self.max_bytes:
+                    return "overload"
+                if not self._bucket.take():
+                    return "rate"
+                lane = self._lanes[item.performer] = deque()
+            elif len(lane) >= self.lane_items or self._items >= self.max_items or self._bytes + size > self.max_bytes:
+                return "overload"
+            lane.append(item)
+            self._items += 1
+            self._bytes += size
+            if len(lane) == 1:
+                self._ring.append(item.performer)
+            self._cond.notify()
+        return "ok"
+
+    # -- the worker ---------------------------------------------------------------------
+    def get(self, timeout: float | None = None) -> Waiting | None:
+        """The next payload, round robin over the lanes; None after ``timeout`` seconds or when closed and empty."""
+        with self._cond:
+            if not self._ring and not self._closed:
+                self._cond.wait(timeout)
+            if not self._ring:
+                return None
+            performer = self._ring.popleft()
+            lane = self._lanes[performer]
+            item = lane.popleft()
+            if lane:
+                self._ring.append(performer)
+            self._items -= 1
+            self._bytes -= len(item.payload)
+            self._busy += 1
+            return item
+
+    def done(self) -> None:
+        """The payload last taken has been handled."""
+        with self._cond:
+            self._busy -= 1
+
+    def release(self, performer: str) -> bool:
+        """Close ``performer``'s lane if it holds no payload; whether it is closed now."""
+        with self._cond:
+            lane = self._lanes.get(performer)
+            if lane is None:
+                return True
+            if lane:
+                return False
+            del self._lanes[performer]
+            return True
+
+    def close(self) -> None:
+        """Refuse new payloads (``closed``) and wake the worker; waiting ones stay to be taken."""
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+    def drop_all(self) -> int:
+        """Discard every waiting payload; how many were discarded."""
+        with self._cond:
+            dropped = self._items
+            for lane in self._lanes.values():
+                lane.clear()
+            self._ring.clear()
+            self._items = 0
+            self._bytes = 0
+            return dropped
+
+    # -- reading ------------------------------------------------------------------------
+    @property
+    def pending(self) -> int:
+        """Payloads waiting or being handled."""
+        with self._cond:
+            return self._items + self._busy
+
+    @property
+    def waiting_bytes(self) -> int:
+        """Bytes of the payloads waiting."""
+        with self._cond:
+            return self._bytes
+
+    @property
+    def lanes(self) -> int:
+        """Performers with a lane."""
+        with self._cond:
+            return len(self._lanes)
+
+    def has_lane(self, performer: str) -> bool:
+        """Whether ``performer`` has a lane."""
+        with self._cond:
+            return performer in self._lanes

@@ -1,0 +1,118 @@
+"""The worker's queue: lanes per performer served round robin, every bound a reason."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+from service.scheduler import FairQueue, TokenBucket, Waiting
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def item(performer: str, n: int = 10, i: int = 0) -> Waiting:
+    return Waiting(performer, f"k/{performer}", bytes([i % 256]) * n, float(i))
+
+
+def queue(clock: Clock | None = None, **kw: float) -> FairQueue:
+    settings = {
+        "max_lanes": 100,
+        "lane_items": 100,
+        "max_items": 1000,
+        "max_bytes": 10**6,
+        "new_per_second": 1000.0,
+        "new_burst": 1000.0,
+    }
+    settings.update(kw)
+    return FairQueue(**settings, clock=clock or Clock())  # type: ignore[arg-type]
+
+
+def drain(q: FairQueue) -> list[tuple[str, float]]:
+    out = []
+    while (got := q.get(timeout=0)) is not None:
+        out.append((got.performer, got.received))
+        q.done()
+    return out
+
+
+def test_lanes_are_served_round_robin_in_arrival_order_within_each() -> None:
+    q = queue()
+    for i in range(5):
+        assert q.put(item("burst", i=i)) == "ok"
+    assert q.put(item("quiet", i=100)) == "ok"
+    assert q.put(item("late", i=200)) == "ok"
+    # The burst waits behind itself: the other performers' frames come second and third.
+    assert drain(q) == [
+        ("burst", 0.0),
+        ("quiet", 100.0),
+        ("late", 200.0),
+        ("burst", 1.0),
+        ("burst", 2.0),
+        ("burst", 3.0),
+        ("burst", 4.0),
+    ]
+    assert q.pending == 0 and q.waiting_bytes == 0
+
+
+def test_every_bound_is_a_reason() -> None:
+    q = queue(max_lanes=2, lane_items=3, max_items=5, max_bytes=10**6)
+    assert [q.put(item("a", i=i)) for i in range(4)] == ["ok", "ok", "ok", "overload"]  # the lane is full
+    assert q.put(item("b")) == "ok"
+    assert q.put(item("c")) == "capacity"  # two lanes live
+    assert q.put(item("b")) == "ok"
+    assert q.put(item("b")) == "overload"  # five frames wait in all
+    small = queue(max_bytes=25)
+    assert small.put(item("a", 20)) == "ok" and small.put(item("a", 20)) == "overload"
+    assert small.put(item("b", 20)) == "overload"  # no lane is opened for what cannot be queued
+    assert small.lanes == 1
+
+
+def test_new_lanes_are_rate_limited_and_the_bucket_refills() -> None:
+    clock = Clock()
+    q = queue(clock, new_per_second=10.0, new_burst=3.0)
+    assert [q.put(item(f"p{i}")) for i in range(5)] == ["ok", "ok", "ok", "rate", "rate"]
+    assert q.put(item("p0")) == "ok"  # performers with a lane are not limited
+    clock.now += 0.1
+    assert q.put(item("p3")) == "ok" and q.put(item("p4")) == "rate"
+    clock.now += 10.0
+    assert [q.put(item(f"n{i}")) for i in range(4)] == ["ok", "ok", "ok", "rate"]  # burst, not 100 tokens
+    with pytest.raises(ValueError, match="rate must be > 0"):
+        TokenBucket(0.0, 1.0)
+
+
+def test_a_lane_is_released_only_when_empty() -> None:
+    q = queue(max_lanes=1)
+    q.put(item("a"))
+    assert not q.release("a")
+    assert drain(q) == [("a", 0.0)]
+    assert q.release("a") and q.lanes == 0
+    assert q.put(item("b")) == "ok"  # the place is free again
+
+
+def test_close_keeps_what_waits_and_drop_all_counts_it() -> None:
+    q = queue()
+    for i in range(3):
+        q.put(item("a", i=i))
+    q.close()
+    assert q.put(item("a")) == "closed"
+    got = q.get(timeout=0)
+    assert got is not None and got.received == 0.0
+    q.done()
+    assert q.drop_all() == 2 and q.get(timeout=0) is None and q.pending == 0
+
+
+def test_a_waiting_worker_wakes_on_put() -> None:
+    q = queue()
+    got: list[Waiting | None] = []
+    worker = threading.Thread(target=lambda: got.append(q.get(timeout=10)))
+    worker.start()
+    q.put(item("a"))
+    worker.join(5)
+    assert not worker.is_alive() and got and got[0] is not None and got[0].performer == "a"
