@@ -46,8 +46,15 @@ __all__ = ["ServiceNode", "layout_id"]
 
 log = logging.getLogger("primitives.service")
 _PERFORMER_ID = re.compile(PERFORMER_ID)
-#: Seconds between the worker's housekeeping (idle eviction, summed reports of early refusals).
-_HOUSEKEEPING = 1.0
+#: Seconds between the worker's housekeeping rounds (idle eviction) and between the summed
+#: reports of early refusals.
+_HOUSEKEEPING = 0.1
+_REPORTS = 1.0
+#: Performers evicted per housekeeping round at most: evictions publish events and undeclare
+#: publishers, and a thousand at once held the worker for seconds.
+_EVICTIONS = 20
+#: A performer whose frames were all refused is forgotten after this many seconds of silence.
+_REFUSED_IDLE = 1.0
 
 
 class ServiceNode:
@@ -231,6 +238,7 @@ class ServiceNode:
 
     def _run(self) -> None:
         next_housekeeping = time.monotonic() + _HOUSEKEEPING
+        next_report = time.monotonic() + _REPORTS
         drain_until: float | None = None
         while True:
             if self._stopping.is_set() and drain_until is None:
@@ -255,6 +263,9 @@ class ServiceNode:
             if time.monotonic() >= next_housekeeping:
                 next_housekeeping = time.monotonic() + _HOUSEKEEPING
                 self._guarded(self._housekeeping)
+            if time.monotonic() >= next_report:
+                next_report = time.monotonic() + _REPORTS
+                self._guarded(self._report_refused)
 
     def _guarded(self, work: Any, *args: Any) -> None:
         try:
@@ -265,15 +276,17 @@ class ServiceNode:
                 self.ingest.rejected["internal"] += 1
 
     def _housekeeping(self) -> None:
-        self._report_refused()
         now = time.monotonic()
         # A performer whose frames were all refused holds its place only while it sends: after
-        # a second of silence its lane and its counts go (the totals keep them).
-        for performer in self.ingest.idle(now, _HOUSEKEEPING):
-            if not self.ingest.has_pipeline(performer):
+        # a second of silence its lane and its counts go (the totals keep them). A few per
+        # round, so that evictions never hold the worker for long.
+        budget = _EVICTIONS
+        for performer in self.ingest.idle(now, _REFUSED_IDLE):
+            if budget > 0 and not self.ingest.has_pipeline(performer):
                 self._evict(performer)
-        if self.settings.idle_seconds > 0:
-            for performer in self.ingest.idle(now, self.settings.idle_seconds):
+                budget -= 1
+        if self.settings.idle_seconds > 0 and budget > 0:
+            for performer in self.ingest.idle(now, self.settings.idle_seconds)[:budget]:
                 self._evict(performer)
 
     def _evict(self, performer: str) -> None:

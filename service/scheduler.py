@@ -2,9 +2,11 @@
 
 Zenoh's threads put payloads into :class:`FairQueue`; the worker takes them one at a time. Each
 performer has a lane of its own, and the lanes that hold frames are served in turn, one frame
-each, so a performer that sends a burst (or a flood of new performers, each with one frame)
-waits behind itself and does not delay the frames of the performers already live. The queue is
-bounded four ways, each refusal a reason the node counts:
+each, so a performer that sends a burst waits behind itself. Lanes never served yet (new
+performers, whose first frame costs a pipeline and new keys) take turns of their own: at most
+every other frame goes to them while established performers have frames waiting. So a flood
+of new performers, however many, delays an established performer's frame by at most one new
+performer's frame. The queue is bounded four ways, each refusal a reason the node counts:
 
 - ``capacity``: the number of lanes (live performers) is at its limit;
 - ``rate``: new lanes are opened at most ``new_per_second`` (a token bucket with ``new_burst``);
@@ -120,7 +122,10 @@ class FairQueue:
         self.max_bytes = max_bytes
         self._bucket = TokenBucket(new_per_second, new_burst, clock)
         self._lanes: dict[str, deque[Waiting]] = {}
-        self._ring: deque[str] = deque()  # lanes that hold payloads, each once, in serving order
+        self._ring: deque[str] = deque()  # established lanes that hold payloads, each once, in serving order
+        self._fresh: deque[str] = deque()  # lanes never served yet, in arrival order
+        self._established: set[str] = set()
+        self._fresh_turn = False
         self._cond = threading.Condition()
         self._items = 0
         self._bytes = 0
@@ -149,7 +154,7 @@ class FairQueue:
             self._items += 1
             self._bytes += size
             if len(lane) == 1:
-                self._ring.append(item.performer)
+                (self._ring if item.performer in self._established else self._fresh).append(item.performer)
             self._cond.notify()
         return "ok"
 
@@ -157,11 +162,15 @@ class FairQueue:
     def get(self, timeout: float | None = None) -> Waiting | None:
         """The next payload, round robin over the lanes; None after ``timeout`` seconds or when closed and empty."""
         with self._cond:
-            if not self._ring and not self._closed:
+            if not self._ring and not self._fresh and not self._closed:
                 self._cond.wait(timeout)
-            if not self._ring:
+            if not self._ring and not self._fresh:
                 return None
-            performer = self._ring.popleft()
+            # Established and new lanes alternate while both have frames waiting.
+            take_fresh = bool(self._fresh) and (self._fresh_turn or not self._ring)
+            self._fresh_turn = not take_fresh
+            performer = (self._fresh if take_fresh else self._ring).popleft()
+            self._established.add(performer)
             lane = self._lanes[performer]
             item = lane.popleft()
             if lane:
@@ -185,6 +194,7 @@ class FairQueue:
             if lane:
                 return False
             del self._lanes[performer]
+            self._established.discard(performer)
             return True
 
     def close(self) -> None:
@@ -200,6 +210,7 @@ class FairQueue:
             for lane in self._lanes.values():
                 lane.clear()
             self._ring.clear()
+            self._fresh.clear()
             self._items = 0
             self._bytes = 0
             return dropped

@@ -48,17 +48,35 @@ def test_lanes_are_served_round_robin_in_arrival_order_within_each() -> None:
         assert q.put(item("burst", i=i)) == "ok"
     assert q.put(item("quiet", i=100)) == "ok"
     assert q.put(item("late", i=200)) == "ok"
-    # The burst waits behind itself: the other performers' frames come second and third.
+    # The burst waits behind itself; new performers and established ones take turns.
     assert drain(q) == [
         ("burst", 0.0),
-        ("quiet", 100.0),
-        ("late", 200.0),
         ("burst", 1.0),
+        ("quiet", 100.0),
         ("burst", 2.0),
+        ("late", 200.0),
         ("burst", 3.0),
         ("burst", 4.0),
     ]
     assert q.pending == 0 and q.waiting_bytes == 0
+    for i in range(3):  # established lanes go round robin among themselves
+        q.put(item("burst", i=10 + i))
+        q.put(item("quiet", i=110 + i))
+    assert [p for p, _ in drain(q)] == ["burst", "quiet"] * 3
+
+
+def test_a_flood_of_new_performers_does_not_hold_back_an_established_one() -> None:
+    q = queue(max_lanes=2000, max_items=2000, new_burst=2000.0)
+    q.put(item("live", i=0))
+    assert drain(q) == [("live", 0.0)]  # served once: established
+    for k in range(1000):
+        q.put(item(f"new{k}", i=k))
+    for i in range(1, 6):
+        q.put(item("live", i=i))
+    order = [p for p, _ in drain(q)]
+    # Every other frame is the established performer's until its frames are done.
+    assert [i for i, p in enumerate(order) if p == "live"] == [0, 2, 4, 6, 8]
+    assert len(order) == 1005
 
 
 def test_every_bound_is_a_reason() -> None:
