@@ -227,7 +227,7 @@ class ServiceNode:
             # Refused before it is copied or queued: big payloads cannot pile up behind the worker.
             self._refuse("too_large")
             return
-        verdict = self._queue.put(Waiting(performer, key, sample.payload.to_bytes(), time.perf_counter()))
+        verdict = self._queue.put(Waiting(performer, sample.payload.to_bytes(), time.perf_counter()))
         if verdict != "ok":
             self._refuse("shutdown" if verdict == "closed" else verdict)
 

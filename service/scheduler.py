@@ -34,10 +34,9 @@ Verdict = Literal["ok", "overload", "capacity", "rate", "closed"]
 
 @dataclass(frozen=True, slots=True)
 class Waiting:
-    """One payload as it arrived: its performer, key, bytes and arrival time (``perf_counter``)."""
+    """One payload as it arrived: its performer, bytes and arrival time (``perf_counter``)."""
 
     performer: str
-    key: str
     payload: bytes
     received: float
 
@@ -233,8 +232,3 @@ class FairQueue:
         """Performers with a lane."""
         with self._cond:
             return len(self._lanes)
-
-    def has_lane(self, performer: str) -> bool:
-        """Whether ``performer`` has a lane."""
-        with self._cond:
-            return performer in self._lanes

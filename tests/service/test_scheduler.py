@@ -18,7 +18,7 @@ class Clock:
 
 
 def item(performer: str, n: int = 10, i: int = 0) -> Waiting:
-    return Waiting(performer, f"k/{performer}", bytes([i % 256]) * n, float(i))
+    return Waiting(performer, bytes([i % 256]) * n, float(i))
 
 
 def queue(clock: Clock | None = None, **kw: float) -> FairQueue:
