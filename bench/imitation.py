@@ -46,7 +46,7 @@ from models.sim import AdonisSim  # noqa: E402
 from primitives.data.motion import Motion  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary, base_label  # noqa: E402
 from service.pipeline import PerformerPipeline  # noqa: E402
-from service.schemas import ActionEvent, Frame  # noqa: E402
+from service.schemas import ActionEvent  # noqa: E402
 from service.settings import PipelineSettings  # noqa: E402
 
 SETTINGS = {
@@ -73,8 +73,7 @@ def closed_loop(vocab: Vocabulary, motion: Motion, truth: np.ndarray, settings: 
             target = follower.step()
             tracking.append(float(np.sqrt(np.mean((sim.positions - target) ** 2))))
         executed[i] = sim.positions
-        frame = Frame(performer="performer", seq=i, t=t, values=[0.0])
-        events, _ = pipeline.push(frame, row)
+        events, _ = pipeline.push(i, t, row)
         for event in events:
             if isinstance(event, ActionEvent) and event.phase == "start":
                 label = base_label(event.label)

@@ -6,7 +6,11 @@ this process streams synthetic performances at 120 Hz and listens to the events.
 1. Latency: one performer; for every action event and imitation command, the time from
    publishing the frame that caused it to receiving the event (p50, p99). Baseline, side by
    side: the same frames through the performer pipeline in this process, without Zenoh.
-2. Capacity: N performers at 120 Hz each for ``--seconds``; N is sustained when every frame
+2. The same latency with the frames sent as ROS 2 ``sensor_msgs/msg/JointState`` (CDR, with
+   rmw_zenoh's attachment) on rmw_zenoh's key; beside it, in this process, the cost of taking a
+   frame in (``Ingest.push`` of a native frame against ``Ingest.push_joint_state`` of the same
+   frame as CDR), per frame.
+3. Capacity: N performers at 120 Hz each for ``--seconds``; N is sustained when every frame
    is processed (status counters) and the backlog drains within 0.5 s of the last frame.
 
     python bench/service_bench.py [--seconds 8] [--max-performers 64] [--json]
@@ -32,18 +36,22 @@ single_thread()
 import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
 
+from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state, joint_name  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
 from primitives.segment.resampling import resample  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
 from service import keys  # noqa: E402
 from service.codec import encode, parse  # noqa: E402
+from service.ingest import Ingest  # noqa: E402
 from service.pipeline import PerformerPipeline  # noqa: E402
+from service.ros2 import Attachment, rmw_key  # noqa: E402
 from service.schemas import (  # noqa: E402
     Frame,
     Status,
     layout_id,
 )
+from service.settings import PipelineSettings  # noqa: E402
 from service.zconfig import zenoh_config  # noqa: E402
 
 RATE = 120.0
@@ -70,14 +78,53 @@ def baseline(vocab: Vocabulary, values: np.ndarray, lid: str) -> np.ndarray:
     pipeline = PerformerPipeline(vocab, "base")
     times = []
     for i, row in enumerate(values):
-        frame = Frame(performer="base", seq=i, t=i / RATE, values=row.tolist(), layout=lid)
         t0 = time.perf_counter()
-        pipeline.push(frame, row)
+        pipeline.push(i, i / RATE, row)
         times.append(time.perf_counter() - t0)
     return np.array(times) * 1000
 
 
-def latency(session: zenoh.Session, values: np.ndarray, lid: str) -> dict[str, np.ndarray]:
+def native_frames(values: np.ndarray, lid: str, performer: str = "lat") -> list[tuple[bytes, bytes | None]]:
+    """Each row as the service's own frame message."""
+    return [
+        (encode(Frame(performer=performer, seq=i, t=i / RATE, values=row.tolist(), layout=lid)), None)
+        for i, row in enumerate(values)
+    ]
+
+
+def joint_states(values: np.ndarray, channels: tuple[str, ...]) -> list[tuple[bytes, bytes | None]]:
+    """Each row as a CDR JointState (radians) with rmw_zenoh's attachment, sequence numbers from 0."""
+    names = [joint_name(c) for c in channels]
+    rotation = np.array([c.split()[1].startswith("r") for c in channels])
+    gid = Attachment.new_gid()
+    return [
+        (encode_joint_state(names, np.where(rotation, np.radians(row), row), i / RATE), Attachment(i, 0, gid).encode())
+        for i, row in enumerate(values)
+    ]
+
+
+def intake(
+    vocab: Vocabulary, native: list[tuple[bytes, bytes | None]], cdr: list[tuple[bytes, bytes | None]]
+) -> dict[str, np.ndarray]:
+    """Per-frame time (ms) of taking the same frames in natively and as JointState, side by side."""
+    settings = PipelineSettings(commands=False)
+    ingests = {"native": Ingest(vocab, settings), "joint_state": Ingest(vocab, settings)}
+    times: dict[str, list[float]] = {"native": [], "joint_state": []}
+    for (frame, _), (message, attachment) in zip(native, cdr, strict=True):
+        t0 = time.perf_counter()
+        ingests["native"].push("lat", frame)
+        t1 = time.perf_counter()
+        ingests["joint_state"].push_joint_state("lat", message, attachment)
+        t2 = time.perf_counter()
+        times["native"].append(t1 - t0)
+        times["joint_state"].append(t2 - t1)
+    assert ingests["native"].rejected == ingests["joint_state"].rejected == {}
+    return {k: np.array(v) * 1000 for k, v in times.items()}
+
+
+def latency(
+    session: zenoh.Session, payloads: list[tuple[bytes, bytes | None]], key: str, performer: str = "lat"
+) -> dict[str, np.ndarray]:
     sent: dict[int, float] = {}
     got: dict[str, list[float]] = {"action": [], "command": []}
     lock = threading.Lock()
@@ -92,19 +139,18 @@ def latency(session: zenoh.Session, values: np.ndarray, lid: str) -> dict[str, n
             if seq in sent and getattr(message, "phase", "start") == "start":
                 got[message.kind].append(now - sent[seq])  # type: ignore[attr-defined]
 
-    subs = [session.declare_subscriber(keys.actions(performer="lat"), on_event),
+    subs = [session.declare_subscriber(keys.actions(performer=performer), on_event),
             session.declare_subscriber(keys.commands(robot="adonis"), on_event)]  # fmt: skip
-    pub = session.declare_publisher(keys.frames(performer="lat"), congestion_control=zenoh.CongestionControl.BLOCK)
+    pub = session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
     time.sleep(0.5)
     start = time.perf_counter()
-    for i, row in enumerate(values):
+    for i, (payload, attachment) in enumerate(payloads):
         due = start + i / RATE
         while time.perf_counter() < due:
             time.sleep(max(0.0, due - time.perf_counter() - 0.0005))
-        payload = encode(Frame(performer="lat", seq=i, t=i / RATE, values=row.tolist(), layout=lid))
         with lock:
             sent[i] = time.perf_counter()
-        pub.put(payload)
+        pub.put(payload, attachment=attachment)
     time.sleep(1.0)
     for s in subs:
         s.undeclare()
@@ -186,6 +232,9 @@ def main() -> None:
             endpoint,
             "--instance",
             "bench",
+            "--ros2-joint-states",
+            "--ros2-performer",
+            "lat-ros2",
         ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -195,7 +244,8 @@ def main() -> None:
             status(session)
             # 50 s of performance: enough action events (~130) that the p99 is not just the maximum.
             base = baseline(vocab, values[:6000], lid)
-            lat = latency(session, values[:6000], lid)
+            native = native_frames(values[:6000], lid)
+            lat = latency(session, native, keys.frames(performer="lat"))
             inside = status(session).latency_ms
             print("latency, one performer at 120 Hz (ms):")
             b50, b99 = np.percentile(base, [50, 99])
@@ -210,6 +260,26 @@ def main() -> None:
                 print(f"  inside the service, frame arrival -> {kind} published ({summary['n']:.0f} events): ", end="")
                 print(f"p50 {summary['p50']:.3f}  p99 {summary['p99']:.3f}  max {summary['max']:.3f}")
                 report[f"service_{kind}_p50_ms"], report[f"service_{kind}_p99_ms"] = summary["p50"], summary["p99"]
+            cdr = joint_states(values[:6000], vocab.channels)
+            taken = intake(vocab, native, cdr)
+            ros2 = latency(session, cdr, rmw_key("/joint_states", JOINT_STATE), "lat-ros2")
+            print("the same frames as ROS 2 JointState (CDR) on rmw_zenoh's key (ms):")
+            n50, n99 = np.percentile(taken["native"], [50, 99])
+            j50, j99 = np.percentile(taken["joint_state"], [50, 99])
+            print(f"  in-process, per frame (decode, map, pipeline): native p50 {n50:.3f} p99 {n99:.3f}; ", end="")
+            print(f"JointState p50 {j50:.3f} p99 {j99:.3f} (ratio p50 {j50 / n50:.2f})")
+            report["intake_native_p50_ms"], report["intake_joint_state_p50_ms"] = float(n50), float(j50)
+            for kind, v in ros2.items():
+                if len(v):
+                    p50, p99 = np.percentile(v, [50, 99])
+                    native_p99 = report.get(f"e2e_{kind}_p99_ms", float("nan"))
+                    print(
+                        f"  JointState publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p99 {p99:.3f}  ",
+                        end="",
+                    )
+                    print(f"(native p99 {native_p99:.3f})")
+                    report[f"e2e_{kind}_p50_ms_joint_state"] = float(p50)
+                    report[f"e2e_{kind}_p99_ms_joint_state"] = float(p99)
             print(f"capacity, {args.seconds:g} s at 120 Hz per performer:")
             best = 0
             n = 4

@@ -1,4 +1,9 @@
-"""``primitives stream``: replay recorded motion as live frames, at the recorded rate or faster."""
+"""``primitives stream``: replay recorded motion as live frames, at the recorded rate or faster.
+
+Frames go out as the service's native messages, or with ``--ros2`` as CDR
+``sensor_msgs/msg/JointState`` on an rmw_zenoh key, as a ROS 2 node publishing ``/joint_states``
+under rmw_zenoh would send them (with rmw_zenoh's attachment).
+"""
 
 from __future__ import annotations
 
@@ -10,7 +15,7 @@ import numpy as np
 
 from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
-__all__ = ["stream_command", "stream_motion"]
+__all__ = ["stream_command", "stream_joint_states", "stream_motion"]
 
 
 def stream_motion(
@@ -77,9 +82,66 @@ def stream_motion(
     return {"sent": sent, "dropped": dropped, "unmatched": unmatched}
 
 
+def stream_joint_states(
+    session: Any,
+    key: str,
+    values: np.ndarray,
+    channels: list[str],
+    fps: float,
+    speed: float = 1.0,
+    start: float | None = None,
+    start_seq: int = 1,
+) -> dict[str, int]:
+    """Publish frames as CDR JointState messages on ``key`` (names ``<bone>_<dof>``, radians).
+
+    Header stamps run from ``start`` (default: now) at ``fps``; each message carries rmw_zenoh's
+    attachment (sequence number from ``start_seq``, source time, a gid). Returns ``sent`` and
+    ``unmatched`` as :func:`stream_motion` does.
+    """
+    import zenoh
+
+    from primitives.data.io.ros2 import encode_joint_state, joint_name
+    from service.ros2 import Attachment
+
+    names = [joint_name(c) for c in channels]
+    rotation = np.array([c.rsplit(" ", 1)[-1].startswith("r") for c in channels])
+    stamp0 = time.time() if start is None else start
+    gid = Attachment.new_gid()
+    pub = session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+    sent = unmatched = 0
+    t_start = time.perf_counter()
+    try:
+        for i, row in enumerate(values):
+            if speed > 0:
+                pause = t_start + i / (fps * speed) - time.perf_counter()
+                if pause > 0:
+                    time.sleep(pause)
+            positions = np.where(rotation, np.radians(row), row)
+            stamp = stamp0 + i / fps
+            attachment = Attachment(start_seq + i, time.time_ns(), gid).encode()
+            pub.put(encode_joint_state(names, positions, stamp), attachment=attachment)
+            sent += 1
+            if not pub.matching_status.matching:
+                unmatched += 1
+    finally:
+        pub.undeclare()
+    return {"sent": sent, "dropped": 0, "unmatched": unmatched}
+
+
 def stream_command(parser: argparse.ArgumentParser) -> Any:
-    """Stream a recorded motion (ASF/AMC, BVH, CSV) as live frames of one performer."""
-    parser.add_argument("file", help="motion file")
+    """Stream a recorded motion (ASF/AMC, BVH, CSV, MCAP, rosbag2) as live frames of one performer."""
+    from service.ros2 import JOINT_STATE_KEY
+
+    parser.add_argument("file", help="motion file or rosbag2 folder")
+    parser.add_argument("--topic", help="JointState topic of a ROS 2 recording (default: its only one)")
+    parser.add_argument(
+        "--ros2",
+        nargs="?",
+        const="0/joint_states",
+        metavar="DOMAIN/TOPIC",
+        help="send CDR sensor_msgs/JointState as rmw_zenoh would, on <domain>/<topic>/<type>/<hash> "
+        f"(the flag alone: 0/joint_states; serve takes them with --ros2-joint-states, default {JOINT_STATE_KEY})",
+    )
     parser.add_argument("--performer", "-p", default="performer-1", help="performer id (default %(default)s)")
     parser.add_argument("--speed", type=float, default=1.0, help="playback speed; 0: as fast as possible")
     parser.add_argument("--drop", type=float, default=0.0, help="fraction of frames to drop at random")
@@ -93,16 +155,24 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
         from primitives.data.io import read_motion
         from service import keys
 
-        motion = read_motion(args.file)
+        motion = read_motion(args.file, args.topic)
         prefix = zenoh_settings(args).prefix
+        ros2_key = _ros2_key(args.ros2) if args.ros2 else None
         with open_session(config_from_args(args)) as s:
-            probe = s.declare_publisher(keys.frames(prefix, args.performer))
+            probe = s.declare_publisher(ros2_key or keys.frames(prefix, args.performer))
             deadline = time.monotonic() + args.wait
             while not probe.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
                 time.sleep(0.05)
             probe.undeclare()
             total = {"sent": 0, "dropped": 0, "unmatched": 0}
             for k in range(args.loop):
+                if ros2_key is not None:
+                    r = stream_joint_states(
+                        s, ros2_key, motion.values, list(motion.channels), motion.fps, args.speed,
+                        start_seq=1 + k * motion.n_frames,
+                    )  # fmt: skip
+                    total = {key: total[key] + r[key] for key in total}
+                    continue
                 r = stream_motion(
                     s,
                     args.performer,
@@ -117,11 +187,25 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
                     start_seq=k * motion.n_frames,
                 )
                 total = {key: total[key] + r[key] for key in total}
+            who = f"JointState on {ros2_key}" if ros2_key else args.performer
             print(
-                f"streamed {args.file} as {args.performer}: {total['sent']} frames sent "
+                f"streamed {args.file} as {who}: {total['sent']} frames sent "
                 f"({total['unmatched']} while no service was subscribed), {total['dropped']} left out by --drop; "
                 "the service's status tells what it processed"
             )
         return 0
 
     return run
+
+
+def _ros2_key(given: str) -> str:
+    """The rmw_zenoh key of ``<domain>/<topic>`` (``0/joint_states``) for JointState."""
+    from primitives.data.io.ros2 import JOINT_STATE
+    from primitives.errors import PrimitivesError
+    from service.ros2 import rmw_key
+
+    domain, _, topic = given.partition("/")
+    try:
+        return rmw_key(topic, JOINT_STATE, int(domain))
+    except ValueError as error:
+        raise PrimitivesError(f"--ros2 {given!r}: give <domain>/<topic>, e.g. 0/joint_states ({error})") from None

@@ -6,7 +6,8 @@ targets by their time from its arrival, holds the last target when a command end
 comes, holds where it is when no new command came for ``--hold-after`` seconds (the service
 re-sends commands every 0.1 s while an action goes on, so silence means the service or the
 performer is gone), and publishes its state (posture, tracking error) at ``--state-rate``. It never waits
-for the network.
+for the network. With ``--ros2`` it also publishes its joint states and the recognized actions
+as ROS 2 messages on rmw_zenoh's keys (:mod:`models.ros2`).
 """
 
 from __future__ import annotations
@@ -208,12 +209,16 @@ def run_robot(
     frame_every: float = 0.0,
     performer: str | None = None,
     hold_after: float | None = 1.0,
+    ros2_domain: int | None = None,
+    ros2_style: str = "rmw_zenoh",
 ) -> dict[str, float]:
     """The control loop; returns counters. ``frames`` collects rendered images every ``frame_every`` s.
 
     With ``performer``, the robot also subscribes to that performer's frames and reports its
     imitation against them (:class:`models.monitor.ImitationMonitor`) in every state message.
-    ``hold_after``: see :class:`CommandFollower`.
+    ``hold_after``: see :class:`CommandFollower`. With ``ros2_domain``, the joint states and
+    the recognized actions are also published as ROS 2 messages in that domain
+    (:class:`models.ros2.Ros2Out`, keys of ``ros2_style``), the joint states at ``state_rate``.
     """
     from models.monitor import ImitationMonitor
     from service import keys
@@ -239,6 +244,11 @@ def run_robot(
 
     sub = session.declare_subscriber(keys.commands(prefix, robot), on_command)
     pub = session.declare_publisher(keys.robot_state(prefix, robot))
+    ros2 = None
+    if ros2_domain is not None:
+        from models.ros2 import Ros2Out
+
+        ros2 = Ros2Out(session, robot, prefix, ros2_domain, ros2_style)
     monitor = ImitationMonitor() if performer is not None else None
     watchers: list[Any] = []
     if monitor is not None and performer is not None:
@@ -291,6 +301,8 @@ def run_robot(
                     imitation_seconds=monitor.seconds if fit and monitor else None,
                 )  # fmt: skip
                 pub.put(encode(state))
+                if ros2 is not None:
+                    ros2.joint_state(sim.positions)
             if frames is not None and frame_every > 0 and sim.time >= next_frame:
                 frames.append(sim.render())
                 next_frame += frame_every
@@ -303,6 +315,8 @@ def run_robot(
         for watcher in [sub, *watchers]:
             watcher.undeclare()
         pub.undeclare()
+        if ros2 is not None:
+            ros2.close()
         sim.close()
     wall = time.perf_counter() - wall0
     return {
@@ -316,6 +330,7 @@ def run_robot(
         "peak_speed_ratio": float(follower.peak_speed_ratio.max()),
         "peak_acceleration_ratio": float(follower.peak_acceleration_ratio.max()),
         **_imitation_result(monitor),
+        **({f"ros2_{k}": v for k, v in ros2.published.items()} if ros2 is not None else {}),
     }
 
 
@@ -341,9 +356,22 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
         default=1.0,
         help="hold posture when no new command came for this many seconds (0: follow every command to its end)",
     )
+    parser.add_argument(
+        "--ros2",
+        nargs="?",
+        const="rmw_zenoh",
+        choices=["rmw_zenoh", "bridge"],
+        help="also publish /<robot>/joint_states (sensor_msgs/JointState) and /<robot>/recognized_actions "
+        "(std_msgs/String, JSON) on rmw_zenoh's keys (the flag alone) or as zenoh-bridge-ros2dds maps topics",
+    )
+    parser.add_argument("--ros2-domain", type=int, default=0, help="ROS domain id for --ros2 (default %(default)s)")
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
+        if not 0 <= args.ros2_domain <= 232:
+            from primitives.errors import PrimitivesError
+
+            raise PrimitivesError(f"--ros2-domain must be 0..232, got {args.ros2_domain}")
         if args.hold_after < 0:
             from primitives.errors import PrimitivesError
 
@@ -355,7 +383,9 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
         with open_session(config) as session:
             result = run_robot(session, args.robot, zenoh_settings(args).prefix, args.fast, args.seconds,
                                args.state_rate, stop, performer=args.performer,
-                               hold_after=args.hold_after or None)  # fmt: skip
+                               hold_after=args.hold_after or None,
+                               ros2_domain=args.ros2_domain if args.ros2 else None,
+                               ros2_style=args.ros2 or "rmw_zenoh")  # fmt: skip
         print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in result.items()), flush=True)
         return 0
 

@@ -3,8 +3,9 @@
 :class:`Ingest` is the service without its transport. It parses and validates each payload,
 maps the frame's channels onto the vocabulary's (by a layout id, or by channel names sent once),
 creates a performer's pipeline on its first good frame, and counts every rejection by reason,
-in total and per performer. The node only moves bytes: it hands payloads in and publishes what
-comes out.
+in total and per performer. ROS 2 JointState payloads (CDR) take the same path after their own
+decoding and joint-name mapping (:class:`~service.ros2.JointMap`). The node only moves bytes:
+it hands payloads in and publishes what comes out.
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import BaseModel
 
+from primitives.data.io.ros2 import JointStateError, decode_joint_state
 from primitives.vocab.vocabulary import Vocabulary
 from service.codec import CodecError, parse
 from service.pipeline import PerformerPipeline
+from service.ros2 import Attachment, JointMap
 from service.schemas import PERFORMER_ID, ActionEvent, ErrorReport, Frame, Reason, layout_id
 from service.settings import PipelineSettings
 
@@ -115,14 +118,26 @@ class Ingest:
     max_tracked : int, optional
         Performers whose rejections are counted one by one at most; beyond them, rejections
         count in the totals only.
+    joints : JointMap, optional
+        How JointState names map onto the vocabulary (default: ``<bone>_<dof>`` names only).
+    ros2_seq : {"auto", "stamp", "attachment"}, optional
+        Where a JointState's sequence number comes from (see ``ServiceSettings.ros2_seq``).
     """
 
     def __init__(
-        self, vocab: Vocabulary, settings: PipelineSettings, max_layouts: int = 64, max_tracked: int = 10_000
+        self,
+        vocab: Vocabulary,
+        settings: PipelineSettings,
+        max_layouts: int = 64,
+        max_tracked: int = 10_000,
+        joints: JointMap | None = None,
+        ros2_seq: str = "auto",
     ) -> None:
         self.vocab = vocab
         self.settings = settings
         self.layouts = LayoutMap(vocab.channels, max_layouts)
+        self.joints = joints if joints is not None else JointMap(vocab.channels, max_layouts=max_layouts)
+        self.ros2_seq = ros2_seq
         self.max_tracked = max_tracked
         self.pipelines: dict[str, PerformerPipeline] = {}
         self.rejected: Counter[str] = Counter()
@@ -149,6 +164,11 @@ class Ingest:
         """Handle one payload that arrived on ``performer``'s frame key."""
         with self.lock:
             return self._push(performer, payload)
+
+    def push_joint_state(self, performer: str, payload: bytes, attachment: bytes | None = None) -> Accepted:
+        """Handle one CDR JointState that arrived for ``performer``, with its Zenoh attachment."""
+        with self.lock:
+            return self._push_joint_state(performer, payload, attachment)
 
     def idle(self, now: float, seconds: float) -> list[str]:
         """Performers whose last payload is more than ``seconds`` before ``now`` (``time.monotonic``)."""
@@ -192,16 +212,49 @@ class Ingest:
         values = self.layouts.values(frame)
         if isinstance(values, ErrorReport):
             return Accepted(None, errors=[self.count(values)])
+        return self._accept(performer, frame.seq, frame.t, values)
+
+    def _push_joint_state(self, performer: str, payload: bytes, attachment: bytes | None) -> Accepted:
+        self.last_seen[performer] = time.monotonic()
+        if not _PERFORMER_ID.match(performer):
+            detail = f"performer id {performer[:80]!r} (length {len(performer)}) is not 1-64 of [A-Za-z0-9_.-]"
+            return Accepted(None, errors=[self.count(_report(None, "schema", detail))])
+        try:
+            sample = decode_joint_state(payload)
+        except JointStateError as error:
+            return Accepted(None, errors=[self.count(_report(None, error.reason, str(error), performer))])  # type: ignore[arg-type]
+        values = self.joints.values(sample.names, sample.positions)
+        if isinstance(values, str):
+            return Accepted(None, errors=[self.count(_report(None, "joint_names", values, performer))])
+        seq = self._sequence(sample.stamp, attachment)
+        if seq is None:
+            detail = "no rmw_zenoh attachment to take the sequence number from (ros2_seq attachment)"
+            return Accepted(None, errors=[self.count(_report(None, "schema", detail, performer))])
+        if not (0 <= seq < 2**53 and 0.0 <= sample.stamp <= 1e10):
+            detail = f"stamp {sample.stamp!r} s or sequence number {seq} out of range"
+            return Accepted(None, errors=[self.count(_report(None, "schema", detail, performer))])
+        return self._accept(performer, seq, sample.stamp, values)
+
+    def _sequence(self, stamp: float, attachment: bytes | None) -> int | None:
+        if self.ros2_seq != "stamp":
+            found = Attachment.decode(attachment)
+            if found is not None:
+                return found.sequence
+            if self.ros2_seq == "attachment":
+                return None
+        return round(stamp * self.vocab.manifest.fps)
+
+    def _accept(self, performer: str, seq: int, t: float, values: np.ndarray) -> Accepted:
         # Finite but huge angles would overflow the filter: refused with the math's bound.
         largest = float(np.abs(values).max(initial=0.0))
         if largest > self.settings.max_abs_angle:
             detail = f"|angle| {largest:.3g} beyond max_abs_angle {self.settings.max_abs_angle:g} degrees"
-            return Accepted(None, errors=[self.count(_report(frame, "out_of_range", detail))])
+            return Accepted(None, errors=[self.count(_report(None, "out_of_range", detail, performer))])
         pipeline = self.pipelines.get(performer)
         if pipeline is None:
             pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.settings)
         self.frames += 1
-        outputs, errors = pipeline.push(frame, values)
+        outputs, errors = pipeline.push(seq, t, values)
         return Accepted(
             pipeline,
             [m for m in outputs if isinstance(m, ActionEvent)],

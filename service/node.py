@@ -33,10 +33,12 @@ import numpy as np
 import zenoh
 from pydantic import BaseModel
 
+from primitives.data.io.ros2 import encode_joint_state, joint_name, read_joint_map
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_PAYLOAD, encode, parse
 from service.ingest import Ingest
+from service.ros2 import JointMap
 from service.scheduler import FairQueue, Waiting
 from service.schemas import PERFORMER_ID, ErrorReport, Frame, ImitationCommand, Status, layout_id
 from service.settings import ServiceSettings
@@ -73,7 +75,11 @@ class ServiceNode:
         self.settings = settings
         self.vocab_name = vocab_name
         self.pipeline_settings = settings.pipeline()
-        self.ingest = Ingest(vocab, self.pipeline_settings, settings.max_layouts, max_tracked=settings.max_performers)
+        renames = read_joint_map(settings.ros2_joint_map) if settings.ros2_joint_map is not None else None
+        joints = JointMap(vocab.channels, renames, settings.max_layouts)
+        self.ingest = Ingest(
+            vocab, self.pipeline_settings, settings.max_layouts, settings.max_performers, joints, settings.ros2_seq
+        )
         self.published = Counter[str]()
         self._queue = FairQueue(
             max_lanes=settings.max_performers,
@@ -110,6 +116,9 @@ class ServiceNode:
         self._session = open_session(config_of(s.zenoh()))
         self._declared.append(self._session.declare_subscriber(keys.frames(s.prefix, s.performers), self._on_frame))
         self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
+        if s.ros2_joint_states:
+            self._declared.append(self._session.declare_subscriber(s.ros2_joint_states, self._on_joint_state))
+            log.info("service %s takes ROS 2 JointState frames on %s", s.instance, s.ros2_joint_states)
         self._publisher(keys.errors(s.prefix), command=False)
         if s.commands:
             self._publisher(keys.commands(s.prefix, s.robot), command=True)
@@ -128,10 +137,18 @@ class ServiceNode:
         rows = primitive.instances[0] if primitive is not None else np.zeros((n, len(self.vocab.channels)))
         ingest = Ingest(self.vocab, self.pipeline_settings)
         fps, layout = self.vocab.manifest.fps, ingest.layouts.own
+        # With a JointState subscriber, every other frame comes as CDR (building the decoder
+        # took a first JointState 0.1-0.3 s).
+        cdr = self.settings.ros2_joint_states is not None
+        names = [joint_name(c) for c in self.vocab.channels]
+        rotation = np.array([c.rsplit(" ", 1)[-1].startswith("r") for c in self.vocab.channels])
         for i, row in enumerate(rows):
-            got = ingest.push(
-                "warm-up", encode(Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=layout))
-            )
+            if cdr and i % 2:
+                message = encode_joint_state(names, np.where(rotation, np.radians(row), row), i / fps)
+                got = ingest.push_joint_state("warm-up", message)
+            else:
+                frame = Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=layout)
+                got = ingest.push("warm-up", encode(frame))
             command = got.pipeline.take_command() if got.pipeline is not None else None
             for message in [*got.actions, *got.others, *got.errors, *([command] if command is not None else [])]:
                 parse(encode(message))
@@ -231,6 +248,34 @@ class ServiceNode:
         if verdict != "ok":
             self._refuse("shutdown" if verdict == "closed" else verdict)
 
+    def _on_joint_state(self, sample: zenoh.Sample) -> None:
+        # Zenoh's thread, as _on_frame: a ROS 2 JointState (CDR) for the configured performer.
+        self._last_arrival = time.monotonic()
+        self._received += 1
+        performer = self._ros2_performer(str(sample.key_expr))
+        if performer is None or not self.owns(performer):
+            return
+        if not _PERFORMER_ID.match(performer):
+            self._refuse("schema")
+            return
+        if len(sample.payload) > MAX_PAYLOAD:
+            self._refuse("too_large")
+            return
+        attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
+        waiting = Waiting(performer, sample.payload.to_bytes(), time.perf_counter(), True, attachment)
+        verdict = self._queue.put(waiting)
+        if verdict != "ok":
+            self._refuse("shutdown" if verdict == "closed" else verdict)
+
+    def _ros2_performer(self, key: str) -> str | None:
+        """The performer of a JointState key: the configured id, or the key's chunk it names."""
+        setting = self.settings.ros2_performer
+        if not setting.startswith("key:"):
+            return setting
+        chunks = key.split("/")
+        index = int(setting[4:])
+        return chunks[index] if index < len(chunks) else None
+
     def _refuse(self, reason: str) -> None:
         with self._refused_lock:
             self._refused[reason] += 1
@@ -323,7 +368,10 @@ class ServiceNode:
     def _handle(self, item: Waiting) -> None:
         performer = item.performer
         received = item.received
-        got = self.ingest.push(performer, item.payload)
+        if item.joint_state:
+            got = self.ingest.push_joint_state(performer, item.payload, item.attachment)
+        else:
+            got = self.ingest.push(performer, item.payload)
         for report in got.errors:
             self._publish(keys.errors(self.settings.prefix), report)
         if got.pipeline is None:

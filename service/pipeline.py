@@ -23,7 +23,7 @@ from service.filtering import JointKalman
 from service.imitation import command_for
 from service.matching import BehaviorMatcher, Match
 from service.ordering import Reorderer
-from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand
+from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, ImitationCommand
 from service.settings import PipelineSettings
 
 __all__ = ["PerformerPipeline"]
@@ -64,13 +64,13 @@ class PerformerPipeline:
         """The label of the action in progress, ``""`` before the first decision."""
         return self._current.label if self._current is not None else ""
 
-    def push(self, frame: Frame, values: np.ndarray) -> tuple[list[BaseModel], list[ErrorReport]]:
-        """Offer a validated frame (values already in the vocabulary's channel order)."""
-        verdict, released = self.order.push(frame.seq, frame.t, values)
+    def push(self, seq: int, t: float, values: np.ndarray) -> tuple[list[BaseModel], list[ErrorReport]]:
+        """Offer a validated frame: its sequence number, time (s) and values in the vocabulary's channel order."""
+        verdict, released = self.order.push(seq, t, values)
         errors: list[ErrorReport] = []
         if verdict != "ok":
             errors.append(
-                ErrorReport(performer=self.performer, reason=verdict, detail=f"frame {frame.seq} {verdict}", count=1)  # type: ignore[arg-type]
+                ErrorReport(performer=self.performer, reason=verdict, detail=f"frame {seq} {verdict}", count=1)  # type: ignore[arg-type]
             )
         out: list[BaseModel] = []
         for item in released:

@@ -34,11 +34,17 @@ Verdict = Literal["ok", "overload", "capacity", "rate", "closed"]
 
 @dataclass(frozen=True, slots=True)
 class Waiting:
-    """One payload as it arrived: its performer, bytes and arrival time (``perf_counter``)."""
+    """One payload as it arrived: its performer, bytes and arrival time (``perf_counter``).
+
+    ``joint_state``: the payload is a CDR ``sensor_msgs/msg/JointState`` (with its Zenoh
+    ``attachment``, if any), not a native frame.
+    """
 
     performer: str
     payload: bytes
     received: float
+    joint_state: bool = False
+    attachment: bytes | None = None
 
 
 class TokenBucket:

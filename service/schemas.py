@@ -37,7 +37,7 @@ TARGET_DTYPE = np.dtype("<f4")
 #: Why an input was rejected.
 Reason = Literal[
     "malformed", "schema", "channels", "non_finite", "out_of_range", "too_large", "duplicate", "late", "gap", "layout",
-    "overload", "capacity", "rate", "shutdown",
+    "overload", "capacity", "rate", "shutdown", "cdr", "joint_names", "joint_lengths",
 ]  # fmt: skip
 
 

@@ -16,6 +16,9 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+#: rmw_zenoh's key of every un-namespaced ``/joint_states`` topic (``service.ros2.JOINT_STATE_KEY``).
+JOINT_STATE_KEY = "*/joint_states/sensor_msgs::msg::dds_::JointState_/*"
+
 __all__ = ["PipelineSettings", "ServiceSettings", "ZenohSettings"]
 
 
@@ -99,6 +102,26 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
         default=5.0, ge=0.0, le=600.0, description="at shutdown, seconds to finish queued frames before dropping them"
     )
     status_page: int = Field(default=50, ge=1, le=200, description="performers per status reply")
+    ros2_joint_states: str | None = Field(
+        default=None,
+        description="also take CDR sensor_msgs/JointState frames on this key expression "
+        f"(the flag alone: rmw_zenoh's {JOINT_STATE_KEY})",
+        json_schema_extra={"flag_const": JOINT_STATE_KEY},
+    )
+    ros2_performer: str = Field(
+        default="ros2",
+        pattern=r"^(key:\d{1,2}|[A-Za-z0-9_.-]{1,64})$",
+        description="performer id of JointState frames; key:N takes the key's N-th chunk (0-based), "
+        "e.g. key:1 for the namespace of 0/<ns>/joint_states/...",
+    )
+    ros2_joint_map: Path | None = Field(
+        default=None, description="JSON object: JointState names to channels ('<bone> <dof>') or null to ignore"
+    )
+    ros2_seq: Literal["auto", "stamp", "attachment"] = Field(
+        default="auto",
+        description="JointState sequence numbers from rmw_zenoh's attachment, from the header stamp "
+        "(round(stamp x fps)), or auto: the attachment when there is one",
+    )
     log_json: bool = Field(default=False, description="structured (JSON) log lines")
 
     def pipeline(self) -> PipelineSettings:

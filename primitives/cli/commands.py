@@ -1,4 +1,4 @@
-"""The offline sub-commands: ``train``, ``inspect``, ``plot``, ``evaluate``."""
+"""The offline sub-commands: ``train``, ``inspect``, ``plot``, ``convert``, ``evaluate``."""
 
 from __future__ import annotations
 
@@ -71,8 +71,8 @@ def _is_labels_csv(path: Path) -> bool:
 def train_command(parser: argparse.ArgumentParser) -> Any:
     """Derive action units from motion capture and write a vocabulary file.
 
-    DATA are labels CSV files (file,label[,start,end]), motion files (.amc, .bvh, .csv) or
-    folders of them. Without DATA the built-in synthetic performance is used.
+    DATA are labels CSV files (file,label[,start,end]), motion files (.amc, .bvh, .csv, .mcap),
+    rosbag2 folders, or folders of them. Without DATA the built-in synthetic performance is used.
     """
     parser.add_argument("data", nargs="*", metavar="DATA", help="labels CSVs, motion files or folders")
     parser.add_argument(
@@ -215,6 +215,44 @@ def plot_command(parser: argparse.ArgumentParser) -> Any:
 
         path = plot_vocabulary(Vocabulary.load(args.file), args.out)
         print(f"wrote {path}")
+        return 0
+
+    return run
+
+
+def convert_command(parser: argparse.ArgumentParser) -> Any:
+    """Write a motion (AMC, BVH, CSV, MCAP, rosbag2 folder) as another format.
+
+    OUT ending in ``.csv`` gets a joint-angle CSV, ``.mcap`` an MCAP file of
+    ``sensor_msgs/msg/JointState`` (names ``<bone>_<dof>``, radians, stamps at the frame rate)
+    that ``ros2 bag play`` replays, and any other name a rosbag2 folder (MCAP storage).
+    """
+    parser.add_argument("input", metavar="IN", help="motion file or rosbag2 folder")
+    parser.add_argument("output", metavar="OUT", help="file.csv, file.mcap, or a new rosbag2 folder")
+    parser.add_argument("--topic", help="JointState topic to read from IN and to write (default /joint_states)")
+    parser.add_argument(
+        "--start-time", type=float, default=0.0, help="stamp of the first frame in seconds (ROS output)"
+    )
+
+    def run(args: argparse.Namespace) -> int:
+        from primitives.data.io import read_motion, write_csv_motion
+        from primitives.data.io.ros2 import DEFAULT_TOPIC, write_mcap, write_rosbag2
+
+        motion = read_motion(args.input, args.topic)
+        out = Path(args.output)
+        if out.resolve() == Path(args.input).resolve():
+            raise PrimitivesError(f"{out}: OUT is IN")
+        topic = args.topic or DEFAULT_TOPIC
+        suffix = out.suffix.lower()
+        if suffix == ".csv":
+            write_csv_motion(motion, out)
+        elif suffix == ".mcap":
+            write_mcap(motion, out, topic, args.start_time)
+        elif suffix:
+            raise PrimitivesError(f"{out}: write .csv, .mcap, or a rosbag2 folder (a name without suffix)")
+        else:
+            write_rosbag2(motion, out, topic, args.start_time)
+        print(f"wrote {out}: {motion.n_frames} frames, {len(motion.channels)} channels at {motion.fps:g} fps")
         return 0
 
     return run

@@ -21,7 +21,7 @@ __all__ = ["main"]
 Handler = Callable[[argparse.Namespace], int]
 
 # Order of the sub-commands in --help; others follow alphabetically.
-_ORDER = ("demo", "train", "inspect", "plot", "evaluate", "serve", "router", "robot", "stream", "watch")
+_ORDER = ("demo", "train", "inspect", "plot", "convert", "evaluate", "serve", "router", "robot", "stream", "watch")
 
 
 def _commands() -> dict[str, object]:
@@ -34,6 +34,7 @@ def _commands() -> dict[str, object]:
             "train": commands.train_command,
             "inspect": commands.inspect_command,
             "plot": commands.plot_command,
+            "convert": commands.convert_command,
             "evaluate": commands.evaluate_command,
         }
     return dict(sorted(found.items(), key=lambda kv: (_ORDER.index(kv[0]) if kv[0] in _ORDER else 99, kv[0])))

@@ -12,6 +12,7 @@ variables too (given options win over the environment).
 | ``Literal[...]`` | ``--name {a,b}`` |
 | ``bool``, default ``False`` / ``True`` | ``--name`` / ``--no-name`` |
 | ``list[str]`` | ``--name VALUE``, repeatable |
+| a field with ``json_schema_extra={"flag_const": C}`` | ``--name [VALUE]``: the flag alone gives ``C`` |
 | anything else | ``--name VALUE`` as text, converted by the model |
 """
 
@@ -91,6 +92,13 @@ def add_model_options(
             )
             continue
         kind, choices = _argument_type(annotation)
+        schema_extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
+        if "flag_const" in schema_extra:
+            group.add_argument(
+                flag, *extra, dest=name, nargs="?", const=schema_extra["flag_const"], type=kind, default=None,
+                help=help_text,
+            )  # fmt: skip
+            continue
         group.add_argument(flag, *extra, dest=name, type=kind, choices=choices, default=None, help=help_text)
 
 

@@ -53,31 +53,36 @@ def load_labeled(csv_path: str | Path, group_by: str | None = None) -> LabeledDa
     ``group_by``: the column naming each row's group (see :func:`~primitives.data.labels.read_labels`).
     """
     rows = read_labels(csv_path, group_by)
-    index: dict[Path, int] = {}
+    index: dict[tuple[Path, str | None], int] = {}
     motions: list[Motion] = []
     ranges: list[TrainingRange] = []
     for row in rows:
-        key = row.path.resolve()
+        key = (row.path.resolve(), row.topic)
         if key not in index:
             index[key] = len(motions)
-            motions.append(read_motion(row.path))
+            motions.append(read_motion(row.path, row.topic))
         m = motions[index[key]]
-        if row.stop is not None and row.stop > m.n_frames:
+        start, stop = row.frames(m.fps)
+        if stop is not None and stop > m.n_frames:
             raise MotionFormatError(
-                csv_path, f"end frame {row.stop} is past the {m.n_frames} frames of {row.path.name}", row.line
+                csv_path, f"end frame {stop} is past the {m.n_frames} frames of {row.path.name}", row.line
             )
-        ranges.append(TrainingRange(index[key], row.start, row.stop, row.label, row.group))
+        if start is not None and stop is not None and start >= stop:
+            raise MotionFormatError(csv_path, f"the time range holds no frame at {m.fps:g} fps", row.line)
+        ranges.append(TrainingRange(index[key], start, stop, row.label, row.group))
     return LabeledData(motions, ranges, rows)
 
 
 def load_motions(paths: list[str | Path]) -> list[Motion]:
     """Read motion files; a folder contributes every motion file inside it (sorted)."""
-    from primitives.data.io import MOTION_SUFFIXES
+    from primitives.data.io import is_motion_path, is_rosbag
 
     files: list[Path] = []
     for p in map(Path, paths):
-        if p.is_dir():
-            files.extend(sorted(f for f in p.rglob("*") if f.suffix.lower() in MOTION_SUFFIXES))
+        if p.is_dir() and not is_rosbag(p):
+            bags = sorted(f for f in p.rglob("*") if is_rosbag(f))
+            inside = [f for f in p.rglob("*") if is_motion_path(f) and not any(b in f.parents for b in bags)]
+            files.extend(sorted(inside))
         else:
             files.append(p)
     if not files:

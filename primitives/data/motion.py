@@ -82,6 +82,7 @@ class Motion:
         values.setflags(write=False)
         object.__setattr__(self, "values", values)
         object.__setattr__(self, "channels", tuple(self.channels))
+        object.__setattr__(self, "fps", float(self.fps))
         object.__setattr__(self, "bones", tuple(bones))
 
     @property

@@ -12,12 +12,15 @@ import numpy as np
 import pytest
 import zenoh
 
+from clients.stream import stream_joint_states
+from primitives.data.io.ros2 import JOINT_STATE
 from primitives.data.synthetic import perform
 from primitives.recognize.recognizer import OnlineRecognizer
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_PAYLOAD, encode, parse
 from service.node import ServiceNode
+from service.ros2 import JOINT_STATE_KEY, rmw_key
 from service.schemas import ActionEvent, ErrorReport, Frame, Status, layout_id
 from service.settings import ServiceSettings
 from tests.service.conftest import wait_for_match
@@ -206,7 +209,9 @@ def test_status_queryable_and_sharding(synthetic_vocab: Vocabulary, endpoint: st
 
 
 @pytest.mark.mocap
-def test_cmu_trial_through_the_service_matches_offline(cmu: Path, endpoint: str, client, collector, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_cmu_trial_through_the_service_matches_offline_natively_and_as_joint_states(
+    cmu: Path, endpoint: str, client, collector, tmp_path
+) -> None:  # type: ignore[no-untyped-def]
     from primitives.data.io import read_motion
     from primitives.data.loading import load_labeled
     from primitives.training.trainer import train
@@ -218,16 +223,30 @@ def test_cmu_trial_through_the_service_matches_offline(cmu: Path, endpoint: str,
     data = load_labeled(labels)
     vocab = train(data.motions, data.ranges)
     motion = read_motion(cmu / "amc" / "13_30.amc")
-    node = start(vocab, endpoint)
+    node = start(vocab, endpoint, ros2_joint_states=JOINT_STATE_KEY)
     try:
         session = client()
-        actions = collector()
-        sub = session.declare_subscriber(keys.actions(performer="cmu"), actions)
+        actions, ros2 = collector(), collector()
+        subs = [
+            session.declare_subscriber(keys.actions(performer="cmu"), actions),
+            session.declare_subscriber(keys.actions(performer="ros2"), ros2),
+        ]
         time.sleep(0.3)
         stream(session, "cmu", motion.values, list(motion.channels), motion.fps)
         assert node.wait_idle(60, received=motion.n_frames)
         assert_matches_offline(actions, vocab, motion.values)
-        sub.undeclare()
+        # The same trial as ROS 2 JointState messages (names <bone>_<dof>, radians, stamps and
+        # rmw_zenoh's attachment) on rmw_zenoh's key: the same actions, frame by frame.
+        key = rmw_key("/joint_states", JOINT_STATE)
+        probe = session.declare_publisher(key)
+        wait_for_match(probe)
+        probe.undeclare()
+        stream_joint_states(session, key, motion.values, list(motion.channels), motion.fps, speed=0, start_seq=0)
+        assert node.wait_idle(60, received=2 * motion.n_frames)
+        assert_matches_offline(ros2, vocab, motion.values)
+        assert node.ingest.rejected == {}
+        for sub in subs:
+            sub.undeclare()
     finally:
         node.stop()
 

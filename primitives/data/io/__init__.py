@@ -1,4 +1,4 @@
-"""Motion file readers: ASF/AMC, BVH and CSV, chosen by file suffix."""
+"""Motion file readers: ASF/AMC, BVH, CSV and ROS 2 recordings (MCAP, rosbag2 folders), chosen by suffix."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from pathlib import Path
 from primitives.data.io.asf_amc import CMU_DOFS, Skeleton, read_amc, read_asf
 from primitives.data.io.bvh import read_bvh
 from primitives.data.io.csvmotion import read_csv_motion, write_csv_motion
+from primitives.data.io.ros2 import is_rosbag, read_ros2
 from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
 
@@ -15,15 +16,17 @@ __all__ = [
     "MOTION_SUFFIXES",
     "Skeleton",
     "find_skeleton",
+    "is_motion_path",
     "read_amc",
     "read_asf",
     "read_bvh",
     "read_csv_motion",
     "read_motion",
+    "read_ros2",
     "write_csv_motion",
 ]
 
-MOTION_SUFFIXES = (".amc", ".bvh", ".csv")
+MOTION_SUFFIXES = (".amc", ".bvh", ".csv", ".mcap")
 
 
 def find_skeleton(amc: Path) -> Path | None:
@@ -46,16 +49,24 @@ def find_skeleton(amc: Path) -> Path | None:
     return None
 
 
-def read_motion(path: str | Path) -> Motion:
-    """Read a motion file by its suffix (``.amc``, ``.bvh``, ``.csv``).
+def is_motion_path(path: Path) -> bool:
+    """Whether ``path`` names a motion this module reads: a file by its suffix, or a rosbag2 folder."""
+    return is_rosbag(path) or (path.suffix.lower() in MOTION_SUFFIXES and not path.is_dir())
+
+
+def read_motion(path: str | Path, topic: str | None = None) -> Motion:
+    """Read a motion by its suffix (``.amc``, ``.bvh``, ``.csv``, ``.mcap``) or a rosbag2 folder.
 
     For an AMC file the skeleton is found with :func:`find_skeleton`; without one the
-    CMU/Vicon dof lists are used.
+    CMU/Vicon dof lists are used. ``topic`` names the JointState topic of a ROS 2 recording
+    (default its only one).
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if not path.exists():
         raise MotionFormatError(path, "no such file")
+    if suffix == ".mcap" or is_rosbag(path):
+        return read_ros2(path, topic)
     if suffix == ".amc":
         asf = find_skeleton(path)
         return read_amc(path, read_asf(asf) if asf is not None else None)
@@ -63,4 +74,6 @@ def read_motion(path: str | Path) -> Motion:
         return read_bvh(path)
     if suffix == ".csv":
         return read_csv_motion(path)
-    raise MotionFormatError(path, f"unknown motion format {suffix!r} (expected one of {MOTION_SUFFIXES})")
+    raise MotionFormatError(
+        path, f"unknown motion format {suffix!r} (expected one of {MOTION_SUFFIXES}, or a rosbag2 folder)"
+    )
