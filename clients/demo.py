@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["demo_command", "run_demo"]
+__all__ = ["default_vocab_path", "demo_command", "run_demo"]
 
 #: The unseen performance the demo streams (about 45 s at the recorded rate).
 DEMO_PROGRAM = (("wave_right_high", 2), ("punch_left", 3), ("circle_right", 2), ("dance", 2), ("punch_right", 3))
@@ -48,14 +48,20 @@ def _method_hash() -> str:
     return digest.hexdigest()[:12]
 
 
+def default_vocab_path() -> Path:
+    """Where the default vocabulary is cached: per file format and trainer source."""
+    from primitives.vocab.manifest import FORMAT_VERSION
+
+    return _cache_dir() / f"default-v{FORMAT_VERSION}-{_method_hash()}.vocab"
+
+
 def _default_vocab(log: Any) -> Any:
     from primitives.data.synthetic import default_training_set
     from primitives.errors import VocabularyError
     from primitives.training.trainer import train
-    from primitives.vocab.manifest import FORMAT_VERSION
     from primitives.vocab.vocabulary import Vocabulary
 
-    path = _cache_dir() / f"default-v{FORMAT_VERSION}-{_method_hash()}.vocab"
+    path = default_vocab_path()
     if path.exists():
         try:
             log(f"vocabulary: {path} (cached)")

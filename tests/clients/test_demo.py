@@ -7,11 +7,24 @@ from pathlib import Path
 
 import pytest
 
+from primitives.vocab.vocabulary import Vocabulary
 
-def test_demo_recognizes_the_performance_and_the_robot_follows(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+
+def test_demo_recognizes_the_performance_and_the_robot_follows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, synthetic_vocab: Vocabulary
+) -> None:
     monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
-    from clients.demo import run_demo
+    from clients.demo import _default_vocab, default_vocab_path, run_demo
+
+    # The cache holds the default vocabulary (the session's, trained the same way): the demo
+    # reads it. Training it afresh is the next test's part.
+    seen: list[str] = []
+    path = default_vocab_path()
+    path.parent.mkdir(parents=True)
+    synthetic_vocab.save(path)
+    _default_vocab(seen.append)
+    assert seen == [f"vocabulary: {path} (cached)"]
 
     summary = run_demo(speed=4.0, out=tmp_path / "demo.png", quiet=True)
     assert summary["accuracy_within_window"] > 0.75, summary
@@ -26,8 +39,6 @@ def test_demo_recognizes_the_performance_and_the_robot_follows(tmp_path: Path, m
     assert summary["peak_speed_ratio"] <= 1.1, summary
     assert summary["image"] == str(tmp_path / "demo.png")
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
-    # A second run uses the cached vocabulary.
-    assert list((tmp_path / "cache" / "motion-primitives").glob("default-v*.vocab"))
 
 
 def test_the_demo_command_writes_its_image_without_any_setup(tmp_path: Path) -> None:
@@ -44,6 +55,9 @@ def test_the_demo_command_writes_its_image_without_any_setup(tmp_path: Path) -> 
     assert done.returncode == 0, done.stderr[-2000:]
     assert "summary" in done.stdout and "not written" not in done.stdout, done.stdout[-1500:]
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
+    # It trained the default vocabulary and cached it for the next run.
+    assert "trained on the synthetic performer" in done.stdout + done.stderr
+    assert list((tmp_path / "cache" / "motion-primitives").glob("default-v*.vocab"))
 
 
 def test_the_real_data_split_holds_with_a_relative_data_path(cmu: Path, monkeypatch: pytest.MonkeyPatch) -> None:

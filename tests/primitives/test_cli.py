@@ -10,6 +10,7 @@ import pytest
 
 from primitives.cli import main
 from primitives.data.io import write_csv_motion
+from primitives.data.labels import read_labels
 from primitives.data.synthetic import perform
 from tests.conftest import write_amc
 
@@ -57,20 +58,12 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     # The temporal segmentation metrics: the recognized runs against the true ones.
     assert 0 < streamed["edit_score"] <= 1 and 0 <= streamed["f1_at_50"] <= streamed["f1_at_10"] <= 1
     assert streamed["n_runs"] >= streamed["n_true_segments"] > 10
-
-
-def test_evaluate_scores_a_saved_vocabulary_like_the_one_it_trains(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    train_csv = labelled_csv(tmp_path, 0, "train")
-    test_csv = labelled_csv(tmp_path, 9, "test")
+    # A saved vocabulary trained on the same CSV scores the test set as evaluate --train did.
     vocab = tmp_path / "v.vocab"
     assert main(["train", str(train_csv), "--out", str(vocab), "--quiet"]) == 0
     assert main(["evaluate", "--vocab", str(vocab), "--test", str(test_csv), "--json"]) == 0
     saved = json.loads(capsys.readouterr().out)
-    assert main(["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--json"]) == 0
-    trained = json.loads(capsys.readouterr().out)
-    assert saved["accuracy"] == trained["accuracy"] and saved["n_test"] == trained["n_test"]
+    assert saved["accuracy"] == result["accuracy"] and saved["n_test"] == result["n_test"]
     assert "n_train" not in saved and "fit_seconds" not in saved  # nothing was trained
     for wrong in (
         ["--vocab", str(vocab)],
@@ -83,7 +76,8 @@ def test_evaluate_scores_a_saved_vocabulary_like_the_one_it_trains(
 
 def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     rows = []
-    for seed, name in ((0, "alice"), (1, "bob"), (2, "carol")):
+    names = ("alice", "bob", "carol")
+    for seed, name in enumerate(names):
         labels = labelled_csv(tmp_path, seed, name).read_text().splitlines()[1:]
         rows += [f"{row},{name}" for row in labels]
     both = tmp_path / "all.csv"
@@ -94,9 +88,9 @@ def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.Capture
     n = len(perform(seed=0).actions)
     assert all(f["n_test"] == n and f["n_train"] == 2 * n for f in result["folds"])
     assert result["mean"]["accuracy"] == pytest.approx(np.mean([f["accuracy"] for f in result["folds"]]))
-    # Without a group column every file is a group: the same three folds here.
-    assert main(["evaluate", "--cv", str(both), "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["n_groups"] == 3
+    # Without a group column every file is a group: the same three groups here (the folds are
+    # made from these groups, as above).
+    assert [r.group for r in read_labels(both)] == [str(tmp_path / f"{name}.csv") for name in names for _ in range(n)]
     assert main(["evaluate", "--cv", str(both), "--group-by", "actor"]) == 2
     assert "no 'actor' column" in capsys.readouterr().err
 
