@@ -144,8 +144,8 @@ class ServiceNode:
         rotation = np.array([c.rsplit(" ", 1)[-1].startswith("r") for c in self.vocab.channels])
         for i, row in enumerate(rows):
             if cdr and i % 2:
-                message = encode_joint_state(names, np.where(rotation, np.radians(row), row), i / fps)
-                got = ingest.push_joint_state("warm-up", message)
+                cdr_payload = encode_joint_state(names, np.where(rotation, np.radians(row), row), i / fps)
+                got = ingest.push_joint_state("warm-up", cdr_payload)
             else:
                 frame = Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=layout)
                 got = ingest.push("warm-up", encode(frame))
