@@ -15,7 +15,13 @@ from typing import Any
 import numpy as np
 
 from primitives.data.loading import LabeledData, load_labeled
-from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information
+from primitives.evaluation.metrics import (
+    adjusted_rand_index,
+    auroc,
+    hungarian_accuracy,
+    macro_f1,
+    normalized_mutual_information,
+)
 from primitives.evaluation.segmental import edit_score, runs, segmental_counts
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
 from primitives.training.config import TrainerConfig
@@ -27,24 +33,56 @@ from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
 __all__ = ["cross_validate", "evaluate", "evaluate_vocabulary", "unit_agreement"]
 
 
-def unit_agreement(vocab: Vocabulary) -> dict[str, float]:
-    """ARI and NMI of the derived units against the training labels (labelled points only)."""
+def unit_agreement(vocab: Vocabulary) -> dict[str, Any]:
+    """How the units agree with the training labels (labelled points only).
+
+    ``ari`` and ``nmi`` over the points; ``hungarian_accuracy``: the share of labelled training
+    frames whose unit is their label's after the one-to-one matching of units to labels over
+    all frames, and ``hungarian_accuracy_per_motion``: the mean over motions of that share with
+    each motion matched on its own. A frame covered by several (overlapping) points takes the
+    unit of the last.
+    """
     labels = vocab.points.labels
     labelled = labels >= 0
     truth = labels[labelled]
     units = vocab.points.units[labelled]
     if truth.size == 0:
-        return {"ari": float("nan"), "nmi": float("nan")}
+        nan = float("nan")
+        return {"ari": nan, "nmi": nan, "hungarian_accuracy": nan, "hungarian_accuracy_per_motion": nan}
+    frames = _frame_assignments(vocab.points.segments[labelled], truth, units)
+    per_motion = [hungarian_accuracy(t, u) for t, u in frames]
     return {
         "ari": adjusted_rand_index(truth, units),
         "nmi": normalized_mutual_information(truth, units),
+        "hungarian_accuracy": hungarian_accuracy(
+            np.concatenate([t for t, _ in frames]), np.concatenate([u for _, u in frames])
+        ),
+        "hungarian_accuracy_per_motion": float(np.mean(per_motion)),
     }
+
+
+def _frame_assignments(
+    segments: np.ndarray, truth: np.ndarray, units: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per motion, the (label, unit) of every frame a labelled point covers."""
+    out = []
+    for motion in np.unique(segments[:, 0]):
+        rows = np.flatnonzero(segments[:, 0] == motion)
+        end = int(segments[rows, 2].max())
+        label = np.full(end, -1)
+        unit = np.full(end, -1)
+        for r in rows:
+            _, start, stop = segments[r]
+            label[start:stop], unit[start:stop] = truth[r], units[r]
+        covered = label >= 0
+        out.append((label[covered], unit[covered]))
+    return out
 
 
 def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path | LabeledData, stream: bool = False) -> dict[str, Any]:
     """Score a trained vocabulary on a labels CSV (or labelled data already loaded)."""
     test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
-    result: dict[str, Any] = {"n_test": len(test.ranges)}
+    result: dict[str, Any] = {"n_test": len(test.ranges), "units": vocab.manifest.training.units}
     result.update(_score_stream(vocab, test) if stream else _score_segments(vocab, test))
     return result
 

@@ -1,16 +1,24 @@
-"""Agreement between a partition and labels (ARI, NMI, macro-F1), and the AUROC of a score."""
+"""Agreement between a partition and labels (ARI, NMI, Hungarian-matched accuracy, macro-F1); AUROC of a score."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 from scipy.stats import rankdata
 
 #: Labels of points: a sequence or a 1-D array.
 Labels = Sequence[object] | np.ndarray
 
-__all__ = ["adjusted_rand_index", "auroc", "contingency", "macro_f1", "normalized_mutual_information"]
+__all__ = [
+    "adjusted_rand_index",
+    "auroc",
+    "contingency",
+    "hungarian_accuracy",
+    "macro_f1",
+    "normalized_mutual_information",
+]
 
 
 def contingency(a: Labels, b: Labels) -> np.ndarray:
@@ -41,6 +49,22 @@ def adjusted_rand_index(a: Labels, b: Labels) -> float:
     if maximum == expected:
         return 1.0
     return (index - expected) / (maximum - expected)
+
+
+def hungarian_accuracy(truth: Labels, predicted: Labels) -> float:
+    """Accuracy after matching predicted clusters to true labels one to one (Kuhn's Hungarian method).
+
+    Each label takes at most one cluster and each cluster at most one label, the matching that
+    agrees on the most items; items of unmatched clusters count as wrong. Unlike majority
+    naming, splitting a label over many clusters cannot raise it: the temporal action
+    segmentation literature's "MoF" with Hungarian matching.
+    """
+    table = contingency(truth, predicted)
+    n = table.sum()
+    if n == 0:
+        return float("nan")
+    rows, cols = linear_sum_assignment(table, maximize=True)
+    return float(table[rows, cols].sum() / n)
 
 
 def normalized_mutual_information(a: Labels, b: Labels) -> float:

@@ -60,6 +60,11 @@ class TrainerConfig(BaseModel):
     phase_velocity_weight: float | None = Field(default=None, gt=0)
     n_landmarks: int | None = Field(default=None, ge=2)
     n_projection_landmarks: int = Field(default=1000, ge=2)
+    units: Literal["derived", "labels"] = Field(
+        default="derived",
+        description="derived: action units found without the labels (the paper's method); "
+        "labels: one unit per training label (a supervised vocabulary)",
+    )
     clustering: Literal["sweep-prune", "kmeans"] = "sweep-prune"
     n_clusters: int | None = Field(default=None, ge=1, description="k-means only")
     cluster_radius: float | None = Field(default=None, gt=0)

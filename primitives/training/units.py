@@ -1,4 +1,8 @@
-"""Training stage 4: action units from the body-level embedding, named after their members' labels."""
+"""Training stage 4: action units from the body-level embedding, named after their members' labels.
+
+With ``TrainerConfig.units = "labels"`` each training label is one unit instead (a labelled
+vocabulary): the embedding, primitives, behaviors and recognition are unchanged.
+"""
 
 from __future__ import annotations
 
@@ -46,11 +50,29 @@ class Units:
 def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Progress) -> Units:
     """Sweep-and-prune clustering of the body-level embedding (k-means when configured).
 
-    Labels play no part in it: they only name the units afterwards.
+    Labels play no part in it: they only name the units afterwards. With ``units="labels"``
+    the units are the labels.
+
+    Raises
+    ------
+    ValueError
+        ``units="labels"`` with training points that have no label.
     """
     report("cluster", 0.0)
     n = len(seg.segments)
-    if config.clustering == "kmeans":
+    labels = sorted({s.label for s in seg.segments if s.label is not None})
+    index = {name: i for i, name in enumerate(labels)}
+    point_labels = np.array([index[s.label] if s.label else -1 for s in seg.segments], dtype=np.int64)
+    if config.units == "labels":
+        unlabelled = int(np.sum(point_labels < 0))
+        if unlabelled or not labels:
+            raise ValueError(
+                f"units 'labels' needs a label on every training point: {unlabelled} of {n} have none "
+                "(train on a labels CSV, or use units 'derived')"
+            )
+        of_point = relabel_by_size(point_labels)
+        info = ClusteringEntry(method="labels", k=len(labels))
+    elif config.clustering == "kmeans":
         k = config.n_clusters or len({s.label for s in seg.segments if s.label}) or 8
         of_point = relabel_by_size(kmeans(emb.body, min(k, n), seed=config.seed))
         info = ClusteringEntry(method="kmeans", k=int(k))
@@ -58,9 +80,6 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         result = sweep_and_prune_clusters(emb.body, radius=config.cluster_radius, min_core=config.cluster_min_core)
         of_point = result.labels
         info = ClusteringEntry(method="sweep-prune", radius=result.radius, min_core=result.min_core)
-    labels = sorted({s.label for s in seg.segments if s.label is not None})
-    index = {name: i for i, name in enumerate(labels)}
-    point_labels = np.array([index[s.label] if s.label else -1 for s in seg.segments], dtype=np.int64)
     report("cluster", 1.0)
     return Units(of_point, _name_units(of_point, seg.segments), info, labels, point_labels)
 

@@ -77,7 +77,7 @@ class MotionEntry(_Model):
 class ClusteringEntry(_Model):
     """How the action units were found."""
 
-    method: Literal["sweep-prune", "kmeans"]
+    method: Literal["sweep-prune", "kmeans", "labels"]
     radius: float | None = Field(default=None, gt=0, description="sweep-and-prune box radius")
     min_core: int | None = Field(default=None, ge=1, description="sweep-and-prune core threshold")
     k: int | None = Field(default=None, ge=1, description="k-means clusters")

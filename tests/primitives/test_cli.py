@@ -47,6 +47,8 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     assert {"accuracy", "ari", "nmi", "n_units", "n_train", "n_test"} <= set(result)
     assert result["n_train"] == result["n_test"] == len(perform(seed=0).actions)
     assert result["accuracy"] > 0.6
+    assert result["units"] == "derived" and 0 < result["hungarian_accuracy"] <= 1
+    assert 0 < result["hungarian_accuracy_per_motion"] <= 1
     args = ["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--stream", "--json"]
     assert main(args) == 0
     streamed = json.loads(capsys.readouterr().out)
@@ -64,6 +66,7 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     assert main(["evaluate", "--vocab", str(vocab), "--test", str(test_csv), "--json"]) == 0
     saved = json.loads(capsys.readouterr().out)
     assert saved["accuracy"] == result["accuracy"] and saved["n_test"] == result["n_test"]
+    assert saved["units"] == "derived" and "hungarian_accuracy" not in saved
     assert "n_train" not in saved and "fit_seconds" not in saved  # nothing was trained
     for wrong in (
         ["--vocab", str(vocab)],

@@ -1,11 +1,11 @@
-"""Evaluation metrics: AUROC, and the temporal action segmentation metrics."""
+"""Evaluation metrics: AUROC, Hungarian-matched accuracy, and the temporal action segmentation metrics."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from primitives.evaluation.metrics import auroc
+from primitives.evaluation.metrics import auroc, hungarian_accuracy
 from primitives.evaluation.segmental import edit_score, runs, segmental_counts, segmental_f1
 
 
@@ -34,3 +34,15 @@ def test_runs_edit_and_segmental_f1() -> None:
     assert segmental_counts(late, truth, 0.1) == (3, 0, 0)
     with pytest.raises(ValueError, match="overlap must be in"):
         segmental_counts(truth, truth, 0.0)
+
+
+def test_hungarian_accuracy_matches_one_to_one_and_over_segmentation_cannot_inflate_it() -> None:
+    truth = np.repeat(["a", "b", "c"], 10)
+    assert hungarian_accuracy(truth, np.repeat([7, 3, 5], 10)) == 1.0  # names do not matter
+    # Each label split over two clusters: majority naming would call every frame right.
+    split = np.concatenate([np.repeat([0, 1], 5), np.repeat([2, 3], 5), np.repeat([4, 5], 5)])
+    assert hungarian_accuracy(truth, split) == 0.5
+    # Two labels merged into one cluster: only one of them can take it.
+    merged = np.repeat([0, 0, 1], 10)
+    assert hungarian_accuracy(truth, merged) == pytest.approx(20 / 30)
+    assert np.isnan(hungarian_accuracy([], []))

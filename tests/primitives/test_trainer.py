@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -96,3 +98,25 @@ def test_the_unknown_threshold_is_calibrated_across_groups() -> None:
     assert motion_groups([TrainingRange(0), TrainingRange(1), TrainingRange(2)], 3).tolist() == [0, 1, 2]
     with pytest.raises(ValueError, match="motion 0 is in groups 'alice' and 'bob'"):
         motion_groups([TrainingRange(0, 0, 5, group="alice"), TrainingRange(0, 5, 9, group="bob")], 1)
+
+
+def test_labelled_units_are_the_labels(performance) -> None:  # type: ignore[no-untyped-def]
+    from primitives.data.labels import LabelRow
+    from primitives.data.loading import LabeledData
+    from primitives.evaluation.contract import evaluate_vocabulary
+
+    config = TrainerConfig(segmentation="labels", units="labels")
+    ranges = performance.ranges()
+    vocab = train([performance.motion], ranges, config)
+    assert vocab.manifest.clustering.method == "labels"
+    assert vocab.n_units == len({r.label for r in ranges})
+    assert all(u.purity == 1.0 and "#" not in u.name for u in vocab.manifest.units)
+    agreement = unit_agreement(vocab)
+    assert agreement["ari"] == agreement["hungarian_accuracy"] == agreement["hungarian_accuracy_per_motion"] == 1.0
+    test = perform(seed=9)
+    rows = [LabelRow(Path("test"), r.label or "", r.start, r.stop, i, "g") for i, r in enumerate(test.ranges())]
+    scored = evaluate_vocabulary(vocab, LabeledData([test.motion], test.ranges(), rows))
+    assert scored["units"] == "labels" and scored["accuracy"] > 0.9
+    blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in ranges]
+    with pytest.raises(ValueError, match="units 'labels' needs a label on every training point"):
+        train([performance.motion], blank, config)
