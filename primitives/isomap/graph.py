@@ -14,8 +14,9 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
 
-from primitives.isomap.neighbors import pairwise_sq_distances
+from primitives.isomap.neighbors import TREE_FROM, pairwise_sq_distances
 
 __all__ = [
     "DisconnectedGraphWarning",
@@ -161,6 +162,14 @@ def _min_union(graph: sp.coo_matrix, src: np.ndarray, dst: np.ndarray, lengths: 
 def connect_components(graph: sp.csr_matrix, x: np.ndarray) -> tuple[sp.csr_matrix, int]:
     """Join a disconnected graph's components by their closest point pairs.
 
+    Below :data:`~primitives.isomap.neighbors.TREE_FROM` points, the smallest component is
+    joined to its closest point outside, one component at a time (exact, all pairwise
+    distances). From there on, in rounds (Borůvka's): every component is joined to the nearest
+    point of another component among its points' 16 nearest, from one k-d tree query (a
+    component with no such point is left to the others); when no component has one, every
+    component is joined to the component nearest to a sample of 64 of its points, by a pair
+    of the two that is closest from both sides (not always the closest pair).
+
     Warns with :class:`DisconnectedGraphWarning` when there was more than one component.
 
     Returns
@@ -179,23 +188,110 @@ def connect_components(graph: sp.csr_matrix, x: np.ndarray) -> tuple[sp.csr_matr
         DisconnectedGraphWarning,
         stacklevel=3,
     )
+    if x.shape[0] >= TREE_FROM:
+        return _join_in_rounds(graph, x, labels), n_comp
     graph = graph.tolil()
-    x_sq = np.einsum("ij,ij->i", x, x)
     current, labels = n_comp, labels.copy()
     while current > 1:
         sizes = np.bincount(labels)
         smallest = int(np.argmin(np.where(sizes > 0, sizes, np.iinfo(np.int64).max)))
         inside = np.flatnonzero(labels == smallest)
         outside = np.flatnonzero(labels != smallest)
-        d = pairwise_sq_distances(x[inside], x[outside], x_sq[outside])
-        a, b = np.unravel_index(int(np.argmin(d)), d.shape)
+        a, b, length = _closest_pair(x[inside], x[outside])
         i, j = int(inside[a]), int(outside[b])
-        length = max(float(np.sqrt(d[a, b])), 1e-12)
+        length = max(length, 1e-12)
         graph[i, j] = length
         graph[j, i] = length
         labels[labels == smallest] = labels[j]
         current -= 1
     return graph.tocsr(), n_comp
+
+
+#: Neighbours per point among which a component looks for its nearest other component.
+_JOIN_CANDIDATES = 16
+#: Points per component that stand for it when its neighbours are all its own.
+_REPRESENTATIVES = 64
+
+
+def _join_in_rounds(graph: sp.csr_matrix, x: np.ndarray, labels: np.ndarray) -> sp.csr_matrix:
+    """:func:`connect_components` for many points: Borůvka rounds over one k-d tree query."""
+    n = x.shape[0]
+    dist, idx = cKDTree(x).query(x, k=min(_JOIN_CANDIDATES, n))
+    points = np.arange(n)
+    while True:
+        outside = labels[idx] != labels[:, None]
+        has = outside.any(axis=1)
+        first = np.argmax(outside, axis=1)
+        near = np.where(has, dist[points, first], np.inf)
+        # Each component's best candidate: its point with the nearest outside neighbour.
+        order = np.lexsort((near, labels))
+        heads = order[np.r_[True, labels[order][1:] != labels[order][:-1]]]
+        found = heads[np.isfinite(near[heads])]
+        if found.size:
+            src, dst, length = found, idx[found, first[found]], near[found]
+        else:
+            src, dst, length = _join_by_representatives(x, labels)
+        graph = _min_union(graph.tocoo(), src, dst, np.maximum(length, 1e-12), n)
+        count, labels = connected_components(graph, directed=False)
+        if count == 1:
+            return graph
+
+
+def _join_by_representatives(x: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tight components (every point's neighbours its own): each is joined to the component
+    nearest to up to :data:`_REPRESENTATIVES` of its points, by :func:`_near_pair`."""
+    members = [np.flatnonzero(labels == c) for c in range(int(labels.max()) + 1)]
+    reps = np.concatenate([m[np.linspace(0, len(m) - 1, min(len(m), _REPRESENTATIVES)).astype(int)] for m in members])
+    # Among a representative's _REPRESENTATIVES + 1 nearest ones, one is of another component.
+    dist, idx = cKDTree(x[reps]).query(x[reps], k=min(_REPRESENTATIVES + 1, len(reps)))
+    other = labels[reps][idx] != labels[reps][:, None]
+    near = np.where(other, dist, np.inf)
+    nearest_other = labels[reps][idx[np.arange(len(reps)), np.argmin(near, axis=1)]]
+    best = np.min(near, axis=1)
+    src, dst, length = [], [], []
+    for c, inside in enumerate(members):
+        mine = np.flatnonzero(labels[reps] == c)
+        target = int(nearest_other[mine[np.argmin(best[mine])]])
+        a, b, d = _near_pair(x[inside], x[members[target]])
+        src.append(int(inside[a]))
+        dst.append(int(members[target][b]))
+        length.append(d)
+    return np.array(src), np.array(dst), np.array(length)
+
+
+def _near_pair(a: np.ndarray, b: np.ndarray, rounds: int = 8) -> tuple[int, int, float]:
+    """A close pair between two large point sets, in time linear in their sizes.
+
+    From the closest pair of representatives, alternately the nearest point of ``b`` to the
+    current point of ``a`` and the nearest of ``a`` to that, until neither changes: a pair
+    that is closest from both sides (a k-d tree would search across the gap almost
+    exhaustively in many dimensions).
+    """
+    ra = np.linspace(0, len(a) - 1, min(len(a), _REPRESENTATIVES)).astype(int)
+    rb = np.linspace(0, len(b) - 1, min(len(b), _REPRESENTATIVES)).astype(int)
+    i0, j0, _ = _closest_pair(a[ra], b[rb])
+    i, j = int(ra[i0]), int(rb[j0])
+    for _ in range(rounds):
+        j_new = int(np.argmin(pairwise_sq_distances(a[i : i + 1], b)[0]))
+        i_new = int(np.argmin(pairwise_sq_distances(b[j_new : j_new + 1], a)[0]))
+        if (i_new, j_new) == (i, j):
+            break
+        i, j = i_new, j_new
+    return i, j, float(np.linalg.norm(a[i] - b[j]))
+
+
+def _closest_pair(a: np.ndarray, b: np.ndarray) -> tuple[int, int, float]:
+    """The closest pair between the rows of ``a`` and of ``b``: their indices and distance.
+
+    All pairwise distances for small sets; a k-d tree over ``b`` when ``a x b`` is large.
+    """
+    if a.shape[0] * b.shape[0] <= 4_000_000:
+        d = pairwise_sq_distances(a, b)
+        flat = np.unravel_index(int(np.argmin(d)), d.shape)
+        return int(flat[0]), int(flat[1]), float(np.sqrt(d[flat]))
+    dist, idx = cKDTree(b).query(a, k=1)
+    row = int(np.argmin(dist))
+    return row, int(idx[row]), float(dist[row])
 
 
 def geodesics(graph: sp.csr_matrix, sources: np.ndarray | None = None) -> np.ndarray:

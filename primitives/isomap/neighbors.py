@@ -5,16 +5,24 @@ A neighbour ``j`` of point ``i`` is *trivial* when it lies on the same sequence 
 neighbours, and taking at most one match per stretch of ``2 * window + 1`` points of another
 trajectory piece, is what lets separate repetitions of one motion find each other
 (Jenkins & Matarić, ICML 2004).
+
+Candidates come from an exact search: all pairwise distances, a block of rows at a time, up to
+:data:`TREE_FROM` points; beyond, a k-d tree (SciPy's ``cKDTree``), whose memory grows with
+``n * (n_features + candidates)`` instead of ``n`` per row. Both give the same neighbours (up to
+the order of exact ties).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-__all__ = ["knn", "nontrivial_knn", "pairwise_sq_distances"]
+__all__ = ["TREE_FROM", "knn", "nontrivial_knn", "pairwise_sq_distances"]
 
 # Rows of the distance matrix computed at once: bounds the temporary to _BLOCK x n floats.
 _BLOCK = 1024
+#: From this many points on, candidates come from a k-d tree, not from all pairwise distances.
+TREE_FROM = 8192
 
 
 def pairwise_sq_distances(a: np.ndarray, b: np.ndarray, b_sq: np.ndarray | None = None) -> np.ndarray:
@@ -64,6 +72,16 @@ def _candidates(x: np.ndarray, x_sq: np.ndarray, start: int, stop: int, m: int) 
     cand_d = np.take_along_axis(d, cand, axis=1)
     order = np.argsort(cand_d, axis=1)
     return np.take_along_axis(cand, order, axis=1), np.take_along_axis(cand_d, order, axis=1)
+
+
+def _tree_candidates(tree: cKDTree, x: np.ndarray, start: int, stop: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_candidates` by a k-d tree over ``x``: indices and squared distances, nearest first."""
+    dist, idx = tree.query(x[start:stop], k=m + 1)
+    # Drop each row's own point (not always first when points repeat), else its farthest candidate.
+    own = idx == np.arange(start, stop)[:, None]
+    own[~own.any(axis=1), -1] = True
+    keep = np.argsort(own, axis=1, kind="stable")[:, :m]
+    return np.take_along_axis(idx, keep, axis=1), np.square(np.take_along_axis(dist, keep, axis=1))
 
 
 def _pick(
@@ -136,9 +154,13 @@ def nontrivial_knn(
     indices = np.full((n, k), -1, dtype=np.int64)
     distances = np.full((n, k), np.inf)
     x_sq = np.einsum("ij,ij->i", x, x)
+    tree = cKDTree(x) if n >= TREE_FROM and m < n else None
     for start in range(0, n, _BLOCK):
         stop = min(n, start + _BLOCK)
-        cand, cand_d = _candidates(x, x_sq, start, stop, m)
+        if tree is not None:
+            cand, cand_d = _tree_candidates(tree, x, start, stop, m)
+        else:
+            cand, cand_d = _candidates(x, x_sq, start, stop, m)
         if not temporal:
             indices[start:stop, :k_eff] = cand[:, :k_eff]
             distances[start:stop, :k_eff] = np.sqrt(cand_d[:, :k_eff])

@@ -164,3 +164,90 @@ def test_validation_messages() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         STIsomap(n_components=2, n_neighbors=8).fit(x)  # a connected graph warns of nothing
+
+
+@pytest.mark.parametrize("window", [0, 3])
+def test_the_tree_search_finds_the_neighbours_of_the_exhaustive_one(
+    monkeypatch: pytest.MonkeyPatch, window: int
+) -> None:
+    from primitives.isomap import neighbors
+
+    rng = np.random.default_rng(4)
+    t = np.linspace(0, 40, 6000)
+    x = np.column_stack([np.sin(t), np.cos(1.3 * t), np.sin(0.7 * t)]) + rng.normal(scale=0.01, size=(6000, 3))
+    sequence, position = np.repeat(np.arange(6), 1000), np.tile(np.arange(1000), 6)
+    monkeypatch.setattr(neighbors, "TREE_FROM", 10**9)
+    exhaustive = nontrivial_knn(x, 10, sequence, position, window)
+    monkeypatch.setattr(neighbors, "TREE_FROM", 0)
+    tree = nontrivial_knn(x, 10, sequence, position, window)
+    assert np.array_equal(exhaustive[0], tree[0])
+    np.testing.assert_allclose(exhaustive[1], tree[1], rtol=1e-9)
+
+
+def test_large_components_are_joined_by_their_closest_pair() -> None:
+    from primitives.isomap.graph import _closest_pair
+    from primitives.isomap.neighbors import pairwise_sq_distances
+
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=(2500, 4)), rng.normal(size=(2100, 4)) + 6.0  # 5.25 M pairs: the tree
+    i, j, length = _closest_pair(a, b)
+    d = pairwise_sq_distances(a, b)
+    assert (i, j) == np.unravel_index(int(np.argmin(d)), d.shape)
+    assert length == pytest.approx(float(np.sqrt(d.min())))
+
+
+def test_many_points_are_joined_in_rounds_by_each_components_closest_pair(monkeypatch: pytest.MonkeyPatch) -> None:
+    from scipy.sparse.csgraph import connected_components
+
+    from primitives.isomap import graph as graph_module
+    from primitives.isomap.graph import _knn_graph, connect_components
+    from primitives.isomap.neighbors import knn, pairwise_sq_distances
+
+    rng = np.random.default_rng(6)
+    blobs = [rng.normal(size=(3000, 3))] + [
+        rng.normal(scale=0.05, size=(4, 3)) + 8 * rng.normal(size=3) for _ in range(12)
+    ]
+    x = np.vstack(blobs)
+    idx, dist = knn(x, 3)
+    knn_graph = _knn_graph(idx, dist, x.shape[0])
+    _, before = connected_components(knn_graph, directed=False)
+    monkeypatch.setattr(graph_module, "TREE_FROM", 0)
+    with pytest.warns(DisconnectedGraphWarning):
+        joined, n_comp = connect_components(knn_graph, x)
+    assert n_comp >= 13 and connected_components(joined, directed=False)[0] == 1
+    added = (joined - knn_graph).tocoo()
+    assert added.nnz >= 2 * (n_comp - 1) and np.all(before[added.row] != before[added.col])
+    # Each small cluster is joined by (at least) its own closest pair to the rest.
+    for c in range(n_comp):
+        inside = np.flatnonzero(before == c)
+        if len(inside) > 10:
+            continue
+        closest = np.sqrt(pairwise_sq_distances(x[inside], x[before != c]).min())
+        leaving = added.data[np.isin(added.row, inside)]
+        assert leaving.min() == pytest.approx(closest, rel=1e-6)
+
+
+def test_tight_components_far_apart_are_joined_by_a_pair_closest_from_both_sides(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from scipy.sparse.csgraph import connected_components
+
+    from primitives.isomap import graph as graph_module
+    from primitives.isomap.graph import _knn_graph, _near_pair, connect_components
+    from primitives.isomap.neighbors import knn, pairwise_sq_distances
+
+    rng = np.random.default_rng(7)
+    # Three dense clouds, each point's 16 nearest its own: the representatives' path.
+    x = np.vstack([rng.normal(scale=0.1, size=(400, 5)) + 5 * c for c in range(3)])
+    idx, dist = knn(x, 5)
+    monkeypatch.setattr(graph_module, "TREE_FROM", 0)
+    with pytest.warns(DisconnectedGraphWarning):
+        joined, n_comp = connect_components(_knn_graph(idx, dist, x.shape[0]), x)
+    assert n_comp == 3 and connected_components(joined, directed=False)[0] == 1
+    a, b = x[:400], x[400:800]
+    i, j, length = _near_pair(a, b)
+    # Closest from both sides: b[j] is a[i]'s nearest in b, and a[i] is b[j]'s nearest in a.
+    assert j == int(np.argmin(pairwise_sq_distances(a[i : i + 1], b))) and i == int(
+        np.argmin(pairwise_sq_distances(b[j : j + 1], a))
+    )
+    assert length <= 1.05 * np.sqrt(pairwise_sq_distances(a, b).min())
