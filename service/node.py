@@ -229,12 +229,17 @@ class ServiceNode:
         return zlib.crc32(performer.encode()) % count == index
 
     def _on_frame(self, sample: zenoh.Sample) -> None:
+        self._admit(sample, keys.performer_of(str(sample.key_expr), self.settings.prefix), joint_state=False)
+
+    def _on_joint_state(self, sample: zenoh.Sample) -> None:
+        # A ROS 2 JointState (CDR), for the configured performer or the one its key names.
+        self._admit(sample, self._ros2_performer(str(sample.key_expr)), joint_state=True)
+
+    def _admit(self, sample: zenoh.Sample, performer: str | None, joint_state: bool) -> None:
         # Zenoh's thread: checks that cost nothing, then the performer's lane; no worker table
         # is touched here.
         self._last_arrival = time.monotonic()
         self._received += 1
-        key = str(sample.key_expr)
-        performer = keys.performer_of(key, self.settings.prefix)
         if performer is None or not self.owns(performer):
             return
         if not _PERFORMER_ID.match(performer):
@@ -244,25 +249,8 @@ class ServiceNode:
             # Refused before it is copied or queued: big payloads cannot pile up behind the worker.
             self._refuse("too_large")
             return
-        verdict = self._queue.put(Waiting(performer, sample.payload.to_bytes(), time.perf_counter()))
-        if verdict != "ok":
-            self._refuse("shutdown" if verdict == "closed" else verdict)
-
-    def _on_joint_state(self, sample: zenoh.Sample) -> None:
-        # Zenoh's thread, as _on_frame: a ROS 2 JointState (CDR) for the configured performer.
-        self._last_arrival = time.monotonic()
-        self._received += 1
-        performer = self._ros2_performer(str(sample.key_expr))
-        if performer is None or not self.owns(performer):
-            return
-        if not _PERFORMER_ID.match(performer):
-            self._refuse("schema")
-            return
-        if len(sample.payload) > MAX_PAYLOAD:
-            self._refuse("too_large")
-            return
-        attachment = sample.attachment.to_bytes() if sample.attachment is not None else None
-        waiting = Waiting(performer, sample.payload.to_bytes(), time.perf_counter(), True, attachment)
+        attachment = sample.attachment.to_bytes() if joint_state and sample.attachment is not None else None
+        waiting = Waiting(performer, sample.payload.to_bytes(), time.perf_counter(), joint_state, attachment)
         verdict = self._queue.put(waiting)
         if verdict != "ok":
             self._refuse("shutdown" if verdict == "closed" else verdict)
