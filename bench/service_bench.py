@@ -36,7 +36,7 @@ single_thread()
 import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
 
-from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state, joint_name  # noqa: E402
+from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state, joint_name, joint_positions  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
 from primitives.segment.resampling import resample  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
@@ -95,10 +95,9 @@ def native_frames(values: np.ndarray, lid: str, performer: str = "lat") -> list[
 def joint_states(values: np.ndarray, channels: tuple[str, ...]) -> list[tuple[bytes, bytes | None]]:
     """Each row as a CDR JointState (radians) with rmw_zenoh's attachment, sequence numbers from 0."""
     names = [joint_name(c) for c in channels]
-    rotation = np.array([c.split()[1].startswith("r") for c in channels])
     gid = Attachment.new_gid()
     return [
-        (encode_joint_state(names, np.where(rotation, np.radians(row), row), i / RATE), Attachment(i, 0, gid).encode())
+        (encode_joint_state(names, joint_positions(channels, row), i / RATE), Attachment(i, 0, gid).encode())
         for i, row in enumerate(values)
     ]
 

@@ -100,11 +100,10 @@ def stream_joint_states(
     """
     import zenoh
 
-    from primitives.data.io.ros2 import encode_joint_state, joint_name
+    from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positions
     from service.ros2 import Attachment
 
     names = [joint_name(c) for c in channels]
-    rotation = np.array([c.rsplit(" ", 1)[-1].startswith("r") for c in channels])
     stamp0 = time.time() if start is None else start
     gid = Attachment.new_gid()
     pub = session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -116,7 +115,7 @@ def stream_joint_states(
                 pause = t_start + i / (fps * speed) - time.perf_counter()
                 if pause > 0:
                     time.sleep(pause)
-            positions = np.where(rotation, np.radians(row), row)
+            positions = joint_positions(channels, row)
             stamp = stamp0 + i / fps
             attachment = Attachment(start_seq + i, time.time_ns(), gid).encode()
             pub.put(encode_joint_state(names, positions, stamp), attachment=attachment)

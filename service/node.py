@@ -33,7 +33,7 @@ import numpy as np
 import zenoh
 from pydantic import BaseModel
 
-from primitives.data.io.ros2 import encode_joint_state, joint_name, read_joint_map
+from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positions, read_joint_map
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_PAYLOAD, encode, parse
@@ -141,10 +141,9 @@ class ServiceNode:
         # took a first JointState 0.1-0.3 s).
         cdr = self.settings.ros2_joint_states is not None
         names = [joint_name(c) for c in self.vocab.channels]
-        rotation = np.array([c.rsplit(" ", 1)[-1].startswith("r") for c in self.vocab.channels])
         for i, row in enumerate(rows):
             if cdr and i % 2:
-                cdr_payload = encode_joint_state(names, np.where(rotation, np.radians(row), row), i / fps)
+                cdr_payload = encode_joint_state(names, joint_positions(self.vocab.channels, row), i / fps)
                 got = ingest.push_joint_state("warm-up", cdr_payload)
             else:
                 frame = Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=layout)

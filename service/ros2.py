@@ -22,7 +22,7 @@ from functools import cache
 
 import numpy as np
 
-from primitives.data.io.ros2 import channel_of, typestore
+from primitives.data.io.ros2 import channel_of, rotation_mask, typestore
 from service.settings import JOINT_STATE_KEY
 
 __all__ = [
@@ -115,7 +115,7 @@ class JointMap:
         self.renames = dict(renames or {})
         self.max_layouts = max_layouts
         self._orders: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
-        self._rotation = np.array([c.rsplit(" ", 1)[-1].startswith("r") for c in self.channels])
+        self._rotation = rotation_mask(self.channels)
 
     def _channel(self, name: str) -> str | None:
         return self.renames[name] if name in self.renames else channel_of(name)

@@ -37,8 +37,10 @@ __all__ = [
     "encode_joint_state",
     "is_rosbag",
     "joint_name",
+    "joint_positions",
     "read_joint_map",
     "read_ros2",
+    "rotation_mask",
     "typestore",
     "write_mcap",
     "write_rosbag2",
@@ -102,12 +104,14 @@ def channel_of(name: str) -> str | None:
     return f"{bone} {dof}"
 
 
-def _is_rotation(channel: str) -> bool:
-    return channel.rsplit(" ", 1)[-1].startswith("r")
+def rotation_mask(channels: Sequence[str]) -> np.ndarray:
+    """Which channels are rotations (``rx``, ``ry``, ``rz``): radians in ROS, degrees here."""
+    return np.array([c.rsplit(" ", 1)[-1].startswith("r") for c in channels], dtype=bool)
 
 
-def _rotation_mask(channels: Sequence[str]) -> np.ndarray:
-    return np.array([_is_rotation(c) for c in channels], dtype=bool)
+def joint_positions(channels: Sequence[str], values: np.ndarray) -> np.ndarray:
+    """JointState positions of ``values`` (frames or one frame, degrees): rotations in radians."""
+    return np.where(rotation_mask(channels), np.radians(values), values)
 
 
 def encode_joint_state(names: Sequence[str], positions: np.ndarray, stamp: float) -> bytes:
@@ -259,7 +263,8 @@ def read_ros2(path: str | Path, topic: str | None = None) -> Motion:
     if np.max(np.abs(stamps - grid)) > 0.25 / fps:
         rows = np.column_stack([np.interp(grid, stamps, rows[:, j]) for j in range(rows.shape[1])])
     named = tuple(c for c in channels if c is not None)
-    rows[:, _rotation_mask(named)] = np.degrees(rows[:, _rotation_mask(named)])
+    rotation = rotation_mask(named)
+    rows[:, rotation] = np.degrees(rows[:, rotation])
     return Motion(rows, named, fps, str(path), _euler_of(path))  # type: ignore[arg-type]
 
 
@@ -273,8 +278,7 @@ def _stamps(motion: Motion, start: float) -> np.ndarray:
 
 def _payloads(motion: Motion, start: float) -> list[tuple[int, bytes]]:
     names = [joint_name(c) for c in motion.channels]
-    values = motion.values.copy()
-    values[:, _rotation_mask(motion.channels)] = np.radians(values[:, _rotation_mask(motion.channels)])
+    values = joint_positions(motion.channels, motion.values)
     stamps = _stamps(motion, start)
     return [
         (round(float(t) * 1e9), encode_joint_state(names, row, float(t))) for t, row in zip(stamps, values, strict=True)
