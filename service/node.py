@@ -26,7 +26,7 @@ import threading
 import time
 import zlib
 from collections import Counter, deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -53,8 +53,12 @@ _PERFORMER_ID = re.compile(PERFORMER_ID)
 _HOUSEKEEPING = 0.1
 _REPORTS = 1.0
 #: Performers evicted per housekeeping round at most: evictions publish events and undeclare
-#: publishers, and a thousand at once held the worker for seconds.
+#: publishers, and a thousand at once held the worker for seconds. Beyond the first, a round
+#: stops once it has taken ``_EVICTING`` seconds while an established performer's frames wait.
 _EVICTIONS = 20
+_EVICTING = 0.002
+#: Messages a key carries by ``session.put`` before the node declares a publisher for it.
+_DECLARE_AFTER = 3
 #: A performer whose frames were all refused is forgotten after this many seconds of silence.
 _REFUSED_IDLE = 1.0
 
@@ -102,6 +106,7 @@ class ServiceNode:
         self._started = time.monotonic()
         self._last_arrival = 0.0
         self._pending: dict[str, bool] = {}
+        self._undeclared_puts: Counter[str] = Counter()
         # Seconds from a frame's arrival to the publication of its events, the most recent ones.
         self._latency: dict[str, deque[float]] = {"action": deque(maxlen=2048), "command": deque(maxlen=2048)}
         self._received = 0
@@ -114,10 +119,12 @@ class ServiceNode:
         s = self.settings
         self._warm_up()
         self._session = open_session(config_of(s.zenoh()))
-        self._declared.append(self._session.declare_subscriber(keys.frames(s.prefix, s.performers), self._on_frame))
+        frames = keys.frames(s.prefix, s.performers)
+        self._declared.append(self._session.declare_subscriber(frames, _on_network_thread(self._on_frame)))
         self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
         if s.ros2_joint_states:
-            self._declared.append(self._session.declare_subscriber(s.ros2_joint_states, self._on_joint_state))
+            joint_states = _on_network_thread(self._on_joint_state)
+            self._declared.append(self._session.declare_subscriber(s.ros2_joint_states, joint_states))
             log.info("service %s takes ROS 2 JointState frames on %s", s.instance, s.ros2_joint_states)
         self._publisher(keys.errors(s.prefix), command=False)
         if s.commands:
@@ -288,10 +295,11 @@ class ServiceNode:
                     self._guarded(self._report_refused)
                     return
             else:
+                began = time.perf_counter()
                 try:
                     self._guarded(self._handle, item)
                 finally:
-                    self._queue.done()
+                    self._queue.done(time.perf_counter() - began)
             if time.monotonic() >= next_housekeeping:
                 next_housekeeping = time.monotonic() + _HOUSEKEEPING
                 self._guarded(self._housekeeping)
@@ -309,17 +317,19 @@ class ServiceNode:
 
     def _housekeeping(self) -> None:
         now = time.monotonic()
+        began = time.perf_counter()
         # A performer whose frames were all refused holds its place only while it sends: after
         # a second of silence its lane and its counts go (the totals keep them). A few per
-        # round, so that evictions never hold the worker for long.
-        budget = _EVICTIONS
-        for performer in self.ingest.idle(now, _REFUSED_IDLE):
-            if budget > 0 and not self.ingest.has_pipeline(performer):
-                self._evict(performer)
-                budget -= 1
-        if self.settings.idle_seconds > 0 and budget > 0:
-            for performer in self.ingest.idle(now, self.settings.idle_seconds)[:budget]:
-                self._evict(performer)
+        # round, so that evictions never hold the worker for long, and their time is charged
+        # to the new performers' share of the worker.
+        candidates = [p for p in self.ingest.idle(now, _REFUSED_IDLE) if not self.ingest.has_pipeline(p)]
+        if self.settings.idle_seconds > 0:
+            candidates += self.ingest.idle(now, self.settings.idle_seconds)
+        for n, performer in enumerate(list(dict.fromkeys(candidates))[:_EVICTIONS]):
+            if n and time.perf_counter() - began > _EVICTING and self._queue.established_waiting:
+                break
+            self._evict(performer)
+        self._queue.charge(time.perf_counter() - began)
 
     def _evict(self, performer: str) -> None:
         # Only a lane with nothing waiting is closed; a frame that arrives after opens a new one.
@@ -330,6 +340,7 @@ class ServiceNode:
         for key in (keys.actions(prefix, performer), keys.behaviors(prefix, performer)):
             pub = self._publishers.pop(key, None)
             self._pending.pop(key, None)
+            self._undeclared_puts.pop(key, None)
             if pub is not None:
                 try:
                     pub.undeclare()
@@ -399,11 +410,15 @@ class ServiceNode:
         if pub is not None:
             pub.put(encode(message))
         else:
-            # A key's first message goes out at once with the same QoS; its publisher is
-            # declared after the frame (a new performer's first event took ~1 ms longer
-            # when the declaration came first).
+            # A key's first messages go out at once with the same QoS; its publisher is
+            # declared after the frame that sent its third (a new performer's first event took
+            # ~1 ms longer when the declaration came first, and a performer that comes, sends a
+            # frame and goes never costs a declaration and an undeclaration).
             self._session.put(key, encode(message), **self._qos(command))
-            self._pending[key] = command
+            self._undeclared_puts[key] += 1
+            if self._undeclared_puts[key] >= _DECLARE_AFTER:
+                del self._undeclared_puts[key]
+                self._pending[key] = command
         self.published[getattr(message, "kind", "")] += 1
 
     def _declare_pending(self) -> None:
@@ -474,6 +489,23 @@ class ServiceNode:
             query.reply_err(encode(ErrorReport(reason="schema", detail=str(error)[:500], count=1)))
             return
         query.reply(key, encode(self.status(page, performer)))
+
+
+def _on_network_thread(callback: Callable[[zenoh.Sample], None]) -> Any:
+    """``callback`` as a Zenoh handler run on the network thread that received the sample.
+
+    By default zenoh-python hands every sample to a Python thread of its own, and that
+    hand-off cost more than the node's admission checks themselves: during a flood of new
+    performers it took a third of a core and, contending for the interpreter lock with the
+    worker, delayed established performers' events (p99 49-94 ms against 21-26 ms run on the
+    network thread, ``bench/soak.py``). The admission checks never block for long, so they
+    may run there; a slow worker then slows the sender (Zenoh's congestion control), not
+    the other performers.
+    """
+    try:
+        return zenoh.handlers.Callback(callback, indirect=False)
+    except TypeError:  # zenoh-python without the option: its default hand-off
+        return callback
 
 
 def _status_query(parameters: zenoh.Parameters) -> tuple[int | None, str | None]:

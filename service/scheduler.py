@@ -3,10 +3,19 @@
 Zenoh's threads put payloads into :class:`FairQueue`; the worker takes them one at a time. Each
 performer has a lane of its own, and the lanes that hold frames are served in turn, one frame
 each, so a performer that sends a burst waits behind itself. Lanes never served yet (new
-performers, whose first frame costs a pipeline and new keys) take turns of their own: at most
-every other frame goes to them while established performers have frames waiting. So a flood
-of new performers, however many, delays an established performer's frame by at most one new
-performer's frame. The queue is bounded four ways, each refusal a reason the node counts:
+performers, whose first frame costs a pipeline and new keys) form a class of their own, and
+the two classes share the worker by *time*, not by frames: while established performers have
+frames waiting, new lanes get at most ``fresh_share`` of the worker's time (the worker says
+what each payload cost in :meth:`FairQueue.done`; other background work, such as evictions,
+is charged with :meth:`FairQueue.charge`). The class behind in its share goes next (start-time
+fair queueing of the two classes), so with equal costs and a share of one half they
+alternate. When only one class has frames waiting it takes the worker whole, and the two
+classes' accounts meet, so that neither banks the time it was alone. A new performer's first
+frame costs several established frames (a pipeline, a first decision, new keys): counting
+frames, a flood of new performers slowed every established one below its frame rate, and
+its frames waited seconds; counting time, the flood takes at most its share, and an
+established frame waits for about the one new frame being handled when it arrived. The queue
+is bounded four ways, each refusal a reason the node counts:
 
 - ``capacity``: the number of lanes (live performers) is at its limit;
 - ``rate``: new lanes are opened at most ``new_per_second`` (a token bucket with ``new_burst``);
@@ -99,6 +108,9 @@ class FairQueue:
         Lanes opened per second at most (on average).
     new_burst : float
         Lanes opened at once at most.
+    fresh_share : float, optional
+        Share of the worker's time (0-1, exclusive) that new lanes get while established lanes
+        have frames waiting.
     clock : callable, optional
         Seconds, monotonic (for the token bucket).
     """
@@ -111,6 +123,7 @@ class FairQueue:
         max_bytes: int,
         new_per_second: float,
         new_burst: float,
+        fresh_share: float = 0.2,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         for name, value in (
@@ -121,6 +134,8 @@ class FairQueue:
         ):
             if value < 1:
                 raise ValueError(f"{name} must be >= 1, got {value}")
+        if not 0.0 < fresh_share < 1.0:
+            raise ValueError(f"fresh_share must be in (0, 1), got {fresh_share}")
         self.max_lanes = max_lanes
         self.lane_items = lane_items
         self.max_items = max_items
@@ -130,7 +145,12 @@ class FairQueue:
         self._ring: deque[str] = deque()  # established lanes that hold payloads, each once, in serving order
         self._fresh: deque[str] = deque()  # lanes never served yet, in arrival order
         self._established: set[str] = set()
+        # Start-time fair queueing of two classes: each one's work so far divided by its share
+        # (seconds); the class waiting with the smaller figure goes next, ties alternate.
+        self._weight = {True: fresh_share, False: 1.0 - fresh_share}
+        self._virtual = {True: 0.0, False: 0.0}
         self._fresh_turn = False
+        self._taken_fresh = False
         self._cond = threading.Condition()
         self._items = 0
         self._bytes = 0
@@ -171,9 +191,16 @@ class FairQueue:
                 self._cond.wait(timeout)
             if not self._ring and not self._fresh:
                 return None
-            # Established and new lanes alternate while both have frames waiting.
-            take_fresh = bool(self._fresh) and (self._fresh_turn or not self._ring)
+            if self._fresh and self._ring:
+                ahead = self._virtual[True] - self._virtual[False]
+                take_fresh = ahead < 0 or (ahead == 0 and self._fresh_turn)
+            else:
+                # One class alone: the two figures meet, so that neither banks the time it
+                # was alone (or idle) against the other later.
+                take_fresh = bool(self._fresh)
+                self._virtual[True] = self._virtual[False] = max(self._virtual.values())
             self._fresh_turn = not take_fresh
+            self._taken_fresh = take_fresh
             performer = (self._fresh if take_fresh else self._ring).popleft()
             self._established.add(performer)
             lane = self._lanes[performer]
@@ -185,10 +212,22 @@ class FairQueue:
             self._busy += 1
             return item
 
-    def done(self) -> None:
-        """The payload last taken has been handled."""
+    def done(self, seconds: float = 0.0) -> None:
+        """The payload last taken has been handled, in ``seconds`` of the worker's time."""
         with self._cond:
             self._busy -= 1
+            self._virtual[self._taken_fresh] += max(0.0, seconds) / self._weight[self._taken_fresh]
+
+    def charge(self, seconds: float) -> None:
+        """Count ``seconds`` of the worker's background work (evictions, ...) to the new lanes' share."""
+        with self._cond:
+            self._virtual[True] += max(0.0, seconds) / self._weight[True]
+
+    @property
+    def established_waiting(self) -> bool:
+        """Whether an established performer has a frame waiting."""
+        with self._cond:
+            return bool(self._ring)
 
     def release(self, performer: str) -> bool:
         """Close ``performer``'s lane if it holds no payload; whether it is closed now."""

@@ -134,3 +134,50 @@ def test_a_waiting_worker_wakes_on_put() -> None:
     q.put(item("a"))
     worker.join(5)
     assert not worker.is_alive() and got and got[0] is not None and got[0].performer == "a"
+
+
+def test_costly_new_lanes_get_their_share_of_time_not_of_frames() -> None:
+    q = queue(max_lanes=2000, max_items=2000, new_burst=2000.0, fresh_share=0.2)
+    q.put(item("live", i=0))
+    assert q.get(timeout=0) is not None
+    q.done(0.001)
+    for k in range(100):
+        q.put(item(f"new{k}", i=k))
+    for i in range(1, 101):
+        q.put(item("live", i=i))
+    spent = {"live": 0.0, "new": 0.0}
+    order = []
+    while (got := q.get(timeout=0)) is not None:
+        kind = "live" if got.performer == "live" else "new"
+        cost = 0.001 if kind == "live" else 0.008  # a first frame costs eight established ones
+        spent[kind] += cost
+        order.append(kind)
+        q.done(cost)
+        if order.count("live") == 100:
+            break
+    # While the established performer had frames waiting, new lanes took a fifth of the time.
+    assert spent["new"] / (spent["new"] + spent["live"]) == pytest.approx(0.2, abs=0.05)
+    # ... and never two new frames in a row.
+    assert "new,new" not in ",".join(order)
+    # Alone, new lanes take the worker whole; a share banked while alone does not starve the
+    # established performer later, nor the reverse.
+    rest = [p for p, _ in drain(q)]
+    assert all(p.startswith("new") for p in rest) and len(rest) == 100 - order.count("new")
+    for i in range(3):
+        q.put(item("live", i=200 + i))
+        q.put(item(f"late{i}", i=300 + i))
+    assert [p[:4] for p, _ in drain(q)] == ["live", "late", "live", "late", "live", "late"]
+
+
+def test_background_work_counts_against_the_new_lanes_share() -> None:
+    q = queue(fresh_share=0.5)
+    q.put(item("live", i=0))
+    q.get(timeout=0)
+    q.done(0.001)
+    q.put(item("live", i=1))
+    q.put(item("live", i=2))
+    q.put(item("new", i=3))
+    q.charge(0.01)  # ten established frames' worth of evictions
+    assert [p for p, _ in drain(q)] == ["live", "live", "new"]
+    with pytest.raises(ValueError, match="fresh_share"):
+        queue(fresh_share=1.0)
