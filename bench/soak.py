@@ -249,7 +249,8 @@ def flood(session: zenoh.Session, endpoint: str, pid: int, channels: list[str], 
         "rss_mb": {"before": round(rss_before, 1), "peak": round(peak, 1), "after": round(rss_mb(pid), 1)},
         "legit_frames": i,
         "legit_events": len(ms),
-        # Inside the service (frame arrival in Zenoh's callback -> event published), over the run.
+        # Inside the service (frame arrival in Zenoh's callback -> event published), every
+        # performer's action events over the run: the flood's first ones, which wait, included.
         "service_action_latency_ms": after.latency_ms.get("action"),
         "legit_latency_ms": {
             "p50": round(float(np.percentile(ms, 50)), 2) if len(ms) else None,

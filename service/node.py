@@ -90,6 +90,7 @@ class ServiceNode:
             lane_items=settings.performer_queue,
             max_items=settings.queue,
             max_bytes=settings.queue_bytes,
+            lane_bytes=min(settings.performer_queue_bytes, settings.queue_bytes),
             new_per_second=settings.new_performers_per_s,
             new_burst=max(1.0, settings.new_performers_per_s),
         )

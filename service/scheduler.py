@@ -19,8 +19,9 @@ is bounded four ways, each refusal a reason the node counts:
 
 - ``capacity``: the number of lanes (live performers) is at its limit;
 - ``rate``: new lanes are opened at most ``new_per_second`` (a token bucket with ``new_burst``);
-- ``overload``: a lane holds ``lane_items`` frames, all lanes ``max_items``, or their payloads
-  ``max_bytes``.
+- ``overload``: a lane holds ``lane_items`` frames or ``lane_bytes`` of payload, all lanes
+  ``max_items``, or their payloads ``max_bytes`` (so one performer's big payloads cannot fill
+  the budget the others share).
 
 Lanes are closed by the worker (:meth:`FairQueue.release`) when their performer is evicted or
 never got a pipeline; a lane that has frames waiting is never closed.
@@ -104,6 +105,8 @@ class FairQueue:
         Payloads all lanes may hold together.
     max_bytes : int
         Bytes all waiting payloads may hold together.
+    lane_bytes : int, optional
+        Bytes one lane's payloads may hold (default: ``max_bytes``).
     new_per_second : float
         Lanes opened per second at most (on average).
     new_burst : float
@@ -123,6 +126,7 @@ class FairQueue:
         max_bytes: int,
         new_per_second: float,
         new_burst: float,
+        lane_bytes: int | None = None,
         fresh_share: float = 0.2,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
@@ -131,6 +135,7 @@ class FairQueue:
             ("lane_items", lane_items),
             ("max_items", max_items),
             ("max_bytes", max_bytes),
+            ("lane_bytes", max_bytes if lane_bytes is None else lane_bytes),
         ):
             if value < 1:
                 raise ValueError(f"{name} must be >= 1, got {value}")
@@ -140,8 +145,10 @@ class FairQueue:
         self.lane_items = lane_items
         self.max_items = max_items
         self.max_bytes = max_bytes
+        self.lane_bytes = max_bytes if lane_bytes is None else lane_bytes
         self._bucket = TokenBucket(new_per_second, new_burst, clock)
         self._lanes: dict[str, deque[Waiting]] = {}
+        self._lane_bytes: dict[str, int] = {}  # bytes waiting per lane
         self._ring: deque[str] = deque()  # established lanes that hold payloads, each once, in serving order
         self._fresh: deque[str] = deque()  # lanes never served yet, in arrival order
         self._established: set[str] = set()
@@ -168,16 +175,22 @@ class FairQueue:
             if lane is None:
                 if len(self._lanes) >= self.max_lanes:
                     return "capacity"
-                if self._items >= self.max_items or self._bytes + size > self.max_bytes:
+                if self._items >= self.max_items or self._bytes + size > self.max_bytes or size > self.lane_bytes:
                     return "overload"
                 if not self._bucket.take():
                     return "rate"
                 lane = self._lanes[item.performer] = deque()
-            elif len(lane) >= self.lane_items or self._items >= self.max_items or self._bytes + size > self.max_bytes:
+            elif (
+                len(lane) >= self.lane_items
+                or self._lane_bytes.get(item.performer, 0) + size > self.lane_bytes
+                or self._items >= self.max_items
+                or self._bytes + size > self.max_bytes
+            ):
                 return "overload"
             lane.append(item)
             self._items += 1
             self._bytes += size
+            self._lane_bytes[item.performer] = self._lane_bytes.get(item.performer, 0) + size
             if len(lane) == 1:
                 (self._ring if item.performer in self._established else self._fresh).append(item.performer)
             self._cond.notify()
@@ -207,6 +220,9 @@ class FairQueue:
             item = lane.popleft()
             if lane:
                 self._ring.append(performer)
+                self._lane_bytes[performer] -= len(item.payload)
+            else:
+                del self._lane_bytes[performer]
             self._items -= 1
             self._bytes -= len(item.payload)
             self._busy += 1
@@ -253,6 +269,7 @@ class FairQueue:
             dropped = self._items
             for lane in self._lanes.values():
                 lane.clear()
+            self._lane_bytes.clear()
             self._ring.clear()
             self._fresh.clear()
             self._items = 0

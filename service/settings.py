@@ -90,6 +90,9 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
         default=64 * 1024 * 1024, ge=65_536, description="bytes of payload that may wait for the worker"
     )
     performer_queue: int = Field(default=16_384, ge=16, description="frames of one performer that may wait")
+    performer_queue_bytes: int = Field(
+        default=8 * 1024 * 1024, ge=65_536, description="bytes of one performer's payloads that may wait"
+    )
     max_performers: int = Field(default=1000, ge=1, description="performers live at once; more are refused")
     new_performers_per_s: float = Field(
         default=200.0, gt=0.0, description="new performers admitted per second at most (burst: as many)"

@@ -90,6 +90,16 @@ def test_every_bound_is_a_reason() -> None:
     assert small.put(item("a", 20)) == "ok" and small.put(item("a", 20)) == "overload"
     assert small.put(item("b", 20)) == "overload"  # no lane is opened for what cannot be queued
     assert small.lanes == 1
+    # One performer's payloads cannot take the byte budget the others share.
+    shared = queue(max_bytes=100, lane_bytes=40)
+    assert [shared.put(item("big", 20)) for _ in range(3)] == ["ok", "ok", "overload"]
+    assert shared.put(item("other", 20)) == "ok" and shared.put(item("other", 20)) == "ok"
+    assert shared.put(item("new", 41)) == "overload" and shared.lanes == 2
+    assert shared.get(timeout=0) is not None  # a frame taken frees its lane's bytes
+    shared.done()
+    assert shared.put(item("big", 20)) == "ok"
+    assert drain(shared) and shared.waiting_bytes == 0
+    assert shared.put(item("big", 40)) == "ok"
 
 
 def test_new_lanes_are_rate_limited_and_the_bucket_refills() -> None:
