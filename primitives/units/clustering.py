@@ -16,6 +16,8 @@ k-means (Lloyd, k-means++ start) is the standard alternative kept for comparison
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -63,6 +65,77 @@ def box_overlap_pairs(y: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndar
     return np.minimum(a, b), np.maximum(a, b)
 
 
+#: Up to this many points, :func:`_best_partition` keeps every pairwise Chebyshev distance
+#: (n^2 floats: 72 MB at 3,000) and answers every candidate radius from one spanning tree.
+_DENSE_UP_TO = 3000
+
+
+class _Overlaps:
+    """The sweep-and-prune partition of ``y`` at any radius, from one minimum spanning tree.
+
+    Boxes of half-width ``r`` overlap exactly when the centres' Chebyshev distance ``d`` is at
+    most ``2r``, and a point is a core point when its ``min_core``-th nearest other point is
+    within ``2r`` (its *core distance*). Two points are linked at ``r`` when both are core
+    and overlap, that is when ``max(d, core_a, core_b) <= 2r``: the mutual reachability
+    distance of HDBSCAN (Campello, Moulavi & Sander 2013). The linked groups at any ``r`` are
+    then the components of the edges of that distance's minimum spanning tree up to ``2r``,
+    so one tree (Prim's, O(n^2)) serves every candidate radius with the same partitions the
+    sweep gives.
+    """
+
+    def __init__(self, y: np.ndarray, min_core: int) -> None:
+        n = y.shape[0]
+        # One dimension at a time: the same maxima as over an (n, n, d) array, without it.
+        self.distance = np.zeros((n, n))
+        for k in range(y.shape[1]):
+            np.maximum(self.distance, np.abs(y[:, k, None] - y[None, :, k]), out=self.distance)
+        others = self.distance.copy()
+        np.fill_diagonal(others, np.inf)
+        self.nearest = others.min(axis=1) if n > 1 else np.full(n, np.inf)
+        if 1 <= min_core <= n - 1:
+            self.core = np.partition(others, min_core - 1, axis=1)[:, min_core - 1]
+        else:
+            self.core = np.full(n, np.inf)
+        self.a, self.b, self.weight = _spanning_tree(self.distance, self.core)
+
+    def partition(self, radius: float, min_size: int) -> np.ndarray:
+        """The labels :func:`_partition` gives at ``radius``."""
+        n = len(self.core)
+        reach = 2.0 * radius
+        core = self.core <= reach
+        keep = self.weight <= reach
+        labels = _components(n, self.a[keep], self.b[keep])
+        return _assign_loose(labels, core, min_size, lambda part, anchors: self.distance[np.ix_(part, anchors)])
+
+
+def _spanning_tree(distance: np.ndarray, core: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Prim's minimum spanning tree of ``max(distance, core_a, core_b)``: edges ``a - b`` of ``weight``.
+
+    Infinite weights (points that are never core) stay in the tree as infinite edges.
+    """
+    n = len(core)
+    if n < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    finite_max = np.finfo(np.float64).max
+    outside = np.ones(n, dtype=bool)
+    outside[0] = False
+    best = np.minimum(np.maximum(np.maximum(distance[0], core[0]), core), finite_max)
+    best[0] = np.inf
+    parent = np.zeros(n, dtype=np.int64)
+    a, b, weight = np.empty(n - 1, np.int64), np.empty(n - 1, np.int64), np.empty(n - 1)
+    for k in range(n - 1):
+        u = int(np.argmin(best))
+        a[k], b[k], weight[k] = parent[u], u, best[u]
+        outside[u] = False
+        best[u] = np.inf
+        row = np.minimum(np.maximum(np.maximum(distance[u], core[u]), core), finite_max)
+        closer = outside & (row < best)
+        best[closer] = row[closer]
+        parent[closer] = u
+    weight[weight >= finite_max] = np.inf
+    return a, b, weight
+
+
 def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     graph = coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
     return connected_components(graph, directed=False)[1]
@@ -105,30 +178,58 @@ def _partition(y: np.ndarray, radius: float, min_core: int, min_size: int) -> np
     core = overlaps >= min_core
     keep = core[i] & core[j]
     labels = _components(n, i[keep], j[keep])
+    return _assign_loose(
+        labels, core, min_size, lambda part, anchors: np.abs(y[part][:, None, :] - y[anchors][None, :, :]).max(axis=2)
+    )
+
+
+def _assign_loose(
+    labels: np.ndarray,
+    core: np.ndarray,
+    min_size: int,
+    chebyshev: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """Units from linked groups: core groups of ``min_size`` anchor, every other point joins its nearest anchor."""
+    n = len(labels)
     anchored = core & (np.bincount(labels, weights=core)[labels] >= min_size)
     if not anchored.any():
         return np.zeros(n, dtype=np.int64)
     loose = np.flatnonzero(~anchored)
     if loose.size:
-        # Points outside the large core groups take the unit of their nearest anchored point.
         anchors = np.flatnonzero(anchored)
         for start in range(0, loose.size, 512):
             part = loose[start : start + 512]
-            d = np.abs(y[part][:, None, :] - y[anchors][None, :, :]).max(axis=2)
-            labels[part] = labels[anchors[np.argmin(d, axis=1)]]
+            labels[part] = labels[anchors[np.argmin(chebyshev(part, anchors), axis=1)]]
     return relabel_by_size(labels)
 
 
 def silhouette(y: np.ndarray, labels: np.ndarray, max_points: int = 2000, seed: int = 0) -> float:
     """Mean silhouette coefficient (Euclidean), on a sample of at most ``max_points`` points."""
-    n = y.shape[0]
-    idx = np.arange(n) if n <= max_points else np.random.default_rng(seed).choice(n, max_points, replace=False)
-    ys, ls = y[idx], labels[idx]
-    units = np.unique(ls)
-    if len(units) < 2:
-        return -1.0
-    sq = np.einsum("ij,ij->i", ys, ys)
-    d = np.sqrt(np.maximum(sq[:, None] - 2 * ys @ ys.T + sq[None, :], 0.0))
+    return _Silhouettes(y, max_points, seed)(labels)
+
+
+class _Silhouettes:
+    """:func:`silhouette` of many partitions of one ``y``: the sample's distances are computed once."""
+
+    def __init__(self, y: np.ndarray, max_points: int = 2000, seed: int = 0) -> None:
+        n = y.shape[0]
+        self.y = y
+        self.idx = np.arange(n) if n <= max_points else np.random.default_rng(seed).choice(n, max_points, replace=False)
+        self._distance: np.ndarray | None = None
+
+    def __call__(self, labels: np.ndarray) -> float:
+        ls = labels[self.idx]
+        units = np.unique(ls)
+        if len(units) < 2:
+            return -1.0
+        if self._distance is None:
+            ys = self.y[self.idx]
+            sq = np.einsum("ij,ij->i", ys, ys)
+            self._distance = np.sqrt(np.maximum(sq[:, None] - 2 * ys @ ys.T + sq[None, :], 0.0))
+        return _silhouette_of(self._distance, ls, units)
+
+
+def _silhouette_of(d: np.ndarray, ls: np.ndarray, units: np.ndarray) -> float:
     onehot = (ls[:, None] == units[None, :]).astype(np.float64)
     sums = d @ onehot
     sizes = onehot.sum(axis=0)
@@ -251,12 +352,14 @@ def _best_partition(
     """The candidate radius whose partition has the best silhouette."""
     n = y.shape[0]
     best: tuple[float, float, np.ndarray] | None = None
-    for r in _candidate_radii(y, n_candidates):
-        labels = _partition(y, r, min_core, min_size)
+    overlaps = _Overlaps(y, min_core) if n <= _DENSE_UP_TO else None
+    scores = _Silhouettes(y)
+    for r in _candidate_radii(y, n_candidates, None if overlaps is None else overlaps.distance):
+        labels = _partition(y, r, min_core, min_size) if overlaps is None else overlaps.partition(r, min_size)
         k = int(labels.max()) + 1
         if not 2 <= k <= max_units:
             continue
-        score = silhouette(y, labels)
+        score = scores(labels)
         if best is None or score > best[0]:
             best = (score, r, labels)
     if best is None:
@@ -264,10 +367,14 @@ def _best_partition(
     return best[2], best[1]
 
 
-def _candidate_radii(y: np.ndarray, n_candidates: int) -> np.ndarray:
+def _candidate_radii(y: np.ndarray, n_candidates: int, distance: np.ndarray | None = None) -> np.ndarray:
     n = y.shape[0]
-    sample = y[np.random.default_rng(0).choice(n, min(n, 1000), replace=False)]
-    gaps = np.abs(sample[:, None, :] - sample[None, :, :]).max(axis=2)
+    chosen = np.random.default_rng(0).choice(n, min(n, 1000), replace=False)
+    if distance is not None:  # the Chebyshev distances, already at hand
+        gaps = distance[np.ix_(chosen, chosen)]
+    else:
+        sample = y[chosen]
+        gaps = np.abs(sample[:, None, :] - sample[None, :, :]).max(axis=2)
     np.fill_diagonal(gaps, np.inf)
     low = max(float(np.median(gaps.min(axis=1))) / 2.0, 1e-12)
     high = max(float((y.max(axis=0) - y.min(axis=0)).max()) / 2.0, low * 2.0)

@@ -23,6 +23,21 @@ def test_sweep_and_prune_pairs_equal_brute_force() -> None:
     assert set(zip(i.tolist(), j.tolist(), strict=True)) == brute
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_one_spanning_tree_gives_the_sweeps_partition_at_every_radius(seed: int) -> None:
+    from primitives.units.clustering import _candidate_radii, _Overlaps, _partition
+
+    rng = np.random.default_rng(seed)
+    n, d = int(rng.integers(5, 400)), int(rng.integers(1, 6))
+    centres = rng.normal(size=(int(rng.integers(1, 6)), d)) * 5
+    y = centres[rng.integers(len(centres), size=n)] + rng.normal(size=(n, d))
+    y[: n // 4] = y[0]  # duplicate points: zero distances
+    min_core, min_size = int(rng.integers(1, 12)), int(rng.integers(2, 20))
+    tree = _Overlaps(y, min_core)
+    for radius in _candidate_radii(y, 30):
+        assert np.array_equal(tree.partition(radius, min_size), _partition(y, radius, min_core, min_size))
+
+
 def test_separated_blobs_are_found_without_being_told_how_many() -> None:
     y, labels = blobs()
     result = sweep_and_prune_clusters(y)
