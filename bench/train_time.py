@@ -2,9 +2,13 @@
 
 Reading the four AMC files, features, windows, ST-Isomap per substructure, units, primitives
 and behaviors, and writing the vocabulary file, with the default settings and one BLAS thread.
-The target (issue: under 2 minutes on this 2-core machine).
+The targets: under 2 minutes on this 2-core machine, and under 30 s (speed and scale).
 
-    python bench/train_time.py [--json]
+    python bench/train_time.py [--traced] [--json]
+
+Peak memory is the process's resident peak. ``--traced`` also traces numpy's allocations
+(``tracemalloc``), which slows the Python-level parts of training two- to threefold, so its
+times are not the training's.
 """
 
 from __future__ import annotations
@@ -29,9 +33,11 @@ from primitives.training.trainer import train  # noqa: E402
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--traced", action="store_true", help="also trace allocations (slows training)")
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
-    tracemalloc.start()
+    if args.traced:
+        tracemalloc.start()
     t0 = time.perf_counter()
     data = load_labeled(need(CMU) / "segments.csv")
     t_read = time.perf_counter()
@@ -53,7 +59,7 @@ def main() -> None:
         path = vocab.save(Path(folder) / "cmu.vocab")
         size = path.stat().st_size
     t_end = time.perf_counter()
-    peak_traced = tracemalloc.get_traced_memory()[1] / 2**20
+    peak_traced = tracemalloc.get_traced_memory()[1] / 2**20 if args.traced else None
     peak_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"CMU exercises: {sum(m.n_frames for m in data.motions)} frames in {len(data.motions)} trials")
     print(f"read {t_read - t0:.1f} s, train {now - t_read:.1f} s, save {t_end - now:.1f} s, total {t_end - t0:.1f} s")
@@ -62,8 +68,10 @@ def main() -> None:
         f"{vocab.manifest.n_points} points, {vocab.n_units} units, {len(vocab.primitives)} primitives, "
         f"{sum(b.coherent for b in vocab.behaviors)} behaviors; file {size / 1e6:.1f} MB"
     )
-    print(f"peak memory: {peak_traced:.0f} MB traced (numpy), {peak_rss:.0f} MB resident")
-    print(f"target: total under 120 s -> {'met' if t_end - t0 < 120 else 'NOT met'}")
+    traced = f"{peak_traced:.0f} MB traced (numpy), " if peak_traced is not None else ""
+    print(f"peak memory: {traced}{peak_rss:.0f} MB resident")
+    verdicts = "; ".join(f"under {limit} s -> {'met' if t_end - t0 < limit else 'NOT met'}" for limit in (120, 30))
+    print(f"targets: {verdicts}")
     if args.json:
         report = {
             "seconds": t_end - t0,

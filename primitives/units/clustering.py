@@ -96,16 +96,47 @@ class _Overlaps:
             self.core = np.partition(others, min_core - 1, axis=1)[:, min_core - 1]
         else:
             self.core = np.full(n, np.inf)
-        self.a, self.b, self.weight = _spanning_tree(self.distance, self.core)
+        a, b, weight = _spanning_tree(self.distance, self.core)
+        order = np.argsort(weight, kind="stable")
+        self._a, self._b, self._weight = a[order].tolist(), b[order].tolist(), weight[order]
+        self._parent = list(range(n))
+        self._joined = 0  # tree edges joined into ``_parent`` so far, lightest first
 
     def partition(self, radius: float, min_size: int) -> np.ndarray:
         """The labels :func:`_partition` gives at ``radius``."""
-        n = len(self.core)
         reach = 2.0 * radius
         core = self.core <= reach
-        keep = self.weight <= reach
-        labels = _components(n, self.a[keep], self.b[keep])
+        labels = self._components(int(np.searchsorted(self._weight, reach, side="right")))
         return _assign_loose(labels, core, min_size, lambda part, anchors: self.distance[np.ix_(part, anchors)])
+
+    def _components(self, k: int) -> np.ndarray:
+        """Components of the ``k`` lightest tree edges, numbered as ``connected_components`` does.
+
+        A union-find kept across calls (the candidate radii come in increasing order), each
+        component's root its smallest point, so that numbering roots in order numbers the
+        components by their smallest point, as SciPy does.
+        """
+        if k < self._joined:
+            self._parent, self._joined = list(range(len(self._parent))), 0
+        parent = self._parent
+        for e in range(self._joined, k):
+            x, y = self._a[e], self._b[e]
+            while parent[x] != x:
+                parent[x] = x = parent[parent[x]]
+            while parent[y] != y:
+                parent[y] = y = parent[parent[y]]
+            if x < y:
+                parent[y] = x
+            elif y < x:
+                parent[x] = y
+        self._joined = k
+        roots = np.array(parent)
+        while True:
+            up = roots[roots]
+            if np.array_equal(up, roots):
+                break
+            roots = up
+        return np.unique(roots, return_inverse=True)[1]
 
 
 def _spanning_tree(distance: np.ndarray, core: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

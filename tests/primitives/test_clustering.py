@@ -34,7 +34,8 @@ def test_one_spanning_tree_gives_the_sweeps_partition_at_every_radius(seed: int)
     y[: n // 4] = y[0]  # duplicate points: zero distances
     min_core, min_size = int(rng.integers(1, 12)), int(rng.integers(2, 20))
     tree = _Overlaps(y, min_core)
-    for radius in _candidate_radii(y, 30):
+    radii = _candidate_radii(y, 30)
+    for radius in np.concatenate([radii, rng.permutation(radii)]):  # in order, then in any order
         assert np.array_equal(tree.partition(radius, min_size), _partition(y, radius, min_core, min_size))
 
 

@@ -31,6 +31,26 @@ def test_amc_reads_values_and_channel_order(tmp_path: Path) -> None:
     np.testing.assert_allclose(m.values, frames)
 
 
+def test_amc_fast_path_reads_what_the_line_by_line_reader_reads(tmp_path: Path) -> None:
+    from primitives.data.io import asf_amc
+
+    frames = np.random.default_rng(0).normal(scale=50.0, size=(40, 10)).round(6)
+    path = write_amc(tmp_path / "r.amc", frames, BONES)
+    lines = asf_amc._read_lines(path)
+    regular = asf_amc._read_regular_amc(lines, asf_amc.CMU_DOFS)
+    assert regular is not None
+    np.testing.assert_array_equal(regular[0], frames)
+    assert regular[1] == read_amc(path).channels
+    # Irregular files (a comment between frames, frames out of order) take the careful reader.
+    text = path.read_text(encoding="latin-1").splitlines()
+    commented = [*text[:12], "# a note", *text[12:]]
+    assert asf_amc._read_regular_amc(commented, asf_amc.CMU_DOFS) is None
+    (tmp_path / "c.amc").write_text("\n".join(commented), encoding="latin-1")
+    np.testing.assert_array_equal(read_amc(tmp_path / "c.amc").values, frames)
+    swapped = [line.replace("lradius", "lhumerus") if i == len(text) - 1 else line for i, line in enumerate(text)]
+    assert asf_amc._read_regular_amc(swapped, asf_amc.CMU_DOFS) is None
+
+
 def test_truncated_amc_names_file_and_line(tmp_path: Path) -> None:
     path = write_amc(tmp_path / "t.amc", np.zeros((3, 10)), BONES)
     text = path.read_bytes().decode("latin-1").splitlines()
