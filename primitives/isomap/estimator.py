@@ -175,12 +175,13 @@ class STIsomap:
             g_proj, proj_landmarks = g_land.T, landmarks
         else:
             g_full = geodesics(graph)
-            embedding, values = classical_mds(g_full, self.n_components)
             if self.n_projection_landmarks < n:
                 proj_landmarks = np.sort(rng.choice(n, self.n_projection_landmarks, replace=False))
             else:
                 proj_landmarks = np.arange(n)
+            # The projection's columns first: the MDS then centres the geodesics in place.
             g_proj = g_full[:, proj_landmarks]
+            embedding, values = classical_mds(g_full, self.n_components, overwrite=True)
             del g_full
         self.embedding_ = embedding
         self.eigenvalues_ = values

@@ -36,9 +36,10 @@ def top_eigen(b: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndar
     return values, vectors * signs
 
 
-def _double_centre_sq(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``B = -1/2 J D^2 J`` and the column means of ``D^2``, computed in place on a copy."""
-    b = np.square(d)
+def _double_centre_sq(d: np.ndarray, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``B = -1/2 J D^2 J`` and the column means of ``D^2``, computed in place on a copy (or on
+    ``d`` itself with ``overwrite``)."""
+    b = np.square(d, out=d) if overwrite else np.square(d)
     col_mean = b.mean(axis=0)
     row_mean = b.mean(axis=1)
     total = col_mean.mean()
@@ -49,7 +50,7 @@ def _double_centre_sq(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return b, col_mean
 
 
-def classical_mds(d: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray]:
+def classical_mds(d: np.ndarray, n_components: int, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Embed a full distance matrix.
 
     Parameters
@@ -57,6 +58,9 @@ def classical_mds(d: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndar
     d : ndarray of shape (n, n)
         Symmetric distances (geodesics).
     n_components : int
+    overwrite : bool, default=False
+        Centre ``d`` itself (float64, writeable) rather than a copy: the n x n copy was half of
+        the exact fit's peak memory.
 
     Returns
     -------
@@ -64,7 +68,7 @@ def classical_mds(d: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndar
     eigenvalues : ndarray of shape (n_components,)
         Non-positive ones are kept as reported; their coordinates are zero.
     """
-    b, _ = _double_centre_sq(d)
+    b, _ = _double_centre_sq(d, overwrite and d.dtype == np.float64 and d.flags.writeable)
     values, vectors = top_eigen(b, n_components)
     return vectors * np.sqrt(np.maximum(values, 0.0)), values
 
