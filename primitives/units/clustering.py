@@ -91,7 +91,6 @@ class _Overlaps:
             np.maximum(self.distance, np.abs(y[:, k, None] - y[None, :, k]), out=self.distance)
         others = self.distance.copy()
         np.fill_diagonal(others, np.inf)
-        self.nearest = others.min(axis=1) if n > 1 else np.full(n, np.inf)
         if 1 <= min_core <= n - 1:
             self.core = np.partition(others, min_core - 1, axis=1)[:, min_core - 1]
         else:

@@ -188,7 +188,7 @@ def _read_regular_amc(lines: list[str], dofs: dict[str, tuple[str, ...]]) -> tup
     the first frame's bones in its order, each with its skeleton's number of values, all finite.
 
     ``None`` for anything else (comment lines among the frames included); the line by line
-    reader then finds and reports it. Three to four times faster on the CMU trials.
+    reader then finds and reports it. 2.5-4x faster on the CMU trials.
     """
     start = 0
     while start < len(lines) and (not lines[start].strip() or lines[start].lstrip()[:1] in ("#", ":")):
