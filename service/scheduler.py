@@ -156,8 +156,7 @@ class FairQueue:
         # (seconds); the class waiting with the smaller figure goes next, ties alternate.
         self._weight = {True: fresh_share, False: 1.0 - fresh_share}
         self._virtual = {True: 0.0, False: 0.0}
-        self._fresh_turn = False
-        self._taken_fresh = False
+        self._taken_fresh = False  # the class of the payload last taken; on a tie, the other goes
         self._cond = threading.Condition()
         self._items = 0
         self._bytes = 0
@@ -206,13 +205,12 @@ class FairQueue:
                 return None
             if self._fresh and self._ring:
                 ahead = self._virtual[True] - self._virtual[False]
-                take_fresh = ahead < 0 or (ahead == 0 and self._fresh_turn)
+                take_fresh = ahead < 0 or (ahead == 0 and not self._taken_fresh)
             else:
                 # One class alone: the two figures meet, so that neither banks the time it
                 # was alone (or idle) against the other later.
                 take_fresh = bool(self._fresh)
                 self._virtual[True] = self._virtual[False] = max(self._virtual.values())
-            self._fresh_turn = not take_fresh
             self._taken_fresh = take_fresh
             performer = (self._fresh if take_fresh else self._ring).popleft()
             self._established.add(performer)
