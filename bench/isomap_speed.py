@@ -6,7 +6,12 @@ runs). For each N: fit time and peak traced memory of the project (exact MDS, la
 500 landmarks) and of scikit-learn (same k = 10, 5 components), and the time to project one new
 point (median of 200 single-point calls) by each. Ratios are scikit-learn / project.
 
-    python bench/isomap_speed.py [--sizes 1000 5000 20000]
+With ``--jobs`` (default: every core), the project's fits run a second time with
+``n_jobs``: Dijkstra split over that many processes (scikit-learn's Isomap has no such option;
+its ``n_jobs`` covers the neighbour search only). Their peak memory adds the shared geodesic
+matrix, which tracemalloc does not see.
+
+    python bench/isomap_speed.py [--sizes 1000 5000 20000] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import numpy as np  # noqa: E402
 
 from primitives.data.io import read_motion  # noqa: E402
 from primitives.isomap import STIsomap  # noqa: E402
+from primitives.isomap.parallel import PARALLEL_FROM, resolve_jobs  # noqa: E402
 from primitives.represent.features import FeatureLayout  # noqa: E402
 from primitives.represent.pca import fit_pca  # noqa: E402
 
@@ -63,8 +69,18 @@ def per_point(fn, queries: np.ndarray) -> float:
     return 1000.0 * float(np.median(times))
 
 
-def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> dict[str, object]:
-    """Print the speed and scale table for ``sizes``; return its rows and the ratios at the largest N."""
+def shared_mb(rows: int, n: int, n_jobs: int | None) -> float:
+    """The geodesic matrix that parallel Dijkstra keeps in shared memory, which tracemalloc does not see."""
+    parallel = resolve_jobs(n_jobs) > 1 and rows * n >= PARALLEL_FROM
+    return rows * n * 8 / 2**20 if parallel else 0.0
+
+
+def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000, jobs: int = 1) -> dict[str, object]:
+    """Print the speed and scale table for ``sizes``; return its rows and the ratios at the largest N.
+
+    With ``jobs`` > 1, the project's fits are also run with ``n_jobs=jobs`` (rows ``x{jobs}``;
+    ratios ``fit_jobs``, ``memory_jobs``).
+    """
     from sklearn.manifold import Isomap
 
     pool = cmu_points()
@@ -82,15 +98,25 @@ def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> dic
             x = pool[np.linspace(0, pool.shape[0] - 1, n).astype(int)]
         queries = pool[rng.integers(0, pool.shape[0], 200)] + rng.normal(scale=0.01, size=(200, x.shape[1]))
         rows = {}
-        if n <= exact_max:
-            exact, t, mb = measure(lambda x=x: STIsomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
-            rows["project exact"] = (t, mb, per_point(exact.transform, queries))
-            del exact
-        land, t, mb = measure(
-            lambda x=x: STIsomap(n_components=COMPONENTS, n_neighbors=K, n_landmarks=LANDMARKS).fit(x)
-        )
-        rows[f"project landmark {LANDMARKS}"] = (t, mb, per_point(land.transform, queries))
-        del land
+        for n_jobs in [None] + ([jobs] if jobs > 1 else []):
+            tag = "" if n_jobs is None else f" x{jobs}"
+            if n <= exact_max:
+                exact, t, mb = measure(
+                    lambda x=x, j=n_jobs: STIsomap(n_components=COMPONENTS, n_neighbors=K, n_jobs=j).fit(x)
+                )
+                rows[f"project exact{tag}"] = (t, mb + shared_mb(n, n, n_jobs), per_point(exact.transform, queries))
+                del exact
+            land, t, mb = measure(
+                lambda x=x, j=n_jobs: STIsomap(
+                    n_components=COMPONENTS, n_neighbors=K, n_landmarks=LANDMARKS, n_jobs=j
+                ).fit(x)
+            )
+            rows[f"project landmark {LANDMARKS}{tag}"] = (
+                t,
+                mb + shared_mb(LANDMARKS, n, n_jobs),
+                per_point(land.transform, queries),
+            )
+            del land
         if n <= sklearn_max:
             sk, t, mb = measure(lambda x=x: Isomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
             rows["scikit-learn Isomap"] = (t, mb, per_point(sk.transform, queries))
@@ -106,6 +132,10 @@ def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000) -> dic
                 f"projection {sk_ms / ex_ms:.1f}x"
             )
             ratios = {"n": n, "fit": sk_t / ex_t, "memory": sk_mb / ex_mb, "projection": sk_ms / ex_ms}
+            if f"project exact x{jobs}" in rows:
+                par_t, par_mb, _ = rows[f"project exact x{jobs}"]
+                print(f"{n:>6} ratio sklearn/project x{jobs}  fit {sk_t / par_t:.2f}x  memory {sk_mb / par_mb:.2f}x")
+                ratios.update({"jobs": jobs, "fit_jobs": sk_t / par_t, "memory_jobs": sk_mb / par_mb})
         sys.stdout.flush()
     return {"rows": table, "ratios": ratios}
 
@@ -115,9 +145,12 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000])
     parser.add_argument("--sklearn-max", type=int, default=5000, help="run scikit-learn up to this N")
     parser.add_argument("--exact-max", type=int, default=5000, help="run exact MDS up to this N")
+    parser.add_argument(
+        "--jobs", type=int, default=-1, help="also fit with n_jobs=JOBS processes (default -1: every core; 1: not)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
-    report = run(args.sizes, args.sklearn_max, args.exact_max)
+    report = run(args.sizes, args.sklearn_max, args.exact_max, resolve_jobs(args.jobs))
     if args.json:
         print(json.dumps(report))
 

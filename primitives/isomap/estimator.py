@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
+
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from primitives.isomap.graph import connect_components, geodesics, phase_space, positions, temporal_graph
 from primitives.isomap.mds import classical_mds, landmark_mds
 from primitives.isomap.neighbors import nontrivial_knn
+from primitives.isomap.parallel import PARALLEL_FROM, resolve_jobs, start_workers
 from primitives.isomap.projection import Projector, make_projector
 
 __all__ = ["STIsomap", "finite_velocity"]
@@ -67,6 +71,10 @@ class STIsomap:
         Landmarks kept for out-of-sample projection (all points when fewer).
     random_state : int, default=0
         Seed for landmark choice and the eigensolver start.
+    n_jobs : int or None, default=None
+        Processes that share the geodesics (Dijkstra from every point, or from the
+        landmarks) when there are at least 4 million of them; ``None``: one, ``-1``: every
+        core. The embedding is the same for any value.
 
     Attributes
     ----------
@@ -105,6 +113,7 @@ class STIsomap:
         n_landmarks: int | None = None,
         n_projection_landmarks: int = 1000,
         random_state: int = 0,
+        n_jobs: int | None = None,
     ) -> None:
         self.n_components = n_components
         self.n_neighbors = n_neighbors
@@ -116,6 +125,7 @@ class STIsomap:
         self.n_landmarks = n_landmarks
         self.n_projection_landmarks = n_projection_landmarks
         self.random_state = random_state
+        self.n_jobs = n_jobs
 
     def _check_params(self, n: int) -> None:
         if not (isinstance(self.n_components, int) and 1 <= self.n_components < n):
@@ -128,6 +138,7 @@ class STIsomap:
             raise ValueError(f"c_ctn and c_atn must be positive, got {self.c_ctn}, {self.c_atn}")
         if self.n_landmarks is not None and not self.n_components < self.n_landmarks:
             raise ValueError(f"n_landmarks must exceed n_components={self.n_components}, got {self.n_landmarks}")
+        resolve_jobs(self.n_jobs)
 
     def _space(self, x: np.ndarray, velocity: np.ndarray | None, sequence: np.ndarray | None) -> np.ndarray:
         if self.phase_velocity_weight is None:
@@ -160,6 +171,10 @@ class STIsomap:
         x, seq = _checked(x, sequence, velocity)
         n = x.shape[0]
         self._check_params(n)
+        jobs = resolve_jobs(self.n_jobs)
+        sources = n if self.n_landmarks is None or self.n_landmarks >= n else self.n_landmarks
+        if jobs > 1 and sources * n >= PARALLEL_FROM:
+            start_workers(jobs)  # their start-up overlaps the neighbour search
         space = self._space(x, velocity, seq)
         position = None
         if seq is not None:
@@ -170,18 +185,20 @@ class STIsomap:
         rng = np.random.default_rng(self.random_state)
         if self.n_landmarks is not None and self.n_landmarks < n:
             landmarks = np.sort(rng.choice(n, self.n_landmarks, replace=False))
-            g_land = geodesics(graph, landmarks)
+            g_land = geodesics(graph, landmarks, jobs)
             embedding, values = landmark_mds(g_land, landmarks, self.n_components)
             g_proj, proj_landmarks = g_land.T, landmarks
         else:
-            g_full = geodesics(graph)
+            g_full = geodesics(graph, jobs=jobs)
             if self.n_projection_landmarks < n:
                 proj_landmarks = np.sort(rng.choice(n, self.n_projection_landmarks, replace=False))
             else:
                 proj_landmarks = np.arange(n)
             # The projection's columns first: the MDS then centres the geodesics in place.
             g_proj = g_full[:, proj_landmarks]
-            embedding, values = classical_mds(g_full, self.n_components, overwrite=True)
+            # The eigensolver's products may use as many BLAS threads as there are jobs.
+            with threadpool_limits(jobs, user_api="blas") if jobs > 1 else nullcontext():
+                embedding, values = classical_mds(g_full, self.n_components, overwrite=True)
             del g_full
         self.embedding_ = embedding
         self.eigenvalues_ = values

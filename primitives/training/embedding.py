@@ -61,6 +61,7 @@ def embed(rep: Representation, seg: Segmentation, config: TrainerConfig, report:
             n_landmarks=config.n_landmarks if config.n_landmarks and config.n_landmarks < n else None,
             n_projection_landmarks=config.n_projection_landmarks,
             random_state=config.seed,
+            n_jobs=-1,  # large fits share Dijkstra among the cores; the same embedding
         )
         with warnings.catch_warnings():
             # Reported in the manifest (graph "components") instead of as a warning.

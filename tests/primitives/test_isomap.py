@@ -251,3 +251,45 @@ def test_tight_components_far_apart_are_joined_by_a_pair_closest_from_both_sides
         np.argmin(pairwise_sq_distances(b[j : j + 1], a))
     )
     assert length <= 1.05 * np.sqrt(pairwise_sq_distances(a, b).min())
+
+
+def test_geodesics_over_two_processes_equal_one_process() -> None:
+    from primitives.isomap.graph import _knn_graph, geodesics
+    from primitives.isomap.neighbors import knn
+    from primitives.isomap.parallel import parallel_geodesics
+
+    x, _ = figure_eight()
+    idx, dist = knn(x, 6)
+    graph = _knn_graph(idx, dist, x.shape[0])
+    every = parallel_geodesics(graph, np.arange(x.shape[0]), jobs=2)
+    assert every.flags.writeable and np.array_equal(every, geodesics(graph))
+    some = np.array([3, 250, 499, 0])
+    assert np.array_equal(parallel_geodesics(graph, some, jobs=3), geodesics(graph, some))
+    with pytest.raises(ValueError, match="jobs must be at least 2, got 1"):
+        parallel_geodesics(graph, some, jobs=1)
+
+
+@pytest.mark.parametrize("n_landmarks", [None, 60])
+def test_a_fit_over_two_processes_is_the_same_fit(monkeypatch: pytest.MonkeyPatch, n_landmarks: int | None) -> None:
+    from primitives.isomap import estimator, graph
+
+    x, _ = figure_eight()
+    one = STIsomap(n_components=2, n_neighbors=8, n_landmarks=n_landmarks).fit(x)
+    # Every result counts as large, and two jobs are two processes even on one core.
+    monkeypatch.setattr(graph, "PARALLEL_FROM", 0)
+    monkeypatch.setattr(estimator, "PARALLEL_FROM", 0)
+    monkeypatch.setattr(estimator, "resolve_jobs", lambda n_jobs: 2)
+    monkeypatch.setattr(graph, "dijkstra", None)  # the one-process path may not run
+    two = STIsomap(n_components=2, n_neighbors=8, n_landmarks=n_landmarks, n_jobs=2).fit(x)
+    assert np.array_equal(one.embedding_, two.embedding_)
+    assert np.array_equal(one.transform(x[:20] + 0.01), two.transform(x[:20] + 0.01))
+
+
+def test_n_jobs_is_checked() -> None:
+    from primitives.isomap.parallel import resolve_jobs
+
+    x, _ = figure_eight()
+    for bad in (0, -2, 1.5):
+        with pytest.raises(ValueError, match=r"n_jobs must be None, -1 or a positive int, got"):
+            STIsomap(n_jobs=bad).fit(x)  # type: ignore[arg-type]
+    assert resolve_jobs(None) == 1 and 1 <= resolve_jobs(-1) == resolve_jobs(10_000)
