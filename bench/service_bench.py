@@ -10,10 +10,20 @@ this process streams synthetic performances at 120 Hz and listens to the events.
    rmw_zenoh's attachment) on rmw_zenoh's key; beside it, in this process, the cost of taking a
    frame in (``Ingest.push`` of a native frame against ``Ingest.push_joint_state`` of the same
    frame as CDR), per frame.
-3. Capacity: N performers at 120 Hz each for ``--seconds``; N is sustained when every frame
-   is processed (status counters) and the backlog drains within 0.5 s of the last frame.
+3. Capacity: N performers at 120 Hz each for ``--seconds``, from the load generator
+   (``bench/loadgen.py``: ``--generators`` processes, frames encoded before the clock starts);
+   N is sustained when every frame is processed (status counters), the backlog drains within
+   0.5 s of the last frame, and no frame is refused for overload. N doubles from 4 until it
+   fails, then the gap is halved down to 4 performers. A generator more than 50 ms behind
+   its schedule fails the run as its own failure, and the report says so
+   (``capacity_limited_by_generator``).
+4. With ``--instances N [N ...]``: for each N, a Zenoh router, N service processes that are
+   its clients (``--shard i/N`` when N > 1), and the generator and this process on the router;
+   one performer's latency (``--scale-latency-seconds``) and the capacity as above, over all
+   instances (``scale_out`` in the JSON, one object per N).
 
-    python bench/service_bench.py [--seconds 8] [--max-performers 64] [--json]
+    python bench/service_bench.py [--seconds 8] [--max-performers 128] [--generators 1]
+        [--capacity-only] [--instances 1 2] [--json]
 """
 
 from __future__ import annotations
@@ -35,6 +45,7 @@ single_thread()
 
 import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
+from loadgen import LoadReport, run_load  # noqa: E402
 
 from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state, joint_name, joint_positions  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
@@ -63,9 +74,9 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def status(session: zenoh.Session) -> Status:
+def status(session: zenoh.Session, instance: str = "bench") -> Status:
     for _ in range(100):
-        for reply in session.get(keys.status(instance="bench"), timeout=1.0):
+        for reply in session.get(keys.status(instance=instance), timeout=1.0):
             if reply.ok is not None:
                 message = parse(reply.ok.payload.to_bytes())
                 assert isinstance(message, Status)
@@ -157,56 +168,206 @@ def latency(
     return {k: np.array(v) * 1000 for k, v in got.items()}
 
 
+def statuses(session: zenoh.Session, instances: list[str]) -> list[Status]:
+    return [status(session, name) for name in instances]
+
+
 def capacity(
-    session: zenoh.Session, values: np.ndarray, lid: str, n: int, seconds: float
-) -> tuple[bool, float, int, int, str]:
-    before = status(session)
+    session: zenoh.Session,
+    endpoint: str,
+    instances: list[str],
+    values: np.ndarray,
+    lid: str,
+    n: int,
+    seconds: float,
+    generators: int,
+    mode: str = "peer",
+) -> tuple[bool, float, int, int, str, LoadReport]:
+    """N performers at 120 Hz from the load generator; whether the service(s) kept up, and why not."""
+    before = statuses(session, instances)
     names = [f"cap{n}-{k}" for k in range(n)]
-    pubs = [
-        session.declare_publisher(keys.frames(performer=p), congestion_control=zenoh.CongestionControl.BLOCK)
-        for p in names
-    ]
-    frames = int(seconds * RATE)
-    start = time.perf_counter()
-    late = 0.0
-    for i in range(frames):
-        due = start + i / RATE
-        now = time.perf_counter()
-        if now < due:
-            time.sleep(due - now)
-        else:
-            late = max(late, now - due)
-        row = values[i % len(values)].tolist()
-        for p, name in zip(pubs, names, strict=True):
-            p.put(encode(Frame(performer=name, seq=i, t=i / RATE, values=row, layout=lid)))
+    load = run_load(endpoint, values, lid, names, seconds, generators, mode=mode)
     end = time.perf_counter()
-    expected = before.frames + n * frames
+    expected = sum(b.frames for b in before) + load.frames
     drained = None
+    now = before
     while time.perf_counter() - end < 10.0:
-        s = status(session)
-        if s.frames >= expected:
+        now = statuses(session, instances)
+        if sum(x.frames for x in now) >= expected:
             drained = time.perf_counter() - end
             break
         time.sleep(0.02)
-    for p in pubs:
-        p.undeclare()
-    processed = s.frames - before.frames
-    overload = s.rejected.get("overload", 0) - before.rejected.get("overload", 0)
+    processed = sum(x.frames for x in now) - sum(b.frames for b in before)
+    overload = sum(x.rejected.get("overload", 0) for x in now) - sum(b.rejected.get("overload", 0) for b in before)
     why = []
     if drained is None or drained >= 0.5:
         why.append("backlog not drained within 0.5 s")
     if overload:
         why.append(f"{overload} frames refused for overload")
-    if late >= 0.05:
-        # The streamer itself fell behind: the run says nothing of the service.
-        why.append(f"this process published up to {late * 1000:.0f} ms late")
-    return not why, drained if drained is not None else float("inf"), processed, n * frames, "; ".join(why)
+    if load.fell_behind:
+        # The generator itself fell behind: the run says nothing of the service.
+        why.append(f"the load generator ran up to {load.lag_max * 1000:.0f} ms late (its own failure)")
+    return not why, drained if drained is not None else float("inf"), processed, load.frames, "; ".join(why), load
+
+
+def search_capacity(
+    session: zenoh.Session,
+    endpoint: str,
+    instances: list[str],
+    values: np.ndarray,
+    lid: str,
+    seconds: float,
+    most: int,
+    generators: int,
+    mode: str = "peer",
+) -> tuple[int, bool]:
+    """The most performers sustained: doubling from 4, then halving the gap to 4 performers.
+
+    Returns the count and whether the search ended on a failure of the generator's own.
+    """
+    best, worst = 0, most + 1
+    n = 4
+    own = False
+    while n <= most and worst - best > 4:
+        ok, drained, processed, sent, why, load = capacity(
+            session, endpoint, instances, values, lid, n, seconds, generators, mode
+        )
+        verdict = "sustained" if ok else f"NOT sustained ({why})"
+        print(f"  {n:>3} performers: {processed}/{sent} frames processed, backlog drained in {drained:.3f} s, ", end="")
+        print(f"generator lag p99 {load.lag_p99 * 1000:.1f} ms -> {verdict}", flush=True)
+        if ok:
+            best = n
+        else:
+            worst = n
+            own = load.fell_behind
+        n = min(2 * n, most) if worst > most else (best + worst) // 2
+        if n in (best, worst):
+            break
+    return best, own
+
+
+def _serve(vocab_path: Path, instance: str, *zenoh_args: str, ros2: bool = False) -> subprocess.Popen[bytes]:
+    args = [sys.executable, "-m", "primitives.cli", "serve", "--vocab", str(vocab_path), "--instance", instance]
+    if ros2:
+        args += ["--ros2-joint-states", "--ros2-performer", "lat-ros2"]
+    return subprocess.Popen([*args, *zenoh_args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def scale_out(
+    vocab_path: Path, values: np.ndarray, lid: str, counts: list[int], args: argparse.Namespace
+) -> list[dict[str, object]]:
+    """For each instance count N: a router, N services (``--shard i/N``, clients of the router),
+    the load generator and this process on the router; capacity and one performer's latency."""
+    rows: list[dict[str, object]] = []
+    for count in counts:
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-m", "primitives.cli", "router", "--listen", endpoint],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        ]
+        names = [f"bench-{i}" for i in range(count)]
+        try:
+            time.sleep(1.0)
+            for i, name in enumerate(names):
+                shard = ["--shard", f"{i}/{count}"] if count > 1 else []
+                procs.append(_serve(vocab_path, name, "--connect", endpoint, "--mode", "client", *shard))
+            with zenoh.open(zenoh_config("client", connect=[endpoint])) as session:
+                statuses(session, names)
+                print(f"{count} instance(s) behind one router:")
+                lat = latency(
+                    session,
+                    native_frames(values[: int(RATE * args.scale_latency_seconds)], lid),
+                    keys.frames(performer="lat"),
+                )
+                row: dict[str, object] = {"instances": count}
+                for kind, v in lat.items():
+                    if len(v):
+                        p50, p99 = np.percentile(v, [50, 99])
+                        print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p99 {p99:.3f}")
+                        row[f"e2e_{kind}_p50_ms"], row[f"e2e_{kind}_p99_ms"] = float(p50), float(p99)
+                best, own = search_capacity(
+                    session, endpoint, names, values, lid, args.seconds, args.max_performers, args.generators, "client"
+                )
+                shares = [x.frames for x in statuses(session, names)]
+                print(
+                    f"  sustained: {best} performers at 120 Hz over {count} instance(s); frames per instance {shares}"
+                )
+                row["capacity_performers"], row["capacity_limited_by_generator"] = best, own
+                row["frames_per_instance"] = shares
+                rows.append(row)
+        finally:
+            for proc in reversed(procs):
+                proc.terminate()
+            for proc in procs:
+                proc.wait(timeout=20)
+    return rows
+
+
+def latency_phases(
+    session: zenoh.Session, vocab: Vocabulary, values: np.ndarray, lid: str, report: dict[str, object]
+) -> None:
+    """Phases 1 and 2: one performer's latency, native and as JointState, with their baselines."""
+    # 50 s of performance: enough action events (~130) that the p99 is not just the maximum.
+    base = baseline(vocab, values[:6000], lid)
+    native = native_frames(values[:6000], lid)
+    lat = latency(session, native, keys.frames(performer="lat"))
+    inside = status(session).latency_ms
+    print("latency, one performer at 120 Hz (ms):")
+    b50, b99 = np.percentile(base, [50, 99])
+    print(f"  baseline, pipeline in-process (per frame): p50 {b50:.3f}  p99 {b99:.3f}")
+    for kind, v in lat.items():
+        if len(v):
+            p50, p90, p99 = np.percentile(v, [50, 90, 99])
+            print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p90 {p90:.3f}  ", end="")
+            print(f"p99 {p99:.3f}  max {v.max():.3f}   (p99 / 5 ms target = {p99 / 5.0:.2f})")
+            report[f"e2e_{kind}_p50_ms"], report[f"e2e_{kind}_p99_ms"] = float(p50), float(p99)
+    for kind, summary in inside.items():
+        print(f"  inside the service, frame arrival -> {kind} published ({summary['n']:.0f} events): ", end="")
+        print(f"p50 {summary['p50']:.3f}  p99 {summary['p99']:.3f}  max {summary['max']:.3f}")
+        report[f"service_{kind}_p50_ms"], report[f"service_{kind}_p99_ms"] = summary["p50"], summary["p99"]
+    cdr = joint_states(values[:6000], vocab.channels)
+    taken = intake(vocab, native, cdr)
+    ros2 = latency(session, cdr, rmw_key("/joint_states", JOINT_STATE), "lat-ros2")
+    print("the same frames as ROS 2 JointState (CDR) on rmw_zenoh's key (ms):")
+    n50, n99 = np.percentile(taken["native"], [50, 99])
+    j50, j99 = np.percentile(taken["joint_state"], [50, 99])
+    print(f"  in-process, per frame (decode, map, pipeline): native p50 {n50:.3f} p99 {n99:.3f}; ", end="")
+    print(f"JointState p50 {j50:.3f} p99 {j99:.3f} (ratio p50 {j50 / n50:.2f})")
+    report["intake_native_p50_ms"], report["intake_joint_state_p50_ms"] = float(n50), float(j50)
+    for kind, v in ros2.items():
+        if len(v):
+            p50, p99 = np.percentile(v, [50, 99])
+            native_p99 = report.get(f"e2e_{kind}_p99_ms", float("nan"))
+            print(
+                f"  JointState publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p99 {p99:.3f}  ",
+                end="",
+            )
+            print(f"(native p99 {native_p99:.3f})")
+            report[f"e2e_{kind}_p50_ms_joint_state"] = float(p50)
+            report[f"e2e_{kind}_p99_ms_joint_state"] = float(p99)
+    report["baseline_p50_ms"], report["baseline_p99_ms"] = float(b50), float(b99)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=8.0)
-    parser.add_argument("--max-performers", type=int, default=64)
+    parser.add_argument("--max-performers", type=int, default=128)
+    parser.add_argument("--generators", type=int, default=1, help="load generator processes (default 1)")
+    parser.add_argument(
+        "--instances",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="N",
+        help="also run N service processes behind one router (--shard i/N), for each N given",
+    )
+    parser.add_argument(
+        "--scale-latency-seconds", type=float, default=20.0, help="one performer's latency run per instance count"
+    )
+    parser.add_argument("--capacity-only", action="store_true", help="skip the latency phases (1 and 2)")
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     report: dict[str, object] = {}
@@ -219,86 +380,26 @@ def main() -> None:
     values = resample(test.values, test.n_frames * 2)
     lid = layout_id(list(vocab.channels))
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    service = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "primitives.cli",
-            "serve",
-            "--vocab",
-            str(path),
-            "--listen",
-            endpoint,
-            "--instance",
-            "bench",
-            "--ros2-joint-states",
-            "--ros2-performer",
-            "lat-ros2",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    service = _serve(path, "bench", "--listen", endpoint, ros2=True)
     try:
         with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
             status(session)
-            # 50 s of performance: enough action events (~130) that the p99 is not just the maximum.
-            base = baseline(vocab, values[:6000], lid)
-            native = native_frames(values[:6000], lid)
-            lat = latency(session, native, keys.frames(performer="lat"))
-            inside = status(session).latency_ms
-            print("latency, one performer at 120 Hz (ms):")
-            b50, b99 = np.percentile(base, [50, 99])
-            print(f"  baseline, pipeline in-process (per frame): p50 {b50:.3f}  p99 {b99:.3f}")
-            for kind, v in lat.items():
-                if len(v):
-                    p50, p90, p99 = np.percentile(v, [50, 90, 99])
-                    print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p90 {p90:.3f}  ", end="")
-                    print(f"p99 {p99:.3f}  max {v.max():.3f}   (p99 / 5 ms target = {p99 / 5.0:.2f})")
-                    report[f"e2e_{kind}_p50_ms"], report[f"e2e_{kind}_p99_ms"] = float(p50), float(p99)
-            for kind, summary in inside.items():
-                print(f"  inside the service, frame arrival -> {kind} published ({summary['n']:.0f} events): ", end="")
-                print(f"p50 {summary['p50']:.3f}  p99 {summary['p99']:.3f}  max {summary['max']:.3f}")
-                report[f"service_{kind}_p50_ms"], report[f"service_{kind}_p99_ms"] = summary["p50"], summary["p99"]
-            cdr = joint_states(values[:6000], vocab.channels)
-            taken = intake(vocab, native, cdr)
-            ros2 = latency(session, cdr, rmw_key("/joint_states", JOINT_STATE), "lat-ros2")
-            print("the same frames as ROS 2 JointState (CDR) on rmw_zenoh's key (ms):")
-            n50, n99 = np.percentile(taken["native"], [50, 99])
-            j50, j99 = np.percentile(taken["joint_state"], [50, 99])
-            print(f"  in-process, per frame (decode, map, pipeline): native p50 {n50:.3f} p99 {n99:.3f}; ", end="")
-            print(f"JointState p50 {j50:.3f} p99 {j99:.3f} (ratio p50 {j50 / n50:.2f})")
-            report["intake_native_p50_ms"], report["intake_joint_state_p50_ms"] = float(n50), float(j50)
-            for kind, v in ros2.items():
-                if len(v):
-                    p50, p99 = np.percentile(v, [50, 99])
-                    native_p99 = report.get(f"e2e_{kind}_p99_ms", float("nan"))
-                    print(
-                        f"  JointState publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p99 {p99:.3f}  ",
-                        end="",
-                    )
-                    print(f"(native p99 {native_p99:.3f})")
-                    report[f"e2e_{kind}_p50_ms_joint_state"] = float(p50)
-                    report[f"e2e_{kind}_p99_ms_joint_state"] = float(p99)
-            print(f"capacity, {args.seconds:g} s at 120 Hz per performer:")
-            best = 0
-            n = 4
-            while n <= args.max_performers:
-                ok, drained, processed, sent, why = capacity(session, values, lid, n, args.seconds)
-                verdict = "sustained" if ok else f"NOT sustained ({why})"
-                print(f"  {n:>3} performers: {processed}/{sent} frames processed, ", end="")
-                print(f"backlog drained in {drained:.3f} s -> {verdict}", flush=True)
-                if not ok:
-                    break
-                best = n
-                n *= 2 if n < 16 else 1
-                if n == best:
-                    n += 8
-            print(f"sustained: {best} performers at 120 Hz (target >= 16: ratio {best / 16:.2f})")
+            if not args.capacity_only:
+                latency_phases(session, vocab, values, lid, report)
+            print(
+                f"capacity, {args.seconds:g} s at 120 Hz per performer, from {args.generators} generator process(es):"
+            )
+            best, own = search_capacity(
+                session, endpoint, ["bench"], values, lid, args.seconds, args.max_performers, args.generators
+            )
+            print(f"sustained: {best} performers at 120 Hz (target >= 100: ratio {best / 100:.2f})")
+            report["capacity_limited_by_generator"] = own
             report["capacity_performers"] = best
-            report["baseline_p50_ms"], report["baseline_p99_ms"] = float(b50), float(b99)
     finally:
         service.terminate()
         service.wait(timeout=20)
+    if args.instances:
+        report["scale_out"] = scale_out(path, values, lid, args.instances, args)
     if args.json:
         print(json.dumps(report))
 
