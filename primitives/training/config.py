@@ -69,6 +69,12 @@ class TrainerConfig(BaseModel):
     n_clusters: int | None = Field(default=None, ge=1, description="k-means only")
     cluster_radius: float | None = Field(default=None, gt=0)
     cluster_min_core: int | None = Field(default=None, ge=1)
+    cluster_min_share: float = Field(
+        default=0.02,
+        gt=0,
+        lt=1,
+        description="smallest unit, as a share of the training points (sweep-and-prune: core groups below it join a unit)",
+    )
     unknown_quantile: float = Field(default=0.95, gt=0, le=1)
     unknown_factor: float = Field(default=1.0, gt=0)
     primitive_samples: int = Field(default=32, ge=2, description="frames of a time-normalized primitive instance")

@@ -6,6 +6,8 @@ vocabulary): the embedding, primitives, behaviors and recognition are unchanged.
 
 from __future__ import annotations
 
+import math
+
 from collections import Counter
 from dataclasses import dataclass
 
@@ -77,7 +79,11 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         of_point = relabel_by_size(kmeans(emb.body, min(k, n), seed=config.seed))
         info = ClusteringEntry(method="kmeans", k=int(k))
     else:
-        result = sweep_and_prune_clusters(emb.body, radius=config.cluster_radius, min_core=config.cluster_min_core)
+        # The tolerance keeps n * share exact where it is an integer (0.02 is not in binary).
+        min_size = max(2, math.floor(n * config.cluster_min_share + 1e-9))
+        result = sweep_and_prune_clusters(
+            emb.body, radius=config.cluster_radius, min_core=config.cluster_min_core, min_size=min_size
+        )
         of_point = result.labels
         info = ClusteringEntry(method="sweep-prune", radius=result.radius, min_core=result.min_core)
     report("cluster", 1.0)
