@@ -73,7 +73,7 @@ class TrainerConfig(BaseModel):
         default=0.02,
         gt=0,
         lt=1,
-        description="smallest unit, as a share of the training points (sweep-and-prune: core groups below it join a unit)",
+        description="smallest unit, as a share of the training points (smaller core groups join a unit)",
     )
     unknown_quantile: float = Field(default=0.95, gt=0, le=1)
     unknown_factor: float = Field(default=1.0, gt=0)
