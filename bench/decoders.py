@@ -1,6 +1,8 @@
 """Choose the stream decoder by nested cross-validation over the CMU training trials.
 
-Candidates: the majority filter (the default) and the hysteresis decoder with M = 2, 3, 5, 8, 12.
+Candidates: the majority filter (the default), the hysteresis decoder with M = 2, 3, 5, 8, 12,
+and the duration decoder (a change to a unit needs 0.1, 0.25 or 0.5 of the unit's median
+training run, at most 8 decisions; to ``unknown``, 3).
 For each held-out trial, every candidate is scored by leave-one-trial-out over the three
 remaining (training) trials only, and the best is then scored once on the held-out trial. The
 criterion, fixed before any run: the mean of ``accuracy_known`` and ``edit_score`` (frame
@@ -35,8 +37,19 @@ CANDIDATES = {
     "hysteresis M=5": RecognizerSettings(decoder="hysteresis", min_decisions=5),
     "hysteresis M=8": RecognizerSettings(decoder="hysteresis", min_decisions=8),
     "hysteresis M=12": RecognizerSettings(decoder="hysteresis", min_decisions=12),
+    "duration 0.1": RecognizerSettings(decoder="duration", duration_share=0.1),
+    "duration 0.25": RecognizerSettings(decoder="duration", duration_share=0.25),
+    "duration 0.5": RecognizerSettings(decoder="duration", duration_share=0.5),
 }
-KEYS = ("accuracy_known", "edit_score", "f1_at_50", "n_runs", "n_true_segments", "false_unknown_rate")
+KEYS = (
+    "accuracy_known",
+    "edit_score",
+    "f1_at_50",
+    "n_runs",
+    "n_true_segments",
+    "false_unknown_rate",
+    "decoder_lag_s",
+)
 
 
 def criterion(result: dict[str, object]) -> float:

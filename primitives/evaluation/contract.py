@@ -151,6 +151,8 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
         "n_unknown_frames": int((~known).sum()),
         "latency_ms_p50": float(np.percentile(lat, 50)),
         "latency_ms_p99": float(np.percentile(lat, 99)),
+        "decoder": vocab.recognizer.decoder,
+        "decoder_lag_s": OnlineRecognizer(vocab).max_lag_seconds,
     }
 
 

@@ -7,20 +7,29 @@ Each decoder takes the newest window decision and returns the decision to report
   included) has been decided ``min_decisions`` times in a row. So a reported action lasts at
   least ``min_decisions`` decisions, a single stray window never shows, and the change comes
   ``min_decisions - 1`` decisions after the motion changed (the decoder's lag, bounded).
+- :class:`DurationDecoder`: the same with a count per unit, learned from training: a change
+  to a unit needs a share of that unit's median training duration of decisions in a row (a
+  long exercise must persist longer before it is reported than a short gesture), a change
+  to ``unknown`` its own count. Its lag is bounded by the largest count.
 """
 
 from __future__ import annotations
 
+import math
 from collections import Counter, deque
+from collections.abc import Sequence
 from typing import Protocol
 
 from primitives.recognize.decision import Decision
 
-__all__ = ["Decoder", "HysteresisDecoder", "MajorityDecoder"]
+__all__ = ["Decoder", "DurationDecoder", "HysteresisDecoder", "MajorityDecoder", "decisions_to_change"]
 
 
 class Decoder(Protocol):
     """What the online recognizer asks of a decoder."""
+
+    @property
+    def max_lag_decisions(self) -> int: ...
 
     def push(self, newest: Decision) -> Decision: ...
 
@@ -39,6 +48,11 @@ class MajorityDecoder:
         if n < 1:
             raise ValueError(f"n must be >= 1, got {n}")
         self._recent: deque[Decision] = deque(maxlen=n)
+
+    @property
+    def max_lag_decisions(self) -> int:
+        """Decisions after a clean change of motion until the majority reports it."""
+        return (self._recent.maxlen or 1) // 2
 
     def reset(self) -> None:
         """Forget the decisions so far."""
@@ -64,6 +78,11 @@ class HysteresisDecoder:
         self.min_decisions = min_decisions
         self.reset()
 
+    @property
+    def max_lag_decisions(self) -> int:
+        """The most decisions a change is reported after the motion changed."""
+        return self.min_decisions - 1
+
     def reset(self) -> None:
         """Forget the decisions so far."""
         self._current: Decision | None = None
@@ -83,3 +102,71 @@ class HysteresisDecoder:
             self._current, self._candidate, self._streak = newest, None, 0
             return newest
         return _held(self._current, newest, self._current.confidence * (1 - self._streak / self.min_decisions))
+
+
+def decisions_to_change(
+    median_frames: Sequence[float | None], share: float, every: int, fallback: int, most: int = 100
+) -> list[int]:
+    """Per unit, the decisions in a row a change to it needs: ``share`` of its median duration.
+
+    ``median_frames``: each unit's median training duration in frames (``None``: ``fallback``);
+    ``every``: frames between decisions; ``most``: the cap (a unit of long repeated exercise
+    would otherwise be reported seconds late). At least 1.
+    """
+    if not 0 < share <= 1:
+        raise ValueError(f"share must be in (0, 1], got {share}")
+    if every < 1 or most < 1:
+        raise ValueError(f"every and most must be >= 1, got {every} and {most}")
+    return [
+        min(most, fallback if frames is None else max(1, math.floor(share * frames / every)))
+        for frames in median_frames
+    ]
+
+
+class DurationDecoder:
+    """The reported action changes after a count of decisions in a row that depends on the new label.
+
+    Parameters
+    ----------
+    per_unit : sequence of int
+        Decisions in a row a change to unit ``u`` needs (:func:`decisions_to_change`).
+    to_unknown : int
+        Decisions in a row a change to ``unknown`` needs.
+    """
+
+    def __init__(self, per_unit: Sequence[int], to_unknown: int) -> None:
+        if any(m < 1 for m in per_unit) or to_unknown < 1:
+            raise ValueError(f"counts must be >= 1, got {list(per_unit)} and {to_unknown}")
+        self.per_unit = list(per_unit)
+        self.to_unknown = to_unknown
+        self.reset()
+
+    @property
+    def max_lag_decisions(self) -> int:
+        """The most decisions a change is reported after the motion changed."""
+        return max([*self.per_unit, self.to_unknown]) - 1
+
+    def needed(self, decision: Decision) -> int:
+        """Decisions in a row a change to ``decision``'s label needs."""
+        return self.to_unknown if decision.unit < 0 else self.per_unit[decision.unit]
+
+    def reset(self) -> None:
+        """Forget the decisions so far."""
+        self._current: Decision | None = None
+        self._candidate: Decision | None = None
+        self._streak = 0
+
+    def push(self, newest: Decision) -> Decision:
+        """Add the newest decision; the decision to report."""
+        if self._current is None or newest.label == self._current.label:
+            self._current, self._candidate, self._streak = newest, None, 0
+            return newest
+        if self._candidate is not None and newest.label == self._candidate.label:
+            self._streak += 1
+        else:
+            self._candidate, self._streak = newest, 1
+        needed = self.needed(newest)
+        if self._streak >= needed:
+            self._current, self._candidate, self._streak = newest, None, 0
+            return newest
+        return _held(self._current, newest, self._current.confidence * (1 - self._streak / needed))

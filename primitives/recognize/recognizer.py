@@ -17,7 +17,13 @@ import numpy as np
 
 from primitives.isomap.neighbors import pairwise_sq_distances
 from primitives.recognize.decision import Decision
-from primitives.recognize.decoding import Decoder, HysteresisDecoder, MajorityDecoder
+from primitives.recognize.decoding import (
+    Decoder,
+    DurationDecoder,
+    HysteresisDecoder,
+    MajorityDecoder,
+    decisions_to_change,
+)
 from primitives.recognize.streaming import WindowEncoder
 from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
@@ -137,6 +143,12 @@ class OnlineRecognizer:
         self.decoder: Decoder
         if settings.decoder == "hysteresis":
             self.decoder = HysteresisDecoder(settings.min_decisions)
+        elif settings.decoder == "duration":
+            durations = [u.median_frames for u in vocab.manifest.units]
+            counts = decisions_to_change(
+                durations, settings.duration_share, self.every, settings.min_decisions, settings.max_decisions
+            )
+            self.decoder = DurationDecoder(counts, min(settings.min_decisions, settings.max_decisions))
         else:
             self.decoder = MajorityDecoder(max(1, round(smooth_seconds * vocab.manifest.fps / self.every)))
         self._window = WindowEncoder(vocab, self.length)
@@ -149,6 +161,11 @@ class OnlineRecognizer:
         self.decoder.reset()
         self._count = 0
         self._current = None
+
+    @property
+    def max_lag_seconds(self) -> float:
+        """How long after a clean change of motion the decoder reports it, at most (decisions' spacing)."""
+        return self.decoder.max_lag_decisions * self.every / self.vocab.manifest.fps
 
     @property
     def frames_seen(self) -> int:

@@ -7,7 +7,6 @@ vocabulary): the embedding, primitives, behaviors and recognition are unchanged.
 from __future__ import annotations
 
 import math
-
 from collections import Counter
 from dataclasses import dataclass
 
@@ -21,7 +20,7 @@ from primitives.training.segmentation import Segmentation
 from primitives.units.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
 from primitives.vocab.manifest import ClusteringEntry, UnitEntry
 
-__all__ = ["Units", "cluster"]
+__all__ = ["Units", "cluster", "median_run_frames"]
 
 
 @dataclass(frozen=True)
@@ -87,7 +86,27 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         of_point = result.labels
         info = ClusteringEntry(method="sweep-prune", radius=result.radius, min_core=result.min_core)
     report("cluster", 1.0)
-    return Units(of_point, _name_units(of_point, seg.segments), info, labels, point_labels)
+    entries = _name_units(of_point, seg.segments)
+    durations = median_run_frames(of_point, seg.segments, seg.sequence)
+    entries = [e.model_copy(update={"median_frames": durations.get(e.id)}) for e in entries]
+    return Units(of_point, entries, info, labels, point_labels)
+
+
+def median_run_frames(units: np.ndarray, segments: list[Segment], sequence: np.ndarray) -> dict[int, float]:
+    """Per unit, the median frames of its runs: consecutive points of one sequence in that unit.
+
+    A run lasts from its first point's start to its last point's stop (overlapping windows
+    count their frames once).
+    """
+    runs: dict[int, list[int]] = {}
+    begin = 0
+    for i in range(1, len(segments) + 1):
+        if i < len(segments) and sequence[i] == sequence[i - 1] and units[i] == units[i - 1]:
+            continue
+        frames = segments[i - 1].stop - segments[begin].start
+        runs.setdefault(int(units[begin]), []).append(max(frames, 1))
+        begin = i
+    return {unit: float(np.median(lengths)) for unit, lengths in runs.items()}
 
 
 def _name_units(units: np.ndarray, segments: list[Segment]) -> list[UnitEntry]:

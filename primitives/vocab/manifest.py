@@ -65,6 +65,9 @@ class UnitEntry(_Model):
     size: int = Field(ge=1)
     purity: float | None = Field(default=None, ge=0, le=1)
     label_counts: dict[str, int] = Field(default_factory=dict)
+    median_frames: float | None = Field(
+        default=None, gt=0, description="median frames of the unit's runs of consecutive training points"
+    )
 
 
 class MotionEntry(_Model):
@@ -110,11 +113,23 @@ class RecognizerSettings(_Model):
     recognize_neighbors: int = Field(
         default=1, ge=1, le=1000, description="nearest reference points that vote for a unit"
     )
-    decoder: Literal["majority", "hysteresis"] = Field(
+    decoder: Literal["majority", "hysteresis", "duration"] = Field(
         default="majority",
-        description="streams: majority of the last 0.3 s of decisions, or hysteresis (min_decisions in a row)",
+        description="streams: majority of the last 0.3 s of decisions; hysteresis (min_decisions in a row); "
+        "duration (a unit's share of its median training duration in a row)",
     )
-    min_decisions: int = Field(default=3, ge=1, le=100, description="hysteresis decoder: decisions in a row to change")
+    min_decisions: int = Field(
+        default=3, ge=1, le=100, description="hysteresis decoder: decisions in a row to change; duration: to unknown"
+    )
+    duration_share: float = Field(
+        default=0.5,
+        gt=0,
+        le=1,
+        description="duration decoder: a change to a unit needs this share of its median training duration",
+    )
+    max_decisions: int = Field(
+        default=8, ge=1, le=100, description="duration decoder: the most decisions in a row a change needs (its lag)"
+    )
 
 
 class Manifest(_Model):

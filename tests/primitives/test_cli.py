@@ -60,6 +60,13 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     # The temporal segmentation metrics: the recognized runs against the true ones.
     assert 0 < streamed["edit_score"] <= 1 and 0 <= streamed["f1_at_50"] <= streamed["f1_at_10"] <= 1
     assert streamed["n_runs"] >= streamed["n_true_segments"] > 10
+    assert streamed["decoder"] == "majority" and streamed["decoder_lag_s"] > 0
+    # The duration decoder, its share a flag: its lag is bounded by the longest unit's share.
+    args = [*args, "--decoder", "duration", "--duration-share", "0.5", "--max-decisions", "4"]
+    assert main(args) == 0
+    decoded = json.loads(capsys.readouterr().out)
+    assert decoded["decoder"] == "duration" and decoded["n_runs"] <= streamed["n_runs"]
+    assert 0 < decoded["decoder_lag_s"] <= 3 * 12 / 60  # 3 decisions of at most 12 frames at 60 fps
     # A saved vocabulary trained on the same CSV scores the test set as evaluate --train did.
     vocab = tmp_path / "v.vocab"
     assert main(["train", str(train_csv), "--out", str(vocab), "--quiet"]) == 0

@@ -1,6 +1,8 @@
-"""Decoders of the window decisions: the majority filter and the hysteresis decoder."""
+"""Decoders of the window decisions: the majority filter, the hysteresis and the duration decoders."""
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import pytest
@@ -9,7 +11,7 @@ from hypothesis import strategies as st
 
 from primitives.evaluation.segmental import runs
 from primitives.recognize.decision import Decision
-from primitives.recognize.decoding import HysteresisDecoder, MajorityDecoder
+from primitives.recognize.decoding import DurationDecoder, HysteresisDecoder, MajorityDecoder, decisions_to_change
 
 
 def _decision(label: str) -> Decision:
@@ -43,3 +45,49 @@ def test_the_majority_decoder_holds_the_most_frequent_recent_label() -> None:
     decoder = MajorityDecoder(3)
     out = [decoder.push(_decision(label)).label for label in ["a", "a", "b", "b", "b", "a"]]
     assert out == ["a", "a", "a", "b", "b", "b"]
+
+
+_UNITS = {"a": 0, "b": 1, "c": 2, "unknown": -1}
+
+
+def _unit_decision(label: str) -> Decision:
+    return Decision(label, _UNITS[label], 1.0, 0.5, np.zeros(2))
+
+
+@given(
+    st.lists(st.sampled_from(list(_UNITS)), min_size=1, max_size=200),
+    st.lists(st.integers(1, 6), min_size=3, max_size=3),
+    st.integers(1, 6),
+)
+def test_the_duration_decoder_changes_to_a_unit_only_after_its_own_count(
+    labels: list[str], per_unit: list[int], to_unknown: int
+) -> None:
+    decoder = DurationDecoder(per_unit, to_unknown)
+    out = [decoder.push(_unit_decision(label)).label for label in labels]
+    reported = runs(out)
+    for r in reported[1:]:
+        m = to_unknown if r.label == "unknown" else per_unit[_UNITS[r.label]]
+        # Reported exactly when the new label has been decided its own count of times in a row.
+        assert labels[r.start - m + 1 : r.start + 1] == [r.label] * m
+    # A reported action lasts at least the count of the label that ends it.
+    for r, following in itertools.pairwise(reported[1:]):
+        m = to_unknown if following.label == "unknown" else per_unit[_UNITS[following.label]]
+        assert r.stop - r.start >= m
+    assert decoder.max_lag_decisions == max([*per_unit, to_unknown]) - 1
+
+
+def test_a_long_action_must_persist_longer_than_a_short_one() -> None:
+    # Unit a lasts 12 decisions in training, unit b 2: half of each is needed to change.
+    counts = decisions_to_change([144.0, 24.0, None], share=0.5, every=12, fallback=3)
+    assert counts == [6, 1, 3]
+    decoder = DurationDecoder(counts, to_unknown=2)
+    raw = ["b"] * 3 + ["a"] * 5 + ["b"] + ["a"] * 6 + ["unknown"] + ["c"] * 3
+    out = [decoder.push(_unit_decision(label)).label for label in raw]
+    # Five a's are not enough, six are; one unknown is not enough; c (no duration) needs the fallback 3.
+    assert out == ["b"] * 14 + ["a"] * 4 + ["c"]
+    assert decisions_to_change([1e9, 1.0, None], 1.0, 1, 3) == [100, 1, 3]
+    assert decisions_to_change([1e9, 1.0, None], 1.0, 1, 3, most=2) == [2, 1, 2]
+    with pytest.raises(ValueError, match="share must be in"):
+        decisions_to_change([10.0], 0.0, 1, 3)
+    with pytest.raises(ValueError, match="counts must be >= 1"):
+        DurationDecoder([0], 1)

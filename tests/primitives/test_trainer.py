@@ -120,3 +120,23 @@ def test_labelled_units_are_the_labels(performance) -> None:  # type: ignore[no-
     blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in ranges]
     with pytest.raises(ValueError, match="units 'labels' needs a label on every training point"):
         train([performance.motion], blank, config)
+
+
+def test_unit_durations_are_the_median_runs_of_consecutive_points() -> None:
+    from primitives.segment.spans import Segment
+    from primitives.training.units import median_run_frames
+
+    # Windows of 10 frames every 5 on one sequence (units 0 0 0 1 0), then a second sequence.
+    segments = [Segment(0, 5 * i, 5 * i + 10, None) for i in range(5)] + [Segment(1, 0, 10, None)]
+    units = np.array([0, 0, 0, 1, 0, 1])
+    sequence = np.array([0, 0, 0, 0, 0, 1])
+    # Unit 0: runs of frames 0-20 and 20-30 (20 and 10 frames); unit 1: 15-25 and 0-10.
+    assert median_run_frames(units, segments, sequence) == {0: 15.0, 1: 10.0}
+
+
+def test_the_vocabulary_keeps_each_units_duration(synthetic_vocab) -> None:  # type: ignore[no-untyped-def]
+    durations = [u.median_frames for u in synthetic_vocab.manifest.units]
+    assert all(d is not None and d >= 1 for d in durations)
+    fps = synthetic_vocab.manifest.fps
+    # The synthetic performer's actions last 0.3-1.5 s.
+    assert 0.2 * fps <= float(np.median([d for d in durations if d is not None])) <= 2.0 * fps

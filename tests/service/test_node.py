@@ -16,6 +16,7 @@ from clients.stream import stream_joint_states
 from primitives.data.io.ros2 import JOINT_STATE
 from primitives.data.synthetic import perform
 from primitives.recognize.recognizer import OnlineRecognizer
+from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_PAYLOAD, encode, parse
@@ -83,6 +84,28 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         assert all(0 < v["p50"] <= v["p99"] <= v["max"] for v in latency.values())
         sub.undeclare()
         sub2.undeclare()
+    finally:
+        node.stop()
+
+
+def test_the_service_decodes_as_the_vocabulary_says(
+    synthetic_vocab: Vocabulary, endpoint: str, client, collector
+) -> None:  # type: ignore[no-untyped-def]
+    vocab = synthetic_vocab.with_recognizer(RecognizerSettings(decoder="duration", duration_share=0.75))
+    test = perform(seed=23).motion
+    values = test.values[:900]
+    # The setting matters here: the duration decoder reports other labels than the default.
+    assert not np.array_equal(offline_labels(vocab, values), offline_labels(synthetic_vocab, values))
+    node = start(vocab, endpoint)
+    try:
+        session = client()
+        actions = collector()
+        sub = session.declare_subscriber(keys.actions(performer="p-dur"), actions)
+        time.sleep(0.3)
+        stream(session, "p-dur", values, list(test.channels), test.fps)
+        assert node.wait_idle(30, received=len(values))
+        assert_matches_offline(actions, vocab, values)
+        sub.undeclare()
     finally:
         node.stop()
 
