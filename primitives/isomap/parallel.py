@@ -61,9 +61,27 @@ def start_workers(jobs: int) -> None:
         get_reusable_executor(max_workers=jobs - 1, timeout=_IDLE_SECONDS).submit(resolve_jobs, None)
 
 
-def _shared_folder() -> str:
+def _reserved(size: int) -> tuple[int, str]:
+    """A new file of ``size`` bytes whose space is allocated: on ``/dev/shm``, else the temp folder.
+
+    Allocating the space up front matters: a sparse file on a full tmpfs (a container's
+    64 MB ``/dev/shm``) would kill the process with SIGBUS at the first page written beyond
+    it, where a failed allocation is an ``OSError`` (and the caller computes in one process).
+    """
     shm = Path("/dev/shm")
-    return str(shm) if shm.is_dir() and os.access(shm, os.W_OK) else tempfile.gettempdir()
+    folders = ([str(shm)] if shm.is_dir() and os.access(shm, os.W_OK) else []) + [tempfile.gettempdir()]
+    error: OSError | None = None
+    for folder in folders:
+        handle, path = tempfile.mkstemp(prefix="geodesics-", suffix=".f64", dir=folder)
+        try:
+            os.posix_fallocate(handle, 0, size)
+            return handle, path
+        except OSError as exc:
+            os.close(handle)
+            os.unlink(path)
+            error = exc
+    assert error is not None
+    raise error
 
 
 def _fill(graph: sp.csr_matrix, sources: np.ndarray, out: np.ndarray) -> None:
@@ -113,9 +131,8 @@ def parallel_geodesics(graph: sp.csr_matrix, sources: np.ndarray, jobs: int) -> 
     sources = np.asarray(sources, dtype=np.intp)
     shape = (len(sources), n)
     blocks = np.array_split(np.arange(len(sources)), jobs)
-    handle, path = tempfile.mkstemp(prefix="geodesics-", suffix=".f64", dir=_shared_folder())
+    handle, path = _reserved(shape[0] * shape[1] * 8)
     try:
-        os.ftruncate(handle, shape[0] * shape[1] * 8)
         out = np.memmap(path, dtype=np.float64, mode="r+", shape=shape)
         pool = get_reusable_executor(max_workers=jobs - 1, timeout=_IDLE_SECONDS)
         futures: list[Future[None]] = [

@@ -83,72 +83,9 @@ class HysteresisDecoder:
         """The most decisions a change is reported after the motion changed."""
         return self.min_decisions - 1
 
-    def reset(self) -> None:
-        """Forget the decisions so far."""
-        self._current: Decision | None = None
-        self._candidate: Decision | None = None
-        self._streak = 0
-
-    def push(self, newest: Decision) -> Decision:
-        """Add the newest decision; the decision to report."""
-        if self._current is None or newest.label == self._current.label:
-            self._current, self._candidate, self._streak = newest, None, 0
-            return newest
-        if self._candidate is not None and newest.label == self._candidate.label:
-            self._streak += 1
-        else:
-            self._candidate, self._streak = newest, 1
-        if self._streak >= self.min_decisions:
-            self._current, self._candidate, self._streak = newest, None, 0
-            return newest
-        return _held(self._current, newest, self._current.confidence * (1 - self._streak / self.min_decisions))
-
-
-def decisions_to_change(
-    median_frames: Sequence[float | None], share: float, every: int, fallback: int, most: int = 100
-) -> list[int]:
-    """Per unit, the decisions in a row a change to it needs: ``share`` of its median duration.
-
-    ``median_frames``: each unit's median training duration in frames (``None``: ``fallback``);
-    ``every``: frames between decisions; ``most``: the cap (a unit of long repeated exercise
-    would otherwise be reported seconds late). At least 1.
-    """
-    if not 0 < share <= 1:
-        raise ValueError(f"share must be in (0, 1], got {share}")
-    if every < 1 or most < 1:
-        raise ValueError(f"every and most must be >= 1, got {every} and {most}")
-    return [
-        min(most, fallback if frames is None else max(1, math.floor(share * frames / every)))
-        for frames in median_frames
-    ]
-
-
-class DurationDecoder:
-    """The reported action changes after a count of decisions in a row that depends on the new label.
-
-    Parameters
-    ----------
-    per_unit : sequence of int
-        Decisions in a row a change to unit ``u`` needs (:func:`decisions_to_change`).
-    to_unknown : int
-        Decisions in a row a change to ``unknown`` needs.
-    """
-
-    def __init__(self, per_unit: Sequence[int], to_unknown: int) -> None:
-        if any(m < 1 for m in per_unit) or to_unknown < 1:
-            raise ValueError(f"counts must be >= 1, got {list(per_unit)} and {to_unknown}")
-        self.per_unit = list(per_unit)
-        self.to_unknown = to_unknown
-        self.reset()
-
-    @property
-    def max_lag_decisions(self) -> int:
-        """The most decisions a change is reported after the motion changed."""
-        return max([*self.per_unit, self.to_unknown]) - 1
-
     def needed(self, decision: Decision) -> int:
         """Decisions in a row a change to ``decision``'s label needs."""
-        return self.to_unknown if decision.unit < 0 else self.per_unit[decision.unit]
+        return self.min_decisions
 
     def reset(self) -> None:
         """Forget the decisions so far."""
@@ -170,3 +107,47 @@ class DurationDecoder:
             self._current, self._candidate, self._streak = newest, None, 0
             return newest
         return _held(self._current, newest, self._current.confidence * (1 - self._streak / needed))
+
+
+def decisions_to_change(
+    median_frames: Sequence[float | None], share: float, every: int, fallback: int, most: int = 100
+) -> list[int]:
+    """Per unit, the decisions in a row a change to it needs: ``share`` of its median duration.
+
+    ``median_frames``: each unit's median training duration in frames (``None``: ``fallback``);
+    ``every``: frames between decisions; ``most``: the cap (a unit of long repeated exercise
+    would otherwise be reported seconds late). At least 1.
+    """
+    if not 0 < share <= 1:
+        raise ValueError(f"share must be in (0, 1], got {share}")
+    if every < 1 or most < 1:
+        raise ValueError(f"every and most must be >= 1, got {every} and {most}")
+    return [
+        min(most, fallback if frames is None else max(1, math.floor(share * frames / every)))
+        for frames in median_frames
+    ]
+
+
+class DurationDecoder(HysteresisDecoder):
+    """The reported action changes after a count of decisions in a row that depends on the new label.
+
+    The hysteresis decoder with a count per unit; its lag is that of the largest count.
+
+    Parameters
+    ----------
+    per_unit : sequence of int
+        Decisions in a row a change to unit ``u`` needs (:func:`decisions_to_change`).
+    to_unknown : int
+        Decisions in a row a change to ``unknown`` needs.
+    """
+
+    def __init__(self, per_unit: Sequence[int], to_unknown: int) -> None:
+        if any(m < 1 for m in per_unit) or to_unknown < 1:
+            raise ValueError(f"counts must be >= 1, got {list(per_unit)} and {to_unknown}")
+        self.per_unit = list(per_unit)
+        self.to_unknown = to_unknown
+        super().__init__(max([*self.per_unit, to_unknown]))
+
+    def needed(self, decision: Decision) -> int:
+        """Decisions in a row a change to ``decision``'s label needs."""
+        return self.to_unknown if decision.unit < 0 else self.per_unit[decision.unit]

@@ -293,3 +293,26 @@ def test_n_jobs_is_checked() -> None:
         with pytest.raises(ValueError, match=r"n_jobs must be None, -1 or a positive int, got"):
             STIsomap(n_jobs=bad).fit(x)  # type: ignore[arg-type]
     assert resolve_jobs(None) == 1 and 1 <= resolve_jobs(-1) == resolve_jobs(10_000)
+
+
+def test_no_room_for_the_shared_geodesics_falls_back_to_one_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    import errno
+    import os
+
+    from primitives.isomap import graph
+    from primitives.isomap.graph import _knn_graph, geodesics
+    from primitives.isomap.neighbors import knn
+
+    x, _ = figure_eight()
+    idx, dist = knn(x, 6)
+    knn_graph = _knn_graph(idx, dist, x.shape[0])
+    expected = geodesics(knn_graph)
+
+    def full(fd: int, offset: int, length: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "posix_fallocate", full)
+    monkeypatch.setattr(graph, "PARALLEL_FROM", 0)
+    with pytest.warns(RuntimeWarning, match="geodesics computed in one process: workers failed"):
+        got = geodesics(knn_graph, jobs=2)
+    assert np.array_equal(got, expected)
