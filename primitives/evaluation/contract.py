@@ -133,6 +133,7 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
             decision = recognizer.push(frame)
             latencies.append(time.perf_counter() - t0)
             pred[t], dist[t] = base_label(decision.label), decision.distance
+        lag = recognizer.max_lag_seconds
         labelled = lab != ""
         truth.append(lab[labelled])
         predicted.append(pred[labelled])
@@ -152,7 +153,7 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
         "latency_ms_p50": float(np.percentile(lat, 50)),
         "latency_ms_p99": float(np.percentile(lat, 99)),
         "decoder": vocab.recognizer.decoder,
-        "decoder_lag_s": OnlineRecognizer(vocab).max_lag_seconds,
+        "decoder_lag_s": lag,
     }
 
 

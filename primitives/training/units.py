@@ -86,10 +86,8 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         of_point = result.labels
         info = ClusteringEntry(method="sweep-prune", radius=result.radius, min_core=result.min_core)
     report("cluster", 1.0)
-    entries = _name_units(of_point, seg.segments)
     durations = median_run_frames(of_point, seg.segments, seg.sequence)
-    entries = [e.model_copy(update={"median_frames": durations.get(e.id)}) for e in entries]
-    return Units(of_point, entries, info, labels, point_labels)
+    return Units(of_point, _name_units(of_point, seg.segments, durations), info, labels, point_labels)
 
 
 def median_run_frames(units: np.ndarray, segments: list[Segment], sequence: np.ndarray) -> dict[int, float]:
@@ -109,7 +107,7 @@ def median_run_frames(units: np.ndarray, segments: list[Segment], sequence: np.n
     return {unit: float(np.median(lengths)) for unit, lengths in runs.items()}
 
 
-def _name_units(units: np.ndarray, segments: list[Segment]) -> list[UnitEntry]:
+def _name_units(units: np.ndarray, segments: list[Segment], durations: dict[int, float]) -> list[UnitEntry]:
     entries = []
     used: Counter[str] = Counter()
     for unit in range(int(units.max()) + 1):
@@ -122,5 +120,14 @@ def _name_units(units: np.ndarray, segments: list[Segment]) -> list[UnitEntry]:
             purity: float | None = top_count / len(members)
         else:
             name, purity = f"unit-{unit}", None
-        entries.append(UnitEntry(id=unit, name=name, size=len(members), purity=purity, label_counts=dict(counts)))
+        entries.append(
+            UnitEntry(
+                id=unit,
+                name=name,
+                size=len(members),
+                purity=purity,
+                label_counts=dict(counts),
+                median_frames=durations.get(unit),
+            )
+        )
     return entries
