@@ -7,14 +7,15 @@ streamed performance it reports the imitation RMS against the performer at the b
 (:mod:`models.fidelity`), how much of the error falls on frames where the recognizer named the
 wrong action, the robot's tracking error against its own targets, and the executed joint speeds
 against the training motion's largest (``peak_speed_ratio``, 1.0 = the training peak) and their
-accelerations against Adonis' limits. Three imitation settings run side by side on each
+accelerations against Adonis' limits. Four imitation settings run side by side on each
 performance: ``from start`` (a command on each change of action, played from the action's
 beginning), ``phase aligned`` (commands start at the performer's phase and are renewed every
-0.1 s while an action goes on) and ``anchored`` (the default: phase aligned, and each command's
-start moved onto the observed posture, the difference fading over 2 s). Then every coherent
-behavior of the vocabulary, linked (:func:`primitives.synthesis.behavior.link`) and sent as one
-command: the linked trajectory's peak speed and the executed one's, against the training
-motion's.
+0.1 s while an action goes on), ``anchored`` (phase aligned, and each command's start moved
+onto the observed posture, the difference fading over 2 s; the robot holds on unknown motion)
+and ``mirrored`` (the default: anchored, and unknown motion copied from the performer's
+filtered posture). Then every coherent behavior of the vocabulary, linked
+(:func:`primitives.synthesis.behavior.link`) and sent as one command: the linked trajectory's
+peak speed and the executed one's, against the training motion's.
 
     python bench/imitation.py [--cmu] [--json]
 
@@ -52,7 +53,8 @@ from service.settings import PipelineSettings  # noqa: E402
 SETTINGS = {
     "from start": PipelineSettings(phase_aligned=False, resync_seconds=0.0, anchor_seconds=0.0),
     "phase aligned": PipelineSettings(anchor_seconds=0.0),
-    "anchored": PipelineSettings(),
+    "anchored": PipelineSettings(unknown_motion="hold"),
+    "mirrored": PipelineSettings(unknown_motion="mirror"),
 }
 ACCELERATION = np.array([j.acceleration for j in JOINTS])
 

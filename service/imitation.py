@@ -6,6 +6,10 @@ of the action nearest to what was seen. With the newest observed frames, the tra
 where the performer is within the action (:func:`~primitives.synthesis.phase.align_phase`), not at
 the action's beginning a window ago. The trajectory is resampled to the robot's control rate and
 carries the training motion's largest joint speeds, which the robot keeps below.
+
+Motion the vocabulary does not know has no primitive to imitate it by. With
+``--unknown-motion mirror`` the robot copies it instead (:func:`mirror_command`): the performer's
+filtered posture, carried on at its filtered velocity until the next command.
 """
 
 from __future__ import annotations
@@ -15,11 +19,11 @@ import numpy as np
 from primitives.recognize.recognizer import Decision
 from primitives.segment.resampling import resample
 from primitives.synthesis.phase import align_phase
-from primitives.vocab.vocabulary import Vocabulary
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 from service.codec import MAX_PAYLOAD
 from service.schemas import MAX_TARGETS, ImitationCommand
 
-__all__ = ["command_for"]
+__all__ = ["command_for", "mirror_command"]
 
 # Bytes of a command besides its targets and channel names (ids, label, times), with room.
 _ENVELOPE = 1024
@@ -87,5 +91,55 @@ def command_for(
         dt=max(dt, 1e-6),
         channels=list(vocab.channels),
         clamped=shape.clamped,
+        max_speed=list(speeds) if speeds is not None else None,
+    )
+
+
+def mirror_command(
+    vocab: Vocabulary,
+    posture: np.ndarray,
+    velocity: np.ndarray,
+    robot: str,
+    performer: str,
+    t0: float,
+    dt: float,
+    horizon: float,
+) -> ImitationCommand:
+    """The command copying the performer's own motion, for motion without a primitive.
+
+    Parameters
+    ----------
+    vocab : Vocabulary
+    posture, velocity : ndarray of shape (n_channels,)
+        The performer's filtered joint angles (degrees) and velocities (degrees/s) at ``t0``.
+    robot, performer : str
+    t0 : float
+        Time of the newest frame, seconds.
+    dt : float
+        Seconds between the command's targets.
+    horizon : float
+        Seconds the posture is carried on at ``velocity`` (the next command replaces it).
+    """
+    n_channels = len(vocab.channels)
+    posture = np.asarray(posture, dtype=np.float64)
+    velocity = np.asarray(velocity, dtype=np.float64)
+    if posture.shape != (n_channels,) or velocity.shape != (n_channels,):
+        raise ValueError(
+            f"posture and velocity must have shape ({n_channels},), got {posture.shape} and {velocity.shape}"
+        )
+    if not (horizon > 0 and dt > 0):
+        raise ValueError(f"horizon and dt must be > 0 seconds, got {horizon} and {dt}")
+    n = max(2, round(horizon / dt) + 1)
+    ahead = np.linspace(0.0, horizon, n)
+    speeds = vocab.manifest.max_speed_degrees
+    return ImitationCommand.pack(
+        posture[None, :] + ahead[:, None] * velocity[None, :],
+        robot=robot,
+        performer=performer,
+        label=UNKNOWN,
+        t0=t0,
+        dt=horizon / (n - 1),
+        channels=list(vocab.channels),
+        clamped=False,
         max_speed=list(speeds) if speeds is not None else None,
     )

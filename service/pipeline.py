@@ -20,7 +20,7 @@ from pydantic import BaseModel
 from primitives.recognize.recognizer import Decision, OnlineRecognizer
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 from service.filtering import JointKalman
-from service.imitation import command_for
+from service.imitation import command_for, mirror_command
 from service.matching import BehaviorMatcher, Match
 from service.ordering import Reorderer
 from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, ImitationCommand
@@ -58,6 +58,9 @@ class PerformerPipeline:
         self._commanded_at = -np.inf
         # The newest frames as observed, for the phase of an imitation command.
         self._recent: deque[np.ndarray] = deque(maxlen=self.vocab.manifest.window_frames)
+        # The filter's newest posture and velocity, for mirroring unknown motion.
+        self._posture: np.ndarray | None = None
+        self._velocity: np.ndarray | None = None
 
     @property
     def current_label(self) -> str:
@@ -104,11 +107,13 @@ class PerformerPipeline:
             self.kalman.reset()
             self.recognizer.reset()
             self._recent.clear()
+            self._posture = self._velocity = None
             self.counts["resets"] += 1
             return []
         out: list[BaseModel] = []
         for _ in range(missing):
-            angles, _ = self.kalman.predict()
+            angles, velocity = self.kalman.predict()
+            self._posture, self._velocity = angles, velocity
             self._recent.append(angles)
             self.counts["bridged"] += 1
             out.extend(self._decide(self.recognizer.push(angles), t, self.order.next_seq or 0))
@@ -117,7 +122,8 @@ class PerformerPipeline:
     def _process(self, seq: int, t: float, values: np.ndarray) -> list[BaseModel]:
         self.counts["frames"] += 1
         self.last_t = t
-        filtered, _velocity = self.kalman.update(values)
+        filtered, velocity = self.kalman.update(values)
+        self._posture, self._velocity = filtered, velocity
         observed = filtered if self.settings.recognize_on == "filtered" else values
         self._recent.append(observed)
         return self._decide(self.recognizer.push(observed), t, seq)
@@ -126,7 +132,7 @@ class PerformerPipeline:
         if self._current is not None and decision.label == self._current.label:
             # The action goes on: a fresh command now and then keeps the robot in phase with it.
             resync = self.settings.resync_seconds
-            if self.settings.commands and decision.unit >= 0 and resync > 0 and t - self._commanded_at >= resync:
+            if self._imitates(decision) and resync > 0 and t - self._commanded_at >= resync:
                 self._pending_command = (decision, t)
                 self._commanded_at = t
             return []
@@ -139,10 +145,16 @@ class PerformerPipeline:
         self.counts["actions"] += 1
         for match in self.matcher.push(decision.unit if decision.label != UNKNOWN else -1):
             out.append(self._behavior_event(match, t))
-        if self.settings.commands and decision.unit >= 0:
+        if self._imitates(decision):
             self._pending_command = (decision, t)
             self._commanded_at = t
         return out
+
+    def _imitates(self, decision: Decision) -> bool:
+        """Whether ``decision`` gets imitation commands: a unit's, or unknown motion when it is mirrored."""
+        if not self.settings.commands:
+            return False
+        return decision.unit >= 0 or (decision.label == UNKNOWN and self.settings.unknown_motion == "mirror")
 
     def take_command(self) -> ImitationCommand | None:
         """The imitation command of the newest action, if one is due (built after its event is out)."""
@@ -150,6 +162,16 @@ class PerformerPipeline:
             return None
         decision, t = self._pending_command
         self._pending_command = None
+        if decision.label == UNKNOWN:
+            if self._posture is None or self._velocity is None:
+                return None
+            horizon = max(self.settings.resync_seconds, 2 * self.settings.control_dt)
+            command: ImitationCommand | None = mirror_command(
+                self.vocab, self._posture, self._velocity, self.settings.robot, self.performer, t,
+                self.settings.control_dt, horizon,
+            )  # fmt: skip
+            self.counts["commands"] += 1
+            return command
         recent = np.array(self._recent) if self.settings.phase_aligned and self._recent else None
         command = command_for(
             self.vocab, decision, self.settings.robot, self.performer, t, self.settings.control_dt, recent,

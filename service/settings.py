@@ -68,6 +68,10 @@ class PipelineSettings(BaseModel):
     resync_seconds: float = Field(
         default=0.1, ge=0.0, le=60.0, description="a new command this often while an action goes on (0: on change)"
     )
+    unknown_motion: Literal["hold", "mirror"] = Field(
+        default="mirror",
+        description="while the motion is unknown the robot copies the performer's posture (mirror) or holds still",
+    )
 
 
 class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
