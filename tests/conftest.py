@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,10 @@ import pytest
 from primitives.data.synthetic import default_training_set
 from primitives.training.trainer import train
 from primitives.vocab.vocabulary import Vocabulary
+
+# MuJoCo picks its GL backend when it is first imported: offscreen, before any test imports it,
+# so that a worker's render does not depend on which test imported mujoco first.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
 CMU = MOCAP / "cmu_mocap6_exercises"
