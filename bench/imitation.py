@@ -11,9 +11,9 @@ accelerations against Adonis' limits. Four imitation settings run side by side o
 performance: ``from start`` (a command on each change of action, played from the action's
 beginning), ``phase aligned`` (commands start at the performer's phase and are renewed every
 0.1 s while an action goes on), ``anchored`` (phase aligned, and each command's start moved
-onto the observed posture, the difference fading over 2 s; the robot holds on unknown motion)
-and ``mirrored`` (the default: anchored, and unknown motion copied from the performer's
-filtered posture). Then every coherent behavior of the vocabulary, linked
+onto the observed posture, the difference fading over 2 s); these three hold still on unknown
+motion. ``mirrored`` (the default) is anchored, and copies unknown motion from the performer's
+filtered posture. Then every coherent behavior of the vocabulary, linked
 (:func:`primitives.synthesis.behavior.link`) and sent as one command: the linked trajectory's
 peak speed and the executed one's, against the training motion's.
 
@@ -51,8 +51,8 @@ from service.schemas import ActionEvent  # noqa: E402
 from service.settings import PipelineSettings  # noqa: E402
 
 SETTINGS = {
-    "from start": PipelineSettings(phase_aligned=False, resync_seconds=0.0, anchor_seconds=0.0),
-    "phase aligned": PipelineSettings(anchor_seconds=0.0),
+    "from start": PipelineSettings(phase_aligned=False, resync_seconds=0.0, anchor_seconds=0.0, unknown_motion="hold"),
+    "phase aligned": PipelineSettings(anchor_seconds=0.0, unknown_motion="hold"),
     "anchored": PipelineSettings(unknown_motion="hold"),
     "mirrored": PipelineSettings(unknown_motion="mirror"),
 }
@@ -119,7 +119,7 @@ def linked_behaviors(vocab: Vocabulary) -> dict[str, Any]:
         synthesized.append(float((speed / np.maximum(joint_limit, 1e-9)).max()))
         sim = AdonisSim()
         follower = CommandFollower(sim)
-        sim.set_positions(to_adonis(trajectory[:1])[0])
+        sim.set_positions(np.clip(to_adonis(trajectory[:1])[0], follower.low, follower.high))
         follower.place(sim.positions)
         follower.accept(channels, trajectory, 1.0 / vocab.manifest.fps, f"behavior {behavior.id}", limit.tolist())
         while sim.time < len(trajectory) / vocab.manifest.fps + 0.5:

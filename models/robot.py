@@ -46,7 +46,8 @@ class CommandFollower:
 
     Each joint's target moves at most at its speed limit, the smaller of the joint's own
     (:attr:`models.adonis.JointSpec.speed`) and the command's ``max_speed`` (the training
-    motion's largest), and speeds up or slows down at most at the joint's acceleration limit.
+    motion's largest), and speeds up or slows down at most at :attr:`ACCELERATION_SHARE` of the
+    joint's acceleration limit; targets keep :attr:`LIMIT_MARGIN` inside the joints' ranges.
     Blends into a new command, jumps between commands and returns to a held posture all go
     through the same limits.
 
@@ -60,6 +61,15 @@ class CommandFollower:
 
     #: Seconds in which the target closes a small gap to the command's (the pull's gain is 1 / this).
     TIME_CONSTANT = 0.02
+    #: Degrees inside each joint's range that targets keep to. A servo holding a target at the
+    #: range's end sags past it (0.1-0.2 degrees) and engages MuJoCo's joint-limit constraint,
+    #: whose release as the joint leaves jolts the links coupled to it (up to 2.2x a shoulder's
+    #: acceleration limit in a single step).
+    LIMIT_MARGIN = 1.0
+    #: Share of each joint's acceleration limit that the target's speed changes at. The servos
+    #: follow a target's acceleration with a little overshoot: planned at the full limit, the
+    #: executed joints reached 1.05-1.12x it.
+    ACCELERATION_SHARE = 0.9
 
     def __init__(self, sim: AdonisSim, hold_after: float | None = None) -> None:
         if hold_after is not None and not hold_after > 0:
@@ -68,15 +78,16 @@ class CommandFollower:
         self.hold_after = hold_after
         #: Commands abandoned because no newer one came within ``hold_after``.
         self.abandoned = 0
-        self.hold = sim.positions.copy()
+        self.low = np.array([j.low for j in JOINTS]) + self.LIMIT_MARGIN
+        self.high = np.array([j.high for j in JOINTS]) - self.LIMIT_MARGIN
+        self.hold = np.clip(sim.positions, self.low, self.high)
         self.active: _Active | None = None
         self._maps: dict[tuple[str, ...], ChannelMap] = {}
         self.commands = 0
         self.joint_speed = np.array([j.speed for j in JOINTS])
         self.speed = self.joint_speed.copy()
         self.acceleration = np.array([j.acceleration for j in JOINTS])
-        self.low = np.array([j.low for j in JOINTS])
-        self.high = np.array([j.high for j in JOINTS])
+        self.planned_acceleration = self.ACCELERATION_SHARE * self.acceleration
         self._target = self.hold.copy()
         self._velocity = np.zeros_like(self.hold)
         self._acceleration = np.zeros_like(self.hold)
@@ -90,8 +101,11 @@ class CommandFollower:
         self._observed_at = sim.time
 
     def place(self, positions: np.ndarray) -> None:
-        """Hold ``positions`` (degrees) from rest, e.g. after :meth:`AdonisSim.set_positions`."""
-        self.hold = np.array(positions, dtype=np.float64)
+        """Hold ``positions`` (degrees, kept :attr:`LIMIT_MARGIN` inside the ranges) from rest.
+
+        E.g. after :meth:`AdonisSim.set_positions`.
+        """
+        self.hold = np.clip(np.array(positions, dtype=np.float64), self.low, self.high)
         self._target = self.hold.copy()
         self._velocity = np.zeros_like(self.hold)
         self._acceleration = np.zeros_like(self.hold)
@@ -153,12 +167,12 @@ class CommandFollower:
             return self._target.copy(), self._velocity.copy()
         error = desired - self._target
         size = np.abs(error)
-        pull = np.sign(error) * np.minimum(size / self.TIME_CONSTANT, np.sqrt(2.0 * self.acceleration * size))
+        pull = np.sign(error) * np.minimum(size / self.TIME_CONSTANT, np.sqrt(2.0 * self.planned_acceleration * size))
         want = np.clip(velocity + pull, -self.speed, self.speed)
         # Brake in time for the joint's range: a target never runs into a limit at speed.
         want = np.clip(want, -self._braking(self._target - self.low, step),
                        self._braking(self.high - self._target, step))  # fmt: skip
-        change = self.acceleration * step
+        change = self.planned_acceleration * step
         limited = np.abs(want - self._velocity) > change
         velocity = self._velocity + np.clip(want - self._velocity, -change, change)
         target = np.clip(self._target + velocity * step, self.low, self.high)

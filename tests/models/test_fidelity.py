@@ -139,3 +139,37 @@ def test_without_new_commands_the_robot_holds_where_it_is() -> None:
     with pytest.raises(ValueError, match="hold_after must be > 0"):
         CommandFollower(sim, hold_after=0.0)
     sim.close()
+
+
+def _leave_the_range_end(follower_class: type[CommandFollower]) -> tuple[float, int]:
+    """Both shoulders resting at the end of their flexion range, then swung up and out."""
+    t = np.arange(0.0, 2.0, 0.01)
+    targets = np.zeros((len(t), 20))
+    rise = np.clip((t - 0.5) / 0.5, 0.0, 1.0)
+    for side in "lr":
+        targets[:, ADONIS_CHANNELS.index(f"{side}shoulder rx")] = -60.0 + 100.0 * rise**2
+        targets[:, ADONIS_CHANNELS.index(f"{side}shoulder rz")] = 90.0 * np.sin(np.pi * rise)
+    sim = AdonisSim()
+    follower = follower_class(sim)
+    follower.accept(list(ADONIS_CHANNELS), targets, 0.01, "test")
+    engaged = 0
+    while sim.time < 2.0:
+        follower.step()
+        engaged += int(sim.data.nefc > 0)
+    sim.close()
+    return float(follower.peak_acceleration_ratio.max()), engaged
+
+
+def test_a_joint_at_the_end_of_its_range_never_engages_the_limit_and_accelerations_hold() -> None:
+    # A servo resting at a range's end sags past it; in the CMU streams (bench/imitation.py) the
+    # release of that joint-limit constraint kicked the coupled shoulder to 2.2x its limit.
+    peak, engaged = _leave_the_range_end(CommandFollower)
+    assert engaged == 0  # physics steps with a joint-limit constraint active
+    assert peak <= 1.0, peak
+
+    class AtTheEnds(CommandFollower):
+        LIMIT_MARGIN = 0.0
+        ACCELERATION_SHARE = 1.0
+
+    peak_at_ends, engaged_at_ends = _leave_the_range_end(AtTheEnds)
+    assert engaged_at_ends > 0 and peak_at_ends > 1.0  # the test can tell the difference
