@@ -9,7 +9,6 @@ trajectory the performer has reached; the imitation continues from there.
 from __future__ import annotations
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 __all__ = ["align_phase"]
 
@@ -46,13 +45,18 @@ def align_phase(trajectory: np.ndarray, observed: np.ndarray, samples: int = 10)
         )
     if trajectory.shape[0] < 1 or observed.shape[0] < 1:
         raise ValueError(f"trajectory and observed need a frame each, got {trajectory.shape} and {observed.shape}")
-    # Whole turns first (HDM05's +-3000 degree channels), then plain differences.
-    observed = observed - 360.0 * np.round((observed.mean(axis=0) - trajectory.mean(axis=0)) / 360.0)
-    w, c = observed.shape
-    padded = np.vstack([np.repeat(trajectory[:1], w - 1, axis=0), trajectory])
+    # Whole turns first (HDM05's +-3000 degree channels), then plain differences, about the
+    # trajectory's mean so that the expanded squares below lose no precision.
+    centre = trajectory.mean(axis=0)
+    observed = observed - 360.0 * np.round((observed.mean(axis=0) - centre) / 360.0) - centre
+    w = observed.shape[0]
+    padded = np.vstack([np.repeat(trajectory[:1], w - 1, axis=0), trajectory]) - centre
     # Up to ``samples`` frames of the window, evenly spread and always the newest, carry the shape.
     rows = np.unique(np.round(np.linspace(0, w - 1, min(w, samples))).astype(np.int64))
-    windows = sliding_window_view(padded, (w, c))[:, 0][:, rows]  # (n, len(rows), C)
     weights = np.linspace(0.5, 1.0, w)[rows]
-    cost = np.einsum("nwc,w->n", (windows - observed[rows]) ** 2, weights)
+    # sum_j w_j |p[e + r_j] - o_j|^2 without the constant sum_j w_j |o_j|^2: one matrix product.
+    ends = np.arange(trajectory.shape[0])[:, None] + rows[None, :]  # (n, len(rows))
+    squares = np.einsum("ic,ic->i", padded, padded)
+    products = padded @ (observed[rows] * weights[:, None]).T  # (n + w - 1, len(rows))
+    cost = squares[ends] @ weights - 2.0 * products[ends, np.arange(len(rows))].sum(axis=1)
     return int(np.argmin(cost))

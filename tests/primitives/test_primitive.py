@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from primitives.data.synthetic import default_training_set
 from primitives.synthesis.action import ActionPrimitive, align_turns
@@ -143,6 +145,32 @@ def test_rbf_survives_coincident_and_too_few_examples() -> None:
     assert np.isclose(few(np.array([0.0, 0.0]))[0], 1.0) and np.isclose(few(np.array([1.0, 0.0]))[0], 2.0)
     with pytest.raises(ValueError, match="expected \\(n, d\\) and \\(n, n_values\\)"):
         fit_rbf(np.zeros((3, 2)), np.zeros((4, 1)))
+
+
+@given(
+    n=st.integers(1, 120),
+    w=st.integers(1, 40),
+    c=st.integers(1, 12),
+    seed=st.integers(0, 2**31 - 1),
+    turns=st.booleans(),
+)
+@settings(max_examples=150, deadline=None)
+def test_the_phase_is_the_argmin_of_the_weighted_window_distance(
+    n: int, w: int, c: int, seed: int, turns: bool
+) -> None:
+    from primitives.synthesis.phase import align_phase
+
+    rng = np.random.default_rng(seed)
+    trajectory = np.cumsum(rng.normal(size=(n, c)), axis=0) * 5.0 + (3000.0 if turns else 0.0)
+    observed = np.cumsum(rng.normal(size=(w, c)), axis=0) * 5.0
+    # The definition, term by term: the window at every end, before the start the start pose.
+    shifted = observed - 360.0 * np.round((observed.mean(axis=0) - trajectory.mean(axis=0)) / 360.0)
+    padded = np.vstack([np.repeat(trajectory[:1], w - 1, axis=0), trajectory])
+    rows = np.unique(np.round(np.linspace(0, w - 1, min(w, 10))).astype(int))
+    weights = np.linspace(0.5, 1.0, w)[rows]
+    cost = [sum(weights[k] * np.sum((padded[e + r] - shifted[r]) ** 2) for k, r in enumerate(rows)) for e in range(n)]
+    found = align_phase(trajectory, observed)
+    assert cost[found] <= min(cost) * (1 + 1e-9) + 1e-9
 
 
 def test_the_phase_of_an_observed_window_is_found_along_the_trajectory() -> None:
