@@ -1,7 +1,9 @@
 """The live recognizer's per-frame state: features of the newest frames and their window's descriptor.
 
-One frame costs one feature evaluation for all bones; one decision costs the three small matrix
-products of the vocabulary's :class:`~primitives.represent.window_plan.EncoderPlan`. Windows
+A frame is only stored; its features are evaluated when a window is read, for all frames
+pushed since at once, so the frames between decisions cost next to nothing. One decision costs
+that feature evaluation and the three small matrix products of the vocabulary's
+:class:`~primitives.represent.window_plan.EncoderPlan`. Windows
 shorter than ``length`` (the first frames of a stream) use
 :func:`~primitives.represent.descriptors.window_descriptors` itself. The result equals the batch
 path (``Vocabulary.window_points``) to rounding.
@@ -36,6 +38,8 @@ class WindowEncoder:
         # Each frame is written twice, L rows apart, so the last L frames are always one slice.
         self._buffer = np.zeros((2 * self.length, plan.spread.shape[0]))
         self._count = 0
+        # Frames pushed whose features are not in the buffer yet (at most ``length``).
+        self._pending: list[np.ndarray] = []
 
     @property
     def frames(self) -> int:
@@ -45,19 +49,30 @@ class WindowEncoder:
     def reset(self) -> None:
         """Forget the stream so far."""
         self._count = 0
+        self._pending.clear()
 
     def push(self, frame: np.ndarray) -> None:
         """Add one frame (n_channels,) of joint angles (already validated)."""
-        row = self.layout.transform(frame[None, :])[0]
-        at = self._count % self.length
-        self._buffer[at] = row
-        self._buffer[at + self.length] = row
+        self._pending.append(np.array(frame, dtype=np.float64))
         self._count += 1
+        if len(self._pending) >= self.length:
+            self._evaluate()
+
+    def _evaluate(self) -> None:
+        """Features of the pending frames, all at once, into the buffer."""
+        if not self._pending:
+            return
+        rows = self.layout.transform(np.stack(self._pending))
+        at = (self._count - len(rows) + np.arange(len(rows))) % self.length
+        self._buffer[at] = rows
+        self._buffer[at + self.length] = rows
+        self._pending.clear()
 
     def window(self) -> np.ndarray:
         """Features of the current window (min(frames, length), n_features), oldest first."""
         if self._count == 0:
             raise ValueError("no frame pushed yet")
+        self._evaluate()
         if self._count < self.length:
             return self._buffer[: self._count]
         start = self._count % self.length

@@ -52,6 +52,25 @@ def test_window_encoder_equals_the_batch_descriptors_frame_by_frame(vocab: Vocab
     assert np.allclose(np.hstack(encoder.points()), np.hstack(vocab.window_points(feats, np.array([0]), length)))
 
 
+def test_frames_read_at_any_interval_give_the_same_windows(vocab: Vocabulary) -> None:
+    # Features are evaluated when a window is read, for every frame pushed since: reading after
+    # 1, 5, or more than a window's worth of frames must give the frames' own features.
+    values = perform(seed=6).motion.values[:300]
+    length = vocab.manifest.window_frames
+    encoder = WindowEncoder(vocab)
+    feats = np.vstack([encoder.layout.transform(row[None, :]) for row in values])  # frame by frame
+    reads = set(np.cumsum([1, 5, 1, length + 7, 3, 2 * length + 1, 6]).tolist())
+    for t, row in enumerate(values):
+        encoder.push(row)
+        if t + 1 in reads:
+            want = feats[max(0, t + 1 - length) : t + 1]
+            np.testing.assert_allclose(encoder.window(), want, rtol=0, atol=1e-12, err_msg=str(t))
+    row = values[0].copy()
+    encoder.push(row)
+    row[:] = 1e3  # the caller's array changes after the push: the stored frame must not
+    np.testing.assert_allclose(encoder.window()[-1], feats[0], rtol=0, atol=1e-12)
+
+
 def test_performers_share_one_plan_per_vocabulary_and_length(vocab: Vocabulary, tmp_path) -> None:  # type: ignore[no-untyped-def]
     values = perform(seed=6).motion.values[:90]
     a, b, shorter = WindowEncoder(vocab), WindowEncoder(vocab), WindowEncoder(vocab, 20)
