@@ -58,9 +58,6 @@ class PerformerPipeline:
         self._commanded_at = -np.inf
         # The newest frames as observed, for the phase of an imitation command.
         self._recent: deque[np.ndarray] = deque(maxlen=self.vocab.manifest.window_frames)
-        # The filter's newest posture and velocity, for mirroring unknown motion.
-        self._posture: np.ndarray | None = None
-        self._velocity: np.ndarray | None = None
 
     @property
     def current_label(self) -> str:
@@ -107,13 +104,11 @@ class PerformerPipeline:
             self.kalman.reset()
             self.recognizer.reset()
             self._recent.clear()
-            self._posture = self._velocity = None
             self.counts["resets"] += 1
             return []
         out: list[BaseModel] = []
         for _ in range(missing):
-            angles, velocity = self.kalman.predict()
-            self._posture, self._velocity = angles, velocity
+            angles, _ = self.kalman.predict()
             self._recent.append(angles)
             self.counts["bridged"] += 1
             out.extend(self._decide(self.recognizer.push(angles), t, self.order.next_seq or 0))
@@ -122,8 +117,7 @@ class PerformerPipeline:
     def _process(self, seq: int, t: float, values: np.ndarray) -> list[BaseModel]:
         self.counts["frames"] += 1
         self.last_t = t
-        filtered, velocity = self.kalman.update(values)
-        self._posture, self._velocity = filtered, velocity
+        filtered, _velocity = self.kalman.update(values)
         observed = filtered if self.settings.recognize_on == "filtered" else values
         self._recent.append(observed)
         return self._decide(self.recognizer.push(observed), t, seq)
@@ -163,11 +157,12 @@ class PerformerPipeline:
         decision, t = self._pending_command
         self._pending_command = None
         if decision.label == UNKNOWN:
-            if self._posture is None or self._velocity is None:
+            if not self.kalman.initialized:
                 return None
+            # The filter's state: the performer's posture and velocity now.
             horizon = max(self.settings.resync_seconds, 2 * self.settings.control_dt)
             command: ImitationCommand | None = mirror_command(
-                self.vocab, self._posture, self._velocity, self.settings.robot, self.performer, t,
+                self.vocab, self.kalman.x[0], self.kalman.x[1], self.settings.robot, self.performer, t,
                 self.settings.control_dt, horizon,
             )  # fmt: skip
             self.counts["commands"] += 1
