@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["TREE_FROM", "knn", "nontrivial_knn", "pairwise_sq_distances"]
+__all__ = ["TREE_FROM", "knn", "nearest_other_group", "nontrivial_knn", "pairwise_sq_distances"]
 
 # Rows of the distance matrix computed at once: bounds the temporary to _BLOCK x n floats.
 _BLOCK = 1024
@@ -60,6 +60,57 @@ def knn(x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         Euclidean distances, ascending per row.
     """
     return nontrivial_knn(x, k, sequence=None, position=None, window=0)
+
+
+def nearest_other_group(x: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """Each point's distance to the nearest point of another group (``inf`` with one group only).
+
+    Exact, however far that point lies: below :data:`TREE_FROM` points from blocks of all
+    pairwise distances with the own group masked; beyond, from a k-d tree over every point
+    queried for more and more neighbours, and for the points still without another group's
+    neighbour among them, from a tree over the other groups' points.
+
+    Parameters
+    ----------
+    x : ndarray of shape (n, n_features)
+    groups : ndarray of shape (n,)
+        Any labels that can be compared for equality.
+
+    Returns
+    -------
+    ndarray of shape (n,)
+    """
+    x = np.asarray(x, dtype=np.float64)
+    groups = np.asarray(groups)
+    if x.ndim != 2 or groups.shape != (x.shape[0],):
+        raise ValueError(f"x must be (n, n_features) and groups (n,), got {x.shape} and {groups.shape}")
+    n = x.shape[0]
+    out = np.full(n, np.inf)
+    if n == 0 or np.all(groups == groups[0]):
+        return out
+    if n < TREE_FROM:
+        x_sq = np.einsum("ij,ij->i", x, x)
+        for start in range(0, n, _BLOCK):
+            stop = min(n, start + _BLOCK)
+            d = pairwise_sq_distances(x[start:stop], x, x_sq)
+            d[groups[start:stop, None] == groups[None, :]] = np.inf
+            out[start:stop] = np.sqrt(d.min(axis=1))
+        return out
+    tree = cKDTree(x)
+    todo = np.arange(n)
+    k = 16
+    while todo.size and k <= 1024:
+        dist, idx = tree.query(x[todo], k=min(k, n))
+        other = groups[idx] != groups[todo, None]
+        found = other.any(axis=1)
+        first = other.argmax(axis=1)
+        out[todo[found]] = dist[found, first[found]]
+        todo = todo[~found]
+        k *= 4
+    for group in np.unique(groups[todo]):
+        rows = todo[groups[todo] == group]
+        out[rows] = cKDTree(x[groups != group]).query(x[rows], k=1)[0]
+    return out
 
 
 def _candidates(x: np.ndarray, x_sq: np.ndarray, start: int, stop: int, m: int) -> tuple[np.ndarray, np.ndarray]:

@@ -16,7 +16,7 @@ import numpy as np
 
 from primitives.data.motion import Motion
 from primitives.isomap.graph import positions
-from primitives.isomap.neighbors import nontrivial_knn
+from primitives.isomap.neighbors import nearest_other_group, nontrivial_knn
 from primitives.represent.descriptors import DescriptorSpec, window_descriptors
 from primitives.segment.spans import Segment
 from primitives.training.config import TrainerConfig
@@ -122,12 +122,11 @@ def _unknown_distance(
     """
     apart = groups if len(np.unique(groups)) > 1 else motions
     if len(np.unique(apart)) > 1:
-        # Neighbours "trivial" when in the same group (or motion): sequence = it, window = every point.
-        order = np.argsort(apart, kind="stable")
-        _, dist = nontrivial_knn(body[order], 1, apart[order], np.zeros(len(order), dtype=np.int64), 1)
+        # Exact, however far: the points whose other group lies farthest set the quantile.
+        dist = nearest_other_group(body, apart)
     else:
-        _, dist = nontrivial_knn(body, 1, sequence, positions(sequence), window)
-    finite = dist[:, 0][np.isfinite(dist[:, 0])]
+        dist = nontrivial_knn(body, 1, sequence, positions(sequence), window)[1][:, 0]
+    finite = dist[np.isfinite(dist)]
     if finite.size == 0:
         return 1.0
     return float(max(np.quantile(finite, config.unknown_quantile) * config.unknown_factor, 1e-9))

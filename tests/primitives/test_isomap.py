@@ -316,3 +316,25 @@ def test_no_room_for_the_shared_geodesics_falls_back_to_one_process(monkeypatch:
     with pytest.warns(RuntimeWarning, match="geodesics computed in one process: workers failed"):
         got = geodesics(knn_graph, jobs=2)
     assert np.array_equal(got, expected)
+
+
+@pytest.mark.parametrize("tree_from", [10**9, 0])
+def test_the_nearest_point_of_another_group_is_found_however_far(
+    monkeypatch: pytest.MonkeyPatch, tree_from: int
+) -> None:
+    """Tight groups far apart: every point's many nearest are its own group's, yet the distance is exact."""
+    from primitives.isomap import neighbors
+
+    rng = np.random.default_rng(5)
+    centres = np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [0.0, 9.0, 0.0], [5.0, 9.0, 3.0]])
+    groups = np.repeat(np.arange(4), [300, 40, 500, 7])
+    x = centres[groups] + rng.normal(scale=0.05, size=(len(groups), 3))
+    brute = np.sqrt(((x[:, None, :] - x[None, :, :]) ** 2).sum(-1))
+    brute[groups[:, None] == groups[None, :]] = np.inf
+    monkeypatch.setattr(neighbors, "TREE_FROM", tree_from)
+    found = neighbors.nearest_other_group(x, groups)
+    np.testing.assert_allclose(found, brute.min(axis=1), rtol=1e-9)
+    assert np.all(found > 4.0)  # no point's own group counts
+    assert np.all(np.isinf(neighbors.nearest_other_group(x, np.zeros(len(x)))))
+    with pytest.raises(ValueError, match="groups"):
+        neighbors.nearest_other_group(x, groups[:-1])

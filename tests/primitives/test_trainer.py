@@ -94,6 +94,10 @@ def test_the_unknown_threshold_is_calibrated_across_groups() -> None:
     by_group = _unknown_distance(body, groups[motions], motions, sequence, 0, config)
     # Another take of the same performer is near; another performer is not.
     assert by_motion == pytest.approx(0.01 * np.sqrt(3)) and by_group > 0.5 > 20 * by_motion
+    # Every point's other-performer distance counts, though its nearest points are all its own.
+    apart = np.sqrt(((body[:, None, :] - body[None, :, :]) ** 2).sum(-1))
+    apart[groups[motions][:, None] == groups[motions][None, :]] = np.inf
+    assert by_group == pytest.approx(np.quantile(apart.min(axis=1), config.unknown_quantile))
     # Without groups every motion is its own group: the threshold of before.
     assert motion_groups([TrainingRange(0), TrainingRange(1), TrainingRange(2)], 3).tolist() == [0, 1, 2]
     with pytest.raises(ValueError, match="motion 0 is in groups 'alice' and 'bob'"):
