@@ -9,6 +9,7 @@ their own. New open-set calibrations plug in here.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,7 +27,7 @@ from primitives.training.segmentation import Segmentation
 from primitives.training.units import Units
 from primitives.vocab.parts import StreamReference, SubstructureModel
 
-__all__ = ["Calibration", "calibrate"]
+__all__ = ["Calibration", "calibrate", "conformal_threshold"]
 
 
 @dataclass(frozen=True)
@@ -118,7 +119,8 @@ def _unknown_distance(
     of another group, since a new performer of a known action is like another group, not like
     another take of the same performer. With one group but several motions: the distance to the
     nearest point of another motion. With one motion: its nearest non-trivial neighbour. The
-    threshold is ``unknown_factor`` times the ``unknown_quantile`` of those distances.
+    threshold is ``unknown_factor`` times the ``unknown_quantile`` of those distances, or with
+    ``false_unknown`` set, times their split-conformal quantile (:func:`conformal_threshold`).
     """
     apart = groups if len(np.unique(groups)) > 1 else motions
     if len(np.unique(apart)) > 1:
@@ -129,4 +131,33 @@ def _unknown_distance(
     finite = dist[np.isfinite(dist)]
     if finite.size == 0:
         return 1.0
-    return float(max(np.quantile(finite, config.unknown_quantile) * config.unknown_factor, 1e-9))
+    if config.false_unknown is not None:
+        level = conformal_threshold(finite, config.false_unknown)
+    else:
+        level = float(np.quantile(finite, config.unknown_quantile))
+    return float(max(level * config.unknown_factor, 1e-9))
+
+
+def conformal_threshold(scores: np.ndarray, rate: float) -> float:
+    """The split-conformal threshold: the ``ceil((n + 1)(1 - rate))``-th smallest of ``n`` scores.
+
+    A new score exchangeable with the ``n`` exceeds it with probability at most ``rate``
+    (Vovk et al.; Angelopoulos & Bates, 2021). With fewer than ``1 / rate - 1`` scores that
+    index passes ``n``, and the largest score is taken (the guarantee then needs more data).
+    Windows of one recording are not independent, so the held-out rate is to be measured,
+    not assumed (``false_unknown_rate`` of ``primitives evaluate``).
+
+    Parameters
+    ----------
+    scores : ndarray of shape (n,)
+        Finite nonconformity scores (here: distances to the nearest point of another group).
+    rate : float
+        Target rate in (0, 1).
+    """
+    scores = np.sort(np.asarray(scores, dtype=np.float64).ravel())
+    if scores.size == 0 or not np.all(np.isfinite(scores)):
+        raise ValueError(f"scores must be finite and not empty, got {scores.size} values")
+    if not 0 < rate < 1:
+        raise ValueError(f"rate must be in (0, 1), got {rate}")
+    rank = math.ceil((scores.size + 1) * (1 - rate) - 1e-9)
+    return float(scores[min(rank, scores.size) - 1])

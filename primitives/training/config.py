@@ -76,6 +76,13 @@ class TrainerConfig(BaseModel):
         description="smallest unit, as a share of the training points (smaller core groups join a unit)",
     )
     unknown_quantile: float = Field(default=0.95, gt=0, le=1)
+    false_unknown: float | None = Field(
+        default=None,
+        gt=0,
+        lt=1,
+        description="target share of known motion reported unknown: the threshold becomes the "
+        "split-conformal quantile of the other-group distances (instead of unknown_quantile)",
+    )
     unknown_factor: float = Field(default=1.0, gt=0)
     primitive_samples: int = Field(default=32, ge=2, description="frames of a time-normalized primitive instance")
     primitive_instances: int = Field(default=24, ge=1, description="instances kept per primitive")

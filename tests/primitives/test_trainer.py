@@ -104,6 +104,37 @@ def test_the_unknown_threshold_is_calibrated_across_groups() -> None:
         motion_groups([TrainingRange(0, 0, 5, group="alice"), TrainingRange(0, 5, 9, group="bob")], 1)
 
 
+def test_the_conformal_threshold_keeps_new_known_motion_below_the_target_rate() -> None:
+    from primitives.training.calibration import _unknown_distance, conformal_threshold
+
+    # The ceil((n + 1)(1 - rate))-th smallest score; the largest when that passes n.
+    assert conformal_threshold(np.arange(1.0, 101.0)[::-1], 0.1) == 91.0
+    assert conformal_threshold(np.arange(1.0, 20.0), 0.05) == 19.0
+    assert conformal_threshold(np.arange(1.0, 6.0), 0.05) == 5.0
+    # Exchangeable new scores exceed it at a rate within [rate - 1 / (n + 1), rate].
+    rng = np.random.default_rng(3)
+    n, rate, trials = 49, 0.1, 4000
+    calib = rng.gamma(2.0, size=(trials, n))
+    new = rng.gamma(2.0, size=trials)
+    exceeded = np.mean([x > conformal_threshold(c, rate) for c, x in zip(calib, new, strict=True)])
+    assert rate - 1 / (n + 1) - 0.015 < exceeded < rate + 0.015
+    for bad in ([], [1.0, np.inf]):
+        with pytest.raises(ValueError, match="scores must be finite"):
+            conformal_threshold(np.array(bad), 0.1)
+    with pytest.raises(ValueError, match="rate must be in"):
+        conformal_threshold(np.ones(3), 1.0)
+    # Through the trainer's setting: a lower target rate, a wider threshold.
+    body = rng.normal(size=(200, 4))
+    motions = np.repeat(np.arange(10), 20)
+    strict, loose = (
+        _unknown_distance(body, motions, motions, motions, 0, TrainerConfig(false_unknown=rate))
+        for rate in (0.01, 0.3)
+    )
+    assert strict > loose
+    with pytest.raises(ValueError, match="false_unknown"):
+        TrainerConfig(false_unknown=0.0)
+
+
 def test_labelled_units_are_the_labels(performance) -> None:  # type: ignore[no-untyped-def]
     from primitives.data.labels import LabelRow
     from primitives.data.loading import LabeledData
