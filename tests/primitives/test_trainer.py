@@ -127,8 +127,7 @@ def test_the_conformal_threshold_keeps_new_known_motion_below_the_target_rate() 
     body = rng.normal(size=(200, 4))
     motions = np.repeat(np.arange(10), 20)
     strict, loose = (
-        _unknown_distance(body, motions, motions, motions, 0, TrainerConfig(false_unknown=rate))
-        for rate in (0.01, 0.3)
+        _unknown_distance(body, motions, motions, motions, 0, TrainerConfig(false_unknown=rate)) for rate in (0.01, 0.3)
     )
     assert strict > loose
     with pytest.raises(ValueError, match="false_unknown"):
