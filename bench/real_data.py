@@ -45,11 +45,25 @@ def cmu_stream() -> dict[str, object]:
         folds.append(
             {
                 "test": trial,
-                **{k: r[k] for k in ("accuracy_known", "ari", "n_units", "latency_ms_p50", "latency_ms_p99")},
+                **{
+                    k: r[k]
+                    for k in (
+                        "accuracy_known",
+                        "false_unknown_rate",
+                        "ari",
+                        "n_units",
+                        "latency_ms_p50",
+                        "latency_ms_p99",
+                    )
+                },
             }
         )
         print("  ", json.dumps(folds[-1]), flush=True)
-    return {"folds": folds, "mean_accuracy_known": float(np.mean([f["accuracy_known"] for f in folds]))}
+    return {
+        "folds": folds,
+        "mean_accuracy_known": float(np.mean([f["accuracy_known"] for f in folds])),
+        "mean_false_unknown_rate": float(np.mean([f["false_unknown_rate"] for f in folds])),
+    }
 
 
 def cmu_unknown(classes: list[str]) -> dict[str, object]:
@@ -69,6 +83,8 @@ def cmu_unknown(classes: list[str]) -> dict[str, object]:
                     "held_out_class": held_class,
                     "test": Path(trial).stem,
                     "unknown_recall": r["unknown_recall"],
+                    "false_unknown_rate": r["false_unknown_rate"],
+                    "unknown_auroc": r["unknown_auroc"],
                     "accuracy_known": r["accuracy_known"],
                 }
             )
@@ -76,6 +92,8 @@ def cmu_unknown(classes: list[str]) -> dict[str, object]:
     return {
         "runs": out,
         "mean_unknown_recall": float(np.mean([o["unknown_recall"] for o in out])),
+        "mean_false_unknown_rate": float(np.mean([o["false_unknown_rate"] for o in out])),
+        "mean_unknown_auroc": float(np.mean([o["unknown_auroc"] for o in out])),
         "mean_accuracy_known": float(np.mean([o["accuracy_known"] for o in out])),
     }
 

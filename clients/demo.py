@@ -231,11 +231,21 @@ def _summary(
 ) -> dict[str, Any]:
     from primitives.vocab.vocabulary import base_label
 
-    starts = sorted((e.seq, base_label(e.label)) for e in events if e.kind == "action" and e.phase == "start")
-    predicted = np.full(motion.n_frames, "", dtype=object)
-    for (seq, label), nxt in zip(starts, [*starts[1:], (motion.n_frames, "")], strict=True):
-        predicted[seq : nxt[0]] = label
+    def frame_labels(onsets: bool) -> np.ndarray:
+        """Each frame's label from the start events: from the frame reported, or the decoder's onset."""
+        starts = sorted(
+            (e.start_seq if onsets and e.start_seq is not None else e.seq, base_label(e.label))
+            for e in events
+            if e.kind == "action" and e.phase == "start"
+        )
+        out = np.full(motion.n_frames, "", dtype=object)
+        for (seq, label), nxt in zip(starts, [*starts[1:], (motion.n_frames, "")], strict=True):
+            out[seq : nxt[0]] = label
+        return out
+
+    predicted = frame_labels(onsets=False)
     labelled = truth != ""
+    by_onset = float(np.mean(frame_labels(onsets=True)[labelled] == truth[labelled]))
     window = vocab.manifest.window_frames
     exact = float(np.mean(predicted[labelled] == truth[labelled]))
     # A causal recognizer lags: right when it names an action performed within the last window.
@@ -256,6 +266,7 @@ def _summary(
         "accuracy": round(exact, 3),
         "frames_right": round(exact, 3),
         "accuracy_within_window": round(float(np.mean(recent)), 3),
+        "frames_right_by_onset": round(by_onset, 3),
         "truth_sequence": runs(truth),
         "recognized_sequence": runs(predicted),
         "behaviors_started": len(behaviors),

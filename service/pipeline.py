@@ -52,6 +52,7 @@ class PerformerPipeline:
         self.counts = {"frames": 0, "bridged": 0, "resets": 0, "actions": 0, "behaviors": 0, "commands": 0}
         self._current: Decision | None = None
         self._started_at = 0.0
+        self._started_seq = 0
         self._behavior_start = 0.0
         self.last_t = 0.0
         self._pending_command: tuple[Decision, float] | None = None
@@ -131,10 +132,15 @@ class PerformerPipeline:
                 self._commanded_at = t
             return []
         out: list[BaseModel] = []
+        # The decoder reports a change up to its lag late; the action began at its onset.
+        ago = self.recognizer.onset_frames_ago
+        onset = t - ago / self.vocab.manifest.fps
+        onset_seq = max(seq - ago, 0)
         if self._current is not None:
-            out.append(self._action_event("end", self._current, t, seq))
+            onset, onset_seq = max(onset, self._started_at), max(onset_seq, self._started_seq)
+            out.append(self._action_event("end", self._current, t, seq, end=onset))
         self._current = decision
-        self._started_at = t
+        self._started_at, self._started_seq = onset, onset_seq
         out.append(self._action_event("start", decision, t, seq))
         self.counts["actions"] += 1
         for match in self.matcher.push(decision.unit if decision.label != UNKNOWN else -1):
@@ -176,7 +182,9 @@ class PerformerPipeline:
             self.counts["commands"] += 1
         return command
 
-    def _action_event(self, phase: str, decision: Decision, t: float, seq: int) -> ActionEvent:
+    def _action_event(
+        self, phase: str, decision: Decision, t: float, seq: int, end: float | None = None
+    ) -> ActionEvent:
         primitive = self.vocab.primitives.get(decision.unit)
         params = primitive.params_of(decision.embedding).tolist() if primitive is not None else []
         return ActionEvent(
@@ -186,8 +194,9 @@ class PerformerPipeline:
             unit=decision.unit,
             confidence=float(np.clip(decision.confidence, 0.0, 1.0)),
             start=self._started_at,
-            end=t if phase == "end" else None,
+            end=(t if end is None else end) if phase == "end" else None,
             seq=seq,
+            start_seq=self._started_seq,
             params=[round(p, 5) for p in params],
         )
 

@@ -76,7 +76,12 @@ class Frame(_Message):
 
 
 class ActionEvent(_Message):
-    """An action began or ended for a performer (published on change, not per frame)."""
+    """An action began or ended for a performer (published on change, not per frame).
+
+    ``seq`` is the frame at which the change was reported; ``start`` (and ``end`` of an end
+    event) are the decoder's boundaries, up to its lag earlier, and ``start_seq`` is the frame
+    of the start.
+    """
 
     kind: Literal["action"] = "action"
     performer: PerformerId
@@ -87,6 +92,7 @@ class ActionEvent(_Message):
     start: Seconds
     end: Seconds | None = None
     seq: int = Field(ge=0)
+    start_seq: int | None = Field(default=None, ge=0)
     params: list[float] = Field(default_factory=list, max_length=64)
 
 

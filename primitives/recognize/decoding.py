@@ -11,6 +11,12 @@ Each decoder takes the newest window decision and returns the decision to report
   to a unit needs a share of that unit's median training duration of decisions in a row (a
   long exercise must persist longer before it is reported than a short gesture), a change
   to ``unknown`` its own count. Its lag is bounded by the largest count.
+
+Every decoder also says where the reported action began: :attr:`Decoder.onset`, the decisions
+before the newest at which the evidence for it started (for the streak decoders the streak's
+first decision; for the majority filter the first of its decisions among the recent ones). A
+live service reports a change up to the decoder's lag after the motion changed, and puts the
+action's start at that onset.
 """
 
 from __future__ import annotations
@@ -31,6 +37,11 @@ class Decoder(Protocol):
     @property
     def max_lag_decisions(self) -> int: ...
 
+    @property
+    def onset(self) -> int:
+        """Decisions before the newest at which the reported action began (0: at the newest)."""
+        ...
+
     def push(self, newest: Decision) -> Decision: ...
 
     def reset(self) -> None: ...
@@ -48,21 +59,35 @@ class MajorityDecoder:
         if n < 1:
             raise ValueError(f"n must be >= 1, got {n}")
         self._recent: deque[Decision] = deque(maxlen=n)
+        self.reset()
 
     @property
     def max_lag_decisions(self) -> int:
         """Decisions after a clean change of motion until the majority reports it."""
         return (self._recent.maxlen or 1) // 2
 
+    @property
+    def onset(self) -> int:
+        """Decisions before the newest at which the reported action began."""
+        return self._onset
+
     def reset(self) -> None:
         """Forget the decisions so far."""
         self._recent.clear()
+        self._reported: str | None = None
+        self._onset = 0
 
     def push(self, newest: Decision) -> Decision:
         """Add the newest decision; the decision to report."""
         self._recent.append(newest)
         label, count = Counter(d.label for d in self._recent).most_common(1)[0]
         share = count / len(self._recent)
+        if label != self._reported:
+            # The change began at the first of the new label's decisions still in view.
+            first = next(i for i, d in enumerate(self._recent) if d.label == label)
+            self._reported, self._onset = label, len(self._recent) - 1 - first
+        else:
+            self._onset += 1
         if label == newest.label:
             return _held(newest, newest, newest.confidence * share)
         last = next(d for d in reversed(self._recent) if d.label == label)
@@ -87,23 +112,32 @@ class HysteresisDecoder:
         """Decisions in a row a change to ``decision``'s label needs."""
         return self.min_decisions
 
+    @property
+    def onset(self) -> int:
+        """Decisions before the newest at which the reported action began (its streak's first)."""
+        return self._onset
+
     def reset(self) -> None:
         """Forget the decisions so far."""
         self._current: Decision | None = None
         self._candidate: Decision | None = None
         self._streak = 0
+        self._onset = 0
 
     def push(self, newest: Decision) -> Decision:
         """Add the newest decision; the decision to report."""
         if self._current is None or newest.label == self._current.label:
+            self._onset = 0 if self._current is None else self._onset + 1
             self._current, self._candidate, self._streak = newest, None, 0
             return newest
+        self._onset += 1
         if self._candidate is not None and newest.label == self._candidate.label:
             self._streak += 1
         else:
             self._candidate, self._streak = newest, 1
         needed = self.needed(newest)
         if self._streak >= needed:
+            self._onset = self._streak - 1
             self._current, self._candidate, self._streak = newest, None, 0
             return newest
         return _held(self._current, newest, self._current.confidence * (1 - self._streak / needed))

@@ -11,7 +11,7 @@ the action's coordinates, which parameterize its primitive.
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 
 import numpy as np
 
@@ -154,6 +154,9 @@ class OnlineRecognizer:
         self._window = WindowEncoder(vocab, self.length)
         self._count = 0
         self._current: Decision | None = None
+        # Frame counts of the recent decisions, to place the decoder's onsets in frames.
+        self._decided: deque[int] = deque(maxlen=max(64, 2 * self.decoder.max_lag_decisions + 2))
+        self._onset_frame = 0
 
     def reset(self) -> None:
         """Forget the stream so far."""
@@ -161,11 +164,22 @@ class OnlineRecognizer:
         self.decoder.reset()
         self._count = 0
         self._current = None
+        self._decided.clear()
+        self._onset_frame = 0
 
     @property
     def max_lag_seconds(self) -> float:
         """How long after a clean change of motion the decoder reports it, at most (decisions' spacing)."""
         return self.decoder.max_lag_decisions * self.every / self.vocab.manifest.fps
+
+    @property
+    def onset_frames_ago(self) -> int:
+        """Frames before the newest at which the reported action began, by the decoder.
+
+        The decision that started the evidence for it (:attr:`Decoder.onset`) was made with the
+        window ending at that frame. Right after a change this is at most the decoder's lag.
+        """
+        return self._count - self._onset_frame
 
     @property
     def frames_seen(self) -> int:
@@ -183,4 +197,8 @@ class OnlineRecognizer:
         self._count += 1
         if self._current is None or self._count % self.every == 0:
             self._current = self.decoder.push(assign(self.vocab, self._window.points(), stream=True)[0])
+            self._decided.append(self._count)
+            back = self.decoder.onset
+            if back < len(self._decided):
+                self._onset_frame = self._decided[-1 - back]
         return self._current

@@ -29,6 +29,8 @@ def test_demo_recognizes_the_performance_and_the_robot_follows(
     summary = run_demo(speed=4.0, out=tmp_path / "demo.png", quiet=True)
     assert summary["accuracy_within_window"] > 0.75, summary
     assert summary["accuracy"] > 0.5, summary
+    # Labelled from the decoder's onsets rather than from the reports, frames are right more often.
+    assert summary["frames_right_by_onset"] > summary["frames_right"], summary
     recognized = set(summary["recognized_sequence"])
     assert {"punch_left", "punch_right", "circle_right", "wave_right_high"} <= recognized
     assert summary["commands"] >= 10

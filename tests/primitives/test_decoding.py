@@ -91,3 +91,25 @@ def test_a_long_action_must_persist_longer_than_a_short_one() -> None:
         decisions_to_change([10.0], 0.0, 1, 3)
     with pytest.raises(ValueError, match="counts must be >= 1"):
         DurationDecoder([0], 1)
+
+
+@given(
+    st.lists(st.sampled_from(["a", "b", "c", "unknown"]), min_size=1, max_size=200),
+    st.integers(1, 6),
+    st.sampled_from(["majority", "hysteresis"]),
+)
+def test_the_onset_of_a_reported_change_is_where_its_evidence_began(labels: list[str], n: int, kind: str) -> None:
+    decoder = MajorityDecoder(n) if kind == "majority" else HysteresisDecoder(n)
+    reported, onsets = [], []
+    for label in labels:
+        reported.append(decoder.push(_decision(label)).label)
+        onsets.append(decoder.onset)
+    for i, onset in enumerate(onsets):
+        changed = i == 0 or reported[i] != reported[i - 1]
+        if not changed:
+            assert onset == onsets[i - 1] + 1  # the same action's onset, one decision further back
+            continue
+        # The decision at the onset named the new action, and it lies within the decoder's view.
+        assert 0 <= onset <= n - 1 and labels[i - onset] == reported[i]
+        if kind == "hysteresis" and i > 0:
+            assert onset == n - 1 and labels[i - onset : i + 1] == [reported[i]] * n
