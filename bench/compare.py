@@ -6,7 +6,11 @@
 2. CMU exercises, leave one trial out, streamed: every method decides on the same causal
    0.5 s window every 12 frames and holds its label in between; per-frame accuracy on known
    classes (the project's row is ``primitives evaluate --stream``, with its 0.3 s smoothing),
+   the recognized sequence as a segmentation (edit score, F1@50, runs per true segment),
    decision time (all methods timed in batch over the windows).
+   2b. Leave one trial and one class out: the AUROC of each method's own novelty measure
+   (nearest distance, or negative log-likelihood per frame) for the unseen class's frames;
+   the project's recall and false unknown rate at its threshold.
 3. Speed and scale against scikit-learn's Isomap (bench/isomap_speed.py).
 
 Settings: the project uses its defaults. PCA primitives: 16-frame time normalization, PCA to
@@ -23,12 +27,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, cmu_folds, need, single_thread
+from common import HDM05, cmu_folds, cmu_rows, need, single_thread, write_split
 
 single_thread()
 
@@ -37,7 +43,8 @@ from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normal
 
 from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
-from primitives.evaluation.metrics import adjusted_rand_index, macro_f1, normalized_mutual_information  # noqa: E402
+from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information  # noqa: E402
+from primitives.evaluation.segmental import labelled_spans, segmentation_scores  # noqa: E402
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
 from primitives.represent.descriptors import segment_descriptor  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
@@ -129,71 +136,155 @@ def table_hdm05() -> list[dict[str, object]]:
     return out
 
 
+PROJECT = "project (ST-Isomap units)"
+
+
+@dataclass
+class StreamResult:
+    """One method on one test trial: per-frame labels and novelty, decision time."""
+
+    predicted: np.ndarray
+    novelty: np.ndarray
+    ms_per_decision: float
+
+
+def stream_fold(tr_csv: Path, te_csv: Path) -> tuple[dict[str, Any], dict[str, StreamResult], np.ndarray, set[str]]:
+    """The project and every peer on one split, streamed: the project's evaluate output, the
+    peers' results, the test trial's true frame labels and the training labels."""
+    r = evaluate(tr_csv, te_csv, stream=True)
+    data = load_labeled(tr_csv)
+    vocab = train(data.motions, data.ranges)
+    length, every = vocab.manifest.window_frames, 12
+    names = vocab.manifest.labels
+    windows_tr, labels_tr = [], []
+    for (m, start, stop), label in zip(vocab.points.segments, vocab.points.labels, strict=True):
+        if label >= 0:
+            windows_tr.append(body_features(vocab, data.motions[m].values[start:stop]))
+            labels_tr.append(names[label])
+    y_tr = np.array(labels_tr)
+    test = load_labeled(te_csv)
+    motion = test.motions[0]
+    truth = np.full(motion.n_frames, "", dtype=object)
+    for rr in test.ranges:
+        truth[rr.start : rr.stop] = rr.label
+    feats = body_features(vocab, motion.values)
+    ends = np.arange(0, motion.n_frames, every)
+    windows_te = [feats[max(0, e - length + 1) : e + 1] for e in ends]
+    desc_tr = vocab.runtime.training.points[vocab.points.labels >= 0]
+    reduced_te = vocab.window_points(vocab.frame_features(motion.values), ends, length)
+    desc_te = np.hstack(reduced_te)
+    t0 = time.perf_counter()
+    assign(vocab, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
+    out = {PROJECT: StreamResult(np.array([]), np.array([]), 1000 * (time.perf_counter() - t0) / len(ends))}
+    peers: list[tuple[Peer, Any, Any]] = [
+        (PCANN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
+        (IsomapNN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
+        (DTW1NN(), windows_tr, windows_te),
+        (HMMPerClass(), windows_tr, windows_te),
+        (RawNN(), desc_tr, desc_te),
+    ]
+    for model, x_tr, x_te in peers:
+        model.fit(x_tr, y_tr)
+        t0 = time.perf_counter()
+        decided, novelty = model.scored(x_te)
+        per = 1000 * (time.perf_counter() - t0) / len(ends)
+        name = model.name if type(model) is not RawNN else "raw 1-NN (project descriptors)"
+        out[name] = StreamResult(
+            np.repeat(decided, every)[: motion.n_frames].astype(object),
+            np.repeat(novelty, every)[: motion.n_frames],
+            per,
+        )
+    return r, out, truth, set(y_tr.tolist())
+
+
 def table_cmu() -> list[dict[str, object]]:
     print("Table 2. CMU exercises, leave one trial out, streamed (causal 0.5 s windows, a decision every 12 frames)")
-    print("| method                       | 13_29  | 13_30  | 13_31  | 14_14  | mean   | ms/decision |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print(
+        "| method | 13_29 | 13_30 | 13_31 | 14_14 | mean | edit_score | f1_at_50 | runs / true segments | ms/decision |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     results: dict[str, list[float]] = {}
+    segmentation: dict[str, list[dict[str, Any]]] = {}
     timing: dict[str, list[float]] = {}
     for trial, tr_csv, te_csv in cmu_folds():
-        r = evaluate(tr_csv, te_csv, stream=True)
-        results.setdefault("project (ST-Isomap units)", []).append(r["accuracy_known"])
-        data = load_labeled(tr_csv)
-        vocab = train(data.motions, data.ranges)
-        length, every = vocab.manifest.window_frames, 12
-        names = vocab.manifest.labels
-        windows_tr, labels_tr = [], []
-        for (m, start, stop), label in zip(vocab.points.segments, vocab.points.labels, strict=True):
-            if label >= 0:
-                windows_tr.append(body_features(vocab, data.motions[m].values[start:stop]))
-                labels_tr.append(names[label])
-        y_tr = np.array(labels_tr)
-        test = load_labeled(te_csv)
-        motion = test.motions[0]
-        truth = np.full(motion.n_frames, "", dtype=object)
-        for rr in test.ranges:
-            truth[rr.start : rr.stop] = rr.label
-        feats = body_features(vocab, motion.values)
-        ends = np.arange(0, motion.n_frames, every)
-        windows_te = [feats[max(0, e - length + 1) : e + 1] for e in ends]
-        desc_tr = vocab.runtime.training.points[vocab.points.labels >= 0]
-        reduced_te = vocab.window_points(vocab.frame_features(motion.values), ends, length)
-        desc_te = np.hstack(reduced_te)
-        t0 = time.perf_counter()
-        assign(vocab, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
-        timing.setdefault("project (ST-Isomap units)", []).append(1000 * (time.perf_counter() - t0) / len(ends))
-        peers: list[tuple[Peer, Any, Any]] = [
-            (PCANN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
-            (IsomapNN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
-            (DTW1NN(), windows_tr, windows_te),
-            (HMMPerClass(), windows_tr, windows_te),
-            (RawNN(), desc_tr, desc_te),
-        ]
-        for model, x_tr, x_te in peers:
-            model.fit(x_tr, y_tr)
-            t0 = time.perf_counter()
-            decided = model.predict(x_te)
-            per = 1000 * (time.perf_counter() - t0) / len(ends)
-            frame_pred = np.repeat(decided, every)[: motion.n_frames]
-            known = np.isin(truth, y_tr)
-            name = model.name if type(model) is not RawNN else "raw 1-NN (project descriptors)"
-            results.setdefault(name, []).append(float(np.mean(frame_pred[known] == truth[known])))
-            timing.setdefault(name, []).append(per)
+        r, methods, truth, known_labels = stream_fold(tr_csv, te_csv)
+        results.setdefault(PROJECT, []).append(r["accuracy_known"])
+        segmentation.setdefault(PROJECT, []).append(r)
+        timing.setdefault(PROJECT, []).append(methods[PROJECT].ms_per_decision)
+        known = np.isin(truth, list(known_labels))
+        spans = labelled_spans(truth != "")
+        for name, result in methods.items():
+            if name == PROJECT:
+                continue
+            pred = result.predicted
+            results.setdefault(name, []).append(float(np.mean(pred[known] == truth[known])))
+            segmentation.setdefault(name, []).append(
+                segmentation_scores([(truth[a:b], pred[a:b]) for a, b in spans], known_labels)
+            )
+            timing.setdefault(name, []).append(result.ms_per_decision)
         print(f"  fold {trial} done", file=sys.stderr, flush=True)
+    rows = []
     for name, accs in results.items():
-        cells = " | ".join(f"{a:6.3f}" for a in accs)
-        print(f"| {name[:28]:<28} | {cells} | {np.mean(accs):6.3f} | {np.median(timing[name]):11.3f} |")
-    print("Unknown motion: only the project reports it (see README, unknown recall); the peers always name a class.")
-    print()
-    return [
-        {
+        seg = segmentation[name]
+        row = {
             "method": name,
             "accuracy_known": accs,
             "mean": float(np.mean(accs)),
+            "edit_score": float(np.mean([x["edit_score"] for x in seg])),
+            "f1_at_50": float(np.mean([x["f1_at_50"] for x in seg])),
+            "n_runs": float(np.mean([x["n_runs"] for x in seg])),
+            "n_true_segments": float(np.mean([x["n_true_segments"] for x in seg])),
             "ms_per_decision": float(np.median(timing[name])),
         }
-        for name, accs in results.items()
-    ]
+        rows.append(row)
+        cells = " | ".join(f"{a:.3f}" for a in accs)
+        print(
+            f"| {name} | {cells} | {row['mean']:.3f} | {row['edit_score']:.3f} | {row['f1_at_50']:.3f} | "
+            f"{row['n_runs']:.1f} / {row['n_true_segments']:.1f} | {row['ms_per_decision']:.3f} |"
+        )
+    print()
+    return rows
+
+
+def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
+    """Leave one trial and one class out: how well each method's own novelty flags the class."""
+    print("Table 2b. CMU exercises, leave one trial and one class out (ArmCircle, Jog, Squat), streamed")
+    print("| method | unknown_auroc (mean, min-max over runs) | unknown_recall | false_unknown_rate |")
+    print("| --- | --- | --- | --- |")
+    rows_csv = cmu_rows()
+    trials = sorted({r["file"] for r in rows_csv})
+    folder = Path(tempfile.mkdtemp(prefix="compare-unknown-"))
+    aurocs: dict[str, list[float]] = {}
+    recall, false_unknown = [], []
+    for held in classes:
+        for trial in trials:
+            if not any(r["file"] == trial and r["label"] == held for r in rows_csv):
+                continue
+            tr = write_split([r for r in rows_csv if r["file"] != trial and r["label"] != held], folder, "train")
+            te = write_split([r for r in rows_csv if r["file"] == trial], folder, "test")
+            r, methods, truth, _ = stream_fold(tr, te)
+            aurocs.setdefault(PROJECT, []).append(r["unknown_auroc"])
+            recall.append(r["unknown_recall"])
+            false_unknown.append(r["false_unknown_rate"])
+            labelled = truth != ""
+            unseen = truth[labelled] == held
+            for name, result in methods.items():
+                value = auroc(result.novelty[labelled], unseen) if name != PROJECT else None
+                if value is not None:
+                    aurocs.setdefault(name, []).append(value)
+            print(f"  {held} out, test {Path(trial).stem} done", file=sys.stderr, flush=True)
+    rows = []
+    for name, values in aurocs.items():
+        row: dict[str, object] = {"method": name, "unknown_auroc": values, "mean_unknown_auroc": float(np.mean(values))}
+        extra = "- | -"
+        if name == PROJECT:
+            row |= {"unknown_recall": float(np.mean(recall)), "false_unknown_rate": float(np.mean(false_unknown))}
+            extra = f"{np.mean(recall):.3f} | {np.mean(false_unknown):.3f}"
+        rows.append(row)
+        print(f"| {name} | {np.mean(values):.3f} ({min(values):.3f}-{max(values):.3f}) | {extra} |")
+    print("Only the project decides `unknown`; the peers' AUROC is from their own distance or likelihood.")
+    print()
+    return rows
 
 
 def main() -> None:
@@ -205,6 +296,7 @@ def main() -> None:
     print(f"bench/compare.py, {time.strftime('%Y-%m-%d')}, one BLAS thread\n")
     hdm05 = table_hdm05()
     cmu = table_cmu()
+    cmu_unknown = table_cmu_unknown(["ArmCircle", "Jog", "Squat"])
     print("Table 3. Speed and scale (fit, peak traced memory, out-of-sample projection of one point)")
     from isomap_speed import run
 
@@ -212,7 +304,17 @@ def main() -> None:
     speed = run([1000, 5000, 20000], sklearn_max=limit, exact_max=limit)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
     if args.json:
-        print(json.dumps({"hdm05": hdm05, "cmu": cmu, "speed": speed, "seconds": time.perf_counter() - t0}))
+        print(
+            json.dumps(
+                {
+                    "hdm05": hdm05,
+                    "cmu": cmu,
+                    "cmu_unknown": cmu_unknown,
+                    "speed": speed,
+                    "seconds": time.perf_counter() - t0,
+                }
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -19,13 +19,20 @@ __all__ = ["DTW1NN", "PCANN", "HMMPerClass", "IsomapNN", "Peer", "RawNN", "time_
 
 
 class Peer(Protocol):
-    """What the comparison asks of a peer method: a name, ``fit`` and ``predict``."""
+    """What the comparison asks of a peer method: a name, ``fit``, ``predict`` and ``scored``.
+
+    ``scored`` gives the labels and each input's novelty by the method's own measure (the
+    nearest training distance, or the negative log-likelihood per frame): the higher, the less
+    like anything in training. Its AUROC against unseen classes is threshold-free.
+    """
 
     name: str
 
     def fit(self, x: Any, y: np.ndarray) -> Any: ...
 
     def predict(self, x: Any) -> np.ndarray: ...
+
+    def scored(self, x: Any) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def time_normalized(frames: list[np.ndarray], n: int = 16) -> np.ndarray:
@@ -43,7 +50,12 @@ class RawNN:
         return self
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        return self.y[np.argmin(pairwise_sq_distances(x, self.x, self.sq), axis=1)]
+        return self.scored(x)[0]
+
+    def scored(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        d = pairwise_sq_distances(x, self.x, self.sq)
+        nearest = np.argmin(d, axis=1)
+        return self.y[nearest], np.sqrt(d[np.arange(len(x)), nearest])
 
 
 class PCANN(RawNN):
@@ -61,8 +73,8 @@ class PCANN(RawNN):
     def transform(self, x: np.ndarray) -> np.ndarray:
         return (x - self.mean) @ self.axes
 
-    def predict(self, x: np.ndarray) -> np.ndarray:
-        return super().predict(self.transform(x))
+    def scored(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return super().scored(self.transform(x))
 
 
 class IsomapNN(RawNN):
@@ -79,8 +91,8 @@ class IsomapNN(RawNN):
         self.iso = Isomap(n_neighbors=min(self.n_neighbors, len(x) - 1), n_components=self.n_components)
         return super().fit(self.iso.fit_transform(x), y)  # type: ignore[return-value]
 
-    def predict(self, x: np.ndarray) -> np.ndarray:
-        return super().predict(self.iso.transform(x))
+    def scored(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return super().scored(self.iso.transform(x))
 
 
 class DTW1NN:
@@ -97,9 +109,12 @@ class DTW1NN:
         return self
 
     def predict(self, frames: list[np.ndarray]) -> np.ndarray:
+        return self.scored(frames)[0]
+
+    def scored(self, frames: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         from dtaidistance import dtw_ndim
 
-        out = []
+        out, novelty = [], []
         for f in frames:
             q = np.ascontiguousarray(f[:: self.step], dtype=np.double)
             d = [
@@ -107,7 +122,8 @@ class DTW1NN:
                 for t in self.train
             ]
             out.append(self.y[int(np.argmin(d))])
-        return np.array(out)
+            novelty.append(min(d))
+        return np.array(out), np.array(novelty)
 
 
 class HMMPerClass:
@@ -136,9 +152,14 @@ class HMMPerClass:
         return (f[:: self.step] - self.mean) @ self.axes
 
     def predict(self, frames: list[np.ndarray]) -> np.ndarray:
-        out = []
+        return self.scored(frames)[0]
+
+    def scored(self, frames: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        out, novelty = [], []
         for f in frames:
             r = self._reduce(f)
             scores = {label: m.score(r) for label, m in self.models.items()}
-            out.append(max(scores, key=lambda k: scores[k]))
-        return np.array(out)
+            best = max(scores, key=lambda k: scores[k])
+            out.append(best)
+            novelty.append(-scores[best] / len(r))
+        return np.array(out), np.array(novelty)

@@ -22,7 +22,7 @@ from primitives.evaluation.metrics import (
     macro_f1,
     normalized_mutual_information,
 )
-from primitives.evaluation.segmental import edit_score, runs, segmental_counts
+from primitives.evaluation.segmental import labelled_spans, segmentation_scores
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
@@ -138,7 +138,7 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
         truth.append(lab[labelled])
         predicted.append(pred[labelled])
         distance.append(dist[labelled])
-        spans += [(lab[a:b], pred[a:b]) for a, b in _spans(labelled)]
+        spans += [(lab[a:b], pred[a:b]) for a, b in labelled_spans(labelled)]
     truth_a, pred_a = np.concatenate(truth).astype(str), np.concatenate(predicted).astype(str)
     known = np.isin(truth_a, vocab.manifest.labels)
     lat = np.array(latencies) * 1000.0
@@ -147,7 +147,7 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
         "accuracy_known": float(np.mean(truth_a[known] == pred_a[known])) if known.any() else None,
         **_open_set(truth_a, pred_a, np.concatenate(distance), known),
         "macro_f1": macro_f1(list(truth_a), list(pred_a)),
-        **_segmentation(spans, set(vocab.manifest.labels)),
+        **segmentation_scores(spans, set(vocab.manifest.labels)),
         "n_test_frames": int(truth_a.size),
         "n_unknown_frames": int((~known).sum()),
         "latency_ms_p50": float(np.percentile(lat, 50)),
@@ -155,34 +155,6 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
         "decoder": vocab.recognizer.decoder,
         "decoder_lag_s": lag,
     }
-
-
-def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
-    """The runs of True in ``mask`` as (start, stop)."""
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
-    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
-
-
-def _segmentation(spans: list[tuple[np.ndarray, np.ndarray]], known: set[str]) -> dict[str, Any]:
-    """Edit score and segmental F1@{10,25,50} over the labelled stretches (Lea et al. 2017).
-
-    A true label absent from training counts as ``unknown``, so reporting it is a match. The
-    edit score is the frame-weighted mean over stretches; the F1 counts are pooled.
-    """
-    edit, frames, n_runs, n_true = 0.0, 0, 0, 0
-    counts = {k: np.zeros(3, dtype=np.int64) for k in (10, 25, 50)}
-    for truth, predicted in spans:
-        truth = np.array([t if t in known else UNKNOWN for t in truth], dtype=object)
-        edit += edit_score(predicted, truth) * len(truth)
-        frames += len(truth)
-        n_runs += len(runs(predicted))
-        n_true += len(runs(truth))
-        for k in counts:
-            counts[k] += segmental_counts(predicted, truth, k / 100)
-    out: dict[str, Any] = {"edit_score": edit / frames if frames else None}
-    for k, (tp, fp, fn) in counts.items():
-        out[f"f1_at_{k}"] = float(2 * tp / (2 * tp + fp + fn)) if tp else 0.0
-    return out | {"n_runs": n_runs, "n_true_segments": n_true}
 
 
 def evaluate(

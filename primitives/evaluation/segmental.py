@@ -13,10 +13,13 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-__all__ = ["Run", "edit_score", "runs", "segmental_counts", "segmental_f1"]
+from primitives.vocab.vocabulary import UNKNOWN
+
+__all__ = ["Run", "edit_score", "labelled_spans", "runs", "segmental_counts", "segmental_f1", "segmentation_scores"]
 
 
 @dataclass(frozen=True)
@@ -89,3 +92,31 @@ def segmental_f1(predicted: Sequence[str] | np.ndarray, truth: Sequence[str] | n
     """Segmental F1 at IoU ``overlap`` (0 when nothing matches)."""
     tp, fp, fn = segmental_counts(predicted, truth, overlap)
     return 2.0 * tp / (2.0 * tp + fp + fn) if tp else 0.0
+
+
+def labelled_spans(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of True in ``mask`` as (start, stop)."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
+def segmentation_scores(spans: list[tuple[np.ndarray, np.ndarray]], known: set[str]) -> dict[str, Any]:
+    """Edit score and segmental F1@{10,25,50} over the labelled stretches (Lea et al. 2017).
+
+    A true label absent from training counts as ``unknown``, so reporting it is a match. The
+    edit score is the frame-weighted mean over stretches; the F1 counts are pooled.
+    """
+    edit, frames, n_runs, n_true = 0.0, 0, 0, 0
+    counts = {k: np.zeros(3, dtype=np.int64) for k in (10, 25, 50)}
+    for truth, predicted in spans:
+        truth = np.array([t if t in known else UNKNOWN for t in truth], dtype=object)
+        edit += edit_score(predicted, truth) * len(truth)
+        frames += len(truth)
+        n_runs += len(runs(predicted))
+        n_true += len(runs(truth))
+        for k in counts:
+            counts[k] += segmental_counts(predicted, truth, k / 100)
+    out: dict[str, Any] = {"edit_score": edit / frames if frames else None}
+    for k, (tp, fp, fn) in counts.items():
+        out[f"f1_at_{k}"] = float(2 * tp / (2 * tp + fp + fn)) if tp else 0.0
+    return out | {"n_runs": n_runs, "n_true_segments": n_true}
