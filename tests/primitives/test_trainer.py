@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from primitives.data.motion import Motion
-from primitives.data.synthetic import ADONIS_CHANNELS, perform
+from primitives.data.synthetic import ADONIS_CHANNELS, PROGRAM, perform
 from primitives.evaluation.contract import unit_agreement
 from primitives.segment.spans import TrainingRange
 from primitives.training.trainer import TrainerConfig, train
@@ -174,3 +174,46 @@ def test_the_vocabulary_keeps_each_units_duration(synthetic_vocab) -> None:  # t
     fps = synthetic_vocab.manifest.fps
     # The synthetic performer's actions last 0.3-1.5 s.
     assert 0.2 * fps <= float(np.median([d for d in durations if d is not None])) <= 2.0 * fps
+
+
+def test_a_new_actor_of_known_actions_is_accepted_and_an_unseen_action_rejected() -> None:
+    """Three actors, each with their own posture offsets over two takes; a fourth is new.
+
+    Calibrated across actors, the new actor's known actions are rarely called unknown; calibrated
+    across takes (every file its own group), a new actor's offsets make many of them unknown. A
+    wave no actor performed in training is rejected either way.
+    """
+    import dataclasses
+
+    from primitives.recognize.recognizer import OnlineRecognizer
+    from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
+
+    program = tuple((b, r) for b, r in PROGRAM if b != "wave_both")
+    rng = np.random.default_rng(0)
+    n_channels = perform(seed=0).motion.values.shape[1]
+    motions, ranges = [], []
+    for a, actor in enumerate("abc"):
+        offset = rng.normal(scale=5.0, size=n_channels)  # degrees, this actor's posture
+        for take in range(2):
+            p = perform(program=program, seed=10 * a + take)
+            index = len(motions)
+            motions.append(dataclasses.replace(p.motion, values=p.motion.values + offset, name=f"{actor}{take}"))
+            ranges += [dataclasses.replace(r, group=actor) for r in p.ranges(index)]
+    config = TrainerConfig(behavior_iterations=0)
+    by_actor = train(motions, ranges, config)
+    by_take = train(motions, [dataclasses.replace(r, group=None) for r in ranges], config)
+    new = perform(seed=100)
+    values = new.motion.values + rng.normal(scale=5.0, size=n_channels)
+    truth = np.full(new.motion.n_frames, "", dtype=object)
+    for action in new.actions:
+        truth[action.start : action.stop] = action.action
+    known, unseen = (truth != "") & (truth != "wave_both"), truth == "wave_both"
+
+    def unknown_share(vocab: Vocabulary, frames: np.ndarray) -> float:
+        recognizer = OnlineRecognizer(vocab)
+        labels = np.array([base_label(recognizer.push(f).label) for f in values], dtype=object)
+        return float(np.mean(labels[frames] == UNKNOWN))
+
+    accepted_by_actor, accepted_by_take = unknown_share(by_actor, known), unknown_share(by_take, known)
+    assert accepted_by_actor < 0.1 and accepted_by_take > 2 * accepted_by_actor
+    assert unknown_share(by_actor, unseen) > 0.5
