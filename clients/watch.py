@@ -20,7 +20,8 @@ def event_record(message: Any) -> dict[str, Any] | None:
     if kind == "action" and message.phase == "start":
         return {"kind": "action", "performer": message.performer, "label": message.label,
                 "confidence": round(message.confidence, 3), "start": message.start, "end": message.end,
-                "unit": message.unit, "params": message.params}  # fmt: skip
+                "unit": message.unit, "params": message.params, "seq": message.seq,
+                "start_seq": message.start_seq}  # fmt: skip
     if kind == "action" and message.phase == "end":
         return {"kind": "action_end", "performer": message.performer, "label": message.label,
                 "confidence": round(message.confidence, 3), "start": message.start, "end": message.end}  # fmt: skip
