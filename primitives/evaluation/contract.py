@@ -123,28 +123,42 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
         m = test.motions[r.motion]
         lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
         lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
-    truth, predicted, distance, latencies, spans = [], [], [], [], []
+    truth, predicted, by_onset, distance, latencies, spans = [], [], [], [], [], []
     for index, lab in labels_per_motion.items():
         recognizer = OnlineRecognizer(vocab)
         pred = np.empty(len(lab), dtype=object)
+        # The same labels with every reported change moved back to the decoder's onset, as
+        # the service's action events place it.
+        onset = np.empty(len(lab), dtype=object)
         dist = np.empty(len(lab))
+        reported, begun = None, 0
         for t, frame in enumerate(test.motions[index].values):
             t0 = time.perf_counter()
             decision = recognizer.push(frame)
             latencies.append(time.perf_counter() - t0)
             pred[t], dist[t] = base_label(decision.label), decision.distance
+            if decision.label != reported:
+                # Never before the start of the action it replaces (the service clips the same).
+                begun = max(t - recognizer.onset_frames_ago, begun)
+                onset[begun : t + 1] = pred[t]
+                reported = decision.label
+            else:
+                onset[t] = pred[t]
         lag = recognizer.max_lag_seconds
         labelled = lab != ""
         truth.append(lab[labelled])
         predicted.append(pred[labelled])
+        by_onset.append(onset[labelled])
         distance.append(dist[labelled])
         spans += [(lab[a:b], pred[a:b]) for a, b in labelled_spans(labelled)]
     truth_a, pred_a = np.concatenate(truth).astype(str), np.concatenate(predicted).astype(str)
+    onset_a = np.concatenate(by_onset).astype(str)
     known = np.isin(truth_a, vocab.manifest.labels)
     lat = np.array(latencies) * 1000.0
     return {
         "accuracy": float(np.mean(truth_a == pred_a)),
         "accuracy_known": float(np.mean(truth_a[known] == pred_a[known])) if known.any() else None,
+        "accuracy_known_by_onset": float(np.mean(truth_a[known] == onset_a[known])) if known.any() else None,
         **_open_set(truth_a, pred_a, np.concatenate(distance), known),
         "macro_f1": macro_f1(list(truth_a), list(pred_a)),
         **segmentation_scores(spans, set(vocab.manifest.labels)),

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from primitives.data.labels import LabelRow
+from primitives.data.loading import LabeledData
 from primitives.data.synthetic import perform
+from primitives.evaluation.contract import evaluate_vocabulary
 from primitives.vocab.manifest import RecognizerSettings
-from primitives.vocab.vocabulary import Vocabulary
+from primitives.vocab.vocabulary import Vocabulary, base_label
 from service.pipeline import PerformerPipeline
 from service.schemas import ActionEvent
 from service.settings import PipelineSettings
@@ -46,3 +51,16 @@ def test_action_events_start_at_the_decoders_onset_not_at_the_report(synthetic_v
 
     reported = error([e.seq for e in starts])
     assert error(onsets) < reported
+
+    # evaluate --stream scores the same boundaries: its by-onset accuracy is the events'.
+    by_events = np.full(motion.n_frames, "", dtype=object)
+    for event, nxt in zip(starts, [*starts[1:], None], strict=True):
+        by_events[event.start_seq : nxt.start_seq if nxt is not None else None] = base_label(event.label)
+    truth = np.full(motion.n_frames, "", dtype=object)
+    for action in performance.actions:
+        truth[action.start : action.stop] = action.action
+    rows = [LabelRow(Path("test"), r.label or "", r.start, r.stop, i, "g") for i, r in enumerate(performance.ranges())]
+    scored = evaluate_vocabulary(vocab, LabeledData([motion], performance.ranges(), rows), stream=True)
+    known = np.isin(truth, vocab.manifest.labels)
+    assert scored["accuracy_known_by_onset"] == pytest.approx(float(np.mean(by_events[known] == truth[known])))
+    assert scored["accuracy_known_by_onset"] != scored["accuracy_known"]
