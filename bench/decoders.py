@@ -9,6 +9,11 @@ criterion, fixed before any run: the mean of ``accuracy_known`` and ``edit_score
 accuracy and the order of the recognized actions count alike). The decoder does not change
 training, so each fold trains once and decodes with every candidate.
 
+A second choice is made the same way with ``accuracy_known_by_onset`` in place of
+``accuracy_known`` (the frames as the service's action events place them, starting at the
+decoder's onset). That criterion was defined after the by-onset figures of three fixed
+settings had been seen on the outer folds (README), so its held-out figures carry that caveat.
+
     python bench/decoders.py [--json]
 """
 
@@ -43,6 +48,7 @@ CANDIDATES = {
 }
 KEYS = (
     "accuracy_known",
+    "accuracy_known_by_onset",
     "edit_score",
     "f1_at_50",
     "n_runs",
@@ -52,9 +58,12 @@ KEYS = (
 )
 
 
-def criterion(result: dict[str, object]) -> float:
-    """The mean of accuracy_known and edit_score."""
-    return (float(result["accuracy_known"]) + float(result["edit_score"])) / 2  # type: ignore[arg-type]
+def criterion(result: dict[str, object], accuracy: str = "accuracy_known") -> float:
+    """The mean of ``accuracy`` (accuracy_known, or accuracy_known_by_onset) and edit_score."""
+    return (float(result[accuracy]) + float(result["edit_score"])) / 2  # type: ignore[arg-type]
+
+
+CRITERIA = {"chosen": "accuracy_known", "chosen_by_onset": "accuracy_known_by_onset"}
 
 
 def scores(train_data: LabeledData, test_data: LabeledData) -> dict[str, dict[str, object]]:
@@ -77,21 +86,25 @@ def main() -> None:
     report = []
     for held_out in trials:
         outer_train, outer_test = data.split(held_out)
-        inner: dict[str, list[float]] = {name: [] for name in CANDIDATES}
+        inner: dict[str, dict[str, list[float]]] = {key: {name: [] for name in CANDIDATES} for key in CRITERIA}
         for inner_held in [t for t in trials if t != held_out]:
             inner_train, inner_test = outer_train.split(inner_held)
             for name, result in scores(inner_train, inner_test).items():
-                inner[name].append(criterion(result))
-        means = {name: sum(v) / len(v) for name, v in inner.items()}
-        chosen = max(means, key=lambda name: means[name])
+                for key, accuracy in CRITERIA.items():
+                    inner[key][name].append(criterion(result, accuracy))
         outer = scores(outer_train, outer_test)
-        fold = {"held_out": Path(held_out).stem, "inner": means, "chosen": chosen, "outer": outer}
+        fold: dict[str, object] = {"held_out": Path(held_out).stem, "outer": outer}
+        for key in CRITERIA:
+            means = {name: sum(v) / len(v) for name, v in inner[key].items()}
+            chosen = max(means, key=lambda name: means[name])
+            fold[key] = chosen
+            fold["inner" if key == "chosen" else f"inner_{key.removeprefix('chosen_')}"] = means
+            print(
+                f"{Path(held_out).stem} [{CRITERIA[key]}]: inner {', '.join(f'{k} {v:.3f}' for k, v in means.items())}"
+                f" -> {chosen}; held-out {chosen}: " + ", ".join(f"{k} {outer[chosen][k]}" for k in KEYS[:5]),
+                flush=True,
+            )
         report.append(fold)
-        print(
-            f"{Path(held_out).stem}: inner {', '.join(f'{k} {v:.3f}' for k, v in means.items())} -> {chosen}; "
-            f"held-out {chosen}: " + ", ".join(f"{k} {outer[chosen][k]}" for k in KEYS[:4]),
-            flush=True,
-        )
     print(f"{time.perf_counter() - t0:.0f} s")
     if args.json:
         print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0}))
