@@ -58,3 +58,26 @@ def cmu_folds(trials: list[str] | None = None) -> list[tuple[str, Path, Path]]:
         test = write_split([r for r in rows if r["file"] == trial], folder, f"test-{stem}")
         out.append((stem, train, test))
     return out
+
+
+def cmu_class_folds(classes: list[str]) -> list[tuple[str, str, Path, Path]]:
+    """Leave one trial *and* one class out: (held-out class, trial, train CSV, test CSV).
+
+    For each class and each trial that holds it, training is the other trials without that
+    class; the test is the whole trial, so the class's frames there are unseen motion.
+    """
+    rows = cmu_rows()
+    trials = sorted({r["file"] for r in rows})
+    folder = Path(tempfile.mkdtemp(prefix="cmu-unknown-"))
+    out = []
+    for held in classes:
+        for trial in trials:
+            if not any(r["file"] == trial and r["label"] == held for r in rows):
+                continue
+            stem = Path(trial).stem
+            train = write_split(
+                [r for r in rows if r["file"] != trial and r["label"] != held], folder, f"train-{held}-{stem}"
+            )
+            test = write_split([r for r in rows if r["file"] == trial], folder, f"test-{held}-{stem}")
+            out.append((held, stem, train, test))
+    return out

@@ -27,14 +27,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, cmu_folds, cmu_rows, need, single_thread, write_split
+from common import HDM05, cmu_class_folds, cmu_folds, need, single_thread
 
 single_thread()
 
@@ -251,28 +250,20 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
     print("Table 2b. CMU exercises, leave one trial and one class out (ArmCircle, Jog, Squat), streamed")
     print("| method | unknown_auroc (mean, min-max over runs) | unknown_recall | false_unknown_rate |")
     print("| --- | --- | --- | --- |")
-    rows_csv = cmu_rows()
-    trials = sorted({r["file"] for r in rows_csv})
-    folder = Path(tempfile.mkdtemp(prefix="compare-unknown-"))
     aurocs: dict[str, list[float]] = {}
     recall, false_unknown = [], []
-    for held in classes:
-        for trial in trials:
-            if not any(r["file"] == trial and r["label"] == held for r in rows_csv):
-                continue
-            tr = write_split([r for r in rows_csv if r["file"] != trial and r["label"] != held], folder, "train")
-            te = write_split([r for r in rows_csv if r["file"] == trial], folder, "test")
-            r, methods, truth, _ = stream_fold(tr, te)
-            aurocs.setdefault(PROJECT, []).append(r["unknown_auroc"])
-            recall.append(r["unknown_recall"])
-            false_unknown.append(r["false_unknown_rate"])
-            labelled = truth != ""
-            unseen = truth[labelled] == held
-            for name, result in methods.items():
-                value = auroc(result.novelty[labelled], unseen) if name != PROJECT else None
-                if value is not None:
-                    aurocs.setdefault(name, []).append(value)
-            print(f"  {held} out, test {Path(trial).stem} done", file=sys.stderr, flush=True)
+    for held, trial, tr, te in cmu_class_folds(classes):
+        r, methods, truth, _ = stream_fold(tr, te)
+        aurocs.setdefault(PROJECT, []).append(r["unknown_auroc"])
+        recall.append(r["unknown_recall"])
+        false_unknown.append(r["false_unknown_rate"])
+        labelled = truth != ""
+        unseen = truth[labelled] == held
+        for name, result in methods.items():
+            value = auroc(result.novelty[labelled], unseen) if name != PROJECT else None
+            if value is not None:
+                aurocs.setdefault(name, []).append(value)
+        print(f"  {held} out, test {trial} done", file=sys.stderr, flush=True)
     rows = []
     for name, values in aurocs.items():
         row: dict[str, object] = {"method": name, "unknown_auroc": values, "mean_unknown_auroc": float(np.mean(values))}

@@ -15,12 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, HDM05, cmu_folds, cmu_rows, need, single_thread, write_split
+from common import CMU, HDM05, cmu_class_folds, cmu_folds, need, single_thread
 
 single_thread()
 
@@ -67,28 +66,20 @@ def cmu_stream() -> dict[str, object]:
 
 
 def cmu_unknown(classes: list[str]) -> dict[str, object]:
-    rows = cmu_rows()
-    trials = sorted({r["file"] for r in rows})
-    folder = Path(tempfile.mkdtemp(prefix="cmu-unknown-"))
     out = []
-    for held_class in classes:
-        for trial in trials:
-            if not any(r["file"] == trial and r["label"] == held_class for r in rows):
-                continue
-            tr = write_split([r for r in rows if r["file"] != trial and r["label"] != held_class], folder, "train")
-            te = write_split([r for r in rows if r["file"] == trial], folder, "test")
-            r = evaluate(tr, te, stream=True)
-            out.append(
-                {
-                    "held_out_class": held_class,
-                    "test": Path(trial).stem,
-                    "unknown_recall": r["unknown_recall"],
-                    "false_unknown_rate": r["false_unknown_rate"],
-                    "unknown_auroc": r["unknown_auroc"],
-                    "accuracy_known": r["accuracy_known"],
-                }
-            )
-            print("  ", json.dumps(out[-1]), flush=True)
+    for held_class, trial, tr, te in cmu_class_folds(classes):
+        r = evaluate(tr, te, stream=True)
+        out.append(
+            {
+                "held_out_class": held_class,
+                "test": trial,
+                "unknown_recall": r["unknown_recall"],
+                "false_unknown_rate": r["false_unknown_rate"],
+                "unknown_auroc": r["unknown_auroc"],
+                "accuracy_known": r["accuracy_known"],
+            }
+        )
+        print("  ", json.dumps(out[-1]), flush=True)
     return {
         "runs": out,
         "mean_unknown_recall": float(np.mean([o["unknown_recall"] for o in out])),
