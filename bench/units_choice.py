@@ -1,0 +1,85 @@
+"""Choose the unit derivation by nested cross-validation over the CMU training trials.
+
+Candidates: sweep-and-prune (the paper's method and the default) and k-means on the same
+body-level ST-Isomap embedding with k = 8, 12, 16, 24 (k-means is told a count, not the
+labels; the labels only name its units afterwards, as they name sweep-and-prune's). For each
+held-out trial every candidate is scored by leave-one-trial-out over the three remaining
+(training) trials only, and the best is then scored once on the held-out trial. The criterion,
+fixed before any run: the mean ``accuracy_known`` of the inner folds, streamed with the default
+decoder. Behaviors do not take part in recognition, so the vocabularies here are trained without
+them (``behavior_iterations=0``) to save time; everything else is the default.
+
+    python bench/units_choice.py [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import CMU, need, single_thread
+
+single_thread()
+
+from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
+from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
+from primitives.training.config import TrainerConfig  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
+
+CANDIDATES = {
+    "sweep-prune": TrainerConfig(behavior_iterations=0),
+    **{
+        f"kmeans k={k}": TrainerConfig(behavior_iterations=0, clustering="kmeans", n_clusters=k)
+        for k in (8, 12, 16, 24)
+    },
+}
+KEYS = ("accuracy_known", "accuracy_known_by_onset", "false_unknown_rate", "edit_score", "n_runs")
+
+
+def score(train_data: LabeledData, test_data: LabeledData, config: TrainerConfig) -> dict[str, float]:
+    """One candidate's stream figures on ``test_data`` and its units' agreement with the training labels."""
+    vocab = train(train_data.motions, train_data.ranges, config)
+    result = evaluate_vocabulary(vocab, test_data, stream=True)
+    agreement = unit_agreement(vocab)
+    return {k: float(result[k]) for k in KEYS} | {
+        "n_units": vocab.n_units,
+        "ari": agreement["ari"],
+        "hungarian_accuracy": agreement["hungarian_accuracy"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object last")
+    args = parser.parse_args()
+    data = load_labeled(need(CMU) / "segments.csv")
+    trials = data.groups
+    t0 = time.perf_counter()
+    report = []
+    for held_out in trials:
+        outer_train, outer_test = data.split(held_out)
+        inner: dict[str, list[float]] = {name: [] for name in CANDIDATES}
+        for inner_held in [t for t in trials if t != held_out]:
+            inner_train, inner_test = outer_train.split(inner_held)
+            for name, config in CANDIDATES.items():
+                inner[name].append(score(inner_train, inner_test, config)["accuracy_known"])
+        means = {name: sum(v) / len(v) for name, v in inner.items()}
+        chosen = max(means, key=lambda name: means[name])
+        outer = {name: score(outer_train, outer_test, config) for name, config in CANDIDATES.items()}
+        report.append({"held_out": Path(held_out).stem, "inner": means, "chosen": chosen, "outer": outer})
+        print(
+            f"{Path(held_out).stem}: inner {', '.join(f'{k} {v:.3f}' for k, v in means.items())} -> {chosen}; "
+            f"held-out {chosen}: " + ", ".join(f"{k} {outer[chosen][k]:.3f}" for k in KEYS),
+            flush=True,
+        )
+    print(f"{time.perf_counter() - t0:.0f} s")
+    if args.json:
+        print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0}))
+
+
+if __name__ == "__main__":
+    main()
