@@ -6,7 +6,12 @@ import csv
 import os
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # numpy is imported only after single_thread()
+    from primitives.data.loading import LabeledData
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
 CMU = MOCAP / "cmu_mocap6_exercises"
@@ -81,3 +86,16 @@ def cmu_class_folds(classes: list[str]) -> list[tuple[str, str, Path, Path]]:
             test = write_split([r for r in rows if r["file"] == trial], folder, f"test-{held}-{stem}")
             out.append((held, stem, train, test))
     return out
+
+
+def nested_splits(
+    data: LabeledData,
+) -> Iterator[tuple[str, LabeledData, LabeledData, list[tuple[LabeledData, LabeledData]]]]:
+    """Nested leave-one-group-out: (held-out group, outer train, outer test, inner (train, test) splits).
+
+    The inner splits leave out each of the outer training set's groups in turn, so a choice made
+    on them never sees the held-out group.
+    """
+    for held_out in data.groups:
+        outer_train, outer_test = data.split(held_out)
+        yield held_out, outer_train, outer_test, [outer_train.split(g) for g in data.groups if g != held_out]

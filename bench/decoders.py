@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, need, single_thread
+from common import CMU, need, nested_splits, single_thread
 
 single_thread()
 
@@ -81,14 +81,11 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     data = load_labeled(need(CMU) / "segments.csv")
-    trials = data.groups
     t0 = time.perf_counter()
     report = []
-    for held_out in trials:
-        outer_train, outer_test = data.split(held_out)
+    for held_out, outer_train, outer_test, inner_splits in nested_splits(data):
         inner: dict[str, dict[str, list[float]]] = {key: {name: [] for name in CANDIDATES} for key in CRITERIA}
-        for inner_held in [t for t in trials if t != held_out]:
-            inner_train, inner_test = outer_train.split(inner_held)
+        for inner_train, inner_test in inner_splits:
             for name, result in scores(inner_train, inner_test).items():
                 for key, accuracy in CRITERIA.items():
                     inner[key][name].append(criterion(result, accuracy))
