@@ -1,4 +1,4 @@
-"""Choose the unit derivation by nested cross-validation over the CMU training trials.
+"""Choose the unit derivation by nested cross-validation over the CMU trials (or the HDM05 actors).
 
 Candidates: sweep-and-prune (the paper's method and the default) and k-means on the same
 body-level ST-Isomap embedding with k = 8, 12, 16, 24 (k-means is told a count, not the
@@ -9,7 +9,11 @@ fixed before any run: the mean ``accuracy_known`` of the inner folds, streamed w
 decoder. Behaviors do not take part in recognition, so the vocabularies here are trained without
 them (``behavior_iterations=0``) to save time; everything else is the default.
 
-    python bench/units_choice.py [--json]
+``--data hdm05``: the same over the five HDM05 actors of the shared clips (``train_all.csv`` and
+``test.csv``, as ``bench/hdm05_actors.py``), leave one actor out, each clip one segment; the
+criterion is the inner mean ``accuracy`` (stream figures do not apply).
+
+    python bench/units_choice.py [--data cmu|hdm05] [--json]
 """
 
 from __future__ import annotations
@@ -17,11 +21,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, need, nested_splits, single_thread
+from common import CMU, HDM05, need, nested_splits, single_thread
 
 single_thread()
 
@@ -37,15 +42,18 @@ CANDIDATES = {
         for k in (8, 12, 16, 24)
     },
 }
-KEYS = ("accuracy_known", "accuracy_known_by_onset", "false_unknown_rate", "edit_score", "n_runs")
+STREAM_KEYS = ("accuracy_known", "accuracy_known_by_onset", "false_unknown_rate", "edit_score", "n_runs")
+SEGMENT_KEYS = ("accuracy", "false_unknown_rate", "macro_f1")
 
 
-def score(train_data: LabeledData, test_data: LabeledData, config: TrainerConfig) -> dict[str, float]:
-    """One candidate's stream figures on ``test_data`` and its units' agreement with the training labels."""
+def score(
+    train_data: LabeledData, test_data: LabeledData, config: TrainerConfig, stream: bool = True
+) -> dict[str, float]:
+    """One candidate's figures on ``test_data`` and its units' agreement with the training labels."""
     vocab = train(train_data.motions, train_data.ranges, config)
-    result = evaluate_vocabulary(vocab, test_data, stream=True)
+    result = evaluate_vocabulary(vocab, test_data, stream=stream)
     agreement = unit_agreement(vocab)
-    return {k: float(result[k]) for k in KEYS} | {
+    return {k: float(result[k]) for k in (STREAM_KEYS if stream else SEGMENT_KEYS)} | {
         "n_units": vocab.n_units,
         "ari": agreement["ari"],
         "hungarian_accuracy": agreement["hungarian_accuracy"],
@@ -54,23 +62,32 @@ def score(train_data: LabeledData, test_data: LabeledData, config: TrainerConfig
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", choices=["cmu", "hdm05"], default="cmu")
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
-    data = load_labeled(need(CMU) / "segments.csv")
+    stream = args.data == "cmu"
+    if stream:
+        data = load_labeled(need(CMU) / "segments.csv")
+    else:
+        from hdm05_actors import all_actors
+
+        need(HDM05)
+        data = load_labeled(all_actors(Path(tempfile.mkdtemp(prefix="units-choice-"))), group_by="actor")
+    criterion, keys = ("accuracy_known", STREAM_KEYS) if stream else ("accuracy", SEGMENT_KEYS)
     t0 = time.perf_counter()
     report = []
     for held_out, outer_train, outer_test, inner_splits in nested_splits(data):
         inner: dict[str, list[float]] = {name: [] for name in CANDIDATES}
         for inner_train, inner_test in inner_splits:
             for name, config in CANDIDATES.items():
-                inner[name].append(score(inner_train, inner_test, config)["accuracy_known"])
+                inner[name].append(score(inner_train, inner_test, config, stream)[criterion])
         means = {name: sum(v) / len(v) for name, v in inner.items()}
         chosen = max(means, key=lambda name: means[name])
-        outer = {name: score(outer_train, outer_test, config) for name, config in CANDIDATES.items()}
+        outer = {name: score(outer_train, outer_test, config, stream) for name, config in CANDIDATES.items()}
         report.append({"held_out": Path(held_out).stem, "inner": means, "chosen": chosen, "outer": outer})
         print(
             f"{Path(held_out).stem}: inner {', '.join(f'{k} {v:.3f}' for k, v in means.items())} -> {chosen}; "
-            f"held-out {chosen}: " + ", ".join(f"{k} {outer[chosen][k]:.3f}" for k in KEYS),
+            f"held-out {chosen}: " + ", ".join(f"{k} {outer[chosen][k]:.3f}" for k in keys),
             flush=True,
         )
     print(f"{time.perf_counter() - t0:.0f} s")
