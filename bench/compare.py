@@ -41,7 +41,7 @@ import numpy as np  # noqa: E402
 from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normalized  # noqa: E402
 
 from primitives.data.loading import load_labeled  # noqa: E402
-from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
+from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information  # noqa: E402
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores  # noqa: E402
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
@@ -148,11 +148,11 @@ class StreamResult:
 
 
 def stream_fold(tr_csv: Path, te_csv: Path) -> tuple[dict[str, Any], dict[str, StreamResult], np.ndarray, set[str]]:
-    """The project and every peer on one split, streamed: the project's evaluate output, the
+    """The project and every peer on one split, streamed: the project's evaluate --stream figures, the
     peers' results, the test trial's true frame labels and the training labels."""
-    r = evaluate(tr_csv, te_csv, stream=True)
     data = load_labeled(tr_csv)
     vocab = train(data.motions, data.ranges)
+    r = evaluate_vocabulary(vocab, te_csv, stream=True)  # what evaluate --stream scores, one training
     length, every = vocab.manifest.window_frames, 12
     names = vocab.manifest.labels
     windows_tr, labels_tr = [], []

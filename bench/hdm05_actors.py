@@ -61,14 +61,14 @@ def clips(data: LabeledData) -> tuple[list[np.ndarray], np.ndarray]:
     return frames, np.array(labels)
 
 
-def reduced_descriptor(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
+def peer_inputs(vocab: Vocabulary, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A clip's per-frame features (all substructures) and its reduced descriptor, from one evaluation."""
+    feats = vocab.frame_features(values)
     spec = vocab.descriptor
-    return np.hstack(
-        [
-            s.reduce(segment_descriptor(f, spec)[None, :])[0]
-            for s, f in zip(vocab.substructures, vocab.frame_features(values), strict=True)
-        ]
-    )
+    reduced = [
+        s.reduce(segment_descriptor(f, spec)[None, :])[0] for s, f in zip(vocab.substructures, feats, strict=True)
+    ]
+    return np.hstack(feats), np.hstack(reduced)
 
 
 def fold(train_data: LabeledData, test_data: LabeledData) -> dict[str, float]:
@@ -81,13 +81,13 @@ def fold(train_data: LabeledData, test_data: LabeledData) -> dict[str, float]:
     predicted = np.array([base_label(classify_segment(vocab, v).label) for v in test_clips])
     known = np.isin(y_test, vocab.manifest.labels)
 
-    def features(values: np.ndarray) -> np.ndarray:
-        return np.hstack(vocab.frame_features(values))
-
-    rotation = RawNN().fit(time_normalized([features(v) for v in train_clips]), y_train)
-    by_rotation = rotation.predict(time_normalized([features(v) for v in test_clips]))
-    descriptors = RawNN().fit(np.array([reduced_descriptor(vocab, v) for v in train_clips]), y_train)
-    by_descriptor = descriptors.predict(np.array([reduced_descriptor(vocab, v) for v in test_clips]))
+    (feats_train, desc_train), (feats_test, desc_test) = (
+        zip(*[peer_inputs(vocab, v) for v in clips_], strict=True) for clips_ in (train_clips, test_clips)
+    )
+    rotation = RawNN().fit(time_normalized(list(feats_train)), y_train)
+    by_rotation = rotation.predict(time_normalized(list(feats_test)))
+    descriptors = RawNN().fit(np.array(desc_train), y_train)
+    by_descriptor = descriptors.predict(np.array(desc_test))
     return {
         "n_train": len(train_clips),
         "n_test": len(test_clips),
