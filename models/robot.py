@@ -228,7 +228,9 @@ def run_robot(
 ) -> dict[str, float]:
     """The control loop; returns counters. ``frames`` collects rendered images every ``frame_every`` s.
 
-    With ``performer``, the robot also subscribes to that performer's frames and reports its
+    With ``performer``, the robot follows that performer's commands only (a service imitating
+    several performers sends all their commands on this robot's key; the others are counted as
+    ``commands_of_others``), and it also subscribes to that performer's frames and reports its
     imitation against them (:class:`models.monitor.ImitationMonitor`) in every state message.
     ``hold_after``: see :class:`CommandFollower`. With ``ros2_domain``, the joint states and
     the recognized actions are also published as ROS 2 messages in that domain
@@ -245,13 +247,17 @@ def run_robot(
     lock = threading.Lock()
     stop = stop or threading.Event()
     bad = 0
+    others = 0
 
     def on_command(sample: Any) -> None:
-        nonlocal bad
+        nonlocal bad, others
         try:
             message: Any = parse(sample.payload.to_bytes(), ImitationCommand)
         except CodecError:
             bad += 1
+            return
+        if performer is not None and message.performer != performer:
+            others += 1
             return
         with lock:
             inbox[:] = [message]  # only the newest matters
@@ -340,6 +346,7 @@ def run_robot(
         "commands": follower.commands,
         "commands_abandoned": follower.abandoned,
         "bad_commands": bad,
+        "commands_of_others": others,
         "tracking_rms_deg": float(np.sqrt(np.mean(np.square(errors)))) if errors else 0.0,
         "peak_speed_ratio": float(follower.peak_speed_ratio.max()),
         "peak_acceleration_ratio": float(follower.peak_acceleration_ratio.max()),
@@ -362,7 +369,9 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument("--seconds", type=float, default=0.0, help="stop after this much simulated time")
     parser.add_argument("--state-rate", type=float, default=50.0, help="state messages per second")
     parser.add_argument(
-        "--performer", default=None, help="also watch this performer's frames and report the imitation against them"
+        "--performer",
+        default=None,
+        help="follow this performer's commands only, watch its frames and report the imitation against them",
     )
     parser.add_argument(
         "--hold-after",

@@ -113,6 +113,12 @@ class ServiceNode:
         self._received = 0
         shard = settings.shard.split("/") if settings.shard else None
         self._shard = (int(shard[0]), int(shard[1])) if shard else None
+        try:
+            self._imitate = zenoh.KeyExpr(settings.imitate)
+        except zenoh.ZError as error:
+            raise ValueError(f"imitate must be a key-expression chunk, got {settings.imitate!r} ({error})") from None
+        self._imitated: dict[str, bool] = {}
+        self._robot_listening = False
 
     # -- lifecycle ----------------------------------------------------------------------
     def start(self) -> ServiceNode:
@@ -129,7 +135,12 @@ class ServiceNode:
             log.info("service %s takes ROS 2 JointState frames on %s", s.instance, s.ros2_joint_states)
         self._publisher(keys.errors(s.prefix), command=False)
         if s.commands:
-            self._publisher(keys.commands(s.prefix, s.robot), command=True)
+            commands = self._publisher(keys.commands(s.prefix, s.robot), command=True)
+            # A command is built only while a robot subscribes to them (most of a many-performer
+            # service's work otherwise: no one would receive it).
+            # The stubs say bool; zenoh-python 1.x returns a status whose ``matching`` tells.
+            self._robot_listening = bool(commands.matching_status.matching)  # type: ignore[attr-defined]
+            self._declared.append(commands.declare_matching_listener(self._on_matching))
         self._worker = threading.Thread(target=self._run, name=f"{s.instance}-worker", daemon=True)
         self._worker.start()
         log.info("service %s serving %s on %s", s.instance, self.vocab_name, keys.frames(s.prefix, s.performers))
@@ -336,6 +347,7 @@ class ServiceNode:
         # Only a lane with nothing waiting is closed; a frame that arrives after opens a new one.
         if not self._queue.release(performer):
             return
+        self._imitated.pop(performer, None)
         self._emit(performer, self.ingest.evict(performer))
         prefix = self.settings.prefix
         for key in (keys.actions(prefix, performer), keys.behaviors(prefix, performer)):
@@ -380,12 +392,31 @@ class ServiceNode:
         self._emit(performer, got.actions)
         if got.actions:
             self._latency["action"].append(time.perf_counter() - received)
-        command = got.pipeline.take_command()
-        if command is not None:
-            self._publish(keys.commands(self.settings.prefix, self.settings.robot), command)
-            self._latency["command"].append(time.perf_counter() - received)
+        if self._robot_listening and self._imitates(performer):
+            command = got.pipeline.take_command()
+            if command is not None:
+                self._publish(keys.commands(self.settings.prefix, self.settings.robot), command)
+                self._latency["command"].append(time.perf_counter() - received)
+        else:
+            got.pipeline.drop_command()
         self._emit(performer, got.others)
         self._declare_pending()
+
+    @property
+    def robot_listening(self) -> bool:
+        """Whether a subscriber of the robot's commands exists (commands are built only then)."""
+        return self._robot_listening
+
+    def _imitates(self, performer: str) -> bool:
+        """Whether ``performer`` matches ``imitate`` (remembered while the performer is live)."""
+        known = self._imitated.get(performer)
+        if known is None:
+            known = self._imitated[performer] = self._imitate.intersects(zenoh.KeyExpr(performer))
+        return known
+
+    def _on_matching(self, status: Any) -> None:
+        self._robot_listening = bool(status.matching)
+        log.info("imitation commands: %s", "a robot subscribes" if status.matching else "no robot subscribes")
 
     # -- output -------------------------------------------------------------------------
     @staticmethod

@@ -49,7 +49,9 @@ class PerformerPipeline:
         self.kalman = JointKalman(len(self.vocab.channels), 1.0 / self.vocab.manifest.fps)
         self.order = Reorderer(self.settings.reorder)
         self.matcher = BehaviorMatcher(self.vocab.behaviors)
-        self.counts = {"frames": 0, "bridged": 0, "resets": 0, "actions": 0, "behaviors": 0, "commands": 0}
+        self.counts = {
+            "frames": 0, "bridged": 0, "resets": 0, "actions": 0, "behaviors": 0, "commands": 0, "commands_unheard": 0,
+        }  # fmt: skip
         self._current: Decision | None = None
         self._started_at = 0.0
         self._started_seq = 0
@@ -155,6 +157,16 @@ class PerformerPipeline:
         if not self.settings.commands:
             return False
         return decision.unit >= 0 or (decision.label == UNKNOWN and self.settings.unknown_motion == "mirror")
+
+    def drop_command(self) -> None:
+        """Forget the command that is due without building it (nobody would receive it).
+
+        Counted as ``commands_unheard``. The resynchronization keeps its pace, so the next
+        command comes within ``resync_seconds`` once it is wanted again.
+        """
+        if self._pending_command is not None:
+            self._pending_command = None
+            self.counts["commands_unheard"] += 1
 
     def take_command(self) -> ImitationCommand | None:
         """The imitation command of the newest action, if one is due (built after its event is out)."""

@@ -86,6 +86,12 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
     vocab: Path | None = Field(default=None, description="vocabulary file (env PRIMITIVES_VOCAB)")
     instance: str = Field(default="service-0", description="instance name for the status key")
     performers: str = Field(default="*", description="key-expression chunk of the performers this instance owns")
+    imitate: str = Field(
+        default="*",
+        pattern=r"^[A-Za-z0-9_.*$-]{1,64}$",
+        description="key-expression chunk of the performers whose actions are imitated: commands are built "
+        "for them only, and only while a robot subscribes to the commands",
+    )
     shard: str | None = Field(
         default=None, pattern=r"^\d+/\d+$", description="i/n: own the performers whose hash is i modulo n"
     )

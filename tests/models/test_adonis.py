@@ -170,7 +170,14 @@ def test_the_robot_reports_its_imitation_of_the_performer_it_watches() -> None:
         # The command is the performance itself, sent as the performer starts: a near-perfect imitation.
         command = ImitationCommand.pack(motion.values, robot="adonis", performer="p1", label="all", t0=0.0,
                                         dt=1.0 / motion.fps, channels=list(motion.channels))  # fmt: skip
-        hub.declare_publisher(keys.commands(robot="adonis")).put(encode(command))
+        commands = hub.declare_publisher(keys.commands(robot="adonis"))
+        commands.put(encode(command))
+        # Another performer's command on the same robot key, after it: the robot watching p1 ignores it.
+        bend = np.zeros((50, len(motion.channels)))
+        bend[:, list(motion.channels).index("relbow rx")] = 90.0
+        other = ImitationCommand.pack(bend, robot="adonis", performer="p2", label="bend", t0=0.0, dt=0.02,
+                                      channels=list(motion.channels))  # fmt: skip
+        commands.put(encode(other))
         stream_motion(hub, "p1", motion.values, list(motion.channels), motion.fps)
         time.sleep(1.5)
         stop.set()
@@ -180,3 +187,4 @@ def test_the_robot_reports_its_imitation_of_the_performer_it_watches() -> None:
     assert scored, "no state carried an imitation figure"
     assert scored[-1].imitation_rms_deg < 3.0 and (scored[-1].imitation_lag_s or 0.0) < 0.3, scored[-1]
     assert result["imitation_rms_deg"] < 3.0 and result["peak_speed_ratio"] < 1.5
+    assert result["commands"] == 1 and result["commands_of_others"] == 1

@@ -39,10 +39,12 @@ def frame_labels_from_events(events: list[ActionEvent], n_frames: int) -> np.nda
     return labels
 
 
-def stream(session: zenoh.Session, performer: str, values: np.ndarray, channels: list[str], fps: float) -> None:
+def stream(
+    session: zenoh.Session, performer: str, values: np.ndarray, channels: list[str], fps: float, first: int = 0
+) -> None:
     pub = session.declare_publisher(keys.frames(performer=performer), congestion_control=zenoh.CongestionControl.BLOCK)
     wait_for_match(pub)
-    for i, v in enumerate(values):
+    for i, v in enumerate(values, start=first):
         frame = Frame(performer=performer, seq=i, t=i / fps, values=v.tolist(), layout=layout_id(channels))
         pub.put(encode(frame))
     pub.undeclare()
@@ -84,6 +86,46 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         assert all(0 < v["p50"] <= v["p99"] <= v["max"] for v in latency.values())
         sub.undeclare()
         sub2.undeclare()
+    finally:
+        node.stop()
+
+
+def test_commands_are_built_only_for_imitated_performers_while_a_robot_listens(
+    synthetic_vocab: Vocabulary, endpoint: str, client, collector
+) -> None:  # type: ignore[no-untyped-def]
+    test = perform(seed=21).motion
+    half = len(test.values) // 2
+    node = start(synthetic_vocab, endpoint, imitate="p-a")
+    try:
+        session = client()
+        time.sleep(0.3)
+        assert not node.robot_listening
+        stream(session, "p-a", test.values[:half], list(test.channels), test.fps)
+        assert node.wait_idle(30, received=half)
+        alone = node.status(performer="p-a").performers["p-a"]
+        # Actions were recognized and commands were due, but none was built: no robot listened.
+        assert int(alone["actions"]) >= 2 and alone["commands"] == 0 and int(alone["commands_unheard"]) >= 2
+        commands = collector()
+        sub = session.declare_subscriber(keys.commands(robot="adonis"), commands)
+        deadline = time.monotonic() + 10
+        while not node.robot_listening and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert node.robot_listening
+        stream(session, "p-b", test.values, list(test.channels), test.fps)
+        assert node.wait_idle(30, received=half + len(test.values))
+        assert commands.items == []  # p-b is not imitated
+        stream(session, "p-a", test.values[half:], list(test.channels), test.fps, first=half)
+        assert node.wait_idle(30, received=2 * len(test.values))
+        assert commands.wait(lambda items: len(items) >= 2)
+        assert {c.performer for c in commands.items} == {"p-a"}  # type: ignore[attr-defined]
+        other = node.status(performer="p-b").performers["p-b"]
+        assert other["commands"] == 0 and int(other["commands_unheard"]) >= 2
+        assert int(node.status(performer="p-a").performers["p-a"]["commands"]) >= 2
+        sub.undeclare()
+        deadline = time.monotonic() + 10
+        while node.robot_listening and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not node.robot_listening
     finally:
         node.stop()
 
