@@ -16,7 +16,12 @@ this process streams synthetic performances at 120 Hz and listens to the events.
    0.5 s of the last frame, and no frame is refused for overload. N doubles from 4 until it
    fails, then the gap is halved down to 4 performers. A generator more than 50 ms behind
    its schedule fails the run as its own failure, and the report says so
-   (``capacity_limited_by_generator``).
+   (``capacity_limited_by_generator``). The service builds imitation commands only while a
+   robot subscribes to them, so the search runs twice: with no robot (``capacity_performers``,
+   a capture stage that recognizes), then with this process subscribed to the robot's commands
+   (``capacity_performers_with_commands``: every performer imitated). Beside it, in this
+   process, the worker's mean time per frame for 16 interleaved performers with and without
+   commands (``worker_us_per_frame``, ``worker_us_per_frame_with_commands``).
 4. With ``--instances N [N ...]``: for each N, a Zenoh router, N service processes that are
    its clients (``--shard i/N`` when N > 1), and the generator and this process on the router;
    one performer's latency (``--scale-latency-seconds``) and the capacity as above, over all
@@ -93,6 +98,38 @@ def baseline(vocab: Vocabulary, values: np.ndarray, lid: str) -> np.ndarray:
         pipeline.push(i, i / RATE, row)
         times.append(time.perf_counter() - t0)
     return np.array(times) * 1000
+
+
+def worker_cost(
+    vocab: Vocabulary, values: np.ndarray, lid: str, performers: int = 16, frames: int = 600
+) -> dict[str, float]:
+    """Mean worker time (us) per frame in this process, ``performers`` interleaved at their own
+    phases, as the service's worker spends it (``Ingest.push``, then the command taken or
+    dropped), with and without a robot listening; the two alternate in rounds of 60 frames."""
+    payloads = [
+        [
+            encode(Frame(performer=f"w{p}", seq=f, t=f / RATE, values=values[(f + 37 * p) % len(values)].tolist(),
+                         layout=lid))
+            for p in range(performers)
+        ]
+        for f in range(frames)
+    ]  # fmt: skip
+    ingests = {"with_commands": Ingest(vocab, PipelineSettings()), "without": Ingest(vocab, PipelineSettings())}
+    spent = dict.fromkeys(ingests, 0.0)
+    for first in range(0, frames, 60):
+        for name, ingest in ingests.items():
+            t0 = time.perf_counter()
+            for row in payloads[first : first + 60]:
+                for p, payload in enumerate(row):
+                    got = ingest.push(f"w{p}", payload)
+                    if got.pipeline is None:
+                        continue
+                    if name == "with_commands":
+                        got.pipeline.take_command()
+                    else:
+                        got.pipeline.drop_command()
+            spent[name] += time.perf_counter() - t0
+    return {name: 1e6 * t / (frames * performers) for name, t in spent.items()}
 
 
 def native_frames(values: np.ndarray, lid: str, performer: str = "lat") -> list[tuple[bytes, bytes | None]]:
@@ -386,6 +423,14 @@ def main() -> None:
             status(session)
             if not args.capacity_only:
                 latency_phases(session, vocab, values, lid, report)
+            cost = worker_cost(vocab, values, lid)
+            print(
+                f"worker time per frame in this process, 16 performers: {cost['without']:.0f} us without a robot "
+                f"listening, {cost['with_commands']:.0f} us with every performer imitated "
+                f"(ratio {cost['with_commands'] / cost['without']:.2f})"
+            )
+            report["worker_us_per_frame"] = cost["without"]
+            report["worker_us_per_frame_with_commands"] = cost["with_commands"]
             print(
                 f"capacity, {args.seconds:g} s at 120 Hz per performer, from {args.generators} generator process(es):"
             )
@@ -395,6 +440,19 @@ def main() -> None:
             print(f"sustained: {best} performers at 120 Hz (target >= 100: ratio {best / 100:.2f})")
             report["capacity_limited_by_generator"] = own
             report["capacity_performers"] = best
+            received = [0]
+            robot = session.declare_subscriber(
+                keys.commands(robot="adonis"), lambda _: received.__setitem__(0, received[0] + 1)
+            )
+            time.sleep(0.5)  # the service learns that a robot listens
+            print("capacity with a robot subscribed to the commands (every performer imitated):")
+            best, own = search_capacity(
+                session, endpoint, ["bench"], values, lid, args.seconds, args.max_performers, args.generators
+            )
+            robot.undeclare()
+            print(f"sustained: {best} performers at 120 Hz with commands ({received[0]} commands received)")
+            report["capacity_performers_with_commands"] = best
+            report["capacity_with_commands_limited_by_generator"] = own
     finally:
         service.terminate()
         service.wait(timeout=20)
