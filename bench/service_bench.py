@@ -1,7 +1,9 @@
 """End-to-end latency and capacity of the streaming service on loopback.
 
-The service runs as its own process (``primitives serve``) on the embedded default vocabulary;
-this process streams synthetic performances at 120 Hz and listens to the events.
+The service runs as its own process (``primitives serve``) on a vocabulary of the embedded
+default training set, at 120 fps like the streams (``--vocab-fps``; the synthetic performer's
+own 60 fps gives a vocabulary that decides every 6 frames instead of 12); this process streams
+synthetic performances at 120 Hz and listens to the events.
 
 1. Latency: one performer; for every action event and imitation command, the time from
    publishing the frame that caused it to receiving the event (p50, p99). Baseline, side by
@@ -54,6 +56,7 @@ from loadgen import LoadReport, run_load  # noqa: E402
 
 from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state, joint_name, joint_positions  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
+from primitives.recognize.recognizer import OnlineRecognizer  # noqa: E402
 from primitives.segment.resampling import resample  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
@@ -405,16 +408,24 @@ def main() -> None:
         "--scale-latency-seconds", type=float, default=20.0, help="one performer's latency run per instance count"
     )
     parser.add_argument("--capacity-only", action="store_true", help="skip the latency phases (1 and 2)")
+    parser.add_argument(
+        "--vocab-fps",
+        type=float,
+        default=RATE,
+        help="frame rate of the synthetic training performances (default: the 120 Hz stream rate; "
+        "60, the performer's own rate, gives a vocabulary that decides twice as often per frame)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
-    report: dict[str, object] = {}
-    motions, ranges = default_training_set()
+    report: dict[str, object] = {"vocab_fps": args.vocab_fps}
+    motions, ranges = default_training_set(fps=args.vocab_fps)
     vocab = train(motions, ranges)
     folder = Path(tempfile.mkdtemp(prefix="service-bench-"))
     path = vocab.save(folder / "bench.vocab")
-    # The synthetic performer runs at 60 fps; resample to the 120 Hz stream rate.
-    test = perform(seed=50).motion
-    values = resample(test.values, test.n_frames * 2)
+    # The test performance at the vocabulary's rate, resampled to the 120 Hz stream rate.
+    test = perform(seed=50, fps=args.vocab_fps).motion
+    values = resample(test.values, round(test.n_frames * RATE / args.vocab_fps))
+    print(f"vocabulary at {args.vocab_fps:g} fps: a decision every {OnlineRecognizer(vocab).every} frames")
     lid = layout_id(list(vocab.channels))
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     service = _serve(path, "bench", "--listen", endpoint, ros2=True)

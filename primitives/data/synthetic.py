@@ -337,15 +337,18 @@ def perform(
     return Performance(motion, actions)
 
 
-def default_training_set(seed: int = 0, n_performances: int = 2) -> tuple[list[Motion], list[TrainingRange]]:
+def default_training_set(
+    seed: int = 0, n_performances: int = 2, fps: float = FPS
+) -> tuple[list[Motion], list[TrainingRange]]:
     """The embedded default training data: synthetic performances and their action segments.
 
     Two performances by default, so that every action has instances from more than one
-    performance (as real training data has from several trials or actors).
+    performance (as real training data has from several trials or actors); ``fps`` is their
+    frame rate.
     """
     motions, ranges = [], []
     for k in range(n_performances):
-        performance = perform(seed=seed + k)
+        performance = perform(seed=seed + k, fps=fps)
         motions.append(performance.motion)
         ranges.extend(performance.ranges(motion=k))
     return motions, ranges
