@@ -128,6 +128,8 @@ def test_commands_are_built_only_for_imitated_performers_while_a_robot_listens(
         assert not node.robot_listening
     finally:
         node.stop()
+    with pytest.raises(ValueError, match="imitate must be a key-expression chunk, got 'a\\*'"):
+        ServiceNode(synthetic_vocab, ServiceSettings(imitate="a*"), "test")
 
 
 def test_the_service_decodes_as_the_vocabulary_says(
