@@ -136,8 +136,8 @@ class ServiceNode:
         self._publisher(keys.errors(s.prefix), command=False)
         if s.commands:
             commands = self._publisher(keys.commands(s.prefix, s.robot), command=True)
-            # A command is built only while a robot subscribes to them (most of a many-performer
-            # service's work otherwise: no one would receive it).
+            # A command is built only while a robot subscribes to them: the commands were a
+            # quarter to a third of the worker's time (bench/service_bench.py), for no one.
             # The stubs say bool; zenoh-python 1.x returns a status whose ``matching`` tells.
             self._robot_listening = bool(commands.matching_status.matching)  # type: ignore[attr-defined]
             self._declared.append(commands.declare_matching_listener(self._on_matching))
