@@ -109,22 +109,17 @@ def worker_cost(
     """Mean worker time (us) per frame in this process, ``performers`` interleaved at their own
     phases, as the service's worker spends it (``Ingest.push``, then the command taken or
     dropped), with and without a robot listening; the two alternate in rounds of 60 frames."""
-    payloads = [
-        [
-            encode(Frame(performer=f"w{p}", seq=f, t=f / RATE, values=values[(f + 37 * p) % len(values)].tolist(),
-                         layout=lid))
-            for p in range(performers)
-        ]
-        for f in range(frames)
-    ]  # fmt: skip
+    streams = [
+        native_frames(values[(np.arange(frames) + 37 * p) % len(values)], lid, f"w{p}") for p in range(performers)
+    ]
     ingests = {"with_commands": Ingest(vocab, PipelineSettings()), "without": Ingest(vocab, PipelineSettings())}
     spent = dict.fromkeys(ingests, 0.0)
     for first in range(0, frames, 60):
         for name, ingest in ingests.items():
             t0 = time.perf_counter()
-            for row in payloads[first : first + 60]:
-                for p, payload in enumerate(row):
-                    got = ingest.push(f"w{p}", payload)
+            for f in range(first, min(first + 60, frames)):
+                for p, stream in enumerate(streams):
+                    got = ingest.push(f"w{p}", stream[f][0])
                     if got.pipeline is None:
                         continue
                     if name == "with_commands":
