@@ -132,6 +132,28 @@ def test_commands_are_built_only_for_imitated_performers_while_a_robot_listens(
         ServiceNode(synthetic_vocab, ServiceSettings(imitate="a*"), "test")
 
 
+def test_the_service_sees_a_robot_behind_a_router(synthetic_vocab: Vocabulary, endpoint: str) -> None:
+    from service.zconfig import zenoh_config
+
+    # The deployment of the README: a router, the service and the robot its clients.
+    with zenoh.open(zenoh_config("router", listen=[endpoint])):
+        node = ServiceNode(synthetic_vocab, ServiceSettings(connect=[endpoint], mode="client"), "test").start()
+        try:
+            assert not node.robot_listening
+            with zenoh.open(zenoh_config("client", connect=[endpoint])) as robot:
+                sub = robot.declare_subscriber(keys.commands(robot="adonis"), lambda _: None)
+                deadline = time.monotonic() + 10
+                while not node.robot_listening and time.monotonic() < deadline:
+                    time.sleep(0.01)
+                assert node.robot_listening
+                sub.undeclare()
+                while node.robot_listening and time.monotonic() < deadline + 10:
+                    time.sleep(0.01)
+                assert not node.robot_listening
+        finally:
+            node.stop()
+
+
 def test_the_service_decodes_as_the_vocabulary_says(
     synthetic_vocab: Vocabulary, endpoint: str, client, collector
 ) -> None:  # type: ignore[no-untyped-def]
