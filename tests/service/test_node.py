@@ -24,6 +24,7 @@ from service.node import ServiceNode
 from service.ros2 import JOINT_STATE_KEY, rmw_key
 from service.schemas import ActionEvent, ErrorReport, Frame, Status, layout_id
 from service.settings import ServiceSettings
+from service.zconfig import zenoh_config
 from tests.service.conftest import wait_for_match
 
 
@@ -48,6 +49,14 @@ def stream(
         frame = Frame(performer=performer, seq=i, t=i / fps, values=v.tolist(), layout=layout_id(channels))
         pub.put(encode(frame))
     pub.undeclare()
+
+
+def wait_listening(node: ServiceNode, listening: bool, timeout: float = 10.0) -> bool:
+    """Whether the node's view of a robot subscribing reaches ``listening`` within ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while node.robot_listening != listening and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return node.robot_listening == listening
 
 
 def offline_labels(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
@@ -107,10 +116,7 @@ def test_commands_are_built_only_for_imitated_performers_while_a_robot_listens(
         assert int(alone["actions"]) >= 2 and alone["commands"] == 0 and int(alone["commands_unheard"]) >= 2
         commands = collector()
         sub = session.declare_subscriber(keys.commands(robot="adonis"), commands)
-        deadline = time.monotonic() + 10
-        while not node.robot_listening and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert node.robot_listening
+        assert wait_listening(node, True)
         stream(session, "p-b", test.values, list(test.channels), test.fps)
         assert node.wait_idle(30, received=half + len(test.values))
         assert commands.items == []  # p-b is not imitated
@@ -122,10 +128,7 @@ def test_commands_are_built_only_for_imitated_performers_while_a_robot_listens(
         assert other["commands"] == 0 and int(other["commands_unheard"]) >= 2
         assert int(node.status(performer="p-a").performers["p-a"]["commands"]) >= 2
         sub.undeclare()
-        deadline = time.monotonic() + 10
-        while node.robot_listening and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert not node.robot_listening
+        assert wait_listening(node, False)
     finally:
         node.stop()
     with pytest.raises(ValueError, match="imitate must be a key-expression chunk, got 'a\\*'"):
@@ -133,8 +136,6 @@ def test_commands_are_built_only_for_imitated_performers_while_a_robot_listens(
 
 
 def test_the_service_sees_a_robot_behind_a_router(synthetic_vocab: Vocabulary, endpoint: str) -> None:
-    from service.zconfig import zenoh_config
-
     # The deployment of the README: a router, the service and the robot its clients.
     with zenoh.open(zenoh_config("router", listen=[endpoint])):
         node = ServiceNode(synthetic_vocab, ServiceSettings(connect=[endpoint], mode="client"), "test").start()
@@ -142,14 +143,9 @@ def test_the_service_sees_a_robot_behind_a_router(synthetic_vocab: Vocabulary, e
             assert not node.robot_listening
             with zenoh.open(zenoh_config("client", connect=[endpoint])) as robot:
                 sub = robot.declare_subscriber(keys.commands(robot="adonis"), lambda _: None)
-                deadline = time.monotonic() + 10
-                while not node.robot_listening and time.monotonic() < deadline:
-                    time.sleep(0.01)
-                assert node.robot_listening
+                assert wait_listening(node, True)
                 sub.undeclare()
-                while node.robot_listening and time.monotonic() < deadline + 10:
-                    time.sleep(0.01)
-                assert not node.robot_listening
+                assert wait_listening(node, False)
         finally:
             node.stop()
 
