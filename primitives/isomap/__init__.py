@@ -1,10 +1,47 @@
-"""Spatio-temporal Isomap: neighbourhoods, graph, geodesics, MDS and out-of-sample projection."""
+"""Spatio-temporal Isomap: neighbourhoods, graph, geodesics, MDS and out-of-sample projection.
 
-from primitives.isomap.estimator import STIsomap, finite_velocity
-from primitives.isomap.graph import DisconnectedGraphWarning, phase_space, temporal_graph
-from primitives.isomap.mds import classical_mds, landmark_mds
-from primitives.isomap.neighbors import knn, nontrivial_knn
-from primitives.isomap.projection import Projector, make_projector
+The names below are imported on first use, so that a worker process that needs only
+:mod:`primitives.isomap.parallel` does not load the rest of the package (and SciPy's linear
+algebra) as it starts.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from primitives.isomap.estimator import STIsomap, finite_velocity
+    from primitives.isomap.graph import DisconnectedGraphWarning, phase_space, temporal_graph
+    from primitives.isomap.mds import classical_mds, landmark_mds
+    from primitives.isomap.neighbors import knn, nontrivial_knn
+    from primitives.isomap.projection import Projector, make_projector
+
+_PUBLIC = {
+    "DisconnectedGraphWarning": "primitives.isomap.graph",
+    "Projector": "primitives.isomap.projection",
+    "STIsomap": "primitives.isomap.estimator",
+    "classical_mds": "primitives.isomap.mds",
+    "finite_velocity": "primitives.isomap.estimator",
+    "knn": "primitives.isomap.neighbors",
+    "landmark_mds": "primitives.isomap.mds",
+    "make_projector": "primitives.isomap.projection",
+    "nontrivial_knn": "primitives.isomap.neighbors",
+    "phase_space": "primitives.isomap.graph",
+    "temporal_graph": "primitives.isomap.graph",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'primitives.isomap' has no attribute {name!r}")
+    return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_PUBLIC])
+
 
 __all__ = [
     "DisconnectedGraphWarning",
