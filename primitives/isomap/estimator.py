@@ -179,7 +179,9 @@ class STIsomap:
         position = None
         if seq is not None:
             position = positions(seq)
-        idx, dist = nontrivial_knn(space, self.n_neighbors, seq, position, self.nontrivial_window)
+        # The neighbour search's threads each run one BLAS thread.
+        with threadpool_limits(1, user_api="blas") if jobs > 1 else nullcontext():
+            idx, dist = nontrivial_knn(space, self.n_neighbors, seq, position, self.nontrivial_window, jobs)
         graph, counts = temporal_graph(space, idx, dist, seq, self.c_ctn, self.c_atn)
         graph, n_comp = connect_components(graph, space)
         rng = np.random.default_rng(self.random_state)
@@ -198,7 +200,7 @@ class STIsomap:
             g_proj = g_full[:, proj_landmarks]
             # The eigensolver's products may use as many BLAS threads as there are jobs.
             with threadpool_limits(jobs, user_api="blas") if jobs > 1 else nullcontext():
-                embedding, values = classical_mds(g_full, self.n_components, overwrite=True)
+                embedding, values = classical_mds(g_full, self.n_components, overwrite=True, jobs=jobs)
             del g_full
         self.embedding_ = embedding
         self.eigenvalues_ = values

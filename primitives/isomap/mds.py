@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import nullcontext
+
 import numpy as np
 from scipy.linalg import eigh
 from scipy.sparse.linalg import eigsh
@@ -36,21 +39,52 @@ def top_eigen(b: np.ndarray, k: int, seed: int = 0) -> tuple[np.ndarray, np.ndar
     return values, vectors * signs
 
 
-def _double_centre_sq(d: np.ndarray, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
+#: Rows centred together: a block stays in cache across its passes.
+_CENTRE_ROWS = 32
+
+
+def _double_centre_sq(d: np.ndarray, overwrite: bool = False, jobs: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """``B = -1/2 J D^2 J`` and the column means of ``D^2``, computed in place on a copy (or on
-    ``d`` itself with ``overwrite``)."""
-    b = np.square(d, out=d) if overwrite else np.square(d)
-    col_mean = b.mean(axis=0)
-    row_mean = b.mean(axis=1)
-    total = col_mean.mean()
-    b -= col_mean[None, :]
-    b -= row_mean[:, None]
-    b += total
-    b *= -0.5
+    ``d`` itself with ``overwrite``).
+
+    Two sweeps over blocks of :data:`_CENTRE_ROWS` rows (square and sum; centre), each block's
+    passes while it is in cache, the blocks shared by ``jobs`` threads (NumPy's kernels release
+    the interpreter lock). The column sums add the blocks' partial sums in block order, so the
+    result is the same for any ``jobs``.
+    """
+    b = d if overwrite else d.copy()
+    n_rows, n_cols = b.shape
+    starts = list(range(0, n_rows, _CENTRE_ROWS))
+    partial = np.empty((len(starts), n_cols))
+    row_mean = np.empty(n_rows)
+
+    def square(i: int) -> None:
+        block = b[starts[i] : starts[i] + _CENTRE_ROWS]
+        np.square(block, out=block)
+        np.sum(block, axis=1, out=row_mean[starts[i] : starts[i] + len(block)])
+        np.sum(block, axis=0, out=partial[i])
+
+    def centre(i: int) -> None:
+        block = b[starts[i] : starts[i] + _CENTRE_ROWS]
+        block -= col_mean[None, :]
+        block -= row_mean[starts[i] : starts[i] + len(block), None]
+        block += total
+        block *= -0.5
+
+    threads = min(jobs, len(starts))
+    with ThreadPoolExecutor(threads) if threads > 1 else nullcontext() as pool:
+        run = pool.map if pool is not None else map
+        list(run(square, range(len(starts))))
+        row_mean /= n_cols
+        col_mean = partial.sum(axis=0) / n_rows
+        total = col_mean.mean()
+        list(run(centre, range(len(starts))))
     return b, col_mean
 
 
-def classical_mds(d: np.ndarray, n_components: int, overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def classical_mds(
+    d: np.ndarray, n_components: int, overwrite: bool = False, jobs: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
     """Embed a full distance matrix.
 
     Parameters
@@ -61,6 +95,8 @@ def classical_mds(d: np.ndarray, n_components: int, overwrite: bool = False) -> 
     overwrite : bool, default=False
         Centre ``d`` itself (float64, writeable) rather than a copy: the n x n copy was half of
         the exact fit's peak memory.
+    jobs : int, default=1
+        Threads for the centring (the same result for any number).
 
     Returns
     -------
@@ -68,7 +104,7 @@ def classical_mds(d: np.ndarray, n_components: int, overwrite: bool = False) -> 
     eigenvalues : ndarray of shape (n_components,)
         Non-positive ones are kept as reported; their coordinates are zero.
     """
-    b, _ = _double_centre_sq(d, overwrite and d.dtype == np.float64 and d.flags.writeable)
+    b, _ = _double_centre_sq(d, overwrite and d.dtype == np.float64 and d.flags.writeable, jobs)
     values, vectors = top_eigen(b, n_components)
     return vectors * np.sqrt(np.maximum(values, 0.0)), values
 

@@ -9,10 +9,14 @@ trajectory piece, is what lets separate repetitions of one motion find each othe
 Candidates come from an exact search: all pairwise distances, a block of rows at a time, up to
 :data:`TREE_FROM` points; beyond, a k-d tree (SciPy's ``cKDTree``), whose memory grows with
 ``n * (n_features + candidates)`` instead of ``n`` per row. Both give the same neighbours (up to
-the order of exact ties).
+the order of exact ties). With ``jobs`` above one, blocks of candidates are searched in that many
+threads (NumPy's and BLAS's kernels and the tree's queries release the interpreter lock).
 """
 
 from __future__ import annotations
+
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -171,6 +175,7 @@ def nontrivial_knn(
     sequence: np.ndarray | None,
     position: np.ndarray | None,
     window: int,
+    jobs: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` nearest non-trivial neighbours of every point.
 
@@ -187,6 +192,8 @@ def nontrivial_knn(
         Points of the same sequence within ``window`` positions of ``i`` are trivial neighbours
         of ``i``; of the remaining candidates, one chosen neighbour excludes the others within
         ``window`` positions of it on its own sequence. ``0`` gives plain k-nearest neighbours.
+    jobs : int, default=1
+        Threads searching blocks of candidates at once (the same neighbours).
 
     Returns
     -------
@@ -199,6 +206,8 @@ def nontrivial_knn(
     k_eff = min(k, n - 1)
     if k_eff < 1:
         raise ValueError(f"need at least 2 points for neighbourhoods, got {n}")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise ValueError(f"jobs must be a positive int, got {jobs!r}")
     temporal = window > 0 and sequence is not None and position is not None
     # Candidates per row: enough that k survive the exclusions in the common case.
     m = min(n, (k_eff + 1) * (2 * window + 1) + 1) if temporal else min(n, k_eff + 1)
@@ -206,17 +215,41 @@ def nontrivial_knn(
     distances = np.full((n, k), np.inf)
     x_sq = np.einsum("ij,ij->i", x, x)
     tree = cKDTree(x) if n >= TREE_FROM and m < n else None
-    for start in range(0, n, _BLOCK):
-        stop = min(n, start + _BLOCK)
+
+    # Threads share the block's rows, so that the temporaries in memory stay at _BLOCK rows.
+    threads = max(1, min(jobs, -(-n // _BLOCK)))
+    rows = -(-_BLOCK // threads)
+
+    def block(start: int) -> tuple[np.ndarray, np.ndarray]:
+        stop = min(n, start + rows)
         if tree is not None:
-            cand, cand_d = _tree_candidates(tree, x, start, stop, m)
-        else:
-            cand, cand_d = _candidates(x, x_sq, start, stop, m)
+            return _tree_candidates(tree, x, start, stop, m)
+        return _candidates(x, x_sq, start, stop, m)
+
+    def take(start: int, cand: np.ndarray, cand_d: np.ndarray) -> None:
+        stop = start + len(cand)
         if not temporal:
             indices[start:stop, :k_eff] = cand[:, :k_eff]
             distances[start:stop, :k_eff] = np.sqrt(cand_d[:, :k_eff])
-            continue
+            return
         assert sequence is not None and position is not None
         for r in range(stop - start):
             _pick(start + r, cand[r], cand_d[r], sequence, position, window, indices, distances, k_eff)
+
+    starts = list(range(0, n, rows))
+    if threads == 1:
+        for start in starts:
+            take(start, *block(start))
+        return indices, distances
+    # At most ``threads + 1`` blocks are searched or waiting at once; the oldest is taken first.
+    waiting: deque[tuple[int, Future[tuple[np.ndarray, np.ndarray]]]] = deque()
+    with ThreadPoolExecutor(threads) as pool:
+        for start in starts:
+            waiting.append((start, pool.submit(block, start)))
+            if len(waiting) > threads:
+                first, found = waiting.popleft()
+                take(first, *found.result())
+        while waiting:
+            first, found = waiting.popleft()
+            take(first, *found.result())
     return indices, distances

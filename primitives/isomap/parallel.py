@@ -1,10 +1,12 @@
 """Geodesics from many sources, split over worker processes.
 
 SciPy's Dijkstra holds the interpreter lock, so threads do not share its work. The rows of
-the geodesic matrix are independent: each process computes a contiguous block of sources and
-writes it straight into one shared, file-backed matrix (on ``/dev/shm`` where the system has
-it), which the caller then owns as an ordinary writeable array. The result equals the serial
-computation bit for bit (Dijkstra per source is deterministic).
+the geodesic matrix are independent: the processes claim chunks of sources one at a time (a
+counter in the shared file's first page, under an ``flock``), so a worker that starts late or
+runs slowly takes fewer, and write their rows straight into one shared, file-backed matrix (on
+``/dev/shm`` where the system has it), which the caller then owns as an ordinary writeable
+array. The result equals the serial computation bit for bit (Dijkstra per source is
+deterministic).
 
 The workers are joblib's reusable loky processes: started on first use (fresh interpreters,
 safe beside the threads of a test runner or a Zenoh session, unlike ``fork``, and without
@@ -14,6 +16,7 @@ for starting them.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import tempfile
 from concurrent.futures import Future
@@ -32,6 +35,8 @@ PARALLEL_FROM = 1 << 22
 _CHUNK = 128
 #: A worker left idle this long exits; the next parallel call starts it again.
 _IDLE_SECONDS = 300
+#: Bytes before the matrix in the shared file: the claim counter's page.
+_HEADER = 4096
 
 
 def resolve_jobs(n_jobs: int | None) -> int:
@@ -84,32 +89,49 @@ def _reserved(size: int) -> tuple[int, str]:
     raise error
 
 
-def _fill(graph: sp.csr_matrix, sources: np.ndarray, out: np.ndarray) -> None:
-    for start in range(0, len(sources), _CHUNK):
-        part = sources[start : start + _CHUNK]
-        out[start : start + len(part)] = dijkstra(graph, directed=True, indices=part)
+def _claim(handle: int, chunks: int) -> int | None:
+    """The next chunk no process has taken yet (counted in the file's first 8 bytes), or None."""
+    fcntl.flock(handle, fcntl.LOCK_EX)
+    try:
+        taken = int.from_bytes(os.pread(handle, 8, 0), "little")
+        if taken >= chunks:
+            return None
+        os.pwrite(handle, (taken + 1).to_bytes(8, "little"), 0)
+        return taken
+    finally:
+        fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _fill_block(
-    indptr: np.ndarray,
-    indices: np.ndarray,
-    data: np.ndarray,
-    sources: np.ndarray,
-    path: str,
-    shape: tuple[int, int],
-    first: int,
-) -> None:
-    """In a worker: rows ``first:first + len(sources)`` of the shared matrix at ``path``."""
-    out = np.memmap(path, dtype=np.float64, mode="r+", shape=shape)
-    graph = sp.csr_matrix((data, indices, indptr), shape=(shape[1], shape[1]))
-    _fill(graph, sources, out[first : first + len(sources)])
-    del out
+def _fill(graph: sp.csr_matrix, sources: np.ndarray, out: np.ndarray, handle: int) -> int:
+    """Rows of ``out`` for the chunks of ``sources`` this process claims; how many chunks."""
+    chunks = -(-len(sources) // _CHUNK)
+    done = 0
+    while (chunk := _claim(handle, chunks)) is not None:
+        rows = slice(chunk * _CHUNK, min(len(sources), (chunk + 1) * _CHUNK))
+        out[rows] = dijkstra(graph, directed=True, indices=sources[rows])
+        done += 1
+    return done
+
+
+def _fill_shared(
+    indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sources: np.ndarray, path: str, shape: tuple[int, int]
+) -> int:
+    """In a worker: the chunks of rows it claims of the shared matrix at ``path``; how many."""
+    handle = os.open(path, os.O_RDWR)
+    try:
+        out = np.memmap(path, dtype=np.float64, mode="r+", shape=shape, offset=_HEADER)
+        graph = sp.csr_matrix((data, indices, indptr), shape=(shape[1], shape[1]))
+        done = _fill(graph, sources, out, handle)
+        del out
+        return done
+    finally:
+        os.close(handle)
 
 
 def parallel_geodesics(graph: sp.csr_matrix, sources: np.ndarray, jobs: int) -> np.ndarray:
     """Shortest-path lengths from ``sources`` to every point, over ``jobs`` processes.
 
-    This process computes the first block itself; ``jobs - 1`` workers the others.
+    This process and ``jobs - 1`` workers claim chunks of sources until none is left.
 
     Parameters
     ----------
@@ -130,17 +152,16 @@ def parallel_geodesics(graph: sp.csr_matrix, sources: np.ndarray, jobs: int) -> 
     n = graph.shape[0]
     sources = np.asarray(sources, dtype=np.intp)
     shape = (len(sources), n)
-    blocks = np.array_split(np.arange(len(sources)), jobs)
-    handle, path = _reserved(shape[0] * shape[1] * 8)
+    handle, path = _reserved(_HEADER + shape[0] * shape[1] * 8)
     try:
-        out = np.memmap(path, dtype=np.float64, mode="r+", shape=shape)
+        os.pwrite(handle, (0).to_bytes(8, "little"), 0)
+        out = np.memmap(path, dtype=np.float64, mode="r+", shape=shape, offset=_HEADER)
         pool = get_reusable_executor(max_workers=jobs - 1, timeout=_IDLE_SECONDS)
-        futures: list[Future[None]] = [
-            pool.submit(_fill_block, graph.indptr, graph.indices, graph.data, sources[b], path, shape, int(b[0]))
-            for b in blocks[1:]
-            if len(b)
+        futures: list[Future[int]] = [
+            pool.submit(_fill_shared, graph.indptr, graph.indices, graph.data, sources, path, shape)
+            for _ in range(min(jobs - 1, -(-len(sources) // _CHUNK) - 1))
         ]
-        _fill(graph, sources[blocks[0]], out[: len(blocks[0])])
+        _fill(graph, sources, out, handle)
         for future in futures:
             future.result()
     finally:

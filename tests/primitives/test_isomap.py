@@ -182,6 +182,15 @@ def test_the_tree_search_finds_the_neighbours_of_the_exhaustive_one(
     tree = nontrivial_knn(x, 10, sequence, position, window)
     assert np.array_equal(exhaustive[0], tree[0])
     np.testing.assert_allclose(exhaustive[1], tree[1], rtol=1e-9)
+    # More threads than blocks, several blocks per thread, and the k-d tree: the same neighbours.
+    for jobs in (2, 3):
+        threaded = nontrivial_knn(x, 10, sequence, position, window, jobs=jobs)
+        assert np.array_equal(tree[0], threaded[0]) and np.array_equal(tree[1], threaded[1])
+    monkeypatch.setattr(neighbors, "TREE_FROM", 10**9)
+    threaded = nontrivial_knn(x, 10, sequence, position, window, jobs=2)
+    assert np.array_equal(exhaustive[0], threaded[0]) and np.array_equal(exhaustive[1], threaded[1])
+    with pytest.raises(ValueError, match="jobs must be a positive int, got 0"):
+        nontrivial_knn(x, 10, sequence, position, window, jobs=0)
 
 
 def test_large_components_are_joined_by_their_closest_pair() -> None:
@@ -267,6 +276,36 @@ def test_geodesics_over_two_processes_equal_one_process() -> None:
     assert np.array_equal(parallel_geodesics(graph, some, jobs=3), geodesics(graph, some))
     with pytest.raises(ValueError, match="jobs must be at least 2, got 1"):
         parallel_geodesics(graph, some, jobs=1)
+
+
+def test_the_centring_in_blocks_and_threads_is_the_double_centring() -> None:
+    from primitives.isomap import mds
+
+    rng = np.random.default_rng(2)
+    d = rng.random((203, 203)) * 5.0
+    d = d + d.T  # 203 rows: the last block is short
+    sq = d**2
+    expected = -0.5 * (sq - sq.mean(axis=0)[None, :] - sq.mean(axis=1)[:, None] + sq.mean())
+    one, col_one = mds._double_centre_sq(d, jobs=1)
+    np.testing.assert_allclose(one, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+    np.testing.assert_allclose(col_one, sq.mean(axis=0), rtol=1e-13)
+    for jobs in (2, 7, 50):
+        many, col_many = mds._double_centre_sq(d.copy(), overwrite=True, jobs=jobs)
+        assert np.array_equal(one, many) and np.array_equal(col_one, col_many)
+    assert np.array_equal(d, (d + d.T) / 2)  # without overwrite, d itself is left alone
+
+
+def test_the_workers_compute_every_chunk_the_caller_does_not_claim(monkeypatch: pytest.MonkeyPatch) -> None:
+    from primitives.isomap import parallel
+    from primitives.isomap.graph import _knn_graph, geodesics
+    from primitives.isomap.neighbors import knn
+
+    x, _ = figure_eight()
+    idx, dist = knn(x, 6)
+    graph = _knn_graph(idx, dist, x.shape[0])
+    # This process claims nothing: every row (4 chunks of 128) comes from the two workers.
+    monkeypatch.setattr(parallel, "_claim", lambda handle, chunks: None)
+    assert np.array_equal(parallel.parallel_geodesics(graph, np.arange(x.shape[0]), jobs=3), geodesics(graph))
 
 
 @pytest.mark.parametrize("n_landmarks", [None, 60])
