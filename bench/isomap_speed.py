@@ -11,7 +11,12 @@ With ``--jobs`` (default: every core), the project's fits run a second time with
 its ``n_jobs`` covers the neighbour search only). Their peak memory adds the shared geodesic
 matrix, which tracemalloc does not see.
 
-    python bench/isomap_speed.py [--sizes 1000 5000 20000] [--jobs 2]
+With ``--repeats R``, every fit of one N runs R times, the methods taking turns round by round
+(so that a slow spell of the machine falls on all of them); ``fit_s`` is the fastest and
+``first_fit_s`` the first round's. The first parallel fit starts the worker processes; later
+rounds find them running, as a program that fits more than once does.
+
+    python bench/isomap_speed.py [--sizes 1000 5000 20000] [--jobs 2] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -21,7 +26,10 @@ import json
 import sys
 import time
 import tracemalloc
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import CMU, need, single_thread
@@ -75,13 +83,26 @@ def shared_mb(rows: int, n: int, n_jobs: int | None) -> float:
     return rows * n * 8 / 2**20 if parallel else 0.0
 
 
-def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000, jobs: int = 1) -> dict[str, object]:
+def fit_project(x: np.ndarray, n_landmarks: int | None, n_jobs: int | None) -> STIsomap:
+    return STIsomap(n_components=COMPONENTS, n_neighbors=K, n_landmarks=n_landmarks, n_jobs=n_jobs).fit(x)
+
+
+def fit_sklearn(x: np.ndarray) -> Any:
+    from sklearn.manifold import Isomap
+
+    return Isomap(n_components=COMPONENTS, n_neighbors=K).fit(x)
+
+
+def run(
+    sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000, jobs: int = 1, repeats: int = 1
+) -> dict[str, object]:
     """Print the speed and scale table for ``sizes``; return its rows and the ratios at the largest N.
 
     With ``jobs`` > 1, the project's fits are also run with ``n_jobs=jobs`` (rows ``x{jobs}``;
-    ratios ``fit_jobs``, ``memory_jobs``).
+    ratios ``fit_jobs``, ``memory_jobs``). Each fit runs ``repeats`` times, in turns; its time is
+    the fastest (``first_fit_s`` the first).
     """
-    from sklearn.manifold import Isomap
+    import sklearn.manifold  # noqa: F401  (imported before any fit is measured)
 
     pool = cmu_points()
     rng = np.random.default_rng(0)
@@ -97,33 +118,33 @@ def run(sizes: list[int], sklearn_max: int = 5000, exact_max: int = 5000, jobs: 
         else:
             x = pool[np.linspace(0, pool.shape[0] - 1, n).astype(int)]
         queries = pool[rng.integers(0, pool.shape[0], 200)] + rng.normal(scale=0.01, size=(200, x.shape[1]))
-        rows = {}
+        fitters: dict[str, tuple[Callable[[], Any], float]] = {}
         for n_jobs in [None] + ([jobs] if jobs > 1 else []):
             tag = "" if n_jobs is None else f" x{jobs}"
             if n <= exact_max:
-                exact, t, mb = measure(
-                    lambda x=x, j=n_jobs: STIsomap(n_components=COMPONENTS, n_neighbors=K, n_jobs=j).fit(x)
-                )
-                rows[f"project exact{tag}"] = (t, mb + shared_mb(n, n, n_jobs), per_point(exact.transform, queries))
-                del exact
-            land, t, mb = measure(
-                lambda x=x, j=n_jobs: STIsomap(
-                    n_components=COMPONENTS, n_neighbors=K, n_landmarks=LANDMARKS, n_jobs=j
-                ).fit(x)
+                fitters[f"project exact{tag}"] = (partial(fit_project, x, None, n_jobs), shared_mb(n, n, n_jobs))
+            fitters[f"project landmark {LANDMARKS}{tag}"] = (
+                partial(fit_project, x, LANDMARKS, n_jobs),
+                shared_mb(LANDMARKS, n, n_jobs),
             )
-            rows[f"project landmark {LANDMARKS}{tag}"] = (
-                t,
-                mb + shared_mb(LANDMARKS, n, n_jobs),
-                per_point(land.transform, queries),
-            )
-            del land
         if n <= sklearn_max:
-            sk, t, mb = measure(lambda x=x: Isomap(n_components=COMPONENTS, n_neighbors=K).fit(x))
-            rows["scikit-learn Isomap"] = (t, mb, per_point(sk.transform, queries))
-            del sk
+            fitters["scikit-learn Isomap"] = (partial(fit_sklearn, x), 0.0)
+        times: dict[str, list[float]] = {name: [] for name in fitters}
+        peaks: dict[str, float] = dict.fromkeys(fitters, 0.0)
+        rows = {}
+        for round_ in range(repeats):
+            for name, (fit, shared) in fitters.items():
+                fitted, t, mb = measure(fit)
+                times[name].append(t)
+                peaks[name] = max(peaks[name], mb + shared)
+                if round_ == repeats - 1:
+                    rows[name] = (min(times[name]), peaks[name], per_point(fitted.transform, queries))
+                del fitted
         for name, (t, mb, ms) in rows.items():
             print(f"{n:>6} {name:<22} {t:>8.2f} {mb:>9.0f} {ms:>13.3f}")
-            table.append({"n": n, "method": name, "fit_s": t, "peak_mb": mb, "project_ms": ms})
+            table.append(
+                {"n": n, "method": name, "fit_s": t, "first_fit_s": times[name][0], "peak_mb": mb, "project_ms": ms}
+            )
         if "scikit-learn Isomap" in rows and "project exact" in rows:
             sk_t, sk_mb, sk_ms = rows["scikit-learn Isomap"]
             ex_t, ex_mb, ex_ms = rows["project exact"]
@@ -148,9 +169,12 @@ def main() -> None:
     parser.add_argument(
         "--jobs", type=int, default=-1, help="also fit with n_jobs=JOBS processes (default -1: every core; 1: not)"
     )
+    parser.add_argument("--repeats", type=int, default=1, help="fits per method and N, in turns; the fastest counts")
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
-    report = run(args.sizes, args.sklearn_max, args.exact_max, resolve_jobs(args.jobs))
+    if args.repeats < 1:
+        parser.error(f"--repeats must be at least 1, got {args.repeats}")
+    report = run(args.sizes, args.sklearn_max, args.exact_max, resolve_jobs(args.jobs), args.repeats)
     if args.json:
         print(json.dumps(report))
 
