@@ -183,7 +183,7 @@ class STIsomap:
         with threadpool_limits(1, user_api="blas") if jobs > 1 else nullcontext():
             idx, dist = nontrivial_knn(space, self.n_neighbors, seq, position, self.nontrivial_window, jobs)
         graph, counts = temporal_graph(space, idx, dist, seq, self.c_ctn, self.c_atn)
-        graph, n_comp = connect_components(graph, space)
+        graph, n_comp = connect_components(graph, space, jobs)
         rng = np.random.default_rng(self.random_state)
         if self.n_landmarks is not None and self.n_landmarks < n:
             landmarks = np.sort(rng.choice(n, self.n_landmarks, replace=False))

@@ -161,7 +161,16 @@ def _min_union(graph: sp.coo_matrix, src: np.ndarray, dst: np.ndarray, lengths: 
     return sp.csr_matrix((vals[first], (rows[first], cols[first])), shape=(n, n))
 
 
-def connect_components(graph: sp.csr_matrix, x: np.ndarray) -> tuple[sp.csr_matrix, int]:
+def _join(graph: sp.csr_matrix, src: np.ndarray, dst: np.ndarray, lengths: np.ndarray, n: int) -> sp.csr_matrix:
+    """:func:`_min_union` for edges that join different components, which ``graph`` cannot hold
+    already: only the few new edges are sorted (a pair found twice keeps the shorter length),
+    then added to ``graph``. The same matrix, without sorting all of ``graph``'s edges again
+    (1.2 s a round at 100,000 points)."""
+    empty = sp.coo_matrix((n, n))
+    return (sp.csr_matrix(graph) + _min_union(empty, src, dst, lengths, n)).tocsr()
+
+
+def connect_components(graph: sp.csr_matrix, x: np.ndarray, jobs: int = 1) -> tuple[sp.csr_matrix, int]:
     """Join a disconnected graph's components by their closest point pairs.
 
     Below :data:`~primitives.isomap.neighbors.TREE_FROM` points, the smallest component is
@@ -173,6 +182,7 @@ def connect_components(graph: sp.csr_matrix, x: np.ndarray) -> tuple[sp.csr_matr
     of the two that is closest from both sides (not always the closest pair).
 
     Warns with :class:`DisconnectedGraphWarning` when there was more than one component.
+    ``jobs`` threads share the k-d tree's query.
 
     Returns
     -------
@@ -191,7 +201,7 @@ def connect_components(graph: sp.csr_matrix, x: np.ndarray) -> tuple[sp.csr_matr
         stacklevel=3,
     )
     if x.shape[0] >= TREE_FROM:
-        return _join_in_rounds(graph, x, labels), n_comp
+        return _join_in_rounds(graph, x, labels, jobs), n_comp
     graph = graph.tolil()
     current, labels = n_comp, labels.copy()
     while current > 1:
@@ -215,10 +225,10 @@ _JOIN_CANDIDATES = 16
 _REPRESENTATIVES = 64
 
 
-def _join_in_rounds(graph: sp.csr_matrix, x: np.ndarray, labels: np.ndarray) -> sp.csr_matrix:
+def _join_in_rounds(graph: sp.csr_matrix, x: np.ndarray, labels: np.ndarray, jobs: int = 1) -> sp.csr_matrix:
     """:func:`connect_components` for many points: Borůvka rounds over one k-d tree query."""
     n = x.shape[0]
-    dist, idx = cKDTree(x).query(x, k=min(_JOIN_CANDIDATES, n))
+    dist, idx = cKDTree(x).query(x, k=min(_JOIN_CANDIDATES, n), workers=jobs)
     points = np.arange(n)
     while True:
         outside = labels[idx] != labels[:, None]
@@ -233,7 +243,7 @@ def _join_in_rounds(graph: sp.csr_matrix, x: np.ndarray, labels: np.ndarray) -> 
             src, dst, length = found, idx[found, first[found]], near[found]
         else:
             src, dst, length = _join_by_representatives(x, labels)
-        graph = _min_union(graph.tocoo(), src, dst, np.maximum(length, 1e-12), n)
+        graph = _join(graph, src, dst, np.maximum(length, 1e-12), n)
         count, labels = connected_components(graph, directed=False)
         if count == 1:
             return graph

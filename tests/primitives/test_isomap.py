@@ -234,6 +234,9 @@ def test_many_points_are_joined_in_rounds_by_each_components_closest_pair(monkey
         closest = np.sqrt(pairwise_sq_distances(x[inside], x[before != c]).min())
         leaving = added.data[np.isin(added.row, inside)]
         assert leaving.min() == pytest.approx(closest, rel=1e-6)
+    with pytest.warns(DisconnectedGraphWarning):
+        threaded, _ = connect_components(knn_graph, x, jobs=2)
+    assert (threaded != joined).nnz == 0
 
 
 def test_tight_components_far_apart_are_joined_by_a_pair_closest_from_both_sides(
