@@ -3,8 +3,9 @@
 A constant-velocity model per channel (state: angle, angular velocity). All channels share the
 noise model, so one filterpy :class:`~filterpy.kalman.KalmanFilter` of two states propagates the
 covariance and computes the gain (its ``predict`` and ``update``), and the gain is applied to
-every channel's state at once. A dropped frame is a predict step without an update; a long gap
-resets the filter.
+every channel's state at once. Once the gain is steady, a frame is one product: the new state
+is ``[(I - K H) F | K]`` times the old state with the measurement below it. A dropped frame is
+a predict step without an update; a long gap resets the filter.
 """
 
 from __future__ import annotations
@@ -48,8 +49,16 @@ class JointKalman:
         self._zero = np.zeros((1, 1))
         self._no_gain = np.zeros((2, 1))
         self._steady: np.ndarray | None = None
-        self.x = np.zeros((2, n_channels))
+        # With the steady gain K: the state's step [(I - K H) F | K], (2, 3).
+        self._step: np.ndarray | None = None
+        # The state (rows 0-1: angles, velocities) and the newest measurement (row 2).
+        self._xz = np.zeros((3, n_channels))
         self.initialized = False
+
+    @property
+    def x(self) -> np.ndarray:
+        """The state (2, n_channels): angles and angular velocities (a view; do not modify)."""
+        return self._xz[:2]
 
     def reset(self) -> None:
         """Forget the state (next update starts fresh)."""
@@ -69,30 +78,39 @@ class JointKalman:
         before = kf.P.copy()
         kf.predict()
         if not measured:
-            self._steady = None
+            self._steady = self._step = None
             return self._no_gain
         kf.update(self._zero)
         if np.allclose(kf.P, before, rtol=1e-12, atol=0.0):
             self._steady = kf.K.copy()
+            self._step = np.hstack([(np.eye(2) - kf.K @ kf.H) @ kf.F, kf.K])
         return kf.K
 
     def update(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predict one frame and correct with measurement ``z`` (n_channels,); returns (angle, velocity)."""
-        z = np.asarray(z, dtype=np.float64)
+        xz = self._xz
         if not self.initialized:
-            self.x = np.vstack([z, np.zeros_like(z)])
+            xz[0] = z
+            xz[1] = 0.0
             self._kf.P = np.diag([self._kf.R[0, 0], 1e4])
             self._kf.x = np.zeros((2, 1))
-            self._steady = None
+            self._steady = self._step = None
             self.initialized = True
-            return self.x[0].copy(), self.x[1].copy()
+            return xz[0].copy(), xz[1].copy()
         gain = self._gain(measured=True)  # (2, 1), the same for every channel
-        self.x = self._kf.F @ self.x
-        self.x = self.x + gain @ (z - self.x[0])[None, :]
-        return self.x[0].copy(), self.x[1].copy()
+        if self._step is not None:
+            xz[2] = z
+            new = self._step @ xz
+        else:
+            new = self._kf.F @ xz[:2]
+            new += gain @ (np.asarray(z, dtype=np.float64) - new[0])[None, :]
+        xz[:2] = new
+        # ``new`` is this frame's own array: its rows are returned without copies.
+        return new[0], new[1]
 
     def predict(self) -> tuple[np.ndarray, np.ndarray]:
         """Advance one frame without a measurement (a dropped frame); returns (angle, velocity)."""
         self._gain(measured=False)
-        self.x = self._kf.F @ self.x
-        return self.x[0].copy(), self.x[1].copy()
+        new = self._kf.F @ self._xz[:2]
+        self._xz[:2] = new
+        return new[0], new[1]

@@ -138,6 +138,35 @@ def test_kalman_smooths_estimates_velocity_and_bridges() -> None:
     assert np.abs(np.array(bridged) - expected).max() < 2.0
 
 
+def test_kalman_equals_filterpy_per_channel_before_and_after_the_gain_is_steady() -> None:
+    from filterpy.kalman import KalmanFilter
+
+    dt, n = 1 / 120, 3
+    z = np.cumsum(np.random.default_rng(1).normal(scale=2.0, size=(900, n)), axis=0)
+    k = JointKalman(n, dt)
+    references = []
+    for c in range(n):
+        kf = KalmanFilter(dim_x=2, dim_z=1)
+        kf.F, kf.H, kf.R, kf.Q = k._kf.F, k._kf.H, k._kf.R, k._kf.Q
+        kf.x, kf.P = np.array([[z[0, c]], [0.0]]), np.diag([k._kf.R[0, 0], 1e4])
+        references.append(kf)
+    for i in range(900):
+        if i == 450:  # a dropped frame: the gain leaves its steady state and returns to it
+            got = k.predict()
+            for kf in references:
+                kf.predict()
+        else:
+            got = k.update(z[i])
+            if i:
+                for c, kf in enumerate(references):
+                    kf.predict()
+                    kf.update(z[i, c])
+        expected = np.array([[kf.x[0, 0], kf.x[1, 0]] for kf in references]).T
+        np.testing.assert_allclose(np.array(got), expected, rtol=1e-9, atol=1e-9)
+        assert np.array_equal(k.x, np.array(got))
+    assert k._step is not None  # the steady product was used
+
+
 def test_matcher_follows_a_behavior_and_ends_it() -> None:
     transitions = np.array([[0, 3, 0], [0, 0, 3], [3, 0, 0.0]])
     punch = BehaviorPrimitive(0, [4, 5, 6], transitions, runs=3, size=30, coherent=True)
