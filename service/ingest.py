@@ -82,6 +82,8 @@ class LayoutMap:
             if lid == self.own and len(frame.values) != n:
                 return _report(frame, "channels", f"frame has {len(frame.values)} values, the vocabulary {n} channels")
         values = np.asarray(frame.values, dtype=np.float64)
+        if lid == self.own and frame.channels is None:
+            return values  # in the vocabulary's order already, and of its length (checked above)
         if order.max(initial=-1) >= len(values):
             return _report(frame, "channels", f"frame has {len(values)} values for its layout")
         return values[order]
