@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -23,12 +25,18 @@ class Decision:
         Vote share of the unit among the nearest training points, times 0 when unknown.
     distance : float
         Distance to the nearest training point, in units of ``unknown_distance``.
-    embedding : ndarray of shape (n_substructures * n_components,)
-        Out-of-sample projection, body level.
+    source : ndarray of shape (n_substructures * n_components,), or a function returning it
+        The embedding, or how to compute it: the recognizer projects a window only when its
+        :attr:`embedding` is read (for an event's parameters or a command), not at every decision.
     """
 
     label: str
     unit: int
     confidence: float
     distance: float
-    embedding: np.ndarray
+    source: np.ndarray | Callable[[], np.ndarray] = field(repr=False)
+
+    @cached_property
+    def embedding(self) -> np.ndarray:
+        """Out-of-sample projection, body level, shape (n_substructures * n_components,)."""
+        return self.source() if callable(self.source) else self.source

@@ -48,8 +48,8 @@ class Decoder(Protocol):
 
 
 def _held(label_of: Decision, newest: Decision, confidence: float) -> Decision:
-    """``label_of``'s label and unit, with the newest window's distance and embedding."""
-    return Decision(label_of.label, label_of.unit, confidence, newest.distance, newest.embedding)
+    """``label_of``'s label and unit, with the newest window's distance and embedding (not computed yet)."""
+    return Decision(label_of.label, label_of.unit, confidence, newest.distance, newest.source)
 
 
 class MajorityDecoder:

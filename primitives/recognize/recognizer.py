@@ -6,12 +6,15 @@ Isomap, and those distances pick the closest action unit (a distance-weighted vo
 ``recognize_neighbors`` nearest training points). Motion farther from every training point than
 the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.vocab.vocabulary.UNKNOWN`. Each
 decision also carries the point's out-of-sample projection into every substructure's embedding:
-the action's coordinates, which parameterize its primitive.
+the action's coordinates, which parameterize its primitive. It is computed when first read (an
+action event's parameters, an imitation command), for all the points of one call at once: most
+live decisions only confirm the action in progress and never need it.
 """
 
 from __future__ import annotations
 
 from collections import Counter, deque
+from functools import partial
 
 import numpy as np
 
@@ -45,7 +48,7 @@ def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -
     d2 = pairwise_sq_distances(body, reference.points, reference.sq)
     k = min(vocab.recognizer.recognize_neighbors, d2.shape[1])
     rows = np.arange(body.shape[0])
-    embeddings = runtime.project(reduced)
+    projection = _Projection(vocab, reduced)
     if k == 1:
         nearest_point = d2.argmin(axis=1)
         winners = reference_units[nearest_point]
@@ -64,11 +67,28 @@ def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -
     out = []
     for row in range(body.shape[0]):
         if nearest[row] > 1.0:
-            out.append(Decision(UNKNOWN, -1, 0.0, float(nearest[row]), embeddings[row]))
+            out.append(Decision(UNKNOWN, -1, 0.0, float(nearest[row]), partial(projection.row, row)))
         else:
             unit = int(winners[row])
-            out.append(Decision(names[unit], unit, float(confidence[row]), float(nearest[row]), embeddings[row]))
+            source = partial(projection.row, row)
+            out.append(Decision(names[unit], unit, float(confidence[row]), float(nearest[row]), source))
     return out
+
+
+class _Projection:
+    """The out-of-sample projection of ``reduced``'s points, computed for all of them when one is first read."""
+
+    def __init__(self, vocab: Vocabulary, reduced: list[np.ndarray]) -> None:
+        self._vocab: Vocabulary | None = vocab
+        self._reduced: list[np.ndarray] | None = reduced
+        self._embeddings: np.ndarray | None = None
+
+    def row(self, row: int) -> np.ndarray:
+        if self._embeddings is None:
+            assert self._vocab is not None and self._reduced is not None
+            self._embeddings = self._vocab.runtime.project(self._reduced)
+            self._vocab = self._reduced = None
+        return self._embeddings[row]
 
 
 def classify_segment(vocab: Vocabulary, values: np.ndarray) -> Decision:

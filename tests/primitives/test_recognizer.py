@@ -66,3 +66,29 @@ def test_bad_frames_are_refused(vocab: Vocabulary) -> None:
         classify_segment(vocab, np.zeros((5, 3)))
     rec.push(np.zeros(20))  # still working after the refusals
     assert rec.frames_seen == 1
+
+
+def test_a_decisions_embedding_is_projected_once_when_first_read(
+    vocab: Vocabulary, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from primitives.recognize.recognizer import assign
+    from primitives.vocab.runtime import Runtime
+
+    motion = perform(seed=3).motion
+    feats = vocab.frame_features(motion.values[:400])
+    length = vocab.manifest.window_frames
+    reduced = vocab.window_points(feats, np.arange(length - 1, 400, 40), length)
+    expected = vocab.runtime.project(reduced)
+    calls = []
+    project = Runtime.project
+    monkeypatch.setattr(Runtime, "project", lambda self, r: calls.append(1) or project(self, r))
+    decisions = assign(vocab, reduced)
+    assert calls == []  # deciding does not project
+    assert np.array_equal(decisions[2].embedding, expected[2])
+    assert all(np.array_equal(d.embedding, e) for d, e in zip(decisions, expected, strict=True))
+    assert calls == [1]  # every point of the call, in one projection
+    # A recognizer's reported decision carries the newest window's embedding.
+    rec = OnlineRecognizer(vocab)
+    for frame in motion.values[: rec.every * -(-length // rec.every)]:  # ends on a decision's frame
+        decision = rec.push(frame)
+    assert np.array_equal(decision.embedding, vocab.runtime.project(rec._window.points())[0])
