@@ -15,11 +15,21 @@ def resample(x: np.ndarray, n_samples: int) -> np.ndarray:
         raise ValueError(f"n_samples must be >= 1, got {n_samples}")
     if x.shape[0] == 1:
         return np.repeat(x, n_samples, axis=0)
-    src = np.linspace(0.0, x.shape[0] - 1, n_samples)
+    src = _positions(x.shape[0], n_samples)
     lo = np.floor(src).astype(np.int64)
     hi = np.minimum(lo + 1, x.shape[0] - 1)
     frac = (src - lo)[:, None]
     return x[lo] * (1.0 - frac) + x[hi] * frac
+
+
+def _positions(n_frames: int, n_samples: int) -> np.ndarray:
+    """``np.linspace(0, n_frames - 1, n_samples)``, the same values, without linspace's overhead
+    (which was most of a short resampling's time on the live command path)."""
+    if n_samples == 1:
+        return np.zeros(1)
+    src = np.arange(n_samples) * ((n_frames - 1) / (n_samples - 1))
+    src[-1] = n_frames - 1
+    return src
 
 
 def time_normalize(x: np.ndarray, n_samples: int) -> np.ndarray:

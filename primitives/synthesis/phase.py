@@ -8,6 +8,8 @@ trajectory the performer has reached; the imitation continues from there.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 __all__ = ["align_phase"]
@@ -51,12 +53,20 @@ def align_phase(trajectory: np.ndarray, observed: np.ndarray, samples: int = 10)
     observed = observed - 360.0 * np.round((observed.mean(axis=0) - centre) / 360.0) - centre
     w = observed.shape[0]
     padded = np.vstack([np.repeat(trajectory[:1], w - 1, axis=0), trajectory]) - centre
-    # Up to ``samples`` frames of the window, evenly spread and always the newest, carry the shape.
-    rows = np.unique(np.round(np.linspace(0, w - 1, min(w, samples))).astype(np.int64))
-    weights = np.linspace(0.5, 1.0, w)[rows]
+    rows, weights = _sampled(w, samples)
     # sum_j w_j |p[e + r_j] - o_j|^2 without the constant sum_j w_j |o_j|^2: one matrix product.
     ends = np.arange(trajectory.shape[0])[:, None] + rows[None, :]  # (n, len(rows))
     squares = np.einsum("ic,ic->i", padded, padded)
     products = padded @ (observed[rows] * weights[:, None]).T  # (n + w - 1, len(rows))
     cost = squares[ends] @ weights - 2.0 * products[ends, np.arange(len(rows))].sum(axis=1)
     return int(np.argmin(cost))
+
+
+@lru_cache(maxsize=64)
+def _sampled(w: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Up to ``samples`` frames of a window of ``w``, evenly spread and always the newest, which
+    carry the shape, and their weights (rising from 1/2 to 1 over the window); read-only."""
+    rows = np.unique(np.round(np.linspace(0, w - 1, min(w, samples))).astype(np.int64))
+    weights = np.linspace(0.5, 1.0, w)[rows]
+    rows.flags.writeable = weights.flags.writeable = False
+    return rows, weights

@@ -34,6 +34,18 @@ def test_resample_matrix_is_resample() -> None:
         resample_matrix(0, 8)
 
 
+def test_resample_is_linear_interpolation_at_linspace_positions() -> None:
+    x = np.random.default_rng(1).normal(size=(300, 3))
+    for n_frames in (2, 3, 7, 120, 300):
+        for n_samples in (1, 2, 5, 40, 119, 997):
+            src = np.linspace(0.0, n_frames - 1, n_samples)
+            lo = np.floor(src).astype(np.int64)
+            hi = np.minimum(lo + 1, n_frames - 1)
+            frac = (src - lo)[:, None]
+            expected = x[:n_frames][lo] * (1.0 - frac) + x[:n_frames][hi] * frac
+            assert np.array_equal(resample(x[:n_frames], n_samples), expected)
+
+
 def test_window_encoder_equals_the_batch_descriptors_frame_by_frame(vocab: Vocabulary) -> None:
     values = perform(seed=5).motion.values[:200]
     feats = vocab.frame_features(values)
