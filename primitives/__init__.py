@@ -17,10 +17,10 @@ trained artifact and its file) -> ``recognize`` -> ``evaluation``; ``cli`` is th
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from primitives.data.io import read_motion
+from primitives.lazy import lazy_names
 
 if TYPE_CHECKING:
     from primitives.data.loading import LabeledData, load_labeled, load_motions
@@ -67,15 +67,7 @@ _PUBLIC = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _PUBLIC.get(name)
-    if module is None:
-        raise AttributeError(f"module 'primitives' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_PUBLIC])
+__getattr__, __dir__ = lazy_names(__name__, globals(), _PUBLIC)
 
 
 __all__ = [

@@ -1,14 +1,15 @@
 """Spatio-temporal Isomap: neighbourhoods, graph, geodesics, MDS and out-of-sample projection.
 
 The names below are imported on first use, so that a worker process that needs only
-:mod:`primitives.isomap.parallel` does not load the rest of the package (and SciPy's linear
-algebra) as it starts.
+:mod:`primitives.isomap.parallel` does not load the rest of the package (and SciPy's k-d trees)
+as it starts.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from primitives.lazy import lazy_names
 
 if TYPE_CHECKING:
     from primitives.isomap.estimator import STIsomap, finite_velocity
@@ -32,15 +33,7 @@ _PUBLIC = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _PUBLIC.get(name)
-    if module is None:
-        raise AttributeError(f"module 'primitives.isomap' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_PUBLIC])
+__getattr__, __dir__ = lazy_names(__name__, globals(), _PUBLIC)
 
 
 __all__ = [

@@ -22,3 +22,23 @@ def test_importing_one_submodule_does_not_load_the_trainer() -> None:
     code = "import sys, primitives.errors; print('primitives.training.trainer' in sys.modules, 'scipy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False"]
+
+
+def test_isomap_names_resolve_and_its_parallel_module_loads_alone() -> None:
+    import pytest
+
+    import primitives.isomap as isomap
+    from primitives.isomap.estimator import STIsomap
+
+    assert isomap.STIsomap is STIsomap and set(isomap.__all__) <= set(dir(isomap))
+    for name in isomap.__all__:
+        assert getattr(isomap, name) is not None
+    with pytest.raises(AttributeError, match=r"module 'primitives\.isomap' has no attribute 'nope'"):
+        isomap.nope  # noqa: B018
+    # What a Dijkstra worker process imports as it starts: not the estimator, nor SciPy's k-d trees.
+    code = (
+        "import sys, primitives.isomap.parallel; "
+        "print('primitives.isomap.estimator' in sys.modules, 'scipy.spatial' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "False"]
