@@ -48,8 +48,7 @@ class JointKalman:
         self._kf = kf
         self._zero = np.zeros((1, 1))
         self._no_gain = np.zeros((2, 1))
-        self._steady: np.ndarray | None = None
-        # With the steady gain K: the state's step [(I - K H) F | K], (2, 3).
+        # With the steady gain K: the state's step [(I - K H) F | K], (2, 3); its last column is K.
         self._step: np.ndarray | None = None
         # The state (rows 0-1: angles, velocities) and the newest measurement (row 2).
         self._xz = np.zeros((3, n_channels))
@@ -69,20 +68,18 @@ class JointKalman:
 
         The covariance and gain do not depend on the measured values, so filterpy's
         ``predict``/``update`` run on a two-state filter with a zero measurement. Once the
-        covariance stops changing (the steady state, after a few hundred frames), the gain is
-        reused until a dropped frame moves the covariance again.
+        covariance stops changing (the steady state, after 40 frames at 120 Hz), the steady
+        step is kept and :meth:`update` uses it without coming here, until a dropped frame
+        moves the covariance again.
         """
         kf = self._kf
-        if measured and self._steady is not None:
-            return self._steady
         before = kf.P.copy()
         kf.predict()
         if not measured:
-            self._steady = self._step = None
+            self._step = None
             return self._no_gain
         kf.update(self._zero)
         if np.allclose(kf.P, before, rtol=1e-12, atol=0.0):
-            self._steady = kf.K.copy()
             self._step = np.hstack([(np.eye(2) - kf.K @ kf.H) @ kf.F, kf.K])
         return kf.K
 
@@ -94,14 +91,14 @@ class JointKalman:
             xz[1] = 0.0
             self._kf.P = np.diag([self._kf.R[0, 0], 1e4])
             self._kf.x = np.zeros((2, 1))
-            self._steady = self._step = None
+            self._step = None
             self.initialized = True
             return xz[0].copy(), xz[1].copy()
-        gain = self._gain(measured=True)  # (2, 1), the same for every channel
         if self._step is not None:
             xz[2] = z
             new = self._step @ xz
         else:
+            gain = self._gain(measured=True)  # (2, 1), the same for every channel
             new = self._kf.F @ xz[:2]
             new += gain @ (np.asarray(z, dtype=np.float64) - new[0])[None, :]
         xz[:2] = new

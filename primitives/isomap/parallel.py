@@ -102,28 +102,24 @@ def _claim(handle: int, chunks: int) -> int | None:
         fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def _fill(graph: sp.csr_matrix, sources: np.ndarray, out: np.ndarray, handle: int) -> int:
-    """Rows of ``out`` for the chunks of ``sources`` this process claims; how many chunks."""
+def _fill(graph: sp.csr_matrix, sources: np.ndarray, out: np.ndarray, handle: int) -> None:
+    """Rows of ``out`` for the chunks of ``sources`` this process claims."""
     chunks = -(-len(sources) // _CHUNK)
-    done = 0
     while (chunk := _claim(handle, chunks)) is not None:
         rows = slice(chunk * _CHUNK, min(len(sources), (chunk + 1) * _CHUNK))
         out[rows] = dijkstra(graph, directed=True, indices=sources[rows])
-        done += 1
-    return done
 
 
 def _fill_shared(
     indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, sources: np.ndarray, path: str, shape: tuple[int, int]
-) -> int:
-    """In a worker: the chunks of rows it claims of the shared matrix at ``path``; how many."""
+) -> None:
+    """In a worker: the chunks of rows it claims of the shared matrix at ``path``."""
     handle = os.open(path, os.O_RDWR)
     try:
         out = np.memmap(path, dtype=np.float64, mode="r+", shape=shape, offset=_HEADER)
         graph = sp.csr_matrix((data, indices, indptr), shape=(shape[1], shape[1]))
-        done = _fill(graph, sources, out, handle)
+        _fill(graph, sources, out, handle)
         del out
-        return done
     finally:
         os.close(handle)
 
@@ -157,7 +153,7 @@ def parallel_geodesics(graph: sp.csr_matrix, sources: np.ndarray, jobs: int) -> 
         os.pwrite(handle, (0).to_bytes(8, "little"), 0)
         out = np.memmap(path, dtype=np.float64, mode="r+", shape=shape, offset=_HEADER)
         pool = get_reusable_executor(max_workers=jobs - 1, timeout=_IDLE_SECONDS)
-        futures: list[Future[int]] = [
+        futures: list[Future[None]] = [
             pool.submit(_fill_shared, graph.indptr, graph.indices, graph.data, sources, path, shape)
             for _ in range(min(jobs - 1, -(-len(sources) // _CHUNK) - 1))
         ]
