@@ -423,23 +423,33 @@ def test_idle_performers_are_evicted_with_their_actions_ended(  # type: ignore[n
 def test_shutdown_with_a_backlog_drains_then_drops_and_counts(  # type: ignore[no-untyped-def]
     synthetic_vocab: Vocabulary, endpoint: str, client, caplog
 ) -> None:
+    import threading
+
     test = perform(seed=25).motion
-    node = start(synthetic_vocab, endpoint, drain_seconds=0.3)
+    # 0.1 s drains some hundreds of frames, far fewer than the take's 5,981, however fast the worker.
+    node = start(synthetic_vocab, endpoint, drain_seconds=0.1)
     session = client()
     pub = session.declare_publisher(keys.frames(performer="p"), congestion_control=zenoh.CongestionControl.BLOCK)
     wait_for_match(pub)
     lid = layout_id(list(test.channels))
-    for seq, values in enumerate(test.values):
-        pub.put(encode(Frame(performer="p", seq=seq, t=seq / test.fps, values=values.tolist(), layout=lid)))
-    deadline = time.monotonic() + 10
-    while node._received < test.n_frames and time.monotonic() < deadline:
-        time.sleep(0.01)
-    started = time.monotonic()
+    # The worker is held inside its first frame until the stop begins, so the whole take is
+    # queued when it does (without the hold, a fast worker kept up and nothing was left to drop).
+    stopper = threading.Thread(target=node.stop)
     with caplog.at_level("WARNING", logger="primitives.service"):
-        node.stop()
-    assert time.monotonic() - started < 10
+        with node.ingest.lock:
+            for seq, values in enumerate(test.values):
+                pub.put(encode(Frame(performer="p", seq=seq, t=seq / test.fps, values=values.tolist(), layout=lid)))
+            deadline = time.monotonic() + 10
+            while node._received < test.n_frames and time.monotonic() < deadline:
+                time.sleep(0.01)
+            started = time.monotonic()
+            stopper.start()
+            assert node._stopping.wait(10)
+        stopper.join(30)
+    assert not stopper.is_alive() and time.monotonic() - started < 10
     status = node.status()
     handled = status.frames + status.rejected.get("shutdown", 0)
+    assert status.frames > 0, "the backlog was not drained at all"
     assert status.rejected.get("shutdown", 0) > 0 and handled == test.n_frames, status.rejected
     assert "internal" not in status.rejected
     assert any("dropped" in r.getMessage() for r in caplog.records)
