@@ -197,7 +197,7 @@ class FeatureLayout:
             r = slot[:, :, 2] @ slot[:, :, 1] @ slot[:, :, 0]  # the first listed applied first
         else:
             r = slot[:, :, 0] @ slot[:, :, 1] @ slot[:, :, 2]
-        return r.reshape(n, -1)[:, self._gather] * self._scale
+        return r.reshape(n, 9 * len(self.bones))[:, self._gather] * self._scale
 
 
 def frame_features(motion: Motion, bones: tuple[str, ...] | None = None) -> np.ndarray:

@@ -69,3 +69,19 @@ def test_the_all_bones_path_equals_scipy_rotations_bone_by_bone() -> None:
             np.testing.assert_allclose(got[:, at : at + bone.size], want, atol=1e-12)
             at += bone.size
         assert at == layout.size
+
+
+def test_any_array_of_frames_gives_the_same_features() -> None:
+    """Strided, integer, single-frame and empty inputs all give the features of their frames."""
+    rng = np.random.default_rng(4)
+    channels = ("root rx", "root ry", "root rz", "a rz", "a rx", "a ry", "b ry")
+    layout = FeatureLayout.from_channels(channels)
+    wide = rng.uniform(-180, 180, size=(20, 2 * len(channels)))
+    strided = wide[:, ::2]
+    assert not strided.flags.c_contiguous
+    np.testing.assert_array_equal(layout.transform(strided), layout.transform(strided.copy()))
+    whole = np.round(strided).astype(np.int64)
+    np.testing.assert_array_equal(layout.transform(whole), layout.transform(whole.astype(np.float64)))
+    np.testing.assert_array_equal(layout.transform(strided[3]), layout.transform(strided[3:4]))
+    empty = layout.transform(np.zeros((0, len(channels))))
+    assert empty.shape == (0, layout.size)
