@@ -1,8 +1,10 @@
 """Choose the stream decoder by nested cross-validation over the CMU training trials.
 
 Candidates: the majority filter (the default), the hysteresis decoder with M = 2, 3, 5, 8, 12,
-and the duration decoder (a change to a unit needs 0.1, 0.25 or 0.5 of the unit's median
-training run, at most 8 decisions; to ``unknown``, 3).
+the duration decoder (a change to a unit needs 0.1, 0.25 or 0.5 of the unit's median
+training run, at most 8 decisions; to ``unknown``, 3) and the evidence decoder (online Viterbi
+over the labels, a change costing 1, 2 or 4 squared distances over ``unknown_distance``, at
+most 8 decisions).
 For each held-out trial, every candidate is scored by leave-one-trial-out over the three
 remaining (training) trials only, and the best is then scored once on the held-out trial. The
 criterion, fixed before any run: the mean of ``accuracy_known`` and ``edit_score`` (frame
@@ -45,6 +47,9 @@ CANDIDATES = {
     "duration 0.1": RecognizerSettings(decoder="duration", duration_share=0.1),
     "duration 0.25": RecognizerSettings(decoder="duration", duration_share=0.25),
     "duration 0.5": RecognizerSettings(decoder="duration", duration_share=0.5),
+    "evidence 1": RecognizerSettings(decoder="evidence", switch_cost=1.0),
+    "evidence 2": RecognizerSettings(decoder="evidence", switch_cost=2.0),
+    "evidence 4": RecognizerSettings(decoder="evidence", switch_cost=4.0),
 }
 KEYS = (
     "accuracy_known",

@@ -28,6 +28,9 @@ class Decision:
     source : ndarray of shape (n_substructures * n_components,), or a function returning it
         The embedding, or how to compute it: the recognizer projects a window only when its
         :attr:`embedding` is read (for an event's parameters or a command), not at every decision.
+    unit_distances : ndarray of shape (n_units,), optional
+        Distance to each unit's nearest reference point, in units of ``unknown_distance``
+        (``inf`` for a unit without reference points); when the decoder asked for them.
     """
 
     label: str
@@ -35,6 +38,7 @@ class Decision:
     confidence: float
     distance: float
     source: np.ndarray | Callable[[], np.ndarray] = field(repr=False)
+    unit_distances: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @cached_property
     def embedding(self) -> np.ndarray:

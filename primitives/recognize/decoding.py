@@ -11,6 +11,11 @@ Each decoder takes the newest window decision and returns the decision to report
   to a unit needs a share of that unit's median training duration of decisions in a row (a
   long exercise must persist longer before it is reported than a short gesture), a change
   to ``unknown`` its own count. Its lag is bounded by the largest count.
+- :class:`EvidenceDecoder`: an online Viterbi over the labels and ``unknown``, scored by the
+  window's distance to every unit, with a cost per change of state. A change is reported
+  once the evidence for the new state, summed over its decisions, outweighs the cost: a clear
+  change after a decision or two, a window that is nearly as close to the current unit never.
+  Its lag is bounded by ``max_decisions``.
 
 Every decoder also says where the reported action began: :attr:`Decoder.onset`, the decisions
 before the newest at which the evidence for it started (for the streak decoders the streak's
@@ -26,9 +31,23 @@ from collections import Counter, deque
 from collections.abc import Sequence
 from typing import Protocol
 
-from primitives.recognize.decision import Decision
+import numpy as np
 
-__all__ = ["Decoder", "DurationDecoder", "HysteresisDecoder", "MajorityDecoder", "decisions_to_change"]
+from primitives.recognize.decision import Decision
+from primitives.vocab.vocabulary import UNKNOWN, base_label
+
+__all__ = [
+    "Decoder",
+    "DurationDecoder",
+    "EvidenceDecoder",
+    "HysteresisDecoder",
+    "MajorityDecoder",
+    "decisions_to_change",
+]
+
+#: Largest distance (over ``unknown_distance``) a decision's evidence counts: one window far
+#: from everything weighs at most 2**2 - 1 = 3 against a unit, not without bound.
+DISTANCE_CAP = 2.0
 
 
 class Decoder(Protocol):
@@ -185,3 +204,129 @@ class DurationDecoder(HysteresisDecoder):
     def needed(self, decision: Decision) -> int:
         """Decisions in a row a change to ``decision``'s label needs."""
         return self.to_unknown if decision.unit < 0 else self.per_unit[decision.unit]
+
+
+def state_scores(unit_distances: np.ndarray) -> np.ndarray:
+    """One decision's evidence per state: ``-min(d_u, cap)**2`` for each unit ``u``, ``-1`` for
+    ``unknown`` (last), so that the best state is the unit nearer than ``unknown_distance``, or
+    ``unknown`` when none is."""
+    d = np.minimum(np.asarray(unit_distances, dtype=np.float64), DISTANCE_CAP)
+    return np.append(-(d**2), -1.0)
+
+
+class EvidenceDecoder:
+    """Online Viterbi over the labels and ``unknown`` with a cost for every change of state.
+
+    The states are the units' labels (units ``Jog`` and ``Jog#2`` are one state) and
+    ``unknown``. Each decision scores them (:func:`state_scores`; a label by its nearest
+    unit). The score of the best path ending in state ``s`` is ``score(s) = e(s) +
+    max(score_prev(s), max(score_prev) - switch_cost)``, and the reported state is the best
+    path's last: the state of highest score (the current one on ties). So a change is reported
+    when the new state's evidence, summed since the change, outweighs ``switch_cost``; its
+    onset is where that path entered the state. If the window decisions name another state
+    ``max_decisions`` times in a row, it is reported then at the latest: the lag is bounded.
+    A label's run is reported as one unit: the window's own when it named the label, else the
+    label's unit nearest the window.
+
+    Parameters
+    ----------
+    unit_names : sequence of str
+        The vocabulary's unit names, by id.
+    switch_cost : float
+        The cost of a change, in squared distances over ``unknown_distance``.
+    max_decisions : int
+        Window decisions in a row that force a change.
+    """
+
+    def __init__(self, unit_names: Sequence[str], switch_cost: float, max_decisions: int) -> None:
+        if not switch_cost > 0 or not math.isfinite(switch_cost):
+            raise ValueError(f"switch_cost must be a positive number, got {switch_cost}")
+        if max_decisions < 1:
+            raise ValueError(f"max_decisions must be >= 1, got {max_decisions}")
+        self.unit_names = list(unit_names)
+        self.switch_cost = float(switch_cost)
+        self.max_decisions = max_decisions
+        # The states are the labels (units "Jog" and "Jog#2" are one state), then unknown.
+        labels = list(dict.fromkeys(base_label(n) for n in self.unit_names))
+        self._labels = labels
+        self._label_of = np.array([labels.index(base_label(n)) for n in self.unit_names], dtype=np.int64)
+        self.reset()
+
+    @property
+    def max_lag_decisions(self) -> int:
+        """The most decisions a change is reported after the window decisions changed."""
+        return self.max_decisions - 1
+
+    @property
+    def onset(self) -> int:
+        """Decisions before the newest at which the best path entered the reported state."""
+        return self._count - 1 - int(self._entered[self._state]) if self._state >= 0 else 0
+
+    def reset(self) -> None:
+        """Forget the decisions so far."""
+        n = len(self._labels) + 1
+        self._scores = np.zeros(n)
+        self._entered = np.zeros(n, dtype=np.int64)
+        self._state = -1
+        self._unit = -1
+        self._count = 0
+        self._streak_state = -1
+        self._streak = 0
+
+    def _state_of(self, decision: Decision) -> int:
+        return int(self._label_of[decision.unit]) if decision.unit >= 0 else len(self._labels)
+
+    def push(self, newest: Decision) -> Decision:
+        """Add the newest decision (with :attr:`Decision.unit_distances`); the decision to report."""
+        if newest.unit_distances is None or len(newest.unit_distances) != len(self.unit_names):
+            raise ValueError(f"the evidence decoder needs the distances to all {len(self.unit_names)} units")
+        by_unit = state_scores(newest.unit_distances)
+        evidence = np.full(len(self._labels) + 1, -np.inf)
+        np.maximum.at(evidence, self._label_of, by_unit[:-1])
+        evidence[-1] = by_unit[-1]
+        mine = self._state_of(newest)
+        t = self._count
+        self._count += 1
+        if self._state < 0:
+            self._scores, self._state, self._unit = evidence - evidence.max(), mine, newest.unit
+            self._entered[:] = t
+            self._streak_state, self._streak = mine, 0
+            return newest
+        previous = self._state
+        entering = self._scores.max() - self.switch_cost
+        self._entered = np.where(self._scores >= entering, self._entered, t)
+        scores = evidence + np.maximum(self._scores, entering)
+        scores -= scores.max()
+        if mine == self._state:
+            self._streak = 0
+        else:
+            self._streak = self._streak + 1 if mine == self._streak_state else 1
+        self._streak_state = mine
+        if self._streak >= self.max_decisions:
+            # The bound on the lag: the window decisions have named this state long enough.
+            self._state, scores[mine] = mine, 0.0
+            self._entered[mine] = t - self._streak + 1
+        elif scores[self._state] < 0.0:
+            self._state = int(np.argmax(scores))
+        if self._state == mine:
+            self._streak = 0
+        self._scores = scores
+        if self._state != previous:
+            # A label's run reports one unit: the window's own, or the label's nearest to it.
+            if mine == self._state:
+                self._unit = newest.unit
+            elif self._state == len(self._labels):
+                self._unit = -1
+            else:
+                members = np.flatnonzero(self._label_of == self._state)
+                self._unit = int(members[np.argmin(newest.unit_distances[members])])
+        if newest.unit == self._unit:
+            return newest
+        if self._unit < 0:
+            return Decision(UNKNOWN, -1, 0.0, newest.distance, newest.source, newest.unit_distances)
+        others = np.delete(scores, self._state)
+        margin = float(scores[self._state] - others.max()) if others.size else self.switch_cost
+        confidence = min(1.0, margin / self.switch_cost)
+        return Decision(
+            self.unit_names[self._unit], self._unit, confidence, newest.distance, newest.source, newest.unit_distances
+        )

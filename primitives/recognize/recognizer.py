@@ -23,6 +23,7 @@ from primitives.recognize.decision import Decision
 from primitives.recognize.decoding import (
     Decoder,
     DurationDecoder,
+    EvidenceDecoder,
     HysteresisDecoder,
     MajorityDecoder,
     decisions_to_change,
@@ -34,12 +35,15 @@ from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 __all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment"]
 
 
-def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -> list[Decision]:
+def assign(
+    vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False, per_unit: bool = False
+) -> list[Decision]:
     """Decide for points given as reduced descriptors, one (m, p_s) array per substructure.
 
     ``stream``: compare with the vocabulary's stream reference windows (when it has them)
     instead of its training segments; a sliding window is then compared with windows cut
-    the same way, not with segments aligned to action boundaries.
+    the same way, not with segments aligned to action boundaries. ``per_unit``: every
+    decision also carries the distance to each unit (:attr:`Decision.unit_distances`).
     """
     body = np.hstack(reduced)
     runtime = vocab.runtime
@@ -63,15 +67,17 @@ def assign(vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False) -
         winners = votes.argmax(axis=1)
         confidence = votes[rows, winners] / votes.sum(axis=1)
         nearest = nn_d.min(axis=1) / threshold
+    by_unit = np.sqrt(reference.nearest_by_unit(d2, vocab.n_units)) / threshold if per_unit else None
     names = vocab.unit_names
     out = []
     for row in range(body.shape[0]):
+        distances = by_unit[row] if by_unit is not None else None
+        source = partial(projection.row, row)
         if nearest[row] > 1.0:
-            out.append(Decision(UNKNOWN, -1, 0.0, float(nearest[row]), partial(projection.row, row)))
+            out.append(Decision(UNKNOWN, -1, 0.0, float(nearest[row]), source, distances))
         else:
             unit = int(winners[row])
-            source = partial(projection.row, row)
-            out.append(Decision(names[unit], unit, float(confidence[row]), float(nearest[row]), source))
+            out.append(Decision(names[unit], unit, float(confidence[row]), float(nearest[row]), source, distances))
     return out
 
 
@@ -163,6 +169,8 @@ class OnlineRecognizer:
         self.decoder: Decoder
         if settings.decoder == "hysteresis":
             self.decoder = HysteresisDecoder(settings.min_decisions)
+        elif settings.decoder == "evidence":
+            self.decoder = EvidenceDecoder(vocab.unit_names, settings.switch_cost, settings.max_decisions)
         elif settings.decoder == "duration":
             durations = [u.median_frames for u in vocab.manifest.units]
             counts = decisions_to_change(
@@ -171,6 +179,7 @@ class OnlineRecognizer:
             self.decoder = DurationDecoder(counts, min(settings.min_decisions, settings.max_decisions))
         else:
             self.decoder = MajorityDecoder(max(1, round(smooth_seconds * vocab.manifest.fps / self.every)))
+        self._per_unit = isinstance(self.decoder, EvidenceDecoder)
         self._window = WindowEncoder(vocab, self.length)
         self._count = 0
         self._current: Decision | None = None
@@ -216,7 +225,8 @@ class OnlineRecognizer:
         self._window.push(frame)
         self._count += 1
         if self._current is None or self._count % self.every == 0:
-            self._current = self.decoder.push(assign(self.vocab, self._window.points(), stream=True)[0])
+            newest = assign(self.vocab, self._window.points(), stream=True, per_unit=self._per_unit)[0]
+            self._current = self.decoder.push(newest)
             self._decided.append(self._count)
             back = self.decoder.onset
             if back < len(self._decided):

@@ -113,10 +113,11 @@ class RecognizerSettings(_Model):
     recognize_neighbors: int = Field(
         default=1, ge=1, le=1000, description="nearest reference points that vote for a unit"
     )
-    decoder: Literal["majority", "hysteresis", "duration"] = Field(
+    decoder: Literal["majority", "hysteresis", "duration", "evidence"] = Field(
         default="majority",
         description="streams: majority of the last 0.3 s of decisions; hysteresis (min_decisions in a row); "
-        "duration (a unit's share of its median training duration in a row)",
+        "duration (a unit's share of its median training duration in a row); evidence (online Viterbi over "
+        "the distances to every unit, switch_cost per change)",
     )
     min_decisions: int = Field(
         default=3, ge=1, le=100, description="hysteresis decoder: decisions in a row to change; duration: to unknown"
@@ -128,7 +129,16 @@ class RecognizerSettings(_Model):
         description="duration decoder: a change to a unit needs this share of its median training duration",
     )
     max_decisions: int = Field(
-        default=8, ge=1, le=100, description="duration decoder: the most decisions in a row a change needs (its lag)"
+        default=8,
+        ge=1,
+        le=100,
+        description="duration and evidence decoders: the most decisions in a row a change needs (its lag)",
+    )
+    switch_cost: float = Field(
+        default=1.0,
+        gt=0,
+        le=100,
+        description="evidence decoder: the cost of a change of action, in squared distances over unknown_distance",
     )
 
 

@@ -9,7 +9,7 @@ fits every primitive's interpolant ahead of the first command.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -39,11 +39,38 @@ class Reference:
     sq: np.ndarray
     units: np.ndarray
     unknown_distance: float
+    _order: np.ndarray = field(init=False, repr=False, compare=False)
+    _starts: np.ndarray = field(init=False, repr=False, compare=False)
+    _present: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # The points grouped by unit, for the nearest point of every unit at once.
+        order = np.argsort(self.units, kind="stable")
+        grouped = self.units[order]
+        starts = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1]]) if grouped.size else np.zeros(0, np.int64)
+        object.__setattr__(self, "_order", order)
+        object.__setattr__(self, "_starts", starts)
+        object.__setattr__(self, "_present", grouped[starts])
 
     @classmethod
     def of(cls, points: np.ndarray, units: np.ndarray, unknown_distance: float) -> Reference:
         """A reference with its squared norms computed."""
         return cls(points, np.einsum("ij,ij->i", points, points), units, unknown_distance)
+
+    def nearest_by_unit(self, d2: np.ndarray, n_units: int) -> np.ndarray:
+        """Per row of ``d2`` (m, n_points), the smallest squared distance to each unit's points.
+
+        Returns
+        -------
+        ndarray of shape (m, n_units)
+            ``inf`` for a unit without reference points.
+        """
+        if d2.ndim != 2 or d2.shape[1] != self.units.size:
+            raise ValueError(f"d2 must be (m, {self.units.size}), got {d2.shape}")
+        out = np.full((d2.shape[0], n_units), np.inf)
+        if self._starts.size:
+            out[:, self._present] = np.minimum.reduceat(d2[:, self._order], self._starts, axis=1)
+        return out
 
 
 class Runtime:

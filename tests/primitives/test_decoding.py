@@ -1,4 +1,4 @@
-"""Decoders of the window decisions: the majority filter, the hysteresis and the duration decoders."""
+"""Decoders of the window decisions: the majority filter, the hysteresis, duration and evidence decoders."""
 
 from __future__ import annotations
 
@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from primitives.evaluation.segmental import runs
 from primitives.recognize.decision import Decision
-from primitives.recognize.decoding import DurationDecoder, HysteresisDecoder, MajorityDecoder, decisions_to_change
+from primitives.recognize.decoding import (
+    DurationDecoder,
+    EvidenceDecoder,
+    HysteresisDecoder,
+    MajorityDecoder,
+    decisions_to_change,
+    state_scores,
+)
 
 
 def _decision(label: str) -> Decision:
@@ -113,3 +120,88 @@ def test_the_onset_of_a_reported_change_is_where_its_evidence_began(labels: list
         assert 0 <= onset <= n - 1 and labels[i - onset] == reported[i]
         if kind == "hysteresis" and i > 0:
             assert onset == n - 1 and labels[i - onset : i + 1] == [reported[i]] * n
+
+
+_NAMES = ["a", "b", "a#2", "c"]
+
+
+def _window(unit: int, near: float = 0.5, far: float = 1.0) -> Decision:
+    """A window ``near`` unit ``unit`` (-1: unknown, every unit at ``far`` > 1) and ``far`` from the others."""
+    distances = np.full(len(_NAMES), far)
+    if unit >= 0:
+        distances[unit] = near
+    label = _NAMES[unit] if unit >= 0 else "unknown"
+    return Decision(label, unit, 1.0, float(distances.min()), np.zeros(2), distances)
+
+
+def test_the_evidence_decoder_weighs_a_change_against_its_cost() -> None:
+    # Each window of b gains 1 - 0.25 = 0.75 on a: one is not enough against a cost of 1, two are.
+    decoder = EvidenceDecoder(_NAMES, switch_cost=1.0, max_decisions=8)
+    out = [decoder.push(_window(u)).label for u in [0] * 5 + [1] + [0] * 3 + [1, 1, 1]]
+    assert out == ["a"] * 10 + ["b", "b"]
+    assert decoder.onset == 2  # the path entered b at its first window of the three
+    # A window far from every unit gains 4 - 1 = 3 for unknown: reported at once.
+    assert decoder.push(_window(-1, far=3.0)).label == "unknown" and decoder.onset == 0
+    # A window barely nearer another unit never shows, however long it lasts, until the bound.
+    decoder = EvidenceDecoder(_NAMES, switch_cost=1.0, max_decisions=4)
+    decoder.push(_window(0))
+    out = [decoder.push(_window(3, near=0.99, far=1.0)).label for _ in range(4)]
+    assert out == ["a", "a", "a", "c"]  # the fourth in a row: the lag's bound
+    assert decoder.onset == 3 and decoder.max_lag_decisions == 3
+    with pytest.raises(ValueError, match="switch_cost must be a positive number"):
+        EvidenceDecoder(_NAMES, 0.0, 3)
+    with pytest.raises(ValueError, match="needs the distances to all 4 units"):
+        decoder.push(_decision("a"))
+
+
+def test_the_evidence_decoder_reports_a_labels_run_as_one_unit() -> None:
+    # Units a and a#2 are one label: windows alternating between them are one run, of the first.
+    decoder = EvidenceDecoder(_NAMES, switch_cost=0.5, max_decisions=3)
+    out = [decoder.push(_window(u)) for u in [0, 2, 2, 2, 0, 2, 2, 2, 2]]
+    assert {(d.label, d.unit) for d in out} == {("a", 0)}
+    # Entering a label from a window of another: the label's unit nearest that window.
+    decoder.reset()
+    decoder.push(_window(1))
+    distances = np.array([0.6, 0.9, 0.3, 1.0])
+    strong = Decision("a#2", 2, 1.0, 0.3, np.zeros(2), distances)
+    assert decoder.push(strong).unit == 2
+    np.testing.assert_array_equal(state_scores(np.array([0.5, 3.0, np.inf])), [-0.25, -4.0, -4.0, -1.0])
+
+
+@given(
+    st.lists(
+        st.lists(st.floats(0.0, 2.5, allow_nan=False), min_size=len(_NAMES), max_size=len(_NAMES)),
+        min_size=1,
+        max_size=120,
+    ),
+    st.floats(0.05, 5.0),
+    st.integers(1, 6),
+)
+def test_the_evidence_decoder_changes_only_on_evidence_or_at_its_bound(
+    rows: list[list[float]], cost: float, most: int
+) -> None:
+    decoder = EvidenceDecoder(_NAMES, cost, most)
+    windows = []
+    for row in rows:
+        d = np.array(row)
+        unit = int(d.argmin()) if d.min() <= 1.0 else -1
+        windows.append(Decision(_NAMES[unit] if unit >= 0 else "unknown", unit, 1.0, float(d.min()), np.zeros(2), d))
+    reported = [decoder.push(w) for w in windows]
+    labels = ["a", "b", "c"]
+
+    def state(decision: Decision) -> int:
+        return 3 if decision.unit < 0 else labels.index(decision.label.split("#")[0])
+
+    for i in range(1, len(windows)):
+        before, now, window = state(reported[i - 1]), state(reported[i]), state(windows[i])
+        if now == before:
+            continue
+        evidence = state_scores(windows[i].unit_distances)
+        by_label = [max(evidence[0], evidence[2]), evidence[1], evidence[3], evidence[4]]
+        # A change is to a state that gained on the reported one, or to the window's own.
+        assert by_label[now] > by_label[before] or now == window
+    # Never longer than the bound behind max_decisions windows in a row of one state.
+    for i in range(most - 1, len(windows)):
+        states = {state(w) for w in windows[i - most + 1 : i + 1]}
+        if len(states) == 1:
+            assert state(reported[i]) == states.pop()

@@ -92,3 +92,40 @@ def test_a_decisions_embedding_is_projected_once_when_first_read(
     for frame in motion.values[: rec.every * -(-length // rec.every)]:  # ends on a decision's frame
         decision = rec.push(frame)
     assert np.array_equal(decision.embedding, vocab.runtime.project(rec._window.points())[0])
+
+
+def test_per_unit_distances_are_each_units_nearest_reference_point(vocab: Vocabulary) -> None:
+    from primitives.recognize.recognizer import assign
+    from primitives.vocab.runtime import Reference
+
+    test = perform(seed=13).motion
+    ends = np.arange(vocab.manifest.window_frames, test.n_frames, 97)
+    reduced = vocab.window_points(vocab.frame_features(test.values), ends, vocab.manifest.window_frames)
+    decisions = assign(vocab, reduced, stream=True, per_unit=True)
+    reference = vocab.runtime.reference(stream=True)
+    body = np.hstack(reduced)
+    d = np.sqrt(((body[:, None, :] - reference.points[None, :, :]) ** 2).sum(axis=2)) / reference.unknown_distance
+    for row, decision in enumerate(decisions):
+        assert decision.unit_distances is not None
+        want = [d[row, reference.units == u].min() for u in range(vocab.n_units)]
+        np.testing.assert_allclose(decision.unit_distances, want, rtol=1e-6, atol=1e-9)
+        assert decision.unit_distances.min() == pytest.approx(decision.distance, rel=1e-6)
+    assert all(d.unit_distances is None for d in assign(vocab, reduced, stream=True))
+    # A unit without reference points is infinitely far; d2 of the wrong width is refused.
+    sparse = Reference.of(np.zeros((3, 2)), np.array([2, 0, 2]), 1.0)
+    got = sparse.nearest_by_unit(np.array([[4.0, 1.0, 9.0]]), 4)
+    np.testing.assert_array_equal(got, [[1.0, np.inf, 4.0, np.inf]])
+    with pytest.raises(ValueError, match=r"d2 must be \(m, 3\)"):
+        sparse.nearest_by_unit(np.zeros((1, 2)), 4)
+
+
+def test_the_evidence_decoder_streams_like_the_others(vocab: Vocabulary) -> None:
+    from primitives.vocab.manifest import RecognizerSettings
+
+    test = perform(seed=12)
+    truth = test.frame_labels()
+    rec = OnlineRecognizer(vocab.with_recognizer(RecognizerSettings(decoder="evidence", switch_cost=1.0)))
+    predicted = np.array([rec.push(frame).label.split("#")[0] for frame in test.motion.values])
+    labelled = truth != ""
+    assert np.mean(predicted[labelled] == truth[labelled]) > 0.4
+    assert rec.max_lag_seconds == pytest.approx(7 * rec.every / vocab.manifest.fps)

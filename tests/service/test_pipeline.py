@@ -18,7 +18,7 @@ from service.schemas import ActionEvent
 from service.settings import PipelineSettings
 
 
-@pytest.mark.parametrize("decoder", ["majority", "hysteresis"])
+@pytest.mark.parametrize("decoder", ["majority", "hysteresis", "evidence"])
 def test_action_events_start_at_the_decoders_onset_not_at_the_report(synthetic_vocab: Vocabulary, decoder: str) -> None:
     vocab = synthetic_vocab.with_recognizer(RecognizerSettings(decoder=decoder, min_decisions=3))
     performance = perform(seed=23)
