@@ -20,6 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from primitives.cli.options import add_model_options, given_options, model_from_args
+from primitives.vocab.manifest import RecognizerSettings
+
 __all__ = ["default_vocab_path", "demo_command", "run_demo"]
 
 #: The unseen performance the demo streams (about 45 s at the recorded rate).
@@ -126,8 +129,13 @@ def run_demo(
     viewer: bool = False,
     quiet: bool = False,
     summary_json: bool = False,
+    recognizer: RecognizerSettings | None = None,
 ) -> dict[str, Any]:
-    """Run the closed loop once; returns the summary (printed unless ``quiet`` or ``summary_json``)."""
+    """Run the closed loop once; returns the summary (printed unless ``quiet`` or ``summary_json``).
+
+    ``recognizer``: run-time settings to serve the vocabulary with (its decoder, say) instead
+    of those stored in it.
+    """
     # Offscreen rendering: MuJoCo picks its GL backend when first imported (by the robot).
     os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -154,6 +162,9 @@ def run_demo(
         vocab = _default_vocab(log)
         performance = perform(program=DEMO_PROGRAM, seed=101)
         motion, truth = performance.motion, performance.frame_labels()
+    if recognizer is not None:
+        vocab = vocab.with_recognizer(recognizer)
+    log(f"recognizer: the {vocab.recognizer.decoder} decoder")
     endpoint = _free_endpoint()
     node = ServiceNode(vocab, ServiceSettings(listen=[endpoint], instance="demo"), "demo").start()
     events: list[Any] = []
@@ -267,6 +278,7 @@ def _summary(
         "frames_right": round(exact, 3),
         "accuracy_within_window": round(float(np.mean(recent)), 3),
         "frames_right_by_onset": round(by_onset, 3),
+        "decoder": vocab.recognizer.decoder,
         "truth_sequence": runs(truth),
         "recognized_sequence": runs(predicted),
         "behaviors_started": len(behaviors),
@@ -374,11 +386,14 @@ def demo_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument("--out", type=Path, default=Path("demo.png"), help="image strip to write (default %(default)s)")
     parser.add_argument("--viewer", action="store_true", help="replay in the MuJoCo viewer (needs a display)")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object, last")
+    add_model_options(parser, RecognizerSettings, "recognizer settings (default: the vocabulary's)")
 
     def run(args: argparse.Namespace) -> int:
         import json
 
-        summary = run_demo(args.data, args.speed, args.out, args.viewer, summary_json=args.json)
+        given = given_options(args, RecognizerSettings)
+        settings = model_from_args(args, RecognizerSettings, "recognizer") if given else None
+        summary = run_demo(args.data, args.speed, args.out, args.viewer, summary_json=args.json, recognizer=settings)
         if args.json:
             print(json.dumps(summary), flush=True)
         return 0

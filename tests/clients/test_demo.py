@@ -41,6 +41,17 @@ def test_demo_recognizes_the_performance_and_the_robot_follows(
     assert summary["peak_speed_ratio"] <= 1.1, summary
     assert summary["image"] == str(tmp_path / "demo.png")
     assert (tmp_path / "demo.png").read_bytes()[:4] == b"\x89PNG"
+    assert summary["decoder"] == "majority"
+
+    # Served with another decoder (demo --decoder ...): the hysteresis decoder's streaks report
+    # fewer changes than the majority filter.
+    from primitives.vocab.manifest import RecognizerSettings
+
+    settings = RecognizerSettings(decoder="hysteresis", min_decisions=5)
+    other = run_demo(speed=6.0, out=tmp_path / "other.png", quiet=True, recognizer=settings)
+    assert other["decoder"] == "hysteresis"
+    assert len(other["recognized_sequence"]) < len(summary["recognized_sequence"]), (other, summary)
+    assert other["accuracy_within_window"] > 0.5, other
 
 
 def test_the_demo_command_writes_its_image_without_any_setup(tmp_path: Path) -> None:
