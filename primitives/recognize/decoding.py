@@ -6,7 +6,9 @@ Each decoder takes the newest window decision and returns the decision to report
 - :class:`HysteresisDecoder`: the reported action changes only when another label (``unknown``
   included) has been decided ``min_decisions`` times in a row. So a reported action lasts at
   least ``min_decisions`` decisions, a single stray window never shows, and the change comes
-  ``min_decisions - 1`` decisions after the motion changed (the decoder's lag, bounded).
+  ``min_decisions - 1`` decisions after the motion changed (the decoder's lag, bounded). Units
+  of one label (``Jog``, ``Jog#2``) are one action: windows that move between them continue
+  it, and count towards one streak.
 - :class:`DurationDecoder`: the same with a count per unit, learned from training: a change
   to a unit needs a share of that unit's median training duration of decisions in a row (a
   long exercise must persist longer before it is reported than a short gesture), a change
@@ -145,12 +147,17 @@ class HysteresisDecoder:
 
     def push(self, newest: Decision) -> Decision:
         """Add the newest decision; the decision to report."""
-        if self._current is None or newest.label == self._current.label:
+        label = base_label(newest.label)
+        if self._current is None or label == base_label(self._current.label):
             self._onset = 0 if self._current is None else self._onset + 1
-            self._current, self._candidate, self._streak = newest, None, 0
+            self._candidate, self._streak = None, 0
+            if self._current is not None and newest.unit != self._current.unit:
+                # Another unit of the same label ("Jog#2" for "Jog"): the same action goes on.
+                return _held(self._current, newest, newest.confidence)
+            self._current = newest
             return newest
         self._onset += 1
-        if self._candidate is not None and newest.label == self._candidate.label:
+        if self._candidate is not None and label == base_label(self._candidate.label):
             self._streak += 1
         else:
             self._candidate, self._streak = newest, 1

@@ -48,6 +48,21 @@ def test_a_stray_window_never_shows_and_a_real_change_comes_after_the_lag() -> N
         HysteresisDecoder(0)
 
 
+def test_units_of_one_label_are_one_action_to_the_hysteresis_decoder() -> None:
+    units = {"a": 0, "a#2": 1, "b": 2, "b#2": 3}
+
+    def window(name: str) -> Decision:
+        return Decision(name, units[name], 1.0, 0.5, np.zeros(2))
+
+    decoder = HysteresisDecoder(3)
+    raw = ["a", "a#2", "a", "a#2", "a#2", "b", "b#2", "b", "a"]
+    out = [decoder.push(window(name)) for name in raw]
+    # Moving between a's units continues a, reported as the unit it began with; b's two units
+    # make one streak of three.
+    assert [(d.label, d.unit) for d in out] == [("a", 0)] * 7 + [("b", 2)] * 2
+    assert decoder.onset == 3  # b began with its streak's first window, three decisions back
+
+
 def test_the_majority_decoder_holds_the_most_frequent_recent_label() -> None:
     decoder = MajorityDecoder(3)
     out = [decoder.push(_decision(label)).label for label in ["a", "a", "b", "b", "b", "a"]]
