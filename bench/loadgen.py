@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import msgpack
 import numpy as np
 
-__all__ = ["LATE_S", "GeneratorReport", "LoadReport", "encode_frames", "run_load"]
+__all__ = ["LATE_S", "GeneratorReport", "LoadReport", "batch_payloads", "encode_frames", "run_load"]
 
 #: A generator more than this far behind its schedule makes the run its own failure, seconds.
 LATE_S = 0.05
@@ -81,6 +81,25 @@ def encode_frames(values: np.ndarray, layout: str, name: str, n: int, offset: in
     return out
 
 
+def batch_payloads(per_performer: list[list[bytes]]) -> list[bytes]:
+    """One frame batch per tick: tick ``i`` holds frame ``i`` of every performer's encoded frames.
+
+    The frames' bytes are joined under the batch's envelope (a msgpack array of maps is its
+    elements' bytes one after the other), checked against ``service.codec.encode``.
+    """
+    from service.codec import encode, parse
+    from service.schemas import Frame, FrameBatch
+
+    packer = msgpack.Packer(use_bin_type=True)
+    head = packer.pack_map_header(3) + packer.pack("v") + packer.pack(2) + packer.pack("kind") + packer.pack("frames")
+    head += packer.pack("frames") + packer.pack_array_header(len(per_performer))
+    out = [head + b"".join(frames[i] for frames in per_performer) for i in range(len(per_performer[0]))]
+    first = [parse(frames[0], Frame) for frames in per_performer]
+    if out[0] != encode(FrameBatch(frames=first)):  # type: ignore[arg-type]
+        raise AssertionError("the generator's frame batches differ from service.codec.encode")
+    return out
+
+
 def _generate(
     endpoint: str,
     mode: str,
@@ -92,6 +111,7 @@ def _generate(
     ready: multiprocessing.Queue,
     start_at: multiprocessing.Queue,
     results: multiprocessing.Queue,
+    batch_key: str | None = None,
 ) -> None:
     import zenoh
 
@@ -100,6 +120,9 @@ def _generate(
     payloads = [
         encode_frames(values, layout, name, frames, off) for (_, name), off in zip(keys_and_names, offsets, strict=True)
     ]
+    if batch_key is not None:
+        # One message per tick with every performer's frame, on the batch key.
+        payloads, keys_and_names = [batch_payloads(payloads)], [(batch_key, "")]
     with zenoh.open(zenoh_config(mode, connect=[endpoint])) as session:
         pubs = [
             session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -119,7 +142,8 @@ def _generate(
         for pub in pubs:
             pub.undeclare()
     p50, p99 = np.percentile(lags, [50, 99]) if frames else (0.0, 0.0)
-    results.put(GeneratorReport(len(pubs), frames * len(pubs), float(p50), float(p99), float(lags.max(initial=0.0))))
+    performers = len(offsets)
+    results.put(GeneratorReport(performers, frames * performers, float(p50), float(p99), float(lags.max(initial=0.0))))
 
 
 def run_load(
@@ -131,10 +155,13 @@ def run_load(
     generators: int = 1,
     prefix: str = "primitives",
     mode: str = "peer",
+    batch: bool = False,
 ) -> LoadReport:
     """Stream ``names`` at 120 Hz for ``seconds`` from ``generators`` processes; return their reports.
 
     Each performer starts at its own row of ``values`` (a different phase of the performance).
+    ``batch``: each generator publishes one frame batch per tick with all its performers'
+    frames (``keys.frame_batches``), as a capture stage would, instead of one message per frame.
     Returns once every generator has sent its last frame.
     """
     from service import keys
@@ -151,8 +178,10 @@ def run_load(
             continue
         pairs = [(keys.frames(prefix, name), name) for name in share]
         offsets = [(37 * names.index(name)) % len(values) for name in share]
+        batch_key = keys.frame_batches(prefix) if batch else None
         proc = context.Process(
-            target=_generate, args=(endpoint, mode, pairs, values, layout, frames, offsets, ready, start_at, results)
+            target=_generate,
+            args=(endpoint, mode, pairs, values, layout, frames, offsets, ready, start_at, results, batch_key),
         )
         proc.start()
         procs.append(proc)

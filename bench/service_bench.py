@@ -23,14 +23,17 @@ synthetic performances at 120 Hz and listens to the events.
    a capture stage that recognizes), then with this process subscribed to the robot's commands
    (``capacity_performers_with_commands``: every performer imitated). Beside it, in this
    process, the worker's mean time per frame for 16 interleaved performers with and without
-   commands (``worker_us_per_frame``, ``worker_us_per_frame_with_commands``).
+   commands (``worker_us_per_frame``, ``worker_us_per_frame_with_commands``). With
+   ``--batch`` each generator publishes one frame batch per tick, all its performers' frames
+   in one message (``keys.frame_batches``, as a capture stage would), and the JSON says
+   ``batched``.
 4. With ``--instances N [N ...]``: for each N, a Zenoh router, N service processes that are
    its clients (``--shard i/N`` when N > 1), and the generator and this process on the router;
    one performer's latency (``--scale-latency-seconds``) and the capacity as above, over all
    instances (``scale_out`` in the JSON, one object per N).
 
     python bench/service_bench.py [--seconds 8] [--max-performers 128] [--generators 1]
-        [--capacity-only] [--instances 1 2] [--json]
+        [--capacity-only] [--batch] [--instances 1 2] [--json]
 """
 
 from __future__ import annotations
@@ -217,11 +220,12 @@ def capacity(
     seconds: float,
     generators: int,
     mode: str = "peer",
+    batch: bool = False,
 ) -> tuple[bool, float, int, int, str, LoadReport]:
     """N performers at 120 Hz from the load generator; whether the service(s) kept up, and why not."""
     before = statuses(session, instances)
     names = [f"cap{n}-{k}" for k in range(n)]
-    load = run_load(endpoint, values, lid, names, seconds, generators, mode=mode)
+    load = run_load(endpoint, values, lid, names, seconds, generators, mode=mode, batch=batch)
     end = time.perf_counter()
     expected = sum(b.frames for b in before) + load.frames
     drained = None
@@ -255,6 +259,7 @@ def search_capacity(
     most: int,
     generators: int,
     mode: str = "peer",
+    batch: bool = False,
 ) -> tuple[int, bool]:
     """The most performers sustained: doubling from 4, then halving the gap to 4 performers.
 
@@ -265,7 +270,7 @@ def search_capacity(
     own = False
     while n <= most and worst - best > 4:
         ok, drained, processed, sent, why, load = capacity(
-            session, endpoint, instances, values, lid, n, seconds, generators, mode
+            session, endpoint, instances, values, lid, n, seconds, generators, mode, batch
         )
         verdict = "sustained" if ok else f"NOT sustained ({why})"
         print(f"  {n:>3} performers: {processed}/{sent} frames processed, backlog drained in {drained:.3f} s, ", end="")
@@ -324,7 +329,16 @@ def scale_out(
                         print(f"  frame publish -> {kind} event ({len(v)} events): p50 {p50:.3f}  p99 {p99:.3f}")
                         row[f"e2e_{kind}_p50_ms"], row[f"e2e_{kind}_p99_ms"] = float(p50), float(p99)
                 best, own = search_capacity(
-                    session, endpoint, names, values, lid, args.seconds, args.max_performers, args.generators, "client"
+                    session,
+                    endpoint,
+                    names,
+                    values,
+                    lid,
+                    args.seconds,
+                    args.max_performers,
+                    args.generators,
+                    "client",
+                    args.batch,
                 )
                 shares = [x.frames for x in statuses(session, names)]
                 print(
@@ -404,6 +418,12 @@ def main() -> None:
     )
     parser.add_argument("--capacity-only", action="store_true", help="skip the latency phases (1 and 2)")
     parser.add_argument(
+        "--batch",
+        action="store_true",
+        help="capacity phases: each generator sends one frame batch per tick (keys.frame_batches) "
+        "instead of one message per frame",
+    )
+    parser.add_argument(
         "--vocab-fps",
         type=float,
         default=RATE,
@@ -412,7 +432,7 @@ def main() -> None:
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
-    report: dict[str, object] = {"vocab_fps": args.vocab_fps}
+    report: dict[str, object] = {"vocab_fps": args.vocab_fps, "batched": args.batch}
     motions, ranges = default_training_set(fps=args.vocab_fps)
     vocab = train(motions, ranges)
     folder = Path(tempfile.mkdtemp(prefix="service-bench-"))
@@ -438,10 +458,19 @@ def main() -> None:
             report["worker_us_per_frame"] = cost["without"]
             report["worker_us_per_frame_with_commands"] = cost["with_commands"]
             print(
-                f"capacity, {args.seconds:g} s at 120 Hz per performer, from {args.generators} generator process(es):"
+                f"capacity, {args.seconds:g} s at 120 Hz per performer, from {args.generators} generator process(es)"
+                + (", one frame batch per tick:" if args.batch else ":")
             )
             best, own = search_capacity(
-                session, endpoint, ["bench"], values, lid, args.seconds, args.max_performers, args.generators
+                session,
+                endpoint,
+                ["bench"],
+                values,
+                lid,
+                args.seconds,
+                args.max_performers,
+                args.generators,
+                batch=args.batch,
             )
             print(f"sustained: {best} performers at 120 Hz (target >= 100: ratio {best / 100:.2f})")
             report["capacity_limited_by_generator"] = own
@@ -453,7 +482,15 @@ def main() -> None:
             time.sleep(0.5)  # the service learns that a robot listens
             print("capacity with a robot subscribed to the commands (every performer imitated):")
             best, own = search_capacity(
-                session, endpoint, ["bench"], values, lid, args.seconds, args.max_performers, args.generators
+                session,
+                endpoint,
+                ["bench"],
+                values,
+                lid,
+                args.seconds,
+                args.max_performers,
+                args.generators,
+                batch=args.batch,
             )
             robot.undeclare()
             print(f"sustained: {best} performers at 120 Hz with commands ({received[0]} commands received)")

@@ -7,15 +7,29 @@ from typing import Any
 import msgpack
 from pydantic import BaseModel, ValidationError
 
-from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, ImitationCommand, Reason, RobotState, Status
+from service.schemas import (
+    MAX_BATCH,
+    ActionEvent,
+    BehaviorEvent,
+    ErrorReport,
+    Frame,
+    FrameBatch,
+    ImitationCommand,
+    Reason,
+    RobotState,
+    Status,
+)
 
-__all__ = ["MAX_PAYLOAD", "CodecError", "decode", "encode", "parse"]
+__all__ = ["MAX_BATCH_PAYLOAD", "MAX_PAYLOAD", "CodecError", "decode", "encode", "parse", "split_batch"]
 
 #: Largest payload accepted, bytes (a 512-channel frame is about 5 KB).
 MAX_PAYLOAD = 64 * 1024
+#: Largest frame batch accepted, bytes (each of its frames is held to :data:`MAX_PAYLOAD`).
+MAX_BATCH_PAYLOAD = 1024 * 1024
 
 _KINDS: dict[str, type[BaseModel]] = {
     "frame": Frame,
+    "frames": FrameBatch,
     "action": ActionEvent,
     "behavior": BehaviorEvent,
     "command": ImitationCommand,
@@ -75,3 +89,37 @@ def parse(payload: bytes, expect: type[BaseModel] | None = None, max_bytes: int 
         where = ".".join(str(p) for p in first.get("loc", ()))
         reason: Reason = "non_finite" if "finite" in str(first.get("msg", "")) else "schema"
         raise CodecError(reason, f"{where}: {first.get('msg')}") from None
+
+
+def split_batch(payload: bytes, max_bytes: int = MAX_BATCH_PAYLOAD) -> list[tuple[str | None, bytes]]:
+    """A :class:`~service.schemas.FrameBatch` as its frames, each with the performer it names.
+
+    Only the envelope is checked here; each frame is returned as the msgpack bytes of a
+    single frame message, to be parsed and validated like one that came on its own, so that a
+    bad frame is refused alone. The performer is ``None`` where the frame names none (it is
+    then refused by the caller).
+
+    Raises
+    ------
+    CodecError
+        The payload is too large, not msgpack, or not a batch of at most ``MAX_BATCH`` frames.
+    """
+    if len(payload) > max_bytes:
+        raise CodecError("too_large", f"batch of {len(payload)} bytes exceeds {max_bytes}")
+    try:
+        obj = msgpack.unpackb(payload, raw=False, strict_map_key=True, max_array_len=MAX_BATCH, max_map_len=4096)
+    except (msgpack.ExtraData, msgpack.FormatError, msgpack.StackError, ValueError, TypeError) as error:
+        raise CodecError("malformed", f"not msgpack ({type(error).__name__})") from None
+    if not isinstance(obj, dict) or obj.get("kind") != "frames" or obj.get("v") != 2:
+        raise CodecError("schema", "expected a frame batch (v 2, kind 'frames')")
+    frames = obj.get("frames")
+    if not isinstance(frames, list) or not frames or set(obj) != {"v", "kind", "frames"}:
+        raise CodecError("schema", f"frames: a list of 1 to {MAX_BATCH} frames, and no other field")
+    out: list[tuple[str | None, bytes]] = []
+    for frame in frames:
+        if not isinstance(frame, dict):
+            out.append((None, b""))
+            continue
+        performer = frame.get("performer")
+        out.append((performer if isinstance(performer, str) else None, msgpack.packb(frame, use_bin_type=True)))
+    return out

@@ -3,6 +3,7 @@
 | key | what |
 | --- | --- |
 | ``<prefix>/performers/<id>/frames`` | frames in (one performer per key) |
+| ``<prefix>/batches/frames`` | frames in, many per message, of any performers (a capture stage's tick) |
 | ``<prefix>/performers/<id>/actions`` | action events out |
 | ``<prefix>/performers/<id>/behaviors`` | behavior events out |
 | ``<prefix>/robots/<id>/commands`` | imitation commands out |
@@ -19,6 +20,7 @@ __all__ = [
     "behaviors",
     "commands",
     "errors",
+    "frame_batches",
     "frames",
     "performer_of",
     "robot_state",
@@ -31,6 +33,11 @@ DEFAULT_PREFIX = "primitives"
 def frames(prefix: str = DEFAULT_PREFIX, performer: str = "*") -> str:
     """Frames of one performer, or of all (``*``)."""
     return f"{prefix}/performers/{performer}/frames"
+
+
+def frame_batches(prefix: str = DEFAULT_PREFIX) -> str:
+    """Batches of frames, each frame naming its performer (:class:`~service.schemas.FrameBatch`)."""
+    return f"{prefix}/batches/frames"
 
 
 def actions(prefix: str = DEFAULT_PREFIX, performer: str = "*") -> str:

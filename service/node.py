@@ -36,7 +36,7 @@ from pydantic import BaseModel
 from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positions, read_joint_map
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
-from service.codec import MAX_PAYLOAD, encode, parse
+from service.codec import MAX_BATCH_PAYLOAD, MAX_PAYLOAD, CodecError, encode, parse, split_batch
 from service.ingest import Ingest
 from service.ros2 import JointMap
 from service.scheduler import FairQueue, Waiting
@@ -111,6 +111,7 @@ class ServiceNode:
         # Seconds from a frame's arrival to the publication of its events, the most recent ones.
         self._latency: dict[str, deque[float]] = {"action": deque(maxlen=2048), "command": deque(maxlen=2048)}
         self._received = 0
+        self._own_frames: zenoh.KeyExpr | None = None
         shard = settings.shard.split("/") if settings.shard else None
         self._shard = (int(shard[0]), int(shard[1])) if shard else None
         try:
@@ -128,6 +129,8 @@ class ServiceNode:
         self._session = open_session(config_of(s.zenoh()))
         frames = keys.frames(s.prefix, s.performers)
         self._declared.append(self._session.declare_subscriber(frames, _on_network_thread(self._on_frame)))
+        batches = _on_network_thread(self._on_batch)
+        self._declared.append(self._session.declare_subscriber(keys.frame_batches(s.prefix), batches))
         self._declared.append(self._session.declare_queryable(keys.status(s.prefix, s.instance), self._on_status))
         if s.ros2_joint_states:
             joint_states = _on_network_thread(self._on_joint_state)
@@ -249,6 +252,36 @@ class ServiceNode:
     def _on_frame(self, sample: zenoh.Sample) -> None:
         self._admit(sample, keys.performer_of(str(sample.key_expr), self.settings.prefix), joint_state=False)
 
+    def _on_batch(self, sample: zenoh.Sample) -> None:
+        # Zenoh's thread: the batch's envelope only; each frame then queues as if it had come
+        # on its performer's key (the per-message cost of the transport is paid once).
+        self._last_arrival = time.monotonic()
+        try:
+            frames = split_batch(sample.payload.to_bytes())
+        except CodecError as error:
+            self._received += 1
+            self._refuse(error.reason)
+            return
+        received = time.perf_counter()
+        for performer, payload in frames:
+            self._received += 1
+            if performer is None:
+                self._refuse("schema")
+            elif self._takes(performer):
+                self._queue_frame(performer, payload, received)
+
+    def _takes(self, performer: str) -> bool:
+        """Whether a frame of a batch is this instance's: its shard and its ``performers`` keys."""
+        if not self.owns(performer):
+            return False
+        if self.settings.performers == "*":
+            return True
+        if not _PERFORMER_ID.match(performer):
+            return True  # refused as the schema's on the queue's way in
+        if self._own_frames is None:
+            self._own_frames = zenoh.KeyExpr(keys.frames(self.settings.prefix, self.settings.performers))
+        return bool(self._own_frames.intersects(zenoh.KeyExpr(keys.frames(self.settings.prefix, performer))))
+
     def _on_joint_state(self, sample: zenoh.Sample) -> None:
         # A ROS 2 JointState (CDR), for the configured performer or the one its key names.
         self._admit(sample, self._ros2_performer(str(sample.key_expr)), joint_state=True)
@@ -270,6 +303,18 @@ class ServiceNode:
         attachment = sample.attachment.to_bytes() if joint_state and sample.attachment is not None else None
         waiting = Waiting(performer, sample.payload.to_bytes(), time.perf_counter(), joint_state, attachment)
         verdict = self._queue.put(waiting)
+        if verdict != "ok":
+            self._refuse("shutdown" if verdict == "closed" else verdict)
+
+    def _queue_frame(self, performer: str, payload: bytes, received: float) -> None:
+        """A frame of a batch: the checks of :meth:`_admit`, then the performer's lane."""
+        if not _PERFORMER_ID.match(performer):
+            self._refuse("schema")
+            return
+        if len(payload) > MAX_PAYLOAD:
+            self._refuse("too_large")
+            return
+        verdict = self._queue.put(Waiting(performer, payload, received))
         if verdict != "ok":
             self._refuse("shutdown" if verdict == "closed" else verdict)
 
@@ -369,8 +414,11 @@ class ServiceNode:
                 "capacity": f"{count} frame(s) of new performers refused: {self.settings.max_performers} live",
                 "rate": f"{count} frame(s) of new performers refused: over {self.settings.new_performers_per_s:g}/s",
                 "overload": f"{count} frame(s) dropped: the service's queue is full",
-                "too_large": f"{count} payload(s) over {MAX_PAYLOAD} bytes refused",
-                "schema": f"{count} frame(s) on keys whose performer id is not 1-64 of [A-Za-z0-9_.-]",
+                "too_large": f"{count} payload(s) over {MAX_PAYLOAD} bytes (a frame) or {MAX_BATCH_PAYLOAD} "
+                "(a frame batch) refused",
+                "schema": f"{count} frame(s) on keys whose performer id is not 1-64 of [A-Za-z0-9_.-], or frame "
+                "batches (or frames of them) that name none",
+                "malformed": f"{count} frame batch(es) that are not msgpack",
                 "shutdown": f"{count} frame(s) dropped at shutdown",
             }.get(reason, f"{count} frame(s) refused")
             report = ErrorReport(performer=None, reason=reason, detail=detail, count=count)  # type: ignore[arg-type]

@@ -19,6 +19,7 @@ __all__ = [
     "BehaviorEvent",
     "ErrorReport",
     "Frame",
+    "FrameBatch",
     "ImitationCommand",
     "RobotState",
     "Status",
@@ -29,6 +30,8 @@ __all__ = [
 SCHEMA_VERSION = 2
 #: Largest number of channels a frame may carry.
 MAX_CHANNELS = 512
+#: Most frames in one :class:`FrameBatch`.
+MAX_BATCH = 1024
 #: Largest number of targets in one imitation command.
 MAX_TARGETS = 2000
 #: How command targets are packed: little-endian float32.
@@ -73,6 +76,17 @@ class Frame(_Message):
     values: list[Finite] = Field(min_length=1, max_length=MAX_CHANNELS)
     layout: str | None = Field(default=None, max_length=64)
     channels: list[Annotated[str, Field(max_length=64)]] | None = Field(default=None, max_length=MAX_CHANNELS)
+
+
+class FrameBatch(_Message):
+    """Frames of any performers in one message: what a capture stage has at one tick.
+
+    The service takes each frame as if it had come on its performer's own key, and refuses a
+    bad frame of a batch alone (counted by reason), not the rest.
+    """
+
+    kind: Literal["frames"] = "frames"
+    frames: list[Frame] = Field(min_length=1, max_length=MAX_BATCH)
 
 
 class ActionEvent(_Message):

@@ -283,6 +283,10 @@ def test_status_queryable_and_sharding(synthetic_vocab: Vocabulary, endpoint: st
     try:
         owned = [p for p in (f"p{i}" for i in range(20)) if node.owns(p)]
         assert 3 <= len(owned) <= 17
+        # The frames of a batch go by the same shards, and by the performers' key chunk.
+        assert [p for p in (f"p{i}" for i in range(20)) if node._takes(p)] == owned
+        some = ServiceNode(synthetic_vocab, ServiceSettings(performers="team-$*"), "test")
+        assert some._takes("team-a") and not some._takes("solo")
         assert not node.wait_idle(0.3, received=1)  # nothing sent: waiting for a frame times out
         session = client()
         time.sleep(0.3)
@@ -492,5 +496,56 @@ def test_a_fuzz_corpus_is_counted_by_reason_and_changes_nothing(  # type: ignore
         assert_matches_offline(actions, synthetic_vocab, values)  # exactly as without the corpus
         good.undeclare()
         sub.undeclare()
+    finally:
+        node.stop()
+
+
+def test_frame_batches_are_taken_frame_by_frame(  # type: ignore[no-untyped-def]
+    synthetic_vocab: Vocabulary, endpoint: str, client, collector
+) -> None:
+    """Two performers' frames, one batch per tick, give each its offline labels; a bad frame of a
+    batch is refused alone, and a bad batch as one, each counted by reason."""
+    from service.codec import MAX_BATCH_PAYLOAD
+    from service.schemas import FrameBatch
+
+    a, b = perform(seed=27).motion, perform(seed=28).motion
+    n = 400
+    lid = layout_id(list(a.channels))
+    node = start(synthetic_vocab, endpoint)
+    try:
+        session = client()
+        got = {name: collector() for name in ("pa", "pb")}
+        subs = [session.declare_subscriber(keys.actions(performer=name), got[name]) for name in got]
+        pub = session.declare_publisher(keys.frame_batches(), congestion_control=zenoh.CongestionControl.BLOCK)
+        wait_for_match(pub)
+        bad_frames = 0
+        for i in range(n):
+            frames = [
+                Frame(performer=name, seq=i, t=i / a.fps, values=m.values[i].tolist(), layout=lid)
+                for name, m in (("pa", a), ("pb", b))
+            ]
+            batch = msgpack.unpackb(encode(FrameBatch(frames=frames)))
+            if i % 100 == 50:
+                # A frame whose values are text: refused alone, its performer's next frames go on.
+                batch["frames"].append({**batch["frames"][0], "seq": n + i, "values": "x"})
+                bad_frames += 1
+            pub.put(msgpack.packb(batch))
+        pub.put(b"\xc1 not msgpack")
+        pub.put(msgpack.packb({"v": 2, "kind": "frames", "frames": []}))
+        pub.put(msgpack.packb({"v": 2, "kind": "frames", "frames": [7]}))
+        pub.put(bytes(MAX_BATCH_PAYLOAD + 1))
+        assert node.wait_idle(30, received=2 * n + bad_frames + 4)
+        for name, m in (("pa", a), ("pb", b)):
+            assert_matches_offline(got[name], synthetic_vocab, m.values[:n])
+        status = node.status()
+        assert status.frames == 2 * n
+        assert status.rejected.get("malformed", 0) == 1 and status.rejected.get("too_large", 0) == 1
+        # The empty batch and the batch's frame that is not a map are refused before parsing,
+        # the text values by the frame's schema.
+        assert status.rejected.get("schema", 0) == 2 + bad_frames, status.rejected
+        assert "internal" not in status.rejected
+        for sub in subs:
+            sub.undeclare()
+        pub.undeclare()
     finally:
         node.stop()

@@ -294,3 +294,32 @@ def test_any_message_like_map_validates_or_raises_a_codec_error(obj: dict[str, A
             assert error.reason in ("malformed", "schema", "non_finite", "too_large")
         else:  # what validates survives a round trip unchanged
             assert parse(encode(message), type(message)) == message
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.binary(max_size=1024)
+    | st.lists(_frame_like | _values, max_size=6).map(lambda fs: {"v": 2, "kind": "frames", "frames": fs})
+    | _frame_like
+)
+def test_any_batch_splits_into_frames_or_raises_a_codec_error(obj: Any) -> None:
+    """Bytes or batch-like maps: a CodecError, or frames each of which parses or raises one."""
+    from service.codec import split_batch
+
+    payload = obj if isinstance(obj, bytes) else msgpack.packb(obj, use_bin_type=True)
+    try:
+        frames = split_batch(payload)
+    except CodecError as error:
+        assert error.reason in ("malformed", "schema", "too_large")
+        return
+    assert 1 <= len(frames) <= 1024
+    for performer, raw in frames:
+        assert performer is None or isinstance(performer, str)
+        if performer is None:
+            continue
+        try:
+            frame = parse(raw, Frame)
+        except CodecError as error:
+            assert error.reason in ("malformed", "schema", "non_finite", "too_large")
+        else:
+            assert isinstance(frame, Frame) and frame.performer == performer
