@@ -461,17 +461,14 @@ def main() -> None:
                 f"capacity, {args.seconds:g} s at 120 Hz per performer, from {args.generators} generator process(es)"
                 + (", one frame batch per tick:" if args.batch else ":")
             )
-            best, own = search_capacity(
-                session,
-                endpoint,
-                ["bench"],
-                values,
-                lid,
-                args.seconds,
-                args.max_performers,
-                args.generators,
-                batch=args.batch,
-            )
+
+            def search() -> tuple[int, bool]:
+                return search_capacity(
+                    session, endpoint, ["bench"], values, lid, args.seconds, args.max_performers, args.generators,
+                    batch=args.batch,
+                )  # fmt: skip
+
+            best, own = search()
             print(f"sustained: {best} performers at 120 Hz (target >= 100: ratio {best / 100:.2f})")
             report["capacity_limited_by_generator"] = own
             report["capacity_performers"] = best
@@ -481,17 +478,7 @@ def main() -> None:
             )
             time.sleep(0.5)  # the service learns that a robot listens
             print("capacity with a robot subscribed to the commands (every performer imitated):")
-            best, own = search_capacity(
-                session,
-                endpoint,
-                ["bench"],
-                values,
-                lid,
-                args.seconds,
-                args.max_performers,
-                args.generators,
-                batch=args.batch,
-            )
+            best, own = search()
             robot.undeclare()
             print(f"sustained: {best} performers at 120 Hz with commands ({received[0]} commands received)")
             report["capacity_performers_with_commands"] = best

@@ -265,19 +265,24 @@ class ServiceNode:
         received = time.perf_counter()
         for performer, payload in frames:
             self._received += 1
-            if performer is None:
-                self._refuse("schema")
-            elif self._takes(performer):
-                self._queue_frame(performer, payload, received)
+            if performer is None or not _PERFORMER_ID.match(performer):
+                # As on a frame key: a bad id is its shard's to count (no id: every shard's).
+                if performer is None or self.owns(performer):
+                    self._refuse("schema")
+            elif not self._takes(performer):
+                continue
+            elif len(payload) > MAX_PAYLOAD:
+                self._refuse("too_large")
+            else:
+                self._enqueue(Waiting(performer, payload, received))
 
     def _takes(self, performer: str) -> bool:
-        """Whether a frame of a batch is this instance's: its shard and its ``performers`` keys."""
+        """Whether a valid performer's frames from a batch are this instance's: its shard, and
+        its ``performers`` key chunk."""
         if not self.owns(performer):
             return False
         if self.settings.performers == "*":
             return True
-        if not _PERFORMER_ID.match(performer):
-            return True  # refused as the schema's on the queue's way in
         if self._own_frames is None:
             self._own_frames = zenoh.KeyExpr(keys.frames(self.settings.prefix, self.settings.performers))
         return bool(self._own_frames.intersects(zenoh.KeyExpr(keys.frames(self.settings.prefix, performer))))
@@ -301,20 +306,11 @@ class ServiceNode:
             self._refuse("too_large")
             return
         attachment = sample.attachment.to_bytes() if joint_state and sample.attachment is not None else None
-        waiting = Waiting(performer, sample.payload.to_bytes(), time.perf_counter(), joint_state, attachment)
-        verdict = self._queue.put(waiting)
-        if verdict != "ok":
-            self._refuse("shutdown" if verdict == "closed" else verdict)
+        self._enqueue(Waiting(performer, sample.payload.to_bytes(), time.perf_counter(), joint_state, attachment))
 
-    def _queue_frame(self, performer: str, payload: bytes, received: float) -> None:
-        """A frame of a batch: the checks of :meth:`_admit`, then the performer's lane."""
-        if not _PERFORMER_ID.match(performer):
-            self._refuse("schema")
-            return
-        if len(payload) > MAX_PAYLOAD:
-            self._refuse("too_large")
-            return
-        verdict = self._queue.put(Waiting(performer, payload, received))
+    def _enqueue(self, waiting: Waiting) -> None:
+        """Into the performer's lane, or counted as refused (overload, capacity, rate, shutdown)."""
+        verdict = self._queue.put(waiting)
         if verdict != "ok":
             self._refuse("shutdown" if verdict == "closed" else verdict)
 

@@ -532,17 +532,17 @@ def test_frame_batches_are_taken_frame_by_frame(  # type: ignore[no-untyped-def]
             pub.put(msgpack.packb(batch))
         pub.put(b"\xc1 not msgpack")
         pub.put(msgpack.packb({"v": 2, "kind": "frames", "frames": []}))
-        pub.put(msgpack.packb({"v": 2, "kind": "frames", "frames": [7]}))
+        pub.put(msgpack.packb({"v": 2, "kind": "frames", "frames": [7, {"performer": "no such$id", "seq": 0}]}))
         pub.put(bytes(MAX_BATCH_PAYLOAD + 1))
-        assert node.wait_idle(30, received=2 * n + bad_frames + 4)
+        assert node.wait_idle(30, received=2 * n + bad_frames + 5)
         for name, m in (("pa", a), ("pb", b)):
             assert_matches_offline(got[name], synthetic_vocab, m.values[:n])
         status = node.status()
         assert status.frames == 2 * n
         assert status.rejected.get("malformed", 0) == 1 and status.rejected.get("too_large", 0) == 1
-        # The empty batch and the batch's frame that is not a map are refused before parsing,
-        # the text values by the frame's schema.
-        assert status.rejected.get("schema", 0) == 2 + bad_frames, status.rejected
+        # The empty batch, a batch's frame that is not a map and one whose performer id is not
+        # one are refused before parsing, the text values by the frame's schema.
+        assert status.rejected.get("schema", 0) == 3 + bad_frames, status.rejected
         assert "internal" not in status.rejected
         for sub in subs:
             sub.undeclare()
