@@ -146,7 +146,13 @@ class ServiceNode:
             self._declared.append(commands.declare_matching_listener(self._on_matching))
         self._worker = threading.Thread(target=self._run, name=f"{s.instance}-worker", daemon=True)
         self._worker.start()
-        log.info("service %s serving %s on %s", s.instance, self.vocab_name, keys.frames(s.prefix, s.performers))
+        log.info(
+            "service %s serving %s on %s and %s",
+            s.instance,
+            self.vocab_name,
+            keys.frames(s.prefix, s.performers),
+            keys.frame_batches(s.prefix),
+        )
         return self
 
     def _warm_up(self) -> None:
