@@ -263,6 +263,9 @@ class ServiceNode:
         # on its performer's key (the per-message cost of the transport is paid once).
         self._last_arrival = time.monotonic()
         try:
+            if len(sample.payload) > MAX_BATCH_PAYLOAD:
+                # Refused before it is copied, like a frame over MAX_PAYLOAD.
+                raise CodecError("too_large", f"batch of {len(sample.payload)} bytes")
             frames = split_batch(sample.payload.to_bytes())
         except CodecError as error:
             self._received += 1
