@@ -12,7 +12,10 @@ Also printed: action-unit and behavior-unit ARI against the truth, and the count
 baseline, side by side: the same check with the adjacent-temporal-neighbour weight of windows
 (c_atn = 10) used for the segments.
 
-    python bench/behaviors.py [--seeds 10] [--json]
+    python bench/behaviors.py [--seeds 10] [--first-seed 0] [--join-share 0.5] [--json]
+
+``--first-seed`` moves the seeds (``first, first + 10, ...``): the behavior stage's joining
+share was chosen on ``--first-seed 1000``, apart from the default seeds this reports.
 """
 
 from __future__ import annotations
@@ -73,16 +76,21 @@ def check(vocab: Vocabulary, behavior_truth: np.ndarray) -> dict[str, bool]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=0, help="seeds first, first + 10, ... (default 0)")
+    parser.add_argument(
+        "--join-share", type=float, default=None, help="TrainerConfig.behavior_join_share (default: the trainer's)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     per_seed: list[dict[str, object]] = []
     totals: dict[str, Counter[str]] = {"default": Counter(), "c_atn=10": Counter()}
     for k in range(args.seeds):
-        seed = 10 * k
+        seed = args.first_seed + 10 * k
         motions, ranges = default_training_set(seed=seed)
         performed = [a for j in range(2) for a in perform(seed=seed + j).actions]
         actions, behaviors = np.array([a.action for a in performed]), np.array([a.behavior for a in performed])
-        for name, config in (("default", TrainerConfig()), ("c_atn=10", TrainerConfig(c_atn=10.0))):
+        joining = {} if args.join_share is None else {"behavior_join_share": args.join_share}
+        for name, config in (("default", TrainerConfig(**joining)), ("c_atn=10", TrainerConfig(c_atn=10.0, **joining))):
             vocab = train(motions, ranges, config)
             result = check(vocab, behaviors)
             totals[name].update(key for key, ok in result.items() if ok)
@@ -104,7 +112,9 @@ def main() -> None:
             )
         )
     if args.json:
-        print(json.dumps({"seeds": per_seed, "totals": {name: dict(counts) for name, counts in totals.items()}}))
+        share = TrainerConfig(**joining).behavior_join_share
+        summary = {"seeds": per_seed, "totals": {name: dict(counts) for name, counts in totals.items()}}
+        print(json.dumps(summary | {"first_seed": args.first_seed, "join_share": share}))
 
 
 if __name__ == "__main__":

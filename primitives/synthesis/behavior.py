@@ -190,17 +190,22 @@ def _chain_order(actions: list[int], transitions: np.ndarray, run_starts: list[i
     return order
 
 
-def merge_adjacent(groups: np.ndarray, sequence: np.ndarray, share: float = 0.7, min_switches: int = 4) -> np.ndarray:
+def merge_adjacent(groups: np.ndarray, sequence: np.ndarray, share: float = 0.5, min_switches: int = 4) -> np.ndarray:
     """Join groups whose segments keep following one another in the performance.
 
     The phases of one behavior alternate; different behaviors meet only at their boundaries.
     Two groups are joined when the number of times a segment of one directly follows (or
     precedes) a segment of the other reaches ``share`` times the smaller group's size, or
     when it is at least ``min_switches`` and ``share`` times the smaller group's crossings of
-    all its borders: most of where one group stops, the other takes over, again and again (a
-    behavior whose repetitions were split into two interleaved groups). Then a group that
+    all its borders: half or more of where one group stops, the other takes over, again and
+    again (a behavior whose repetitions were split into interleaved groups). Then a group that
     hardly runs on its own is a fragment of the behavior around it and joins the group it
     borders most. Joining repeats, most alternating pair first, until nothing qualifies.
+
+    ``share = 0.5`` (``TrainerConfig.behavior_join_share``) was chosen on synthetic
+    performances of seeds apart from those ``bench/behaviors.py`` reports: a behavior split
+    three ways borders each of the other two parts on about half of its crossings, which 0.7
+    never joined.
     """
     labels = np.unique(groups, return_inverse=True)[1].ravel()
     same = sequence[1:] == sequence[:-1]
@@ -274,9 +279,13 @@ def link(
 
 
 def behavior_units_of(
-    embedding: np.ndarray, sequence: np.ndarray, n_iterations: int = 4, truth: np.ndarray | None = None
+    embedding: np.ndarray,
+    sequence: np.ndarray,
+    n_iterations: int = 4,
+    truth: np.ndarray | None = None,
+    share: float = 0.5,
 ) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
-    """Iterate, cluster each embedding, and report how the groups evolve.
+    """Iterate, cluster each embedding, and report how the groups evolve (``share``: :func:`merge_adjacent`'s).
 
     Returns
     -------
@@ -294,7 +303,7 @@ def behavior_units_of(
     labels = np.zeros(len(embedding), dtype=np.int64)
     for i, z in enumerate(embeddings, start=2):
         # Fewer candidate radii than for actions: the same partitions here, at half the cost.
-        labels = merge_adjacent(sweep_and_prune_clusters(z, n_candidates=24).labels, sequence)
+        labels = merge_adjacent(sweep_and_prune_clusters(z, n_candidates=24).labels, sequence, share)
         entry: dict[str, Any] = {"embedding": i, "n_groups": int(labels.max()) + 1}
         if truth is not None:
             entry["ari"] = adjusted_rand_index(truth, labels)

@@ -87,4 +87,10 @@ class TrainerConfig(BaseModel):
     primitive_samples: int = Field(default=32, ge=2, description="frames of a time-normalized primitive instance")
     primitive_instances: int = Field(default=24, ge=1, description="instances kept per primitive")
     behavior_iterations: int = Field(default=4, ge=0, description="further embeddings for behaviors; 0: none")
+    behavior_join_share: float = Field(
+        default=0.5,
+        gt=0.0,
+        le=1.0,
+        description="behavior groups are joined when this share of one's crossings goes to the other",
+    )
     seed: int = 0

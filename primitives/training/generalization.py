@@ -54,7 +54,9 @@ def behaviors(
     if config.behavior_iterations <= 0 or len(seg.segments) <= 8:
         return None
     report("behaviors", 0.0)
-    behavior_units, last, history = behavior_units_of(emb.body, seg.sequence, config.behavior_iterations)
+    behavior_units, last, history = behavior_units_of(
+        emb.body, seg.sequence, config.behavior_iterations, share=config.behavior_join_share
+    )
     found = derive_behaviors(units.of_point, seg.sequence, behavior_units)
     stages = [BehaviorStage(embedding=h["embedding"], n_groups=h["n_groups"], ari=h.get("ari")) for h in history]
     report("behaviors", 1.0)
