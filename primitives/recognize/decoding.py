@@ -45,6 +45,7 @@ __all__ = [
     "HysteresisDecoder",
     "MajorityDecoder",
     "decisions_to_change",
+    "state_scores",
 ]
 
 #: Largest distance (over ``unknown_distance``) a decision's evidence counts: one window far

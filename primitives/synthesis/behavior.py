@@ -28,6 +28,7 @@ from primitives.synthesis.action import ActionPrimitive
 from primitives.units.clustering import sweep_and_prune_clusters
 
 __all__ = [
+    "JOIN_SHARE",
     "BehaviorPrimitive",
     "behavior_embeddings",
     "behavior_units_of",
@@ -190,7 +191,14 @@ def _chain_order(actions: list[int], transitions: np.ndarray, run_starts: list[i
     return order
 
 
-def merge_adjacent(groups: np.ndarray, sequence: np.ndarray, share: float = 0.5, min_switches: int = 4) -> np.ndarray:
+#: The share of a group's crossings into another at which the two are joined (the default of
+#: ``TrainerConfig.behavior_join_share``; see :func:`merge_adjacent`).
+JOIN_SHARE = 0.5
+
+
+def merge_adjacent(
+    groups: np.ndarray, sequence: np.ndarray, share: float = JOIN_SHARE, min_switches: int = 4
+) -> np.ndarray:
     """Join groups whose segments keep following one another in the performance.
 
     The phases of one behavior alternate; different behaviors meet only at their boundaries.
@@ -283,7 +291,7 @@ def behavior_units_of(
     sequence: np.ndarray,
     n_iterations: int = 4,
     truth: np.ndarray | None = None,
-    share: float = 0.5,
+    share: float = JOIN_SHARE,
 ) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
     """Iterate, cluster each embedding, and report how the groups evolve (``share``: :func:`merge_adjacent`'s).
 

@@ -89,3 +89,20 @@ def test_an_instantiated_behavior_is_continuous(trained: tuple[Vocabulary, np.nd
         assert np.abs(np.diff(trajectory, axis=0)).max() <= vocab.max_step
     with pytest.raises(ValueError, match="actions is empty"):
         link(vocab.primitives, [], vocab.max_step)
+
+
+def test_three_interleaved_parts_of_one_behavior_are_joined_and_the_trainer_says_how() -> None:
+    """A behavior split three ways, each part bordering each other on half of its crossings,
+    is one group at the joining share; two behaviors that only meet at their boundary are not."""
+    from primitives.synthesis.behavior import JOIN_SHARE, merge_adjacent
+    from primitives.training.config import TrainerConfig
+
+    assert TrainerConfig().behavior_join_share == JOIN_SHARE
+    # Behavior A in three parts of runs of three, each followed by each other part half the
+    # time, then behavior B.
+    parts = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2, 0, 0, 0, 2, 2, 2, 1, 1, 1] * 3 + [3] * 12)
+    sequence = np.zeros(len(parts), dtype=np.int64)
+    joined = merge_adjacent(parts, sequence)
+    assert len(set(joined[:54].tolist())) == 1 and joined[54] != joined[0]
+    strict = merge_adjacent(parts, sequence, share=0.7)
+    assert len(set(strict[:54].tolist())) == 3  # the former share left the three parts apart
