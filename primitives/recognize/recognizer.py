@@ -14,6 +14,7 @@ live decisions only confirm the action in progress and never need it.
 from __future__ import annotations
 
 from collections import Counter, deque
+from collections.abc import Sequence
 from functools import partial
 
 import numpy as np
@@ -28,11 +29,11 @@ from primitives.recognize.decoding import (
     MajorityDecoder,
     decisions_to_change,
 )
-from primitives.recognize.streaming import WindowEncoder
+from primitives.recognize.streaming import WindowEncoder, points_together
 from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
-__all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment"]
+__all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment", "extend_together"]
 
 
 def assign(
@@ -181,6 +182,7 @@ class OnlineRecognizer:
             self.decoder = MajorityDecoder(max(1, round(smooth_seconds * vocab.manifest.fps / self.every)))
         self._per_unit = isinstance(self.decoder, EvidenceDecoder)
         self._window = WindowEncoder(vocab, self.length)
+        self._channels = len(vocab.channels)
         self._count = 0
         self._current: Decision | None = None
         # Frame counts of the recent decisions, to place the decoder's onsets in frames.
@@ -215,20 +217,107 @@ class OnlineRecognizer:
         """Frames pushed since the last reset."""
         return self._count
 
+    @property
+    def frames_to_decision(self) -> int:
+        """Frames until the next decision: the push of that many more frames makes it (1 before
+        the first frame)."""
+        if self._current is None:
+            return 1
+        return self.every - self._count % self.every
+
+    @property
+    def current(self) -> Decision | None:
+        """The current decision, ``None`` before the first frame."""
+        return self._current
+
     def push(self, frame: np.ndarray) -> Decision:
         """Add one frame (n_channels,) of joint angles; return the current decision."""
-        frame = np.asarray(frame, dtype=np.float64)
-        if frame.shape != (len(self.vocab.channels),):
-            raise ValueError(f"frame has shape {frame.shape}, expected ({len(self.vocab.channels)},)")
-        if not np.all(np.isfinite(frame)):
+        frame = np.array(frame, dtype=np.float64)  # a copy: it waits until its window is read
+        if frame.shape != (self._channels,):
+            raise ValueError(f"frame has shape {frame.shape}, expected ({self._channels},)")
+        if not np.isfinite(frame).all():
             raise ValueError("frame contains NaN or infinity")
-        self._window.push(frame)
-        self._count += 1
-        if self._current is None or self._count % self.every == 0:
-            newest = assign(self.vocab, self._window.points(), stream=True, per_unit=self._per_unit)[0]
-            self._current = self.decoder.push(newest)
-            self._decided.append(self._count)
-            back = self.decoder.onset
-            if back < len(self._decided):
-                self._onset_frame = self._decided[-1 - back]
+        return self._extend(frame[None, :])
+
+    def extend(self, frames: np.ndarray) -> Decision:
+        """Add frames (n_frames, n_channels), oldest first; return the decision after the last.
+
+        Equal to pushing them one by one. A block of at most :attr:`frames_to_decision`
+        frames is stored only (its features are evaluated when a window is read) and decided
+        on at its end when it reaches the next decision; a longer block is decided on at every
+        decision it passes, and only the last decision is returned.
+        """
+        return self._extend(self._checked(frames))
+
+    def _checked(self, frames: np.ndarray) -> np.ndarray:
+        frames = np.array(frames, dtype=np.float64)  # a copy: it waits until its window is read
+        if frames.ndim != 2 or frames.shape[1] != self._channels:
+            raise ValueError(f"frames have shape {frames.shape}, expected (n_frames, {self._channels})")
+        if frames.shape[0] == 0:
+            raise ValueError("frames has no frame: pass at least one")
+        if not np.isfinite(frames).all():
+            raise ValueError("frames contain NaN or infinity")
+        return frames
+
+    def _extend(self, frames: np.ndarray) -> Decision:
+        while frames.shape[0]:
+            due = self.frames_to_decision
+            block, frames = frames[:due], frames[due:]
+            self._window.extend(block)
+            self._count += block.shape[0]
+            if block.shape[0] == due:
+                self._decide()
+        assert self._current is not None  # the first frame decides
         return self._current
+
+    def _decide(self) -> None:
+        self._settle(assign(self.vocab, self._window.points(), stream=True, per_unit=self._per_unit)[0])
+
+    def _settle(self, newest: Decision) -> None:
+        """The decoder takes the newest window's decision."""
+        self._current = self.decoder.push(newest)
+        self._decided.append(self._count)
+        back = self.decoder.onset
+        if back < len(self._decided):
+            self._onset_frame = self._decided[-1 - back]
+
+
+def extend_together(recognizers: Sequence[OnlineRecognizer], blocks: Sequence[np.ndarray]) -> list[Decision]:
+    """``recognizers[i].extend(blocks[i])`` for every ``i``, the decisions due made together.
+
+    Where a block ends at its recognizer's next decision (it holds
+    :attr:`OnlineRecognizer.frames_to_decision` frames), the recognizers of one vocabulary
+    describe their windows with one feature evaluation and one stack of products
+    (:func:`~primitives.recognize.streaming.points_together`) and are assigned in one
+    distance computation; any other block is taken on its own. Each recognizer must appear
+    once. The decisions equal those of one :meth:`~OnlineRecognizer.extend` each, to rounding.
+
+    Returns
+    -------
+    list of Decision
+        The decision after each block, in the order of ``recognizers``.
+    """
+    if len(recognizers) != len(blocks):
+        raise ValueError(f"{len(recognizers)} recognizers for {len(blocks)} blocks")
+    if len({id(r) for r in recognizers}) != len(recognizers):
+        raise ValueError("a recognizer appears more than once")
+    checked = [r._checked(b) for r, b in zip(recognizers, blocks, strict=True)]
+    together: dict[tuple[int, int], list[int]] = {}
+    out: list[Decision | None] = [None] * len(recognizers)
+    for i, (r, b) in enumerate(zip(recognizers, checked, strict=True)):
+        if b.shape[0] == r.frames_to_decision:
+            together.setdefault((id(r.vocab), r.length), []).append(i)
+        else:
+            out[i] = r._extend(b)
+    for members in together.values():
+        group = [recognizers[i] for i in members]
+        for i, r in zip(members, group, strict=True):
+            r._window.extend(checked[i], evaluate=False)
+            r._count += checked[i].shape[0]
+        first = group[0]
+        reduced = points_together([r._window for r in group])
+        for i, r, newest in zip(members, group, assign(first.vocab, reduced, True, first._per_unit), strict=True):
+            r._settle(newest)
+            out[i] = r._current
+    assert all(d is not None for d in out)
+    return out  # type: ignore[return-value]

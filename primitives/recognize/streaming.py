@@ -11,11 +11,13 @@ path (``Vocabulary.window_points``) to rounding.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from primitives.vocab.vocabulary import Vocabulary
 
-__all__ = ["WindowEncoder"]
+__all__ = ["WindowEncoder", "points_together"]
 
 
 class WindowEncoder:
@@ -38,8 +40,9 @@ class WindowEncoder:
         # Each frame is written twice, L rows apart, so the last L frames are always one slice.
         self._buffer = np.zeros((2 * self.length, plan.spread.shape[0]))
         self._count = 0
-        # Frames pushed whose features are not in the buffer yet (at most ``length``).
+        # Blocks of frames pushed whose features are not in the buffer yet, and their rows.
         self._pending: list[np.ndarray] = []
+        self._pending_rows = 0
 
     @property
     def frames(self) -> int:
@@ -50,23 +53,46 @@ class WindowEncoder:
         """Forget the stream so far."""
         self._count = 0
         self._pending.clear()
+        self._pending_rows = 0
 
     def push(self, frame: np.ndarray) -> None:
         """Add one frame (n_channels,) of joint angles (already validated)."""
-        self._pending.append(np.array(frame, dtype=np.float64))
-        self._count += 1
-        if len(self._pending) >= self.length:
+        self.extend(np.array(frame, dtype=np.float64)[None, :])
+
+    def extend(self, frames: np.ndarray, evaluate: bool = True) -> None:
+        """Add frames (n_frames, n_channels) of joint angles (already validated), oldest first.
+
+        The array is kept, not copied, until the features are evaluated: do not modify it.
+        ``evaluate=False``: never evaluate here, even when a whole window waits (for
+        :func:`points_together`, which evaluates several encoders' frames at once).
+        """
+        self._pending.append(frames)
+        self._pending_rows += frames.shape[0]
+        self._count += frames.shape[0]
+        if evaluate and self._pending_rows >= self.length:
             self._evaluate()
 
-    def _evaluate(self) -> None:
-        """Features of the pending frames, all at once, into the buffer."""
+    def _take_pending(self) -> np.ndarray | None:
+        """The frames whose features are not in the buffer yet (the newest ``length`` of them
+        only: the others would be overwritten), removed from the pending list."""
         if not self._pending:
-            return
-        rows = self.layout.transform(np.stack(self._pending))
+            return None
+        frames = self._pending[0] if len(self._pending) == 1 else np.concatenate(self._pending)
+        self._pending.clear()
+        self._pending_rows = 0
+        return frames[-self.length :]
+
+    def _store(self, rows: np.ndarray) -> None:
+        """Features of the newest ``len(rows)`` frames into the buffer."""
         at = (self._count - len(rows) + np.arange(len(rows))) % self.length
         self._buffer[at] = rows
         self._buffer[at + self.length] = rows
-        self._pending.clear()
+
+    def _evaluate(self) -> None:
+        """Features of the pending frames, all at once, into the buffer."""
+        frames = self._take_pending()
+        if frames is not None:
+            self._store(self.layout.transform(frames))
 
     def window(self) -> np.ndarray:
         """Features of the current window (min(frames, length), n_features), oldest first."""
@@ -86,3 +112,40 @@ class WindowEncoder:
             return self.vocab.window_points(feats, np.array([x.shape[0] - 1]), self.length)
         reduced = (self._resampling @ x).reshape(-1) @ self._traj + x.std(axis=0) @ self._spread - self._bias
         return [reduced[None, ps] for ps in self._point_slices]
+
+
+def points_together(encoders: Sequence[WindowEncoder]) -> list[np.ndarray]:
+    """The current windows' reduced descriptors of several encoders of one vocabulary and window
+    length, one (n_encoders, p_s) array per substructure (row ``i``: ``encoders[i].points()``).
+
+    The frames waiting in all of them go through the feature layout as one block, and the
+    full windows through the plan's products as one stack, so that many performers' decisions
+    cost little more than one. Equal to each encoder's :meth:`WindowEncoder.points` to rounding.
+    """
+    if not encoders:
+        raise ValueError("encoders is empty: pass at least one")
+    first = encoders[0]
+    for e in encoders:
+        if e.vocab is not first.vocab or e.length != first.length:
+            raise ValueError("encoders must share one vocabulary and one window length")
+        if e.frames == 0:
+            raise ValueError("no frame pushed yet")
+    pending = [e._take_pending() for e in encoders]
+    waiting = [frames for frames in pending if frames is not None]
+    if waiting:
+        rows = first.layout.transform(waiting[0] if len(waiting) == 1 else np.concatenate(waiting))
+        at = 0
+        for e, frames in zip(encoders, pending, strict=True):
+            if frames is not None:
+                e._store(rows[at : at + len(frames)])
+                at += len(frames)
+    body = np.empty((len(encoders), first._bias.shape[0]))
+    full = [i for i, e in enumerate(encoders) if e.frames >= e.length]
+    if full:
+        x = np.stack([encoders[i].window() for i in full])  # (n_full, length, n_features)
+        stacked = (first._resampling @ x).reshape(len(full), -1) @ first._traj
+        body[full] = stacked + x.std(axis=1) @ first._spread - first._bias
+    for i, e in enumerate(encoders):
+        if e.frames < e.length:  # the first frames of a stream: a short window
+            body[i] = np.hstack(e.points())[0]
+    return [body[:, ps] for ps in first._point_slices]

@@ -103,8 +103,7 @@ class FeatureLayout:
     bones: tuple[BoneFeature, ...]
     _cols: np.ndarray = field(init=False, repr=False, compare=False)
     _used: np.ndarray = field(init=False, repr=False, compare=False)
-    _cross: np.ndarray = field(init=False, repr=False, compare=False)
-    _cross2: np.ndarray = field(init=False, repr=False, compare=False)
+    _monomials: np.ndarray = field(init=False, repr=False, compare=False)
     _gather: np.ndarray = field(init=False, repr=False, compare=False)
     _scale: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -136,10 +135,19 @@ class FeatureLayout:
             else:
                 gather += [9 * i + e for e in bone.entries]
                 scale += [1.0] * len(bone.entries)
+        # Rodrigues: a slot's rotation is I + sin(a) K + (1 - cos(a)) K^2, linear in the basis
+        # (1, cos a, sin a) with coefficient matrices (I + K^2, -K^2, K). A bone's matrix, the
+        # product of its three slots, is then linear in the 27 products of one basis function
+        # per slot: ``_monomials[b]`` (27, 9) holds the coefficients of the flattened matrix.
+        cross2 = cross @ cross
+        basis = np.stack([np.eye(3) + cross2, -cross2, cross], axis=2)  # (b, slot, basis, 3, 3)
+        if self.convention == "acclaim":  # the first listed applied first: slot 2 @ slot 1 @ slot 0
+            full = np.einsum("bkij,bqjl,bplm->bpqkim", basis[:, 2], basis[:, 1], basis[:, 0])
+        else:
+            full = np.einsum("bpij,bqjl,bklm->bpqkim", basis[:, 0], basis[:, 1], basis[:, 2])
         object.__setattr__(self, "_cols", cols)
         object.__setattr__(self, "_used", used)
-        object.__setattr__(self, "_cross", cross)
-        object.__setattr__(self, "_cross2", cross @ cross)
+        object.__setattr__(self, "_monomials", np.ascontiguousarray(full.reshape(b, 27, 9).transpose(0, 2, 1)))
         object.__setattr__(self, "_gather", np.array(gather, dtype=np.int64))
         object.__setattr__(self, "_scale", np.array(scale))
 
@@ -188,16 +196,15 @@ class FeatureLayout:
         values = np.atleast_2d(values)
         if values.shape[1] != len(self.channels):
             raise ValueError(f"values has {values.shape[1]} channels, the feature layout expects {len(self.channels)}")
-        n = values.shape[0]
-        angles = np.where(self._used, np.deg2rad(values[:, self._cols]), 0.0)  # (n, b, 3)
-        s = np.sin(angles)[..., None, None]
-        c = np.cos(angles)[..., None, None]
-        slot = np.eye(3) + s * self._cross + (1.0 - c) * self._cross2  # (n, b, 3 slots, 3, 3)
-        if self.convention == "acclaim":
-            r = slot[:, :, 2] @ slot[:, :, 1] @ slot[:, :, 0]  # the first listed applied first
-        else:
-            r = slot[:, :, 0] @ slot[:, :, 1] @ slot[:, :, 2]
-        return r.reshape(n, 9 * len(self.bones))[:, self._gather] * self._scale
+        n, b = values.shape[0], len(self.bones)
+        angles = np.where(self._used, np.deg2rad(values[:, self._cols]), 0.0).transpose(1, 2, 0)  # (b, 3, n)
+        basis = np.empty((b, 3, 3, n))  # bone, slot, (1, cos, sin), frame
+        basis[:, :, 0] = 1.0
+        np.cos(angles, out=basis[:, :, 1])
+        np.sin(angles, out=basis[:, :, 2])
+        products = basis[:, 0, :, None, None] * basis[:, 1, None, :, None] * basis[:, 2, None, None, :]
+        r = self._monomials @ products.reshape(b, 27, n)  # (b, 9, n): each bone's flattened matrices
+        return r.transpose(2, 0, 1).reshape(n, 9 * b)[:, self._gather] * self._scale
 
 
 def frame_features(motion: Motion, bones: tuple[str, ...] | None = None) -> np.ndarray:

@@ -129,3 +129,70 @@ def test_the_evidence_decoder_streams_like_the_others(vocab: Vocabulary) -> None
     labelled = truth != ""
     assert np.mean(predicted[labelled] == truth[labelled]) > 0.4
     assert rec.max_lag_seconds == pytest.approx(7 * rec.every / vocab.manifest.fps)
+
+
+def test_frames_in_blocks_are_decided_as_one_by_one(vocab: Vocabulary) -> None:
+    values = perform(seed=13).motion.values[:700]
+    one = OnlineRecognizer(vocab)
+    expected = [(d.label, d.unit, d.distance) for d in map(one.push, values)]
+    blocks = OnlineRecognizer(vocab)
+    got: list[tuple[str, int, float]] = []
+    rng = np.random.default_rng(0)
+    i = 0
+    while i < len(values):
+        # Blocks that end at the next decision, before it, and (sometimes) run past several.
+        due = blocks.frames_to_decision
+        k = int(rng.choice([due, max(1, due - 1), due + 2 * blocks.every, 1]))
+        block = values[i : i + k]
+        decision = blocks.extend(block)
+        got += [expected[i + j] for j in range(len(block) - 1)] + [(decision.label, decision.unit, decision.distance)]
+        assert blocks.frames_seen == i + len(block)
+        i += len(block)
+    assert [g[:2] for g in got] == [e[:2] for e in expected]
+    np.testing.assert_allclose([g[2] for g in got], [e[2] for e in expected], rtol=1e-9)
+    assert blocks.onset_frames_ago == one.onset_frames_ago
+
+
+def test_bad_blocks_are_refused(vocab: Vocabulary) -> None:
+    rec = OnlineRecognizer(vocab)
+    assert rec.current is None and rec.frames_to_decision == 1
+    with pytest.raises(ValueError, match=r"frames have shape \(3, 19\), expected \(n_frames, 20\)"):
+        rec.extend(np.zeros((3, 19)))
+    with pytest.raises(ValueError, match="no frame"):
+        rec.extend(np.zeros((0, 20)))
+    bad = np.zeros((4, 20))
+    bad[2, 5] = np.inf
+    with pytest.raises(ValueError, match="NaN or infinity"):
+        rec.extend(bad)
+    assert rec.frames_seen == 0
+    rec.extend(np.zeros((2, 20)))
+    assert rec.frames_seen == 2 and rec.current is not None
+    assert rec.frames_to_decision == rec.every - 2 % rec.every
+
+
+def test_recognizers_decided_together_decide_as_each_alone(vocab: Vocabulary) -> None:
+    from primitives.recognize.recognizer import extend_together
+
+    streams = [perform(seed=20 + i).motion.values[:500] for i in range(5)]
+    alone = [OnlineRecognizer(vocab) for _ in streams]
+    together = [OnlineRecognizer(vocab) for _ in streams]
+    at = [0] * len(streams)
+    rng = np.random.default_rng(4)
+    while min(at) < 400:
+        # Mostly blocks that end at a decision (decided together), some that do not.
+        blocks = []
+        for i, rec in enumerate(together):
+            k = rec.frames_to_decision if rng.random() < 0.8 else int(rng.integers(1, 30))
+            blocks.append(streams[i][at[i] : at[i] + k])
+        expected = [rec.extend(b) for rec, b in zip(alone, blocks, strict=True)]
+        got = extend_together(together, blocks)
+        for e, g in zip(expected, got, strict=True):
+            assert (g.label, g.unit) == (e.label, e.unit)
+            assert g.distance == pytest.approx(e.distance, rel=1e-9)
+            np.testing.assert_allclose(g.embedding, e.embedding, rtol=1e-7, atol=1e-9)
+        at = [a + len(b) for a, b in zip(at, blocks, strict=True)]
+    assert [r.frames_seen for r in together] == [r.frames_seen for r in alone]
+    with pytest.raises(ValueError, match="more than once"):
+        extend_together([together[0], together[0]], [streams[0][:1], streams[0][:1]])
+    with pytest.raises(ValueError, match="2 recognizers for 1 blocks"):
+        extend_together(together[:2], [streams[0][:1]])
