@@ -110,19 +110,31 @@ def worker_cost(
     vocab: Vocabulary, values: np.ndarray, lid: str, performers: int = 16, frames: int = 600
 ) -> dict[str, float]:
     """Mean worker time (us) per frame in this process, ``performers`` interleaved at their own
-    phases, as the service's worker spends it (``Ingest.push``, then the command taken or
-    dropped), with and without a robot listening; the two alternate in rounds of 60 frames."""
+    phases, as the service's worker spends it: rounds of one frame per performer
+    (``Ingest.push`` with ``defer``, then ``Ingest.settle`` for the round, then each command
+    taken or dropped), with and without a robot listening, and one frame at a time without
+    (``alone``, a round of one as with ``--round-frames 1``). The three alternate in blocks of
+    60 frames."""
     streams = [
         native_frames(values[(np.arange(frames) + 37 * p) % len(values)], lid, f"w{p}") for p in range(performers)
     ]
-    ingests = {"with_commands": Ingest(vocab, PipelineSettings()), "without": Ingest(vocab, PipelineSettings())}
-    spent = dict.fromkeys(ingests, 0.0)
+    names = ("with_commands", "without", "alone")
+    ingests = {name: Ingest(vocab, PipelineSettings()) for name in names}
+    spent = dict.fromkeys(names, 0.0)
     for first in range(0, frames, 60):
         for name, ingest in ingests.items():
             t0 = time.perf_counter()
             for f in range(first, min(first + 60, frames)):
-                for p, stream in enumerate(streams):
-                    got = ingest.push(f"w{p}", stream[f][0])
+                if name == "alone":
+                    for p, stream in enumerate(streams):
+                        got = ingest.push(f"w{p}", stream[f][0], defer=True)
+                        ingest.settle([got])
+                        if got.pipeline is not None:
+                            got.pipeline.drop_command()
+                    continue
+                taken = [ingest.push(f"w{p}", stream[f][0], defer=True) for p, stream in enumerate(streams)]
+                ingest.settle(taken)
+                for got in taken:
                     if got.pipeline is None:
                         continue
                     if name == "with_commands":
@@ -451,12 +463,14 @@ def main() -> None:
                 latency_phases(session, vocab, values, lid, report)
             cost = worker_cost(vocab, values, lid)
             print(
-                f"worker time per frame in this process, 16 performers: {cost['without']:.0f} us without a robot "
-                f"listening, {cost['with_commands']:.0f} us with every performer imitated "
-                f"(ratio {cost['with_commands'] / cost['without']:.2f})"
+                f"worker time per frame in this process, 16 performers in rounds: {cost['without']:.0f} us without "
+                f"a robot listening, {cost['with_commands']:.0f} us with every performer imitated "
+                f"(ratio {cost['with_commands'] / cost['without']:.2f}); one frame at a time {cost['alone']:.0f} us "
+                f"(rounds {cost['alone'] / cost['without']:.2f}x faster)"
             )
             report["worker_us_per_frame"] = cost["without"]
             report["worker_us_per_frame_with_commands"] = cost["with_commands"]
+            report["worker_us_per_frame_alone"] = cost["alone"]
             print(
                 f"capacity, {args.seconds:g} s at 120 Hz per performer, from {args.generators} generator process(es)"
                 + (", one frame batch per tick:" if args.batch else ":")

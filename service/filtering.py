@@ -50,6 +50,8 @@ class JointKalman:
         self._no_gain = np.zeros((2, 1))
         # With the steady gain K: the state's step [(I - K H) F | K], (2, 3); its last column is K.
         self._step: np.ndarray | None = None
+        # Steady steps of several frames at once, by their number of frames (:meth:`update_many`).
+        self._blocks: dict[int, np.ndarray] = {}
         # The state (rows 0-1: angles, velocities) and the newest measurement (row 2).
         self._xz = np.zeros((3, n_channels))
         self.initialized = False
@@ -81,6 +83,7 @@ class JointKalman:
         kf.update(self._zero)
         if np.allclose(kf.P, before, rtol=1e-12, atol=0.0):
             self._step = np.hstack([(np.eye(2) - kf.K @ kf.H) @ kf.F, kf.K])
+            self._blocks.clear()
         return kf.K
 
     def update(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -104,6 +107,50 @@ class JointKalman:
         xz[:2] = new
         # ``new`` is this frame's own array: its rows are returned without copies.
         return new[0], new[1]
+
+    def update_many(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`update` for each row of ``z`` (n_frames, n_channels) in turn; returns the
+        angles and velocities, each (n_frames, n_channels).
+
+        Once the gain is steady, the states of a block are one product: with ``A = (I - K H) F``,
+        the state after frame ``i`` is ``A^(i+1) s + sum_j A^(i-j) K z_j``, so the block's
+        (2 n_frames, 2 + n_frames) matrix of powers (kept per block length) times the old
+        state above the measurements gives them all. Equal to frame-by-frame updates to
+        rounding.
+        """
+        z = np.asarray(z, dtype=np.float64)
+        if z.ndim != 2 or z.shape[1] != self.n_channels:
+            raise ValueError(f"z has shape {z.shape}, expected (n_frames, {self.n_channels})")
+        k = z.shape[0]
+        angles, velocities = np.empty_like(z), np.empty_like(z)
+        i = 0
+        while i < k and self._step is None:  # the first frames and those after a gap, one by one
+            angles[i], velocities[i] = self.update(z[i])
+            i += 1
+        if i < k:
+            states = self._block(k - i) @ np.vstack([self._xz[:2], z[i:]])  # (2 (k - i), n)
+            angles[i:], velocities[i:] = states[0::2], states[1::2]
+            self._xz[0], self._xz[1], self._xz[2] = states[-2], states[-1], z[-1]
+        return angles, velocities
+
+    def _block(self, k: int) -> np.ndarray:
+        """The steady step of ``k`` frames at once: (2 k, 2 + k), state after each frame from the
+        state before the block and the block's measurements."""
+        block = self._blocks.get(k)
+        if block is None:
+            assert self._step is not None
+            a, gain = self._step[:, :2], self._step[:, 2]
+            block = np.zeros((2 * k, 2 + k))
+            power = np.eye(2)
+            for i in range(k):
+                power = a @ power
+                block[2 * i : 2 * i + 2, :2] = power
+                if i:
+                    block[2 * i : 2 * i + 2, 2 : 2 + i] = a @ block[2 * i - 2 : 2 * i, 2 : 2 + i]
+                block[2 * i : 2 * i + 2, 2 + i] = gain
+            if len(self._blocks) < 64:
+                self._blocks[k] = block
+        return block
 
     def predict(self) -> tuple[np.ndarray, np.ndarray]:
         """Advance one frame without a measurement (a dropped frame); returns (angle, velocity)."""

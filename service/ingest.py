@@ -22,7 +22,7 @@ from pydantic import BaseModel
 from primitives.data.io.ros2 import JointStateError, decode_joint_state
 from primitives.vocab.vocabulary import Vocabulary
 from service.codec import CodecError, parse
-from service.pipeline import PerformerPipeline
+from service.pipeline import PerformerPipeline, settle_together
 from service.ros2 import Attachment, JointMap
 from service.schemas import PERFORMER_ID, ActionEvent, ErrorReport, Frame, Reason, layout_id
 from service.settings import PipelineSettings
@@ -107,6 +107,11 @@ class Accepted:
     others: list[BaseModel] = field(default_factory=list)
     errors: list[ErrorReport] = field(default_factory=list)
 
+    def add(self, outputs: list[BaseModel]) -> None:
+        """More of the frame's events (its decision's, made after the push)."""
+        self.actions.extend(m for m in outputs if isinstance(m, ActionEvent))
+        self.others.extend(m for m in outputs if not isinstance(m, ActionEvent))
+
 
 class Ingest:
     """Payloads of performers' frames to their pipelines' events, with every rejection counted.
@@ -162,15 +167,32 @@ class Ingest:
             self.rejected_by.setdefault(name, Counter())[report.reason] += n
         return report
 
-    def push(self, performer: str, payload: bytes) -> Accepted:
-        """Handle one payload that arrived on ``performer``'s frame key."""
-        with self.lock:
-            return self._push(performer, payload)
+    def push(self, performer: str, payload: bytes, defer: bool = False) -> Accepted:
+        """Handle one payload that arrived on ``performer``'s frame key.
 
-    def push_joint_state(self, performer: str, payload: bytes, attachment: bytes | None = None) -> Accepted:
+        ``defer``: a decision the frame is due for is left to :meth:`settle` (the events of
+        the accepted frame then come from there); see :meth:`PerformerPipeline.push`.
+        """
+        with self.lock:
+            return self._push(performer, payload, defer)
+
+    def push_joint_state(
+        self, performer: str, payload: bytes, attachment: bytes | None = None, defer: bool = False
+    ) -> Accepted:
         """Handle one CDR JointState that arrived for ``performer``, with its Zenoh attachment."""
         with self.lock:
-            return self._push_joint_state(performer, payload, attachment)
+            return self._push_joint_state(performer, payload, attachment, defer)
+
+    def settle(self, accepted: list[Accepted]) -> None:
+        """Make the decisions due in the pipelines of ``accepted`` (pushed with ``defer``), all
+        at once, and add their events to each. A pipeline may appear once only."""
+        with self.lock:
+            due = [a for a in accepted if a.pipeline is not None and a.pipeline.due]
+            if not due:
+                return
+            pipelines = [a.pipeline for a in due if a.pipeline is not None]
+            for a, outputs in zip(due, settle_together(pipelines), strict=True):
+                a.add(outputs)
 
     def idle(self, now: float, seconds: float) -> list[str]:
         """Performers whose last payload is more than ``seconds`` before ``now`` (``time.monotonic``)."""
@@ -197,7 +219,7 @@ class Ingest:
         with self.lock:
             return performer in self.pipelines
 
-    def _push(self, performer: str, payload: bytes) -> Accepted:
+    def _push(self, performer: str, payload: bytes, defer: bool) -> Accepted:
         # Every performer that reaches ingest has a lane (bounded); eviction removes the entry.
         self.last_seen[performer] = time.monotonic()
         if not _PERFORMER_ID.match(performer):
@@ -214,9 +236,9 @@ class Ingest:
         values = self.layouts.values(frame)
         if isinstance(values, ErrorReport):
             return Accepted(None, errors=[self.count(values)])
-        return self._accept(performer, frame.seq, frame.t, values)
+        return self._accept(performer, frame.seq, frame.t, values, defer)
 
-    def _push_joint_state(self, performer: str, payload: bytes, attachment: bytes | None) -> Accepted:
+    def _push_joint_state(self, performer: str, payload: bytes, attachment: bytes | None, defer: bool) -> Accepted:
         self.last_seen[performer] = time.monotonic()
         if not _PERFORMER_ID.match(performer):
             detail = f"performer id {performer[:80]!r} (length {len(performer)}) is not 1-64 of [A-Za-z0-9_.-]"
@@ -235,7 +257,7 @@ class Ingest:
         if not (0 <= seq < 2**53 and 0.0 <= sample.stamp <= 1e10):
             detail = f"stamp {sample.stamp!r} s or sequence number {seq} out of range"
             return Accepted(None, errors=[self.count(_report(None, "schema", detail, performer))])
-        return self._accept(performer, seq, sample.stamp, values)
+        return self._accept(performer, seq, sample.stamp, values, defer)
 
     def _sequence(self, stamp: float, attachment: bytes | None) -> int | None:
         if self.ros2_seq != "stamp":
@@ -246,7 +268,7 @@ class Ingest:
                 return None
         return round(stamp * self.vocab.manifest.fps)
 
-    def _accept(self, performer: str, seq: int, t: float, values: np.ndarray) -> Accepted:
+    def _accept(self, performer: str, seq: int, t: float, values: np.ndarray, defer: bool = False) -> Accepted:
         # Finite but huge angles would overflow the filter: refused with the math's bound.
         largest = float(np.abs(values).max(initial=0.0))
         if largest > self.settings.max_abs_angle:
@@ -256,13 +278,11 @@ class Ingest:
         if pipeline is None:
             pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.settings)
         self.frames += 1
-        outputs, errors = pipeline.push(seq, t, values)
-        return Accepted(
-            pipeline,
-            [m for m in outputs if isinstance(m, ActionEvent)],
-            [m for m in outputs if not isinstance(m, ActionEvent)],
-            [self.count(e) for e in errors],
-        )
+        outputs, errors = pipeline.push(seq, t, values, defer)
+        accepted = Accepted(pipeline, errors=[self.count(e) for e in errors])
+        if outputs:
+            accepted.add(outputs)
+        return accepted
 
     def flush(self) -> dict[str, list[BaseModel]]:
         """Close every performer's open action (at shutdown), by performer."""

@@ -4,10 +4,12 @@ Callbacks check what costs nothing to check (the key's performer id, the payload
 put the payload in its performer's lane of a :class:`~service.scheduler.FairQueue`, which
 bounds the live performers, the rate new ones are admitted at, and the frames and bytes that
 wait; whatever it refuses is counted by reason (``capacity``, ``rate``, ``overload``) and
-reported on the error key once a second, summed. One worker thread takes the lanes round robin
-and passes each payload to :class:`~service.ingest.Ingest`, which validates, maps, orders,
-recognizes and counts every rejection, and publishes what comes out: error reports on the
-error key, then action events, the imitation command and behavior events. Events use
+reported on the error key once a second, summed. One worker thread takes the lanes round robin,
+a round of up to ``round_frames`` performers' frames at a time, and passes each payload to
+:class:`~service.ingest.Ingest`, which validates, maps, orders, recognizes and counts every
+rejection; the decisions due in a round are made together (one feature evaluation, one stack
+of products, one distance computation). The worker publishes what comes out, frame by frame:
+error reports on the error key, then action events, the imitation command and behavior events. Events use
 ``CongestionControl.BLOCK`` (none may be lost); imitation commands use ``DROP`` with real-time
 priority, since a stale command is worse than a missing one.
 
@@ -37,7 +39,7 @@ from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positi
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_BATCH_PAYLOAD, MAX_PAYLOAD, CodecError, encode, parse, split_batch
-from service.ingest import Ingest
+from service.ingest import Accepted, Ingest
 from service.ros2 import JointMap
 from service.scheduler import FairQueue, Waiting
 from service.schemas import PERFORMER_ID, ErrorReport, Frame, ImitationCommand, Status, layout_id
@@ -172,10 +174,11 @@ class ServiceNode:
         for i, row in enumerate(rows):
             if cdr and i % 2:
                 cdr_payload = encode_joint_state(names, joint_positions(self.vocab.channels, row), i / fps)
-                got = ingest.push_joint_state("warm-up", cdr_payload)
+                got = ingest.push_joint_state("warm-up", cdr_payload, defer=True)
             else:
                 frame = Frame(performer="warm-up", seq=i, t=i / fps, values=row.tolist(), layout=layout)
-                got = ingest.push("warm-up", encode(frame))
+                got = ingest.push("warm-up", encode(frame), defer=True)
+            ingest.settle([got])  # as the worker's rounds do
             command = got.pipeline.take_command() if got.pipeline is not None else None
             for message in [*got.actions, *got.others, *got.errors, *([command] if command is not None else [])]:
                 parse(encode(message))
@@ -350,8 +353,8 @@ class ServiceNode:
                     log.warning("shutdown: %d queued frame(s) dropped", dropped)
                     with self._refused_lock:
                         self._refused["shutdown"] += dropped
-            item = self._queue.get(timeout=0.2)
-            if item is None:
+            items = self._queue.get_round(self.settings.round_frames, timeout=0.2)
+            if not items:
                 if self._stopping.is_set():
                     self._guarded(self._flush_all)
                     self._guarded(self._report_refused)
@@ -359,7 +362,7 @@ class ServiceNode:
             else:
                 began = time.perf_counter()
                 try:
-                    self._guarded(self._handle, item)
+                    self._handle_round(items)
                 finally:
                     self._queue.done(time.perf_counter() - began)
             if time.monotonic() >= next_housekeeping:
@@ -369,13 +372,15 @@ class ServiceNode:
                 next_report = time.monotonic() + _REPORTS
                 self._guarded(self._report_refused)
 
-    def _guarded(self, work: Any, *args: Any) -> None:
+    def _guarded(self, work: Any, *args: Any) -> Any:
+        """``work(*args)``, or None when it raised (logged and counted as ``internal``)."""
         try:
-            work(*args)
+            return work(*args)
         except Exception:
             log.exception("unexpected error in the service's worker")
             with self.ingest.lock:
                 self.ingest.rejected["internal"] += 1
+            return None
 
     def _housekeeping(self) -> None:
         now = time.monotonic()
@@ -429,13 +434,25 @@ class ServiceNode:
             report = ErrorReport(performer=None, reason=reason, detail=detail, count=count)  # type: ignore[arg-type]
             self._publish(keys.errors(self.settings.prefix), report)
 
-    def _handle(self, item: Waiting) -> None:
+    def _handle_round(self, items: list[Waiting]) -> None:
+        """A round of frames, each of another performer: each taken in, the decisions due
+        made together, then each frame's reports and events published in turn."""
+        taken = [(item, self._guarded(self._take, item)) for item in items]
+        accepted = [got for _, got in taken if got is not None]
+        # Should this fail, the decisions stay due and the performers' next frames make them.
+        self._guarded(self.ingest.settle, accepted)
+        for item, got in taken:
+            if got is not None:
+                self._guarded(self._handle, item, got)
+
+    def _take(self, item: Waiting) -> Accepted:
+        if item.joint_state:
+            return self.ingest.push_joint_state(item.performer, item.payload, item.attachment, defer=True)
+        return self.ingest.push(item.performer, item.payload, defer=True)
+
+    def _handle(self, item: Waiting, got: Accepted) -> None:
         performer = item.performer
         received = item.received
-        if item.joint_state:
-            got = self.ingest.push_joint_state(performer, item.payload, item.attachment)
-        else:
-            got = self.ingest.push(performer, item.payload)
         for report in got.errors:
             self._publish(keys.errors(self.settings.prefix), report)
         if got.pipeline is None:

@@ -17,7 +17,7 @@ import numpy as np
 __all__ = ["Released", "Reorderer"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Released:
     """A frame ready for processing, or a gap of ``missing`` frames before it."""
 
@@ -55,6 +55,11 @@ class Reorderer:
         """
         if self.next_seq is None:
             self.next_seq = seq
+        if seq == self.next_seq and not self._pending:
+            # The common case, a frame in order with none waiting: released at once.
+            self._remember(seq)
+            self.next_seq = seq + 1
+            return "ok", [Released(seq, t, values)]
         if seq < self.next_seq:
             if seq in self._pending:
                 self.duplicates += 1

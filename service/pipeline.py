@@ -12,12 +12,13 @@ smoothed angles are used instead when ``recognize_on="filtered"``.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydantic import BaseModel
 
-from primitives.recognize.recognizer import Decision, OnlineRecognizer
+from primitives.recognize.recognizer import Decision, OnlineRecognizer, extend_together
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 from service.filtering import JointKalman
 from service.imitation import command_for, mirror_command
@@ -26,7 +27,7 @@ from service.ordering import Reorderer
 from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, ImitationCommand
 from service.settings import PipelineSettings
 
-__all__ = ["PerformerPipeline"]
+__all__ = ["PerformerPipeline", "settle_together"]
 
 
 @dataclass
@@ -61,22 +62,36 @@ class PerformerPipeline:
         self._commanded_at = -np.inf
         # The newest frames as observed, for the phase of an imitation command.
         self._recent: deque[np.ndarray] = deque(maxlen=self.vocab.manifest.window_frames)
+        # Frames taken since the last decision, not yet filtered nor given to the recognizer:
+        # between decisions a frame is only held (:meth:`_catch_up`).
+        self._held: list[np.ndarray] = []
+        # The time and sequence number of the newest frame, when it waits for its decision.
+        self._due: tuple[float, int] | None = None
 
     @property
     def current_label(self) -> str:
         """The label of the action in progress, ``""`` before the first decision."""
         return self._current.label if self._current is not None else ""
 
-    def push(self, seq: int, t: float, values: np.ndarray) -> tuple[list[BaseModel], list[ErrorReport]]:
-        """Offer a validated frame: its sequence number, time (s) and values in the vocabulary's channel order."""
+    def push(
+        self, seq: int, t: float, values: np.ndarray, defer: bool = False
+    ) -> tuple[list[BaseModel], list[ErrorReport]]:
+        """Offer a validated frame: its sequence number, time (s) and values in the vocabulary's channel order.
+
+        ``defer``: when the newest frame released is due for a decision, stop before making
+        it (:attr:`due`), so that :func:`settle_together` makes the decisions due in many
+        pipelines at once; its events come from there. A decision left due is made first by
+        the next push, :meth:`settle` or :meth:`flush`.
+        """
+        out = self.settle()
         verdict, released = self.order.push(seq, t, values)
         errors: list[ErrorReport] = []
         if verdict != "ok":
             errors.append(
                 ErrorReport(performer=self.performer, reason=verdict, detail=f"frame {seq} {verdict}", count=1)  # type: ignore[arg-type]
             )
-        out: list[BaseModel] = []
-        for item in released:
+        last = len(released) - 1
+        for n, item in enumerate(released):
             if item.missing:
                 errors.append(
                     ErrorReport(
@@ -87,14 +102,28 @@ class PerformerPipeline:
                     )
                 )
                 out.extend(self._bridge(item.missing, item.t))
-            out.extend(self._process(item.seq, item.t, item.values))
+            out.extend(self._process(item.seq, item.t, item.values, defer and n == last))
         return out, errors
+
+    @property
+    def due(self) -> bool:
+        """Whether the newest frame waits for its decision (a push with ``defer``)."""
+        return self._due is not None
+
+    def settle(self) -> list[BaseModel]:
+        """Make the decision left due, on its own; its events (none when nothing was due)."""
+        if self._due is None:
+            return []
+        t, seq = self._due
+        self._due = None
+        return self._decide(self._catch_up(), t, seq)
 
     def flush(self) -> list[BaseModel]:
         """End of stream: release waiting frames and close the open action and behavior."""
-        out: list[BaseModel] = []
+        out = self.settle()
         for item in self.order.flush():
             out.extend(self._process(item.seq, item.t, item.values))
+        self._catch_up()
         if self._current is not None:
             out.append(self._action_event("end", self._current, self.last_t, self.order.next_seq or 0))
             self._current = None
@@ -107,8 +136,10 @@ class PerformerPipeline:
             self.kalman.reset()
             self.recognizer.reset()
             self._recent.clear()
+            self._held.clear()
             self.counts["resets"] += 1
             return []
+        self._catch_up()
         out: list[BaseModel] = []
         for _ in range(missing):
             angles, _ = self.kalman.predict()
@@ -117,13 +148,43 @@ class PerformerPipeline:
             out.extend(self._decide(self.recognizer.push(angles), t, self.order.next_seq or 0))
         return out
 
-    def _process(self, seq: int, t: float, values: np.ndarray) -> list[BaseModel]:
+    def _process(self, seq: int, t: float, values: np.ndarray, defer: bool = False) -> list[BaseModel]:
         self.counts["frames"] += 1
         self.last_t = t
-        filtered, _velocity = self.kalman.update(values)
-        observed = filtered if self.settings.recognize_on == "filtered" else values
-        self._recent.append(observed)
-        return self._decide(self.recognizer.push(observed), t, seq)
+        self._held.append(values)
+        if len(self._held) < self.recognizer.frames_to_decision:
+            # Between decisions: the current one goes on (only a resynchronization may be due).
+            current = self.recognizer.current
+            assert current is not None
+            return self._decide(current, t, seq)
+        if defer:
+            self._due = (t, seq)
+            return []
+        return self._decide(self._catch_up(), t, seq)
+
+    def _observed(self) -> np.ndarray | None:
+        """The held frames through the filter, as the recognizer sees them (None when none are held)."""
+        if not self._held:
+            return None
+        block = np.array(self._held)
+        self._held.clear()
+        filtered, _velocity = self.kalman.update_many(block)
+        observed = filtered if self.settings.recognize_on == "filtered" else block
+        self._recent.extend(observed)
+        return observed
+
+    def _catch_up(self) -> Decision:
+        """The held frames through the filter and into the recognizer; the decision after them.
+
+        The filter and the recognizer take the frames as one block: the same states and
+        decisions as frame by frame, at a fraction of the calls.
+        """
+        observed = self._observed()
+        if observed is None:
+            current = self.recognizer.current
+            assert current is not None
+            return current
+        return self.recognizer.extend(observed)
 
     def _decide(self, decision: Decision, t: float, seq: int) -> list[BaseModel]:
         if self._current is not None and decision.label == self._current.label:
@@ -172,8 +233,11 @@ class PerformerPipeline:
         """The imitation command of the newest action, if one is due (built after its event is out)."""
         if self._pending_command is None:
             return None
+        if self._due is not None:
+            raise RuntimeError("a decision is due: settle it (settle or settle_together) before taking the command")
         decision, t = self._pending_command
         self._pending_command = None
+        self._catch_up()  # the posture and the recent frames up to this frame
         if decision.label == UNKNOWN:
             if not self.kalman.initialized:
                 return None
@@ -228,3 +292,31 @@ class PerformerPipeline:
             start=self._behavior_start,
             end=t if match.phase == "end" else None,
         )
+
+
+def settle_together(pipelines: Sequence[PerformerPipeline]) -> list[list[BaseModel]]:
+    """The decisions due in ``pipelines`` (pushed with ``defer``) made together, and their events.
+
+    One feature evaluation, one stack of descriptor products and one distance computation for
+    all of them (:func:`~primitives.recognize.recognizer.extend_together`): a round of many
+    performers' frames costs little more than one. Each pipeline must appear once.
+
+    Returns
+    -------
+    list of list of BaseModel
+        Each pipeline's events, in the order of ``pipelines`` (empty where nothing was due).
+    """
+    out: list[list[BaseModel]] = [[] for _ in pipelines]
+    due = [i for i, p in enumerate(pipelines) if p._due is not None]
+    blocks = [pipelines[i]._observed() for i in due]
+    ready = [(i, b) for i, b in zip(due, blocks, strict=True) if b is not None]
+    decisions = extend_together([pipelines[i].recognizer for i, _ in ready], [b for _, b in ready]) if ready else []
+    made = dict(zip([i for i, _ in ready], decisions, strict=True))
+    for i in due:
+        p = pipelines[i]
+        assert p._due is not None
+        t, seq = p._due
+        p._due = None
+        decision = made.get(i)
+        out[i] = p._decide(decision if decision is not None else p._catch_up(), t, seq)
+    return out

@@ -1,6 +1,7 @@
 """Frames waiting for the service's worker: one lane per performer, served round robin, all bounded.
 
-Zenoh's threads put payloads into :class:`FairQueue`; the worker takes them one at a time. Each
+Zenoh's threads put payloads into :class:`FairQueue`; the worker takes them one at a time, or
+a round of several performers' at once (:meth:`FairQueue.get_round`). Each
 performer has a lane of its own, and the lanes that hold frames are served in turn, one frame
 each, so a performer that sends a burst waits behind itself. Lanes never served yet (new
 performers, whose first frame costs a pipeline and new keys) form a class of their own, and
@@ -161,6 +162,7 @@ class FairQueue:
         self._items = 0
         self._bytes = 0
         self._busy = 0  # taken by the worker, not yet done
+        self._round = 0  # taken by the last get
         self._closed = False
 
     # -- producers (Zenoh's threads) ----------------------------------------------------
@@ -198,11 +200,21 @@ class FairQueue:
     # -- the worker ---------------------------------------------------------------------
     def get(self, timeout: float | None = None) -> Waiting | None:
         """The next payload, round robin over the lanes; None after ``timeout`` seconds or when closed and empty."""
+        taken = self.get_round(1, timeout)
+        return taken[0] if taken else None
+
+    def get_round(self, max_items: int, timeout: float | None = None) -> list[Waiting]:
+        """The next payloads: up to ``max_items`` of established lanes, each of a different
+        performer, in serving order; or one of a new lane (its class's turn). Empty after
+        ``timeout`` seconds or when closed and empty. :meth:`done` is told once for them all.
+        """
+        if max_items < 1:
+            raise ValueError(f"max_items must be >= 1, got {max_items}")
         with self._cond:
             if not self._ring and not self._fresh and not self._closed:
                 self._cond.wait(timeout)
             if not self._ring and not self._fresh:
-                return None
+                return []
             if self._fresh and self._ring:
                 ahead = self._virtual[True] - self._virtual[False]
                 take_fresh = ahead < 0 or (ahead == 0 and not self._taken_fresh)
@@ -212,24 +224,31 @@ class FairQueue:
                 take_fresh = bool(self._fresh)
                 self._virtual[True] = self._virtual[False] = max(self._virtual.values())
             self._taken_fresh = take_fresh
-            performer = (self._fresh if take_fresh else self._ring).popleft()
-            self._established.add(performer)
-            lane = self._lanes[performer]
-            item = lane.popleft()
-            if lane:
-                self._ring.append(performer)
-                self._lane_bytes[performer] -= len(item.payload)
-            else:
-                del self._lane_bytes[performer]
-            self._items -= 1
-            self._bytes -= len(item.payload)
-            self._busy += 1
-            return item
+            # Each lane of the ring at most once: a lane served goes back to its end.
+            count = 1 if take_fresh else min(max_items, len(self._ring))
+            taken = [self._take(self._fresh if take_fresh else self._ring) for _ in range(count)]
+            self._busy += len(taken)
+            self._round = len(taken)
+            return taken
+
+    def _take(self, lanes: deque[str]) -> Waiting:
+        performer = lanes.popleft()
+        self._established.add(performer)
+        lane = self._lanes[performer]
+        item = lane.popleft()
+        if lane:
+            self._ring.append(performer)
+            self._lane_bytes[performer] -= len(item.payload)
+        else:
+            del self._lane_bytes[performer]
+        self._items -= 1
+        self._bytes -= len(item.payload)
+        return item
 
     def done(self, seconds: float = 0.0) -> None:
-        """The payload last taken has been handled, in ``seconds`` of the worker's time."""
+        """The payloads last taken have been handled, in ``seconds`` of the worker's time."""
         with self._cond:
-            self._busy -= 1
+            self._busy = max(0, self._busy - self._round)
             self._virtual[self._taken_fresh] += max(0.0, seconds) / self._weight[self._taken_fresh]
 
     def charge(self, seconds: float) -> None:

@@ -104,6 +104,13 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
         default=8 * 1024 * 1024, ge=65_536, description="bytes of one performer's payloads that may wait"
     )
     max_performers: int = Field(default=1000, ge=1, description="performers live at once; more are refused")
+    round_frames: int = Field(
+        default=32,
+        ge=1,
+        le=1024,
+        description="frames of different performers the worker takes at once, their decisions made together "
+        "(1: one frame at a time)",
+    )
     new_performers_per_s: float = Field(
         default=200.0, gt=0.0, description="new performers admitted per second at most (burst: as many)"
     )

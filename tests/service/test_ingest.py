@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from primitives.data.synthetic import perform
+from primitives.recognize.recognizer import OnlineRecognizer
 from primitives.vocab.vocabulary import Vocabulary
 from service.codec import encode
-from service.ingest import Ingest
-from service.schemas import Frame, layout_id
+from service.ingest import Accepted, Ingest
+from service.schemas import ActionEvent, Frame, layout_id
 from service.settings import PipelineSettings
 
 
@@ -149,3 +151,59 @@ def test_eviction_ends_the_open_action_and_folds_the_counts(synthetic_vocab: Voc
     # Back after eviction: a new pipeline, counted from zero.
     assert ingest.push("ann", _frame(vocab, 0, values[0])).pipeline is not None
     assert ingest.performer_counts()["ann"]["frames"] == 1
+
+
+def test_decisions_made_together_in_rounds_equal_one_frame_at_a_time(synthetic_vocab: Vocabulary) -> None:
+    vocab = synthetic_vocab
+    names = [f"p{i}" for i in range(5)]
+    streams = {n: perform(seed=30 + i).motion.values[:300] for i, n in enumerate(names)}
+    # Each performer's frames in its own order: one drops a frame, one sends two swapped.
+    orders = {n: list(range(300)) for n in names}
+    del orders["p1"][100]
+    orders["p2"][50], orders["p2"][51] = 51, 50
+
+    def payload(name: str, seq: int) -> bytes:
+        return _frame(vocab, seq, streams[name][seq], performer=name)
+
+    alone, rounds = Ingest(vocab, PipelineSettings()), Ingest(vocab, PipelineSettings())
+    events: dict[str, dict[str, list[tuple[str, str, int, float]]]] = {"alone": {}, "rounds": {}}
+
+    def record(kind: str, name: str, got: Accepted) -> None:
+        mine = events[kind].setdefault(name, [])
+        mine += [(e.phase, e.label, e.seq, e.start) for e in got.actions]
+        mine += [(m.kind, getattr(m, "phase", ""), 0, 0.0) for m in got.others]
+
+    for step in range(300):
+        # Performers take part in a round at their own phases (p3 every other step).
+        active = [n for n in names if step < len(orders[n]) and (n != "p3" or step % 2 == 0)]
+        for n in active:
+            record("alone", n, alone.push(n, payload(n, orders[n][step])))
+        taken = {n: rounds.push(n, payload(n, orders[n][step]), defer=True) for n in active}
+        rounds.settle(list(taken.values()))
+        for n, got in taken.items():
+            assert got.pipeline is not None and not got.pipeline.due
+            record("rounds", n, got)
+    for n in names:
+        tail_alone, tail_rounds = alone.pipelines[n].flush(), rounds.pipelines[n].flush()
+        assert [m.model_dump() for m in tail_alone] == [m.model_dump() for m in tail_rounds]
+    assert events["rounds"] == events["alone"]
+    assert sum(len(v) for v in events["alone"].values()) > 20
+    assert rounds.performer_counts() == alone.performer_counts()
+
+
+def test_a_decision_left_due_is_made_by_the_next_frame(synthetic_vocab: Vocabulary) -> None:
+    vocab = synthetic_vocab
+    every = OnlineRecognizer(vocab).every
+    values = perform(seed=3).motion.values[: 20 * every]  # the last frame is due for a decision
+    alone, deferred = Ingest(vocab, PipelineSettings()), Ingest(vocab, PipelineSettings())
+    a_labels, d_labels = [], []
+    for seq, row in enumerate(values):
+        a_labels += [e.label for e in alone.push("ann", _frame(vocab, seq, row)).actions]
+        got = deferred.push("ann", _frame(vocab, seq, row), defer=True)  # never settled
+        d_labels += [e.label for e in got.actions]
+    pipeline = deferred.pipelines["ann"]
+    assert pipeline.due  # the last frame was due for a decision
+    with pytest.raises(RuntimeError, match="a decision is due"):
+        pipeline.take_command()
+    d_labels += [e.label for e in pipeline.settle() if isinstance(e, ActionEvent)]
+    assert d_labels == a_labels and not pipeline.due

@@ -167,6 +167,27 @@ def test_kalman_equals_filterpy_per_channel_before_and_after_the_gain_is_steady(
     assert k._step is not None  # the steady product was used
 
 
+def test_kalman_blocks_of_frames_equal_frame_by_frame_updates() -> None:
+    dt, n = 1 / 120, 4
+    z = np.cumsum(np.random.default_rng(2).normal(scale=2.0, size=(700, n)), axis=0)
+    one, blocks = JointKalman(n, dt), JointKalman(n, dt)
+    sizes = np.random.default_rng(3).integers(1, 30, size=200)
+    i, b = 0, 0
+    while i < len(z):
+        if i >= 350 and b == 0:  # a dropped frame: the gain leaves its steady state and returns
+            np.testing.assert_allclose(np.array(blocks.predict()), np.array(one.predict()), rtol=1e-9, atol=1e-9)
+            b = 1
+        block = z[i : i + sizes[i % 200]]
+        expected = np.array([np.array(one.update(row)) for row in block])  # (k, 2, n)
+        angles, velocities = blocks.update_many(block)
+        np.testing.assert_allclose(np.stack([angles, velocities], axis=1), expected, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(blocks.x, one.x, rtol=1e-9, atol=1e-9)
+        i += len(block)
+    assert blocks._step is not None and blocks._blocks  # the steady products were used
+    with pytest.raises(ValueError, match=r"z has shape \(3,\), expected \(n_frames, 4\)"):
+        blocks.update_many(np.zeros(3))
+
+
 def test_matcher_follows_a_behavior_and_ends_it() -> None:
     transitions = np.array([[0, 3, 0], [0, 0, 3], [3, 0, 0.0]])
     punch = BehaviorPrimitive(0, [4, 5, 6], transitions, runs=3, size=30, coherent=True)

@@ -191,3 +191,35 @@ def test_background_work_counts_against_the_new_lanes_share() -> None:
     assert [p for p, _ in drain(q)] == ["live", "live", "new"]
     with pytest.raises(ValueError, match="fresh_share"):
         queue(fresh_share=1.0)
+
+
+def test_a_round_takes_each_established_lane_once_and_a_new_lane_alone() -> None:
+    q = queue()
+    for name in ("a", "b", "c"):
+        q.put(item(name, i=0))
+        assert [w.performer for w in q.get_round(8, timeout=0)] == [name]  # new lanes: one each
+        q.done()
+    for i in range(1, 4):
+        for name in ("a", "b", "c"):
+            q.put(item(name, i=i))
+    q.put(item("new", i=9))
+    rounds = []
+    while taken := q.get_round(8, timeout=0):
+        assert q.pending == 10 - sum(map(len, rounds))
+        rounds.append([(w.performer, w.received) for w in taken])
+        q.done(0.001)
+    assert q.pending == 0
+    # The new lane alone in its round; the established lanes each at most once per round, in
+    # serving order, each lane's frames in arrival order.
+    assert [("new", 9.0)] in rounds
+    established = [r for r in rounds if r != [("new", 9.0)]]
+    assert established == [[(n, float(i)) for n in "abc"] for i in (1, 2, 3)]
+    for i in range(3):
+        for name in ("a", "b", "c"):
+            q.put(item(name, i=i))
+    assert [w.performer for w in q.get_round(2, timeout=0)] == ["a", "b"]  # at most max_items
+    q.done()
+    assert [w.performer for w in q.get_round(8, timeout=0)] == ["c", "a", "b"]
+    q.done()
+    with pytest.raises(ValueError, match="max_items must be >= 1"):
+        q.get_round(0)
