@@ -20,11 +20,11 @@ from service.schemas import (
     Status,
 )
 
-__all__ = ["MAX_BATCH_PAYLOAD", "MAX_PAYLOAD", "CodecError", "decode", "encode", "parse", "split_batch"]
+__all__ = ["MAX_BATCH_PAYLOAD", "MAX_PAYLOAD", "CodecError", "decode", "encode", "parse", "split_batch", "validate"]
 
 #: Largest payload accepted, bytes (a 512-channel frame is about 5 KB).
 MAX_PAYLOAD = 64 * 1024
-#: Largest frame batch accepted, bytes (each of its frames is held to :data:`MAX_PAYLOAD`).
+#: Largest frame batch accepted, bytes (each of its frames is held to the frame schema's limits).
 MAX_BATCH_PAYLOAD = 1024 * 1024
 
 _KINDS: dict[str, type[BaseModel]] = {
@@ -73,7 +73,11 @@ def parse(payload: bytes, expect: type[BaseModel] | None = None, max_bytes: int 
     The schema is strict: ``v`` and ``kind`` are required, and no value is converted (a number
     sent as a string or a boolean is refused); integers are accepted where floats are expected.
     """
-    obj = decode(payload, max_bytes)
+    return validate(decode(payload, max_bytes), expect)
+
+
+def validate(obj: dict[str, Any], expect: type[BaseModel] | None = None) -> BaseModel:
+    """Validate one decoded message (of type ``expect`` when given), as :func:`parse` does."""
     for name in ("v", "kind"):
         if name not in obj:
             raise CodecError("schema", f"{name}: field required")
@@ -91,13 +95,13 @@ def parse(payload: bytes, expect: type[BaseModel] | None = None, max_bytes: int 
         raise CodecError(reason, f"{where}: {first.get('msg')}") from None
 
 
-def split_batch(payload: bytes, max_bytes: int = MAX_BATCH_PAYLOAD) -> list[tuple[str | None, bytes]]:
+def split_batch(payload: bytes, max_bytes: int = MAX_BATCH_PAYLOAD) -> list[tuple[str | None, dict[str, Any]]]:
     """A :class:`~service.schemas.FrameBatch` as its frames, each with the performer it names.
 
-    Only the envelope is checked here; each frame is returned as the msgpack bytes of a
-    single frame message, to be parsed and validated like one that came on its own, so that a
-    bad frame is refused alone. The performer is ``None`` where the frame names none (it is
-    then refused by the caller).
+    Only the envelope is checked here; each frame is returned as its decoded map, to be
+    validated (:func:`validate`) like one that came on its own, so that a bad frame is refused
+    alone. The performer is ``None`` where the frame names none or is not a map (it is then
+    refused by the caller).
 
     Raises
     ------
@@ -115,11 +119,11 @@ def split_batch(payload: bytes, max_bytes: int = MAX_BATCH_PAYLOAD) -> list[tupl
     frames = obj.get("frames")
     if not isinstance(frames, list) or not frames or set(obj) != {"v", "kind", "frames"}:
         raise CodecError("schema", f"frames: a list of 1 to {MAX_BATCH} frames, and no other field")
-    out: list[tuple[str | None, bytes]] = []
+    out: list[tuple[str | None, dict[str, Any]]] = []
     for frame in frames:
         if not isinstance(frame, dict):
-            out.append((None, b""))
+            out.append((None, {}))
             continue
         performer = frame.get("performer")
-        out.append((performer if isinstance(performer, str) else None, msgpack.packb(frame, use_bin_type=True)))
+        out.append((performer if isinstance(performer, str) else None, frame))
     return out

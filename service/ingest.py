@@ -15,13 +15,14 @@ import threading
 import time
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel
 
 from primitives.data.io.ros2 import JointStateError, decode_joint_state
 from primitives.vocab.vocabulary import Vocabulary
-from service.codec import CodecError, parse
+from service.codec import CodecError, parse, validate
 from service.pipeline import PerformerPipeline, settle_together
 from service.ros2 import Attachment, JointMap
 from service.schemas import PERFORMER_ID, ActionEvent, ErrorReport, Frame, Reason, layout_id
@@ -167,14 +168,18 @@ class Ingest:
             self.rejected_by.setdefault(name, Counter())[report.reason] += n
         return report
 
-    def push(self, performer: str, payload: bytes, defer: bool = False) -> Accepted:
+    def push(
+        self, performer: str, payload: bytes, defer: bool = False, decoded: dict[str, Any] | None = None
+    ) -> Accepted:
         """Handle one payload that arrived on ``performer``'s frame key.
 
         ``defer``: a decision the frame is due for is left to :meth:`settle` (the events of
         the accepted frame then come from there); see :meth:`PerformerPipeline.push`.
+        ``decoded``: the frame's msgpack map, decoded already (a frame of a frame batch), in
+        place of ``payload``.
         """
         with self.lock:
-            return self._push(performer, payload, defer)
+            return self._push(performer, payload, defer, decoded)
 
     def push_joint_state(
         self, performer: str, payload: bytes, attachment: bytes | None = None, defer: bool = False
@@ -219,14 +224,14 @@ class Ingest:
         with self.lock:
             return performer in self.pipelines
 
-    def _push(self, performer: str, payload: bytes, defer: bool) -> Accepted:
+    def _push(self, performer: str, payload: bytes, defer: bool, decoded: dict[str, Any] | None = None) -> Accepted:
         # Every performer that reaches ingest has a lane (bounded); eviction removes the entry.
         self.last_seen[performer] = time.monotonic()
         if not _PERFORMER_ID.match(performer):
             detail = f"performer id {performer[:80]!r} (length {len(performer)}) is not 1-64 of [A-Za-z0-9_.-]"
             return Accepted(None, errors=[self.count(_report(None, "schema", detail))])
         try:
-            frame = parse(payload, Frame)
+            frame = parse(payload, Frame) if decoded is None else validate(decoded, Frame)
         except CodecError as error:
             return Accepted(None, errors=[self.count(_report(None, error.reason, str(error), performer))])
         assert isinstance(frame, Frame)
@@ -270,7 +275,7 @@ class Ingest:
 
     def _accept(self, performer: str, seq: int, t: float, values: np.ndarray, defer: bool = False) -> Accepted:
         # Finite but huge angles would overflow the filter: refused with the math's bound.
-        largest = float(np.abs(values).max(initial=0.0))
+        largest = float(np.maximum.reduce(np.abs(values), initial=0.0))
         if largest > self.settings.max_abs_angle:
             detail = f"|angle| {largest:.3g} beyond max_abs_angle {self.settings.max_abs_angle:g} degrees"
             return Accepted(None, errors=[self.count(_report(None, "out_of_range", detail, performer))])

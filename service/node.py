@@ -275,18 +275,17 @@ class ServiceNode:
             self._refuse(error.reason)
             return
         received = time.perf_counter()
-        for performer, payload in frames:
+        # Each frame stays decoded (validated by the worker like a frame of its own); it counts
+        # for its share of the batch's bytes in the queue's bounds.
+        share = max(1, len(sample.payload) // len(frames))
+        for performer, frame in frames:
             self._received += 1
             if performer is None or not _PERFORMER_ID.match(performer):
                 # As on a frame key: a bad id is its shard's to count (no id: every shard's).
                 if performer is None or self.owns(performer):
                     self._refuse("schema")
-            elif not self._takes(performer):
-                continue
-            elif len(payload) > MAX_PAYLOAD:
-                self._refuse("too_large")
-            else:
-                self._enqueue(Waiting(performer, payload, received))
+            elif self._takes(performer):
+                self._enqueue(Waiting(performer, b"", received, decoded=frame, share=share))
 
     def _takes(self, performer: str) -> bool:
         """Whether a valid performer's frames from a batch are this instance's: its shard, and
@@ -448,7 +447,7 @@ class ServiceNode:
     def _take(self, item: Waiting) -> Accepted:
         if item.joint_state:
             return self.ingest.push_joint_state(item.performer, item.payload, item.attachment, defer=True)
-        return self.ingest.push(item.performer, item.payload, defer=True)
+        return self.ingest.push(item.performer, item.payload, defer=True, decoded=item.decoded)
 
     def _handle(self, item: Waiting, got: Accepted) -> None:
         performer = item.performer

@@ -35,7 +35,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 __all__ = ["FairQueue", "TokenBucket", "Verdict", "Waiting"]
 
@@ -56,6 +56,15 @@ class Waiting:
     received: float
     joint_state: bool = False
     attachment: bytes | None = None
+    #: A frame of a frame batch, already decoded from msgpack but not validated (``payload``
+    #: is then empty), and its share of the batch's bytes.
+    decoded: dict[str, Any] | None = None
+    share: int = 0
+
+    @property
+    def size(self) -> int:
+        """Bytes the payload counts for in the queue's bounds."""
+        return len(self.payload) + self.share
 
 
 class TokenBucket:
@@ -168,7 +177,7 @@ class FairQueue:
     # -- producers (Zenoh's threads) ----------------------------------------------------
     def put(self, item: Waiting) -> Verdict:
         """Queue a payload in its performer's lane (opening one if allowed)."""
-        size = len(item.payload)
+        size = item.size
         with self._cond:
             if self._closed:
                 return "closed"
@@ -238,11 +247,11 @@ class FairQueue:
         item = lane.popleft()
         if lane:
             self._ring.append(performer)
-            self._lane_bytes[performer] -= len(item.payload)
+            self._lane_bytes[performer] -= item.size
         else:
             del self._lane_bytes[performer]
         self._items -= 1
-        self._bytes -= len(item.payload)
+        self._bytes -= item.size
         return item
 
     def done(self, seconds: float = 0.0) -> None:

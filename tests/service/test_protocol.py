@@ -325,7 +325,7 @@ def test_any_message_like_map_validates_or_raises_a_codec_error(obj: dict[str, A
 )
 def test_any_batch_splits_into_frames_or_raises_a_codec_error(obj: Any) -> None:
     """Bytes or batch-like maps: a CodecError, or frames each of which parses or raises one."""
-    from service.codec import split_batch
+    from service.codec import split_batch, validate
 
     payload = obj if isinstance(obj, bytes) else msgpack.packb(obj, use_bin_type=True)
     try:
@@ -339,7 +339,7 @@ def test_any_batch_splits_into_frames_or_raises_a_codec_error(obj: Any) -> None:
         if performer is None:
             continue
         try:
-            frame = parse(raw, Frame)
+            frame = validate(raw, Frame)
         except CodecError as error:
             assert error.reason in ("malformed", "schema", "non_finite", "too_large")
         else:
