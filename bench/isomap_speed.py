@@ -4,7 +4,9 @@ Data: real CMU exercise frames (all four trials), per-frame rotation features of
 body reduced to 40 dimensions by PCA, N points spaced evenly. One BLAS thread (as the service
 runs). For each N: fit time and peak traced memory of the project (exact MDS, landmark MDS with
 500 landmarks) and of scikit-learn (same k = 10, 5 components), and the time to project one new
-point (median of 200 single-point calls) by each. Ratios are scikit-learn / project.
+point (median of 200 single-point calls) by each. Ratios are scikit-learn / project. The
+project's rows also give the time of each stage of its fit (``stages``: neighbours, graph,
+joining, geodesics, mds, projector; empty for scikit-learn).
 
 With ``--jobs`` (default: every core), the project's fits run a second time with
 ``n_jobs``: Dijkstra split over that many processes (scikit-learn's Isomap has no such option;
@@ -22,6 +24,7 @@ rounds find them running, as a program that fits more than once does.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -132,6 +135,7 @@ def run(
         times: dict[str, list[float]] = {name: [] for name in fitters}
         peaks: dict[str, float] = dict.fromkeys(fitters, 0.0)
         rows = {}
+        stages: dict[str, dict[str, float]] = {}
         for round_ in range(repeats):
             for name, (fit, shared) in fitters.items():
                 fitted, t, mb = measure(fit)
@@ -139,11 +143,22 @@ def run(
                 peaks[name] = max(peaks[name], mb + shared)
                 if round_ == repeats - 1:
                     rows[name] = (min(times[name]), peaks[name], per_point(fitted.transform, queries))
+                    stages[name] = dataclasses.asdict(fitted.fit_seconds_) if hasattr(fitted, "fit_seconds_") else {}
                 del fitted
         for name, (t, mb, ms) in rows.items():
             print(f"{n:>6} {name:<22} {t:>8.2f} {mb:>9.0f} {ms:>13.3f}")
+            if stages[name]:
+                print(f"{'':>6} {'':<22} " + ", ".join(f"{k} {v:.1f} s" for k, v in stages[name].items()))
             table.append(
-                {"n": n, "method": name, "fit_s": t, "first_fit_s": times[name][0], "peak_mb": mb, "project_ms": ms}
+                {
+                    "n": n,
+                    "method": name,
+                    "fit_s": t,
+                    "first_fit_s": times[name][0],
+                    "peak_mb": mb,
+                    "project_ms": ms,
+                    "stages": stages[name],
+                }
             )
         if "scikit-learn Isomap" in rows and "project exact" in rows:
             sk_t, sk_mb, sk_ms = rows["scikit-learn Isomap"]

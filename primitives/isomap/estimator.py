@@ -2,18 +2,39 @@
 
 from __future__ import annotations
 
+import time
 from contextlib import nullcontext
+from dataclasses import dataclass
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from primitives.isomap.graph import connect_components, geodesics, phase_space, positions, temporal_graph
+from primitives.isomap.graph import (
+    JOIN_CANDIDATES,
+    connect_components,
+    geodesics,
+    phase_space,
+    positions,
+    temporal_graph,
+)
 from primitives.isomap.mds import classical_mds, landmark_mds
-from primitives.isomap.neighbors import nontrivial_knn
+from primitives.isomap.neighbors import TREE_FROM, nontrivial_knn_and_nearest
 from primitives.isomap.parallel import PARALLEL_FROM, resolve_jobs, start_workers
 from primitives.isomap.projection import Projector, make_projector
 
-__all__ = ["STIsomap", "finite_velocity"]
+__all__ = ["FitSeconds", "STIsomap", "finite_velocity"]
+
+
+@dataclass(frozen=True)
+class FitSeconds:
+    """Where a fit's time went, in seconds (:attr:`STIsomap.fit_seconds_`)."""
+
+    neighbours: float
+    graph: float
+    joining: float
+    geodesics: float
+    mds: float
+    projector: float
 
 
 def finite_velocity(x: np.ndarray, sequence: np.ndarray | None) -> np.ndarray:
@@ -84,6 +105,8 @@ class STIsomap:
     graph_counts_ : dict
         Edge counts by kind, and ``components`` (before joining).
     n_features_in_ : int
+    fit_seconds_ : FitSeconds
+        The fit's time by stage.
 
     References
     ----------
@@ -168,6 +191,12 @@ class STIsomap:
         -------
         self
         """
+        clock = [time.perf_counter()]
+
+        def lap() -> float:
+            clock.append(time.perf_counter())
+            return clock[-1] - clock[-2]
+
         x, seq = _checked(x, sequence, velocity)
         n = x.shape[0]
         self._check_params(n)
@@ -181,17 +210,27 @@ class STIsomap:
             position = positions(seq)
         # The neighbour search's threads each run one BLAS thread.
         with threadpool_limits(1, user_api="blas") if jobs > 1 else nullcontext():
-            idx, dist = nontrivial_knn(space, self.n_neighbors, seq, position, self.nontrivial_window, jobs)
+            # With many points the search also keeps the candidates that joining components needs.
+            nearest = JOIN_CANDIDATES - 1 if n >= TREE_FROM else 0
+            idx, dist, near_idx, near_dist = nontrivial_knn_and_nearest(
+                space, self.n_neighbors, seq, position, self.nontrivial_window, jobs, nearest
+            )
+        t_neighbours = lap()
         graph, counts = temporal_graph(space, idx, dist, seq, self.c_ctn, self.c_atn)
-        graph, n_comp = connect_components(graph, space, jobs)
+        t_graph = lap()
+        graph, n_comp = connect_components(graph, space, jobs, (near_idx, near_dist) if nearest else None)
+        del near_idx, near_dist
+        t_joining = lap()
         rng = np.random.default_rng(self.random_state)
         if self.n_landmarks is not None and self.n_landmarks < n:
             landmarks = np.sort(rng.choice(n, self.n_landmarks, replace=False))
             g_land = geodesics(graph, landmarks, jobs)
+            t_geodesics = lap()
             embedding, values = landmark_mds(g_land, landmarks, self.n_components)
             g_proj, proj_landmarks = g_land.T, landmarks
         else:
             g_full = geodesics(graph, jobs=jobs)
+            t_geodesics = lap()
             if self.n_projection_landmarks < n:
                 proj_landmarks = np.sort(rng.choice(n, self.n_projection_landmarks, replace=False))
             else:
@@ -202,12 +241,14 @@ class STIsomap:
             with threadpool_limits(jobs, user_api="blas") if jobs > 1 else nullcontext():
                 embedding, values = classical_mds(g_full, self.n_components, overwrite=True, jobs=jobs)
             del g_full
+        t_mds = lap()
         self.embedding_ = embedding
         self.eigenvalues_ = values
         self.graph_ = graph
         self.graph_counts_ = {**counts, "components": n_comp}
         self.n_features_in_ = x.shape[1]
         self.projector_ = make_projector(space, embedding, g_proj, proj_landmarks, self.n_neighbors)
+        self.fit_seconds_ = FitSeconds(t_neighbours, t_graph, t_joining, t_geodesics, t_mds, lap())
         return self
 
     def fit_transform(

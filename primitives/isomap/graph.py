@@ -9,6 +9,7 @@ With both constants 1 and no ATN edges this is the plain Isomap graph.
 
 from __future__ import annotations
 
+import itertools
 import warnings
 
 import numpy as np
@@ -170,7 +171,12 @@ def _join(graph: sp.csr_matrix, src: np.ndarray, dst: np.ndarray, lengths: np.nd
     return (sp.csr_matrix(graph) + _min_union(empty, src, dst, lengths, n)).tocsr()
 
 
-def connect_components(graph: sp.csr_matrix, x: np.ndarray, jobs: int = 1) -> tuple[sp.csr_matrix, int]:
+def connect_components(
+    graph: sp.csr_matrix,
+    x: np.ndarray,
+    jobs: int = 1,
+    nearest: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[sp.csr_matrix, int]:
     """Join a disconnected graph's components by their closest point pairs.
 
     Below :data:`~primitives.isomap.neighbors.TREE_FROM` points, the smallest component is
@@ -182,7 +188,10 @@ def connect_components(graph: sp.csr_matrix, x: np.ndarray, jobs: int = 1) -> tu
     of the two that is closest from both sides (not always the closest pair).
 
     Warns with :class:`DisconnectedGraphWarning` when there was more than one component.
-    ``jobs`` threads share the k-d tree's query.
+    ``jobs`` threads share the k-d tree's query. ``nearest``, each point's nearest other points
+    and their distances, nearest first (as
+    :func:`~primitives.isomap.neighbors.nontrivial_knn_and_nearest` gives them), stands for
+    that query when it has at least :data:`JOIN_CANDIDATES` - 1 of them: the same candidates.
 
     Returns
     -------
@@ -201,7 +210,7 @@ def connect_components(graph: sp.csr_matrix, x: np.ndarray, jobs: int = 1) -> tu
         stacklevel=3,
     )
     if x.shape[0] >= TREE_FROM:
-        return _join_in_rounds(graph, x, labels, jobs), n_comp
+        return _join_in_rounds(graph, x, labels, jobs, nearest), n_comp
     graph = graph.tolil()
     current, labels = n_comp, labels.copy()
     while current > 1:
@@ -219,16 +228,31 @@ def connect_components(graph: sp.csr_matrix, x: np.ndarray, jobs: int = 1) -> tu
     return graph.tocsr(), n_comp
 
 
-#: Neighbours per point among which a component looks for its nearest other component.
-_JOIN_CANDIDATES = 16
+#: Neighbours per point (itself included) among which a component looks for its nearest other component.
+JOIN_CANDIDATES = 16
 #: Points per component that stand for it when its neighbours are all its own.
 _REPRESENTATIVES = 64
+#: The most neighbours the representatives' search looks for in all (representatives times
+#: their neighbours): beyond 256 components each has fewer than :data:`_REPRESENTATIVES` (at
+#: least :data:`_FEWEST_REPRESENTATIVES`), so that the search grows with the components' count
+#: no faster than its square root.
+_REPRESENTATIVE_BUDGET = 2**20
+_FEWEST_REPRESENTATIVES = 8
 
 
-def _join_in_rounds(graph: sp.csr_matrix, x: np.ndarray, labels: np.ndarray, jobs: int = 1) -> sp.csr_matrix:
+def _join_in_rounds(
+    graph: sp.csr_matrix,
+    x: np.ndarray,
+    labels: np.ndarray,
+    jobs: int = 1,
+    nearest: tuple[np.ndarray, np.ndarray] | None = None,
+) -> sp.csr_matrix:
     """:func:`connect_components` for many points: Borůvka rounds over one k-d tree query."""
     n = x.shape[0]
-    dist, idx = cKDTree(x).query(x, k=min(_JOIN_CANDIDATES, n), workers=jobs)
+    if nearest is not None and nearest[0].shape == (n, min(JOIN_CANDIDATES, n) - 1):
+        idx, dist = nearest  # a point itself is never of another component: the same candidates
+    else:
+        dist, idx = cKDTree(x).query(x, k=min(JOIN_CANDIDATES, n), workers=jobs)
     points = np.arange(n)
     while True:
         outside = labels[idx] != labels[:, None]
@@ -251,18 +275,27 @@ def _join_in_rounds(graph: sp.csr_matrix, x: np.ndarray, labels: np.ndarray, job
 
 def _join_by_representatives(x: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tight components (every point's neighbours its own): each is joined to the component
-    nearest to up to :data:`_REPRESENTATIVES` of its points, by :func:`_near_pair`."""
-    members = [np.flatnonzero(labels == c) for c in range(int(labels.max()) + 1)]
-    reps = np.concatenate([m[np.linspace(0, len(m) - 1, min(len(m), _REPRESENTATIVES)).astype(int)] for m in members])
-    # Among a representative's _REPRESENTATIVES + 1 nearest ones, one is of another component.
-    dist, idx = cKDTree(x[reps]).query(x[reps], k=min(_REPRESENTATIVES + 1, len(reps)))
+    nearest to up to :data:`_REPRESENTATIVES` of its points, by :func:`_near_pair`.
+
+    With many components each has fewer representatives (:data:`_REPRESENTATIVE_BUDGET`):
+    a representative's search costs as many neighbours as its component has representatives.
+    """
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(int(labels.max()) + 2))
+    members = [order[a:b] for a, b in itertools.pairwise(bounds)]
+    per = int(np.clip(np.sqrt(_REPRESENTATIVE_BUDGET / len(members)), _FEWEST_REPRESENTATIVES, _REPRESENTATIVES))
+    reps = np.concatenate([m[np.linspace(0, len(m) - 1, min(len(m), per)).astype(int)] for m in members])
+    # Among a representative's per + 1 nearest ones, one is of another component.
+    dist, idx = cKDTree(x[reps]).query(x[reps], k=min(per + 1, len(reps)))
     other = labels[reps][idx] != labels[reps][:, None]
     near = np.where(other, dist, np.inf)
     nearest_other = labels[reps][idx[np.arange(len(reps)), np.argmin(near, axis=1)]]
     best = np.min(near, axis=1)
+    # The representatives lie in component order: component c's are reps[starts[c]:starts[c + 1]].
+    starts = np.concatenate([[0], np.cumsum([min(len(m), per) for m in members])])
     src, dst, length = [], [], []
     for c, inside in enumerate(members):
-        mine = np.flatnonzero(labels[reps] == c)
+        mine = np.arange(starts[c], starts[c + 1])
         target = int(nearest_other[mine[np.argmin(best[mine])]])
         a, b, d = _near_pair(x[inside], x[members[target]])
         src.append(int(inside[a]))

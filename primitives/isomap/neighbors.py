@@ -21,7 +21,14 @@ from concurrent.futures import Future, ThreadPoolExecutor
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["TREE_FROM", "knn", "nearest_other_group", "nontrivial_knn", "pairwise_sq_distances"]
+__all__ = [
+    "TREE_FROM",
+    "knn",
+    "nearest_other_group",
+    "nontrivial_knn",
+    "nontrivial_knn_and_nearest",
+    "pairwise_sq_distances",
+]
 
 # Rows of the distance matrix computed at once: bounds the temporary to _BLOCK x n floats.
 _BLOCK = 1024
@@ -179,6 +186,8 @@ def nontrivial_knn(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` nearest non-trivial neighbours of every point.
 
+    :func:`nontrivial_knn_and_nearest` also keeps each point's nearest points, trivial or not.
+
     Parameters
     ----------
     x : ndarray of shape (n, n_features)
@@ -202,17 +211,51 @@ def nontrivial_knn(
     distances : ndarray of shape (n, k)
         ``inf`` where ``indices`` is ``-1``.
     """
+    indices, distances, _, _ = nontrivial_knn_and_nearest(x, k, sequence, position, window, jobs, 0)
+    return indices, distances
+
+
+def nontrivial_knn_and_nearest(
+    x: np.ndarray,
+    k: int,
+    sequence: np.ndarray | None,
+    position: np.ndarray | None,
+    window: int,
+    jobs: int = 1,
+    nearest: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`nontrivial_knn`, and each point's ``nearest`` nearest other points from the same search.
+
+    Joining a graph's components (:func:`~primitives.isomap.graph.connect_components`) looks
+    among those for a point of another component; taking them from the neighbour search spares
+    a second search over every point, which is most of the joining's time with many points.
+
+    Returns
+    -------
+    indices, distances : ndarray of shape (n, k)
+        As :func:`nontrivial_knn`.
+    near_indices : ndarray of shape (n, min(nearest, n - 1)) of int
+        Each point's nearest other points, nearest first.
+    near_distances : ndarray of shape (n, min(nearest, n - 1))
+        Their distances.
+    """
     n = x.shape[0]
     k_eff = min(k, n - 1)
     if k_eff < 1:
         raise ValueError(f"need at least 2 points for neighbourhoods, got {n}")
     if not (isinstance(jobs, int) and jobs >= 1):
         raise ValueError(f"jobs must be a positive int, got {jobs!r}")
+    if not (isinstance(nearest, int) and nearest >= 0):
+        raise ValueError(f"nearest must be a non-negative int, got {nearest!r}")
     temporal = window > 0 and sequence is not None and position is not None
     # Candidates per row: enough that k survive the exclusions in the common case.
     m = min(n, (k_eff + 1) * (2 * window + 1) + 1) if temporal else min(n, k_eff + 1)
+    n_near = min(nearest, n - 1)
+    m = max(m, min(n, n_near + 1))
     indices = np.full((n, k), -1, dtype=np.int64)
     distances = np.full((n, k), np.inf)
+    near_indices = np.empty((n, n_near), dtype=np.int64)
+    near_distances = np.empty((n, n_near))
     x_sq = np.einsum("ij,ij->i", x, x)
     tree = cKDTree(x) if n >= TREE_FROM and m < n else None
 
@@ -228,6 +271,9 @@ def nontrivial_knn(
 
     def take(start: int, cand: np.ndarray, cand_d: np.ndarray) -> None:
         stop = start + len(cand)
+        if n_near:
+            near_indices[start:stop] = cand[:, :n_near]
+            near_distances[start:stop] = np.sqrt(cand_d[:, :n_near])
         if not temporal:
             indices[start:stop, :k_eff] = cand[:, :k_eff]
             distances[start:stop, :k_eff] = np.sqrt(cand_d[:, :k_eff])
@@ -240,7 +286,7 @@ def nontrivial_knn(
     if threads == 1:
         for start in starts:
             take(start, *block(start))
-        return indices, distances
+        return indices, distances, near_indices, near_distances
     # At most ``threads + 1`` blocks are searched or waiting at once; the oldest is taken first.
     waiting: deque[tuple[int, Future[tuple[np.ndarray, np.ndarray]]]] = deque()
     with ThreadPoolExecutor(threads) as pool:
@@ -252,4 +298,4 @@ def nontrivial_knn(
         while waiting:
             first, found = waiting.popleft()
             take(first, *found.result())
-    return indices, distances
+    return indices, distances, near_indices, near_distances

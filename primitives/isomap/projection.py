@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from primitives.isomap.neighbors import pairwise_sq_distances
+from primitives.isomap.neighbors import TREE_FROM, pairwise_sq_distances
 
 __all__ = ["Projector", "StackedProjector", "make_projector"]
 
@@ -53,7 +55,15 @@ class Projector(_Arrays):
     centre : ndarray of shape (n_components,)
         Mean landmark embedding.
     n_neighbors : int
+
+    From :data:`~primitives.isomap.neighbors.TREE_FROM` training points on, a new point's
+    neighbours come from a k-d tree over them (built when first needed; the same neighbours up
+    to exact ties), not from its distances to all of them.
     """
+
+    @cached_property
+    def _tree(self) -> cKDTree | None:
+        return cKDTree(self.train) if self.train.shape[0] >= TREE_FROM else None
 
     @property
     def n_components(self) -> int:
@@ -76,9 +86,13 @@ class Projector(_Arrays):
         if x.ndim != 2 or x.shape[1] != self.train.shape[1]:
             raise ValueError(f"x has shape {x.shape}, but the projector expects (m, {self.train.shape[1]})")
         k = min(self.n_neighbors, self.train.shape[0])
-        d2 = pairwise_sq_distances(x, self.train, self.train_sq)
-        nn = np.argpartition(d2, k - 1, axis=1)[:, :k]
-        nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
+        if self._tree is not None:
+            nn_d, nn = self._tree.query(x, k=k)
+            nn_d, nn = nn_d.reshape(x.shape[0], k), nn.reshape(x.shape[0], k)
+        else:
+            d2 = pairwise_sq_distances(x, self.train, self.train_sq)
+            nn = np.argpartition(d2, k - 1, axis=1)[:, :k]
+            nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
         out = np.empty((x.shape[0], self.n_components))
         for r in range(x.shape[0]):
             g = (self.geodesic[nn[r]] + nn_d[r][:, None].astype(self.geodesic.dtype)).min(axis=0)

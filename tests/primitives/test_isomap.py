@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -118,6 +119,28 @@ def test_out_of_sample_projection_of_training_points_is_exact_with_all_landmarks
     assert np.median(err) < 0.05 * scale
 
 
+def test_projection_from_many_training_points_searches_a_tree_with_the_same_result(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from primitives.isomap import projection
+
+    x, _ = figure_eight(seed=4)
+    near = x[:40] + np.random.default_rng(3).normal(scale=0.02, size=(40, 2))
+    monkeypatch.setattr(projection, "TREE_FROM", 10**9)
+    iso = STIsomap(n_components=2, n_neighbors=6, n_landmarks=100).fit(x)
+    exhaustive = iso.projector.project(near)
+    assert iso.projector._tree is None
+    monkeypatch.setattr(projection, "TREE_FROM", 0)
+    iso = STIsomap(n_components=2, n_neighbors=6, n_landmarks=100).fit(x)
+    tree = iso.projector.project(near)
+    assert iso.projector._tree is not None
+    np.testing.assert_allclose(tree[0], exhaustive[0], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(tree[1], exhaustive[1], rtol=1e-9)
+    assert iso.projector.project(near[:1])[0].shape == (1, 2)
+    stages = dataclasses.astuple(iso.fit_seconds_)
+    assert len(stages) == 6 and all(t >= 0 for t in stages)
+
+
 def test_landmark_mode_agrees_with_exact() -> None:
     x, _ = figure_eight(seed=3)
     exact = STIsomap(n_components=2, n_neighbors=8).fit_transform(x)
@@ -193,6 +216,27 @@ def test_the_tree_search_finds_the_neighbours_of_the_exhaustive_one(
         nontrivial_knn(x, 10, sequence, position, window, jobs=0)
 
 
+@pytest.mark.parametrize("tree_from", [0, 10**9])
+def test_the_neighbour_search_also_keeps_each_points_nearest(monkeypatch: pytest.MonkeyPatch, tree_from: int) -> None:
+    from primitives.isomap import neighbors
+    from primitives.isomap.neighbors import knn, nontrivial_knn_and_nearest
+
+    rng = np.random.default_rng(8)
+    x = rng.normal(size=(3000, 4))
+    sequence, position = np.repeat(np.arange(3), 1000), np.tile(np.arange(1000), 3)
+    monkeypatch.setattr(neighbors, "TREE_FROM", tree_from)
+    plain = knn(x, 15)
+    for window, k in ((0, 3), (2, 3), (0, 20)):  # fewer, more, and more candidates than kept
+        idx, dist, near_idx, near_dist = nontrivial_knn_and_nearest(x, k, sequence, position, window, 2, 15)
+        expected = nontrivial_knn(x, k, sequence, position, window)
+        assert np.array_equal(idx, expected[0]) and np.array_equal(dist, expected[1])
+        assert np.array_equal(near_idx, plain[0])
+        np.testing.assert_allclose(near_dist, plain[1], rtol=1e-9)
+    assert nontrivial_knn_and_nearest(x[:5], 2, None, None, 0, 1, 15)[2].shape == (5, 4)  # n - 1 at most
+    with pytest.raises(ValueError, match="nearest must be a non-negative int, got -1"):
+        nontrivial_knn_and_nearest(x, 3, None, None, 0, 1, -1)
+
+
 def test_large_components_are_joined_by_their_closest_pair() -> None:
     from primitives.isomap.graph import _closest_pair
     from primitives.isomap.neighbors import pairwise_sq_distances
@@ -237,6 +281,15 @@ def test_many_points_are_joined_in_rounds_by_each_components_closest_pair(monkey
     with pytest.warns(DisconnectedGraphWarning):
         threaded, _ = connect_components(knn_graph, x, jobs=2)
     assert (threaded != joined).nnz == 0
+    # The neighbour search's own nearest points stand for the joining's query: the same edges
+    # (their lengths from the exhaustive search's squared distances, to rounding).
+    from primitives.isomap.neighbors import nontrivial_knn_and_nearest
+
+    _, _, near_idx, near_dist = nontrivial_knn_and_nearest(x, 3, None, None, 0, 1, 15)
+    with pytest.warns(DisconnectedGraphWarning):
+        shared, _ = connect_components(knn_graph, x, nearest=(near_idx, near_dist))
+    assert ((shared != 0) != (joined != 0)).nnz == 0
+    np.testing.assert_allclose(shared.toarray(), joined.toarray(), rtol=1e-9, atol=1e-12)
 
 
 def test_tight_components_far_apart_are_joined_by_a_pair_closest_from_both_sides(
@@ -263,6 +316,40 @@ def test_tight_components_far_apart_are_joined_by_a_pair_closest_from_both_sides
         np.argmin(pairwise_sq_distances(b[j : j + 1], a))
     )
     assert length <= 1.05 * np.sqrt(pairwise_sq_distances(a, b).min())
+
+
+def test_many_tight_components_are_joined_with_fewer_representatives_each(monkeypatch: pytest.MonkeyPatch) -> None:
+    from scipy.sparse.csgraph import connected_components
+
+    from primitives.isomap import graph as graph_module
+    from primitives.isomap.graph import _knn_graph, connect_components
+    from primitives.isomap.neighbors import knn
+
+    rng = np.random.default_rng(9)
+    # 300 clouds of 20 points, each point's 16 nearest its own: more components than the
+    # representatives' budget gives all their points.
+    centres = rng.normal(scale=10.0, size=(300, 4))
+    x = (centres[:, None, :] + rng.normal(scale=0.01, size=(300, 20, 4))).reshape(-1, 4)
+    idx, dist = knn(x, 5)
+    graph = _knn_graph(idx, dist, x.shape[0])
+    searched: list[int] = []
+    tree = graph_module.cKDTree
+
+    class Counting(tree):  # type: ignore[misc, valid-type]
+        def query(self, q, k=1, **kwargs):  # type: ignore[no-untyped-def]
+            searched.append(len(q) * k)
+            return super().query(q, k=k, **kwargs)
+
+    monkeypatch.setattr(graph_module, "TREE_FROM", 0)
+    monkeypatch.setattr(graph_module, "cKDTree", Counting)
+    monkeypatch.setattr(graph_module, "_REPRESENTATIVE_BUDGET", 300 * 8 * 8)  # 8 each at first
+    with pytest.warns(DisconnectedGraphWarning):
+        joined, n_comp = connect_components(graph, x)
+    assert n_comp == 300 and connected_components(joined, directed=False)[0] == 1
+    # Every search after the first (every point's 16 nearest) stays within the budget.
+    assert len(searched) > 1 and max(searched[1:]) <= graph_module._REPRESENTATIVE_BUDGET * 1.2
+    added = (joined - graph).tocoo()
+    assert np.all(added.row // 20 != added.col // 20)  # only edges between the clouds
 
 
 def test_geodesics_over_two_processes_equal_one_process() -> None:
