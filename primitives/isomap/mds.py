@@ -131,7 +131,16 @@ def landmark_mds(d_landmarks: np.ndarray, landmarks: np.ndarray, n_components: i
     positive = np.maximum(values, 1e-12)
     # Triangulation: y = -1/2 L# (delta_x - delta_mu), L# rows v_k / sqrt(lambda_k).
     pinv = (vectors / np.sqrt(positive)).T
-    delta = np.square(d_landmarks) - col_mean[:, None]
-    embedding = (-0.5 * pinv @ delta).T
+    n = d_landmarks.shape[1]
+    embedding = np.empty((n, n_components))
+    # A block of points at a time: the squared geodesics of all of them would double the memory.
+    for start in range(0, n, _TRIANGULATION_BLOCK):
+        block = np.square(d_landmarks[:, start : start + _TRIANGULATION_BLOCK])
+        block -= col_mean[:, None]
+        embedding[start : start + block.shape[1]] = (-0.5 * pinv @ block).T
     embedding[:, values <= 0] = 0.0
     return embedding, values
+
+
+#: Points triangulated at once by :func:`landmark_mds`.
+_TRIANGULATION_BLOCK = 16384

@@ -150,6 +150,16 @@ def test_landmark_mode_agrees_with_exact() -> None:
     assert np.corrcoef(d_e.ravel(), d_l.ravel())[0, 1] > 0.99
 
 
+def test_landmark_triangulation_in_blocks_equals_all_at_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    from primitives.isomap import mds
+
+    x, _ = figure_eight(seed=5)
+    whole = STIsomap(n_components=2, n_neighbors=8, n_landmarks=120).fit_transform(x)
+    monkeypatch.setattr(mds, "_TRIANGULATION_BLOCK", 7)  # 500 points: a short last block
+    blocks = STIsomap(n_components=2, n_neighbors=8, n_landmarks=120).fit_transform(x)
+    np.testing.assert_allclose(blocks, whole, rtol=0, atol=1e-12 * np.abs(whole).max())
+
+
 def test_float32_input_gives_the_float64_embedding() -> None:
     x, _ = figure_eight(seed=4)
     a = STIsomap(n_components=2, n_neighbors=8).fit_transform(x)
