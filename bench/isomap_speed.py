@@ -5,8 +5,8 @@ body reduced to 40 dimensions by PCA, N points spaced evenly. One BLAS thread (a
 runs). For each N: fit time and peak traced memory of the project (exact MDS, landmark MDS with
 500 landmarks) and of scikit-learn (same k = 10, 5 components), and the time to project one new
 point (median of 200 single-point calls) by each. Ratios are scikit-learn / project. The
-project's rows also give the time of each stage of its fit (``stages``: neighbours, graph,
-joining, geodesics, mds, projector; empty for scikit-learn).
+project's rows also give the time of each stage of its last round's fit (``stages``:
+neighbours, graph, joining, geodesics, mds, projector; empty for scikit-learn).
 
 With ``--jobs`` (default: every core), the project's fits run a second time with
 ``n_jobs``: Dijkstra split over that many processes (scikit-learn's Isomap has no such option;

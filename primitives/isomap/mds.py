@@ -109,6 +109,10 @@ def classical_mds(
     return vectors * np.sqrt(np.maximum(values, 0.0)), values
 
 
+#: Points triangulated at once by :func:`landmark_mds`.
+_TRIANGULATION_BLOCK = 16384
+
+
 def landmark_mds(d_landmarks: np.ndarray, landmarks: np.ndarray, n_components: int) -> tuple[np.ndarray, np.ndarray]:
     """Landmark MDS (de Silva & Tenenbaum 2003).
 
@@ -140,7 +144,3 @@ def landmark_mds(d_landmarks: np.ndarray, landmarks: np.ndarray, n_components: i
         embedding[start : start + block.shape[1]] = (-0.5 * pinv @ block).T
     embedding[:, values <= 0] = 0.0
     return embedding, values
-
-
-#: Points triangulated at once by :func:`landmark_mds`.
-_TRIANGULATION_BLOCK = 16384
