@@ -182,10 +182,11 @@ def connect_components(
     Below :data:`~primitives.isomap.neighbors.TREE_FROM` points, the smallest component is
     joined to its closest point outside, one component at a time (exact, all pairwise
     distances). From there on, in rounds (Borůvka's): every component is joined to the nearest
-    point of another component among its points' 16 nearest, from one k-d tree query (a
-    component with no such point is left to the others); when no component has one, every
-    component is joined to the component nearest to a sample of 64 of its points, by a pair
-    of the two that is closest from both sides (not always the closest pair).
+    point of another component among its points' 15 nearest others (a component with no such
+    point is left to the others); when no component has one, every component is joined to
+    the component nearest to a sample of up to 64 of its points (fewer beyond 256
+    components), by a pair of the two that is closest from both sides (not always the
+    closest pair).
 
     Warns with :class:`DisconnectedGraphWarning` when there was more than one component.
     ``jobs`` threads share the k-d tree's query. ``nearest``, each point's nearest other points
@@ -247,7 +248,8 @@ def _join_in_rounds(
     jobs: int = 1,
     nearest: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> sp.csr_matrix:
-    """:func:`connect_components` for many points: Borůvka rounds over one k-d tree query."""
+    """:func:`connect_components` for many points: Borůvka rounds over every point's nearest
+    others (``nearest``, else one k-d tree query)."""
     n = x.shape[0]
     if nearest is not None and nearest[0].shape == (n, min(JOIN_CANDIDATES, n) - 1):
         idx, dist = nearest  # a point itself is never of another component: the same candidates
