@@ -6,14 +6,95 @@ covariance and computes the gain (its ``predict`` and ``update``), and the gain 
 every channel's state at once. Once the gain is steady, a frame is one product: the new state
 is ``[(I - K H) F | K]`` times the old state with the measurement below it. A dropped frame is
 a predict step without an update; a long gap resets the filter.
+
+The gains after a reset do not depend on the measurements either: every filter of one noise
+model goes through the same sequence until the gain is steady (about 40 frames at 120 Hz).
+That sequence is computed once per noise model (:func:`gain_schedule`), so a new performer's
+first frames cost what its later ones do.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import lru_cache
+
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-__all__ = ["JointKalman"]
+__all__ = ["GainSchedule", "JointKalman", "gain_schedule"]
+
+#: Measured frames after a reset that :func:`gain_schedule` follows at most; a model whose gain
+#: is not steady by then leaves the rest to filterpy frame by frame.
+SCHEDULE_FRAMES = 4096
+
+
+def _filter(dt: float, measurement_std: float, acceleration_std: float) -> KalmanFilter:
+    """The two-state filterpy filter of the noise model, its covariance as after a reset."""
+    kf = KalmanFilter(dim_x=2, dim_z=1)
+    kf.F = np.array([[1.0, dt], [0.0, 1.0]])
+    kf.H = np.array([[1.0, 0.0]])
+    kf.R = np.array([[measurement_std**2]])
+    q = acceleration_std**2
+    kf.Q = q * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
+    kf.P = np.diag([kf.R[0, 0], 1e4])
+    return kf
+
+
+def _steady(kf: KalmanFilter, before: np.ndarray) -> np.ndarray | None:
+    """The steady step ``[(I - K H) F | K]`` once the covariance stopped changing, else None."""
+    if np.allclose(kf.P, before, rtol=1e-12, atol=0.0):
+        return np.hstack([(np.eye(2) - kf.K @ kf.H) @ kf.F, kf.K])
+    return None
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """The gains of the measured frames after a reset, in order, until the gain is steady.
+
+    Attributes
+    ----------
+    gains : tuple of ndarray of shape (2, 1)
+        The gain of the 2nd, 3rd, ... frame after a reset (the first only sets the state).
+    covariances : tuple of ndarray of shape (2, 2)
+        The covariance after each of those frames.
+    step : ndarray of shape (2, 3), or None
+        The steady step reached after the last gain; None if the gain was not steady within
+        :data:`SCHEDULE_FRAMES` frames.
+    """
+
+    gains: tuple[np.ndarray, ...]
+    covariances: tuple[np.ndarray, ...]
+    step: np.ndarray | None
+
+
+@lru_cache(maxsize=16)
+def gain_schedule(dt: float, measurement_std: float, acceleration_std: float) -> GainSchedule:
+    """The gain sequence after a reset, computed with filterpy exactly as a filter's frames would be.
+
+    Parameters
+    ----------
+    dt : float
+        Frame period, seconds.
+    measurement_std, acceleration_std : float
+        The noise model (see :class:`JointKalman`).
+    """
+    kf = _filter(dt, measurement_std, acceleration_std)
+    zero = np.zeros((1, 1))
+    gains: list[np.ndarray] = []
+    covariances: list[np.ndarray] = []
+    step = None
+    while step is None and len(gains) < SCHEDULE_FRAMES:
+        before = kf.P.copy()
+        kf.predict()
+        kf.update(zero)
+        gains.append(kf.K.copy())
+        covariances.append(kf.P.copy())
+        step = _steady(kf, before)
+    for array in (*gains, *covariances):
+        array.setflags(write=False)
+    if step is not None:
+        step.setflags(write=False)
+    return GainSchedule(tuple(gains), tuple(covariances), step)
 
 
 class JointKalman:
@@ -39,13 +120,11 @@ class JointKalman:
             raise ValueError(f"need n_channels >= 1 and dt > 0, got {n_channels} and {dt}")
         self.n_channels = n_channels
         self.dt = dt
-        kf = KalmanFilter(dim_x=2, dim_z=1)
-        kf.F = np.array([[1.0, dt], [0.0, 1.0]])
-        kf.H = np.array([[1.0, 0.0]])
-        kf.R = np.array([[measurement_std**2]])
-        q = acceleration_std**2
-        kf.Q = q * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
-        self._kf = kf
+        self._kf = _filter(dt, measurement_std, acceleration_std)
+        self._schedule = gain_schedule(float(dt), float(measurement_std), float(acceleration_std))
+        # Measured frames since the reset, while the covariance follows the schedule (None once
+        # a dropped frame took it off).
+        self._scheduled: int | None = None
         self._zero = np.zeros((1, 1))
         self._no_gain = np.zeros((2, 1))
         # With the steady gain K: the state's step [(I - K H) F | K], (2, 3); its last column is K.
@@ -75,16 +154,37 @@ class JointKalman:
         moves the covariance again.
         """
         kf = self._kf
+        if self._scheduled is not None:
+            # Off the schedule: filterpy goes on from the covariance the schedule reached.
+            if self._scheduled:
+                kf.P = self._schedule.covariances[self._scheduled - 1].copy()
+            self._scheduled = None
         before = kf.P.copy()
         kf.predict()
         if not measured:
             self._step = None
             return self._no_gain
         kf.update(self._zero)
-        if np.allclose(kf.P, before, rtol=1e-12, atol=0.0):
-            self._step = np.hstack([(np.eye(2) - kf.K @ kf.H) @ kf.F, kf.K])
+        step = _steady(kf, before)
+        if step is not None:
+            self._step = step
             self._blocks.clear()
         return kf.K
+
+    def _scheduled_gain(self) -> np.ndarray | None:
+        """The next gain of the schedule after a reset (the steady step taken after its last),
+        or None off the schedule."""
+        i = self._scheduled
+        schedule = self._schedule
+        if i is None or i >= len(schedule.gains):
+            return None
+        self._scheduled = i + 1
+        if i + 1 == len(schedule.gains) and schedule.step is not None:
+            self._step = schedule.step
+            self._blocks.clear()
+            self._kf.P = schedule.covariances[i].copy()
+            self._scheduled = None
+        return schedule.gains[i]
 
     def update(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predict one frame and correct with measurement ``z`` (n_channels,); returns (angle, velocity)."""
@@ -95,13 +195,16 @@ class JointKalman:
             self._kf.P = np.diag([self._kf.R[0, 0], 1e4])
             self._kf.x = np.zeros((2, 1))
             self._step = None
+            self._scheduled = 0
             self.initialized = True
             return xz[0].copy(), xz[1].copy()
         if self._step is not None:
             xz[2] = z
             new = self._step @ xz
         else:
-            gain = self._gain(measured=True)  # (2, 1), the same for every channel
+            scheduled = self._scheduled_gain()
+            # (2, 1), the same for every channel
+            gain = scheduled if scheduled is not None else self._gain(measured=True)
             new = self._kf.F @ xz[:2]
             new += gain @ (np.asarray(z, dtype=np.float64) - new[0])[None, :]
         xz[:2] = new

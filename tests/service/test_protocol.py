@@ -138,7 +138,10 @@ def test_kalman_smooths_estimates_velocity_and_bridges() -> None:
     assert np.abs(np.array(bridged) - expected).max() < 2.0
 
 
-def test_kalman_equals_filterpy_per_channel_before_and_after_the_gain_is_steady() -> None:
+@pytest.mark.parametrize(
+    "dropped", [(450,), (10, 11, 25), (1,)], ids=["when-steady", "while-scheduled", "second-frame"]
+)
+def test_kalman_equals_filterpy_per_channel_before_and_after_the_gain_is_steady(dropped: tuple[int, ...]) -> None:
     from filterpy.kalman import KalmanFilter
 
     dt, n = 1 / 120, 3
@@ -151,7 +154,7 @@ def test_kalman_equals_filterpy_per_channel_before_and_after_the_gain_is_steady(
         kf.x, kf.P = np.array([[z[0, c]], [0.0]]), np.diag([k._kf.R[0, 0], 1e4])
         references.append(kf)
     for i in range(900):
-        if i == 450:  # a dropped frame: the gain leaves its steady state and returns to it
+        if i in dropped:  # a dropped frame: the gain leaves its steady state (or its schedule) and returns
             got = k.predict()
             for kf in references:
                 kf.predict()
@@ -165,6 +168,23 @@ def test_kalman_equals_filterpy_per_channel_before_and_after_the_gain_is_steady(
         np.testing.assert_allclose(np.array(got), expected, rtol=1e-9, atol=1e-9)
         assert np.array_equal(k.x, np.array(got))
     assert k._step is not None  # the steady product was used
+
+
+def test_kalman_gains_after_a_reset_come_from_one_shared_schedule() -> None:
+    dt, n = 1 / 120, 5
+    z = np.cumsum(np.random.default_rng(4).normal(scale=2.0, size=(120, n)), axis=0)
+    a, b = JointKalman(n, dt), JointKalman(n, dt, measurement_std=0.5, acceleration_std=2000.0)
+    assert a._schedule is b._schedule  # computed once per noise model
+    schedule = a._schedule
+    assert schedule.step is not None and 10 < len(schedule.gains) < 200
+    np.testing.assert_array_equal(schedule.gains[-1], schedule.step[:, 2:])
+    assert JointKalman(n, dt, acceleration_std=1000.0)._schedule is not schedule
+    # A reset mid-schedule starts it again: the same frames give the same states, bit for bit.
+    for row in z[:7]:
+        a.update(row)
+    a.reset()
+    assert [np.array(a.update(row)).tolist() for row in z] == [np.array(b.update(row)).tolist() for row in z]
+    assert a._step is not None and a._step is schedule.step
 
 
 def test_kalman_blocks_of_frames_equal_frame_by_frame_updates() -> None:
