@@ -3,10 +3,9 @@
 A frame is only stored; its features are evaluated when a window is read, for all frames
 pushed since at once, so the frames between decisions cost next to nothing. One decision costs
 that feature evaluation and the three small matrix products of the vocabulary's
-:class:`~primitives.represent.window_plan.EncoderPlan`. Windows
-shorter than ``length`` (the first frames of a stream) use
-:func:`~primitives.represent.descriptors.window_descriptors` itself. The result equals the batch
-path (``Vocabulary.window_points``) to rounding.
+:class:`~primitives.represent.window_plan.EncoderPlan`. Windows shorter than ``length`` (the
+first frames of a stream) take the same products with the resampling matrix of their own
+length. The result equals the batch path (``Vocabulary.window_points``) to rounding.
 """
 
 from __future__ import annotations
@@ -15,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from primitives.represent.window_plan import resample_matrix
 from primitives.vocab.vocabulary import Vocabulary
 
 __all__ = ["WindowEncoder", "points_together"]
@@ -35,7 +35,7 @@ class WindowEncoder:
         self.length = int(length if length is not None else vocab.manifest.window_frames)
         plan = vocab.runtime.encoder_plan(self.length)  # refuses a length below 1
         self.layout = plan.layout
-        self._feature_slices, self._point_slices = plan.feature_slices, plan.point_slices
+        self._point_slices = plan.point_slices
         self._resampling, self._traj, self._spread, self._bias = plan.resampling, plan.traj, plan.spread, plan.bias
         # Each frame is written twice, L rows apart, so the last L frames are always one slice.
         self._buffer = np.zeros((2 * self.length, plan.spread.shape[0]))
@@ -104,13 +104,15 @@ class WindowEncoder:
         start = self._count % self.length
         return self._buffer[start : start + self.length]
 
+    def _resampling_of(self, frames: int) -> np.ndarray:
+        """The resampling matrix of a window of ``frames`` frames (short ones: the first of a stream)."""
+        return self._resampling if frames == self.length else resample_matrix(frames, self._resampling.shape[0])
+
     def points(self) -> list[np.ndarray]:
         """The current window's reduced descriptor, one (1, p_s) array per substructure."""
         x = self.window()
-        if x.shape[0] < self.length:
-            feats = [x[:, fs] for fs in self._feature_slices]
-            return self.vocab.window_points(feats, np.array([x.shape[0] - 1]), self.length)
-        reduced = (self._resampling @ x).reshape(-1) @ self._traj + x.std(axis=0) @ self._spread - self._bias
+        resampling = self._resampling_of(x.shape[0])
+        reduced = (resampling @ x).reshape(-1) @ self._traj + x.std(axis=0) @ self._spread - self._bias
         return [reduced[None, ps] for ps in self._point_slices]
 
 
@@ -140,12 +142,12 @@ def points_together(encoders: Sequence[WindowEncoder]) -> list[np.ndarray]:
                 e._store(rows[at : at + len(frames)])
                 at += len(frames)
     body = np.empty((len(encoders), first._bias.shape[0]))
-    full = [i for i, e in enumerate(encoders) if e.frames >= e.length]
-    if full:
-        x = np.stack([encoders[i].window() for i in full])  # (n_full, length, n_features)
-        stacked = (first._resampling @ x).reshape(len(full), -1) @ first._traj
-        body[full] = stacked + x.std(axis=1) @ first._spread - first._bias
+    # The windows by their length: full ones, and the short ones of streams that just began.
+    by_length: dict[int, list[int]] = {}
     for i, e in enumerate(encoders):
-        if e.frames < e.length:  # the first frames of a stream: a short window
-            body[i] = np.hstack(e.points())[0]
+        by_length.setdefault(min(e.frames, e.length), []).append(i)
+    for n_frames, members in by_length.items():
+        x = np.stack([encoders[i].window() for i in members])  # (n_members, n_frames, n_features)
+        stacked = (first._resampling_of(n_frames) @ x).reshape(len(members), -1) @ first._traj
+        body[members] = stacked + x.std(axis=1) @ first._spread - first._bias
     return [body[:, ps] for ps in first._point_slices]

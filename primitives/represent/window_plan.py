@@ -20,6 +20,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -30,14 +31,19 @@ from primitives.segment.resampling import resample
 __all__ = ["EncoderPlan", "resample_matrix"]
 
 
+@lru_cache(maxsize=1024)
 def resample_matrix(n_frames: int, n_samples: int) -> np.ndarray:
     """The matrix ``R`` (n_samples, n_frames) with ``R @ x == resample(x, n_samples)``.
 
-    Resampling is linear in the frames, so ``R`` is the resampling of the identity.
+    Resampling is linear in the frames, so ``R`` is the resampling of the identity. Each
+    size is built once and shared (read-only): the live path asks for the short windows'
+    sizes at every new stream's first frames.
     """
     if n_frames < 1 or n_samples < 1:
         raise ValueError(f"n_frames and n_samples must be >= 1, got {n_frames} and {n_samples}")
-    return resample(np.eye(n_frames), n_samples)
+    matrix = resample(np.eye(n_frames), n_samples)
+    matrix.setflags(write=False)
+    return matrix
 
 
 @dataclass(frozen=True)

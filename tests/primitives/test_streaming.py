@@ -108,6 +108,26 @@ def test_performers_share_one_plan_per_vocabulary_and_length(vocab: Vocabulary, 
     assert runtime() is None
 
 
+def test_windows_of_every_length_together_equal_the_batch_descriptors(vocab: Vocabulary) -> None:
+    # Streams that began at different times: short windows of several lengths (two of one
+    # length), a window just full, and sliding ones, described in one call.
+    from primitives.recognize.streaming import points_together
+
+    length = vocab.manifest.window_frames
+    counts = [1, 3, 3, length - 1, length, length + 5, 2 * length + 3]
+    streams = [perform(seed=30 + i).motion.values[:n] for i, n in enumerate(counts)]
+    encoders = [WindowEncoder(vocab) for _ in streams]
+    for encoder, values in zip(encoders, streams, strict=True):
+        encoder.extend(values, evaluate=False)
+    got = np.hstack(points_together(encoders))
+    for i, values in enumerate(streams):
+        feats = vocab.frame_features(values)
+        want = np.hstack(vocab.window_points(feats, np.array([len(values) - 1]), length))[0]
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=1e-8, err_msg=str(counts[i]))
+    with pytest.raises(ValueError, match="no frame pushed yet"):
+        points_together([WindowEncoder(vocab)])
+
+
 def test_stacked_projection_equals_each_projector(vocab: Vocabulary) -> None:
     projectors = [s.projector for s in vocab.substructures]
     stacked = StackedProjector.stack(projectors)
