@@ -176,7 +176,9 @@ def test_native_and_joint_state_performers_share_one_service(  # type: ignore[no
         time.sleep(0.3)
         pub = session.declare_publisher(keys.frames(performer="ann"), congestion_control=zenoh.CongestionControl.BLOCK)
         wait_for_match(pub)
-        joints = session.declare_publisher(rmw_key("/joint_states", JOINT_STATE))
+        joints = session.declare_publisher(
+            rmw_key("/joint_states", JOINT_STATE), congestion_control=zenoh.CongestionControl.BLOCK
+        )
         wait_for_match(joints)
         names = [joint_name(c) for c in vocab.channels]
         lid = layout_id(vocab.channels)
