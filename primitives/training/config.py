@@ -65,8 +65,14 @@ class TrainerConfig(BaseModel):
         description="derived: action units found without the labels (the paper's method); "
         "labels: one unit per training label (a supervised vocabulary)",
     )
-    clustering: Literal["sweep-prune", "kmeans"] = "sweep-prune"
-    n_clusters: int | None = Field(default=None, ge=1, description="k-means only")
+    clustering: Literal["sweep-prune", "kmeans", "ward"] = Field(
+        default="sweep-prune",
+        description="sweep-prune: the paper's bounding boxes; kmeans: told a count; ward: Ward agglomeration, "
+        "the count chosen by silhouette unless given",
+    )
+    n_clusters: int | None = Field(
+        default=None, ge=1, description="k-means (default: the label count) and ward (default: by silhouette)"
+    )
     cluster_radius: float | None = Field(default=None, gt=0)
     cluster_min_core: int | None = Field(default=None, ge=1)
     cluster_min_share: float = Field(

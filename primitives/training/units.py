@@ -17,6 +17,7 @@ from primitives.training.config import TrainerConfig
 from primitives.training.embedding import Embedding
 from primitives.training.progress import Progress
 from primitives.training.segmentation import Segmentation
+from primitives.units.agglomeration import ward_clusters
 from primitives.units.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
 from primitives.vocab.manifest import ClusteringEntry, UnitEntry
 
@@ -49,7 +50,7 @@ class Units:
 
 
 def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Progress) -> Units:
-    """Sweep-and-prune clustering of the body-level embedding (k-means when configured).
+    """Sweep-and-prune clustering of the body-level embedding (k-means or Ward when configured).
 
     Labels play no part in it: they only name the units afterwards. With ``units="labels"``
     the units are the labels.
@@ -77,9 +78,12 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         k = config.n_clusters or len({s.label for s in seg.segments if s.label}) or 8
         of_point = relabel_by_size(kmeans(emb.body, min(k, n), seed=config.seed))
         info = ClusteringEntry(method="kmeans", k=int(k))
+    elif config.clustering == "ward":
+        ward = ward_clusters(emb.body, k=config.n_clusters and min(config.n_clusters, n), min_size=_min_size(n, config))
+        of_point = ward.labels
+        info = ClusteringEntry(method="ward", k=ward.k)
     else:
-        # The tolerance keeps n * share exact where it is an integer (0.02 is not in binary).
-        min_size = max(2, math.floor(n * config.cluster_min_share + 1e-9))
+        min_size = _min_size(n, config)
         result = sweep_and_prune_clusters(
             emb.body, radius=config.cluster_radius, min_core=config.cluster_min_core, min_size=min_size
         )
@@ -88,6 +92,12 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
     report("cluster", 1.0)
     durations = median_run_frames(of_point, seg.segments, seg.sequence)
     return Units(of_point, _name_units(of_point, seg.segments, durations), info, labels, point_labels)
+
+
+def _min_size(n: int, config: TrainerConfig) -> int:
+    """The smallest unit, in points: ``cluster_min_share`` of ``n``, at least 2."""
+    # The tolerance keeps n * share exact where it is an integer (0.02 is not in binary).
+    return max(2, math.floor(n * config.cluster_min_share + 1e-9))
 
 
 def median_run_frames(units: np.ndarray, segments: list[Segment], sequence: np.ndarray) -> dict[int, float]:

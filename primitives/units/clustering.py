@@ -23,6 +23,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 __all__ = [
+    "Silhouettes",
     "SweepPruneResult",
     "box_overlap_pairs",
     "kmeans",
@@ -235,10 +236,10 @@ def _assign_loose(
 
 def silhouette(y: np.ndarray, labels: np.ndarray, max_points: int = 2000, seed: int = 0) -> float:
     """Mean silhouette coefficient (Euclidean), on a sample of at most ``max_points`` points."""
-    return _Silhouettes(y, max_points, seed)(labels)
+    return Silhouettes(y, max_points, seed)(labels)
 
 
-class _Silhouettes:
+class Silhouettes:
     """:func:`silhouette` of many partitions of one ``y``: the sample's distances are computed once."""
 
     def __init__(self, y: np.ndarray, max_points: int = 2000, seed: int = 0) -> None:
@@ -383,7 +384,7 @@ def _best_partition(
     n = y.shape[0]
     best: tuple[float, float, np.ndarray] | None = None
     overlaps = _Overlaps(y, min_core) if n <= _DENSE_UP_TO else None
-    scores = _Silhouettes(y)
+    scores = Silhouettes(y)
     for r in _candidate_radii(y, n_candidates, None if overlaps is None else overlaps.distance):
         labels = _partition(y, r, min_core, min_size) if overlaps is None else overlaps.partition(r, min_size)
         k = int(labels.max()) + 1

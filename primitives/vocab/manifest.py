@@ -80,10 +80,10 @@ class MotionEntry(_Model):
 class ClusteringEntry(_Model):
     """How the action units were found."""
 
-    method: Literal["sweep-prune", "kmeans", "labels"]
+    method: Literal["sweep-prune", "kmeans", "ward", "labels"]
     radius: float | None = Field(default=None, gt=0, description="sweep-and-prune box radius")
     min_core: int | None = Field(default=None, ge=1, description="sweep-and-prune core threshold")
-    k: int | None = Field(default=None, ge=1, description="k-means clusters")
+    k: int | None = Field(default=None, ge=1, description="k-means or Ward clusters")
 
 
 class BehaviorEntry(_Model):

@@ -30,6 +30,26 @@ def test_units_of_the_synthetic_performance_follow_its_actions(performance) -> N
     assert sum(sizes) == vocab.manifest.n_points and sizes == sorted(sizes, reverse=True)
 
 
+def test_ward_units_take_the_count_of_best_silhouette_or_the_one_given(  # type: ignore[no-untyped-def]
+    performance, tmp_path
+) -> None:
+    from primitives.vocab.vocabulary import Vocabulary
+
+    vocab = train([performance.motion], performance.ranges(), TrainerConfig(segmentation="labels", clustering="ward"))
+    assert vocab.manifest.clustering.method == "ward"
+    assert vocab.manifest.clustering.k == vocab.n_units >= 2
+    assert unit_agreement(vocab)["ari"] > 0.5
+    # The count is the data's, not the labels' (the labels only name the units).
+    blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in performance.ranges()]
+    unlabelled = train([performance.motion], blank, TrainerConfig(segmentation="labels", clustering="ward"))
+    assert np.array_equal(vocab.units, unlabelled.units)
+    six = TrainerConfig(segmentation="labels", clustering="ward", n_clusters=6)
+    told = train([performance.motion], performance.ranges(), six)
+    assert told.n_units == told.manifest.clustering.k == 6
+    loaded = Vocabulary.load(told.save(tmp_path / "ward.vocab"))
+    assert loaded.manifest.clustering == told.manifest.clustering
+
+
 def test_labels_do_not_change_the_units(performance) -> None:  # type: ignore[no-untyped-def]
     labelled = train([performance.motion], performance.ranges(), TrainerConfig(segmentation="labels"))
     blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in performance.ranges()]
