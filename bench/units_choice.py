@@ -1,8 +1,9 @@
 """Choose the unit derivation by nested cross-validation over the CMU trials (or the HDM05 actors).
 
-Candidates: sweep-and-prune (the paper's method and the default) and k-means on the same
+Candidates: sweep-and-prune (the paper's method and the default), k-means on the same
 body-level ST-Isomap embedding with k = 8, 12, 16, 24 (k-means is told a count, not the
-labels; the labels only name its units afterwards, as they name sweep-and-prune's). For each
+labels; the labels only name its units afterwards, as they name sweep-and-prune's), and Ward
+agglomeration with the count chosen by silhouette (``ward``; no count told). For each
 held-out trial every candidate is scored by leave-one-trial-out over the three remaining
 (training) trials only, and the best is then scored once on the held-out trial. The criterion,
 fixed before any run: the mean ``accuracy_known`` of the inner folds, streamed with the default
@@ -13,7 +14,10 @@ them (``behavior_iterations=0``) to save time; everything else is the default.
 ``test.csv``, as ``bench/hdm05_actors.py``), leave one actor out, each clip one segment; the
 criterion is the inner mean ``accuracy`` (stream figures do not apply).
 
-    python bench/units_choice.py [--data cmu|hdm05] [--json]
+``--candidates NAME [NAME ...]`` limits the run to some of them (the choice is then among
+those only).
+
+    python bench/units_choice.py [--data cmu|hdm05] [--candidates sweep-prune ward] [--json]
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ CANDIDATES = {
         f"kmeans k={k}": TrainerConfig(behavior_iterations=0, clustering="kmeans", n_clusters=k)
         for k in (8, 12, 16, 24)
     },
+    "ward": TrainerConfig(behavior_iterations=0, clustering="ward"),
 }
 STREAM_KEYS = ("accuracy_known", "accuracy_known_by_onset", "false_unknown_rate", "edit_score", "n_runs")
 SEGMENT_KEYS = ("accuracy", "false_unknown_rate", "macro_f1")
@@ -63,8 +68,12 @@ def score(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", choices=["cmu", "hdm05"], default="cmu")
+    parser.add_argument(
+        "--candidates", nargs="+", choices=list(CANDIDATES), default=list(CANDIDATES), help="default: all"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
+    candidates = {name: CANDIDATES[name] for name in args.candidates}
     stream = args.data == "cmu"
     if stream:
         data = load_labeled(need(CMU) / "segments.csv")
@@ -77,13 +86,13 @@ def main() -> None:
     t0 = time.perf_counter()
     report = []
     for held_out, outer_train, outer_test, inner_splits in nested_splits(data):
-        inner: dict[str, list[float]] = {name: [] for name in CANDIDATES}
+        inner: dict[str, list[float]] = {name: [] for name in candidates}
         for inner_train, inner_test in inner_splits:
-            for name, config in CANDIDATES.items():
+            for name, config in candidates.items():
                 inner[name].append(score(inner_train, inner_test, config, stream)[criterion])
         means = {name: sum(v) / len(v) for name, v in inner.items()}
         chosen = max(means, key=lambda name: means[name])
-        outer = {name: score(outer_train, outer_test, config, stream) for name, config in CANDIDATES.items()}
+        outer = {name: score(outer_train, outer_test, config, stream) for name, config in candidates.items()}
         report.append({"held_out": Path(held_out).stem, "inner": means, "chosen": chosen, "outer": outer})
         print(
             f"{Path(held_out).stem}: inner {', '.join(f'{k} {v:.3f}' for k, v in means.items())} -> {chosen}; "
