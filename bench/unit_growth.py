@@ -9,9 +9,10 @@ accuracy on the customary test actors mm/tr (``test.csv``; a split that was look
 so that column is not a generalization figure, and nothing is chosen on it here).
 
 With a unit count that follows the data, the count levels off near the 11 actions as clips
-are added, and ARI does not fall.
+are added, and ARI does not fall. ``--clustering`` trains with another unit derivation
+(``TrainerConfig.clustering``: ``sweep-prune``, the default, ``kmeans`` or ``ward``).
 
-    python bench/unit_growth.py [--draws 3] [--json]
+    python bench/unit_growth.py [--draws 3] [--clustering ward] [--json]
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import numpy as np  # noqa: E402
 
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
+from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 
 
@@ -53,9 +55,9 @@ def grown(everything: LabeledData, base: set[str], size: int, seed: int) -> list
     return sorted(keep)
 
 
-def measure(name: str, data: LabeledData, test: LabeledData) -> dict[str, object]:
+def measure(name: str, data: LabeledData, test: LabeledData, config: TrainerConfig) -> dict[str, object]:
     t0 = time.perf_counter()
-    vocab = train(data.motions, data.ranges)
+    vocab = train(data.motions, data.ranges, config)
     seconds = time.perf_counter() - t0
     agreement = unit_agreement(vocab)
     scored = evaluate_vocabulary(vocab, test)
@@ -81,18 +83,22 @@ def measure(name: str, data: LabeledData, test: LabeledData) -> dict[str, object
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--draws", type=int, default=3, help="draws of the 120-clip set")
+    parser.add_argument(
+        "--clustering", choices=["sweep-prune", "kmeans", "ward"], default="sweep-prune", help="default: sweep-prune"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
+    config = TrainerConfig(clustering=args.clustering)
     need(HDM05)
     everything = load_labeled(HDM05 / "train_all.csv", group_by="actor")
     test = load_labeled(HDM05 / "test.csv")
     base = {r.path.name for r in load_labeled(HDM05 / "train.csv", group_by="actor").rows}
-    rows = [measure("train.csv", everything.subset(grown(everything, base, len(base), 0)), test)]
+    rows = [measure("train.csv", everything.subset(grown(everything, base, len(base), 0)), test, config)]
     for seed in range(args.draws):
-        rows.append(measure(f"120, draw {seed}", everything.subset(grown(everything, base, 120, seed)), test))
-    rows.append(measure("train_all.csv", everything, test))
+        rows.append(measure(f"120, draw {seed}", everything.subset(grown(everything, base, 120, seed)), test, config))
+    rows.append(measure("train_all.csv", everything, test, config))
     if args.json:
-        print(json.dumps({"rows": rows}))
+        print(json.dumps({"clustering": args.clustering, "rows": rows}))
 
 
 if __name__ == "__main__":
