@@ -12,7 +12,10 @@ Also printed: action-unit and behavior-unit ARI against the truth, and the count
 baseline, side by side: the same check with the adjacent-temporal-neighbour weight of windows
 (c_atn = 10) used for the segments.
 
-    python bench/behaviors.py [--seeds 10] [--first-seed 0] [--join-share 0.5] [--json]
+    python bench/behaviors.py [--seeds 10] [--first-seed 0] [--join-share 0.5] [--clustering ward] [--json]
+
+``--clustering`` derives the action units another way (``TrainerConfig.clustering``) in both
+configurations.
 
 ``--first-seed`` moves the seeds (``first, first + 10, ...``): the behavior stage's joining
 share was chosen on ``--first-seed 1000``, apart from the default seeds this reports.
@@ -80,8 +83,14 @@ def main() -> None:
     parser.add_argument(
         "--join-share", type=float, default=None, help="TrainerConfig.behavior_join_share (default: the trainer's)"
     )
+    parser.add_argument(
+        "--clustering", choices=["sweep-prune", "kmeans", "ward"], default="sweep-prune", help="default: sweep-prune"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
+    base = TrainerConfig(clustering=args.clustering)
+    if args.join_share is not None:
+        base = TrainerConfig(clustering=args.clustering, behavior_join_share=args.join_share)
     per_seed: list[dict[str, object]] = []
     totals: dict[str, Counter[str]] = {"default": Counter(), "c_atn=10": Counter()}
     for k in range(args.seeds):
@@ -89,8 +98,7 @@ def main() -> None:
         motions, ranges = default_training_set(seed=seed)
         performed = [a for j in range(2) for a in perform(seed=seed + j).actions]
         actions, behaviors = np.array([a.action for a in performed]), np.array([a.behavior for a in performed])
-        joining = {} if args.join_share is None else {"behavior_join_share": args.join_share}
-        for name, config in (("default", TrainerConfig(**joining)), ("c_atn=10", TrainerConfig(c_atn=10.0, **joining))):
+        for name, config in (("default", base), ("c_atn=10", base.model_copy(update={"c_atn": 10.0}))):
             vocab = train(motions, ranges, config)
             result = check(vocab, behaviors)
             totals[name].update(key for key, ok in result.items() if ok)
@@ -112,9 +120,9 @@ def main() -> None:
             )
         )
     if args.json:
-        share = TrainerConfig(**joining).behavior_join_share
+        share = base.behavior_join_share
         summary = {"seeds": per_seed, "totals": {name: dict(counts) for name, counts in totals.items()}}
-        print(json.dumps(summary | {"first_seed": args.first_seed, "join_share": share}))
+        print(json.dumps(summary | {"first_seed": args.first_seed, "join_share": share, "clustering": args.clustering}))
 
 
 if __name__ == "__main__":
