@@ -5,9 +5,10 @@
 3. CMU exercises, unknown motion: leave one trial out and also one class out of training; the
    held-out class's frames in the test trial should be reported unknown.
 4. The paper's claim on all CMU exercise frames: ARI of units derived with ST-Isomap vs plain
-   Isomap (Jenkins' baseline K = 7, and K = 3) vs k-means (told the true k) on the raw features.
+   Isomap (Jenkins' baseline K = 7, and K = 3) vs k-means (told the true k) on the raw features;
+   also the units of Ward agglomeration (``--clustering ward``) on ST-Isomap and plain Isomap.
 
-    python bench/real_data.py [--quick] [--json]
+    python bench/real_data.py [--quick] [--claim-only] [--json]
 """
 
 from __future__ import annotations
@@ -96,30 +97,46 @@ def cmu_claim() -> dict[str, float]:
     plain3 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=3))
     k = len(st.manifest.labels)
     raw = [adjusted_rand_index(st.points.labels, kmeans(st.runtime.training.points, k, seed=s)) for s in range(5)]
+    ward = train(data.motions, data.ranges, TrainerConfig(clustering="ward"))
+    plain7_ward = train(
+        data.motions,
+        data.ranges,
+        TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7, clustering="ward"),
+    )
+    agreement, ward_agreement = unit_agreement(st), unit_agreement(ward)
     return {
-        "st_isomap_units_ari": unit_agreement(st)["ari"],
+        "st_isomap_units_ari": agreement["ari"],
         "st_isomap_n_units": st.n_units,
+        "st_isomap_units_nmi": agreement["nmi"],
+        "st_isomap_units_hungarian_accuracy": agreement["hungarian_accuracy"],
         "plain_isomap_k7_units_ari": unit_agreement(plain7)["ari"],
         "plain_isomap_k3_units_ari": unit_agreement(plain3)["ari"],
         "raw_kmeans_true_k_ari_mean": float(np.mean(raw)),
         "raw_kmeans_true_k_ari_max": float(np.max(raw)),
+        "st_isomap_ward_units_ari": ward_agreement["ari"],
+        "st_isomap_ward_n_units": ward.n_units,
+        "st_isomap_ward_units_nmi": ward_agreement["nmi"],
+        "st_isomap_ward_units_hungarian_accuracy": ward_agreement["hungarian_accuracy"],
+        "plain_isomap_k7_ward_units_ari": unit_agreement(plain7_ward)["ari"],
     }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one held-out class for the unknown test")
+    parser.add_argument("--claim-only", action="store_true", help="only part 4, the units against the labels")
     parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
     args = parser.parse_args()
     t0 = time.perf_counter()
     report: dict[str, object] = {}
-    print("HDM05 segments", flush=True)
-    report["hdm05"] = hdm05()
-    print("  ", json.dumps(report["hdm05"]), flush=True)
-    print("CMU leave-one-trial-out, streamed", flush=True)
-    report["cmu_stream"] = cmu_stream()
-    print("CMU unknown classes", flush=True)
-    report["cmu_unknown"] = cmu_unknown(["ArmCircle"] if args.quick else ["ArmCircle", "Jog", "Squat"])
+    if not args.claim_only:
+        print("HDM05 segments", flush=True)
+        report["hdm05"] = hdm05()
+        print("  ", json.dumps(report["hdm05"]), flush=True)
+        print("CMU leave-one-trial-out, streamed", flush=True)
+        report["cmu_stream"] = cmu_stream()
+        print("CMU unknown classes", flush=True)
+        report["cmu_unknown"] = cmu_unknown(["ArmCircle"] if args.quick else ["ArmCircle", "Jog", "Squat"])
     print("CMU units vs labels (all frames)", flush=True)
     report["cmu_claim"] = cmu_claim()
     report["seconds"] = time.perf_counter() - t0
