@@ -16,7 +16,10 @@ A second choice is made the same way with ``accuracy_known_by_onset`` in place o
 decoder's onset). That criterion was defined after the by-onset figures of three fixed
 settings had been seen on the outer folds (README), so its held-out figures carry that caveat.
 
-    python bench/decoders.py [--json]
+``--clustering`` derives the action units another way (``TrainerConfig.clustering``), so the
+choice can be made again for those units.
+
+    python bench/decoders.py [--clustering ward] [--json]
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ single_thread()
 
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary  # noqa: E402
+from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 from primitives.vocab.manifest import RecognizerSettings  # noqa: E402
 
@@ -71,9 +75,11 @@ def criterion(result: dict[str, object], accuracy: str = "accuracy_known") -> fl
 CRITERIA = {"chosen": "accuracy_known", "chosen_by_onset": "accuracy_known_by_onset"}
 
 
-def scores(train_data: LabeledData, test_data: LabeledData) -> dict[str, dict[str, object]]:
+def scores(
+    train_data: LabeledData, test_data: LabeledData, config: TrainerConfig | None = None
+) -> dict[str, dict[str, object]]:
     """Every candidate's stream figures on ``test_data``, from one vocabulary of ``train_data``."""
-    vocab = train(train_data.motions, train_data.ranges)
+    vocab = train(train_data.motions, train_data.ranges, config)
     out = {}
     for name, settings in CANDIDATES.items():
         result = evaluate_vocabulary(vocab.with_recognizer(settings), test_data, stream=True)
@@ -83,18 +89,22 @@ def scores(train_data: LabeledData, test_data: LabeledData) -> dict[str, dict[st
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--clustering", choices=["sweep-prune", "kmeans", "ward"], default="sweep-prune", help="default: sweep-prune"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
+    config = TrainerConfig(clustering=args.clustering)
     data = load_labeled(need(CMU) / "segments.csv")
     t0 = time.perf_counter()
     report = []
     for held_out, outer_train, outer_test, inner_splits in nested_splits(data):
         inner: dict[str, dict[str, list[float]]] = {key: {name: [] for name in CANDIDATES} for key in CRITERIA}
         for inner_train, inner_test in inner_splits:
-            for name, result in scores(inner_train, inner_test).items():
+            for name, result in scores(inner_train, inner_test, config).items():
                 for key, accuracy in CRITERIA.items():
                     inner[key][name].append(criterion(result, accuracy))
-        outer = scores(outer_train, outer_test)
+        outer = scores(outer_train, outer_test, config)
         fold: dict[str, object] = {"held_out": Path(held_out).stem, "outer": outer}
         for key in CRITERIA:
             means = {name: sum(v) / len(v) for name, v in inner[key].items()}
@@ -109,7 +119,7 @@ def main() -> None:
         report.append(fold)
     print(f"{time.perf_counter() - t0:.0f} s")
     if args.json:
-        print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0}))
+        print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0, "clustering": args.clustering}))
 
 
 if __name__ == "__main__":

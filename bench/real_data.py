@@ -8,7 +8,9 @@
    Isomap (Jenkins' baseline K = 7, and K = 3) vs k-means (told the true k) on the raw features;
    also the units of Ward agglomeration (``--clustering ward``) on ST-Isomap and plain Isomap.
 
-    python bench/real_data.py [--quick] [--claim-only] [--json]
+``--clustering`` derives the units of parts 1-3 another way (``TrainerConfig.clustering``).
+
+    python bench/real_data.py [--quick] [--claim-only] [--clustering ward] [--json]
 """
 
 from __future__ import annotations
@@ -33,15 +35,15 @@ from primitives.training.trainer import TrainerConfig, train  # noqa: E402
 from primitives.units.clustering import kmeans  # noqa: E402
 
 
-def hdm05() -> dict[str, object]:
+def hdm05(config: TrainerConfig | None = None) -> dict[str, object]:
     need(HDM05)
-    return evaluate(HDM05 / "train.csv", HDM05 / "test.csv")
+    return evaluate(HDM05 / "train.csv", HDM05 / "test.csv", config=config)
 
 
-def cmu_stream() -> dict[str, object]:
+def cmu_stream(config: TrainerConfig | None = None) -> dict[str, object]:
     folds = []
     for trial, tr, te in cmu_folds():
-        r = evaluate(tr, te, stream=True)
+        r = evaluate(tr, te, stream=True, config=config)
         folds.append(
             {
                 "test": trial,
@@ -66,10 +68,10 @@ def cmu_stream() -> dict[str, object]:
     }
 
 
-def cmu_unknown(classes: list[str]) -> dict[str, object]:
+def cmu_unknown(classes: list[str], config: TrainerConfig | None = None) -> dict[str, object]:
     out = []
     for held_class, trial, tr, te in cmu_class_folds(classes):
-        r = evaluate(tr, te, stream=True)
+        r = evaluate(tr, te, stream=True, config=config)
         out.append(
             {
                 "held_out_class": held_class,
@@ -125,18 +127,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one held-out class for the unknown test")
     parser.add_argument("--claim-only", action="store_true", help="only part 4, the units against the labels")
+    parser.add_argument(
+        "--clustering",
+        choices=["sweep-prune", "kmeans", "ward"],
+        default="sweep-prune",
+        help="the unit derivation of parts 1-3 (default: sweep-prune; part 4 reports sweep-prune and ward)",
+    )
     parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
     args = parser.parse_args()
     t0 = time.perf_counter()
-    report: dict[str, object] = {}
+    report: dict[str, object] = {"clustering": args.clustering}
+    config = TrainerConfig(clustering=args.clustering)
     if not args.claim_only:
         print("HDM05 segments", flush=True)
-        report["hdm05"] = hdm05()
+        report["hdm05"] = hdm05(config)
         print("  ", json.dumps(report["hdm05"]), flush=True)
         print("CMU leave-one-trial-out, streamed", flush=True)
-        report["cmu_stream"] = cmu_stream()
+        report["cmu_stream"] = cmu_stream(config)
         print("CMU unknown classes", flush=True)
-        report["cmu_unknown"] = cmu_unknown(["ArmCircle"] if args.quick else ["ArmCircle", "Jog", "Squat"])
+        classes = ["ArmCircle"] if args.quick else ["ArmCircle", "Jog", "Squat"]
+        report["cmu_unknown"] = cmu_unknown(classes, config)
     print("CMU units vs labels (all frames)", flush=True)
     report["cmu_claim"] = cmu_claim()
     report["seconds"] = time.perf_counter() - t0
