@@ -13,7 +13,8 @@
    the project's recall and false unknown rate at its threshold.
 3. Speed and scale against scikit-learn's Isomap (bench/isomap_speed.py).
 
-Settings: the project uses its defaults. PCA primitives: 16-frame time normalization, PCA to
+Settings: the project uses its defaults; a second project row derives the units by Ward
+agglomeration (``--clustering ward``), everything else the same. PCA primitives: 16-frame time normalization, PCA to
 99% variance (at most 40). scikit-learn Isomap: K = 7, 10 components. DTW: dtaidistance
 multivariate DTW on 30 fps frames, Sakoe-Chiba band 25%. HMM: hmmlearn GaussianHMM, 4 states,
 diagonal covariance, 12 PCA dims, 60 fps frames. Raw 1-NN: the project's own descriptors
@@ -46,6 +47,7 @@ from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, 
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores  # noqa: E402
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
 from primitives.represent.descriptors import segment_descriptor  # noqa: E402
+from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 from primitives.units.clustering import kmeans  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary, base_label  # noqa: E402
@@ -84,22 +86,27 @@ def table_hdm05() -> list[dict[str, object]]:
     tr, te = segs(train_data), segs(test_data)
     y_tr, y_te = np.array([label for _, label in tr]), np.array([label for _, label in te])
     k = len(set(y_tr))
-    t0 = time.perf_counter()
-    vocab = train(train_data.motions, train_data.ranges)
-    fit = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    pred = np.array([base_label(classify_segment(vocab, v).label) for v, _ in te])
-    ms = 1000 * (time.perf_counter() - t0) / len(te)
-    ua = unit_agreement(vocab)
     print("Table 1. HDM05 cut clips: train actors bd/bk/dg (57 clips), test mm/tr (38), 11 classes")
     print("| method                       | acc    | mF1    | ARI    | NMI    | fit s   | ms/segment |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
-    name = f"project (ST-Isomap, {vocab.n_units} units)"
-    out: list[dict[str, object]] = [
-        {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
-        | {"ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
-    ]
-    print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
+    out: list[dict[str, object]] = []
+    for config in PROJECTS.values():
+        t0 = time.perf_counter()
+        trained = train(train_data.motions, train_data.ranges, config)
+        fit = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        pred = np.array([base_label(classify_segment(trained, v).label) for v, _ in te])
+        ms = 1000 * (time.perf_counter() - t0) / len(te)
+        ua = unit_agreement(trained)
+        how = "" if config.clustering == "sweep-prune" else f" {config.clustering}"
+        name = f"project (ST-Isomap,{how} {trained.n_units} units)"
+        out.append(
+            {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
+            | {"ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
+        )
+        print(row(name[:28], float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
+        if config.clustering == "sweep-prune":
+            vocab = trained
     feats_tr = [body_features(vocab, v) for v, _ in tr]
     feats_te = [body_features(vocab, v) for v, _ in te]
     vec_tr, vec_te = time_normalized(feats_tr), time_normalized(feats_te)
@@ -136,6 +143,8 @@ def table_hdm05() -> list[dict[str, object]]:
 
 
 PROJECT = "project (ST-Isomap units)"
+#: The project's rows: the defaults, and Ward's units (``--clustering ward``).
+PROJECTS = {PROJECT: TrainerConfig(), "project (ST-Isomap, Ward units)": TrainerConfig(clustering="ward")}
 
 
 @dataclass
@@ -147,12 +156,17 @@ class StreamResult:
     ms_per_decision: float
 
 
-def stream_fold(tr_csv: Path, te_csv: Path) -> tuple[dict[str, Any], dict[str, StreamResult], np.ndarray, set[str]]:
-    """The project and every peer on one split, streamed: the project's evaluate --stream figures, the
-    peers' results, the test trial's true frame labels and the training labels."""
+def stream_fold(
+    tr_csv: Path, te_csv: Path
+) -> tuple[dict[str, dict[str, Any]], dict[str, StreamResult], np.ndarray, set[str]]:
+    """The project and every peer on one split, streamed: each project row's evaluate --stream
+    figures, every method's results, the test trial's true frame labels and the training labels.
+    The peers work on the default vocabulary's features."""
     data = load_labeled(tr_csv)
-    vocab = train(data.motions, data.ranges)
-    r = evaluate_vocabulary(vocab, te_csv, stream=True)  # what evaluate --stream scores, one training
+    vocabs = {name: train(data.motions, data.ranges, config) for name, config in PROJECTS.items()}
+    vocab = vocabs[PROJECT]
+    # What evaluate --stream scores, one training each.
+    evaluations = {name: evaluate_vocabulary(v, te_csv, stream=True) for name, v in vocabs.items()}
     length, every = vocab.manifest.window_frames, 12
     names = vocab.manifest.labels
     windows_tr, labels_tr = [], []
@@ -172,9 +186,11 @@ def stream_fold(tr_csv: Path, te_csv: Path) -> tuple[dict[str, Any], dict[str, S
     desc_tr = vocab.runtime.training.points[vocab.points.labels >= 0]
     reduced_te = vocab.window_points(vocab.frame_features(motion.values), ends, length)
     desc_te = np.hstack(reduced_te)
-    t0 = time.perf_counter()
-    assign(vocab, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
-    out = {PROJECT: StreamResult(np.array([]), np.array([]), 1000 * (time.perf_counter() - t0) / len(ends))}
+    out = {}
+    for name, v in vocabs.items():
+        t0 = time.perf_counter()
+        assign(v, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
+        out[name] = StreamResult(np.array([]), np.array([]), 1000 * (time.perf_counter() - t0) / len(ends))
     peers: list[tuple[Peer, Any, Any]] = [
         (PCANN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
         (IsomapNN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
@@ -193,7 +209,7 @@ def stream_fold(tr_csv: Path, te_csv: Path) -> tuple[dict[str, Any], dict[str, S
             np.repeat(novelty, every)[: motion.n_frames],
             per,
         )
-    return r, out, truth, set(y_tr.tolist())
+    return evaluations, out, truth, set(y_tr.tolist())
 
 
 def table_cmu() -> list[dict[str, object]]:
@@ -206,14 +222,15 @@ def table_cmu() -> list[dict[str, object]]:
     segmentation: dict[str, list[dict[str, Any]]] = {}
     timing: dict[str, list[float]] = {}
     for trial, tr_csv, te_csv in cmu_folds():
-        r, methods, truth, known_labels = stream_fold(tr_csv, te_csv)
-        results.setdefault(PROJECT, []).append(r["accuracy_known"])
-        segmentation.setdefault(PROJECT, []).append(r)
-        timing.setdefault(PROJECT, []).append(methods[PROJECT].ms_per_decision)
+        evaluations, methods, truth, known_labels = stream_fold(tr_csv, te_csv)
+        for name, r in evaluations.items():
+            results.setdefault(name, []).append(r["accuracy_known"])
+            segmentation.setdefault(name, []).append(r)
+            timing.setdefault(name, []).append(methods[name].ms_per_decision)
         known = np.isin(truth, list(known_labels))
         spans = labelled_spans(truth != "")
         for name, result in methods.items():
-            if name == PROJECT:
+            if name in PROJECTS:
                 continue
             pred = result.predicted
             results.setdefault(name, []).append(float(np.mean(pred[known] == truth[known])))
@@ -251,16 +268,18 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
     print("| method | unknown_auroc (mean, min-max over runs) | unknown_recall | false_unknown_rate |")
     print("| --- | --- | --- | --- |")
     aurocs: dict[str, list[float]] = {}
-    recall, false_unknown = [], []
+    recall: dict[str, list[float]] = {}
+    false_unknown: dict[str, list[float]] = {}
     for held, trial, tr, te in cmu_class_folds(classes):
-        r, methods, truth, _ = stream_fold(tr, te)
-        aurocs.setdefault(PROJECT, []).append(r["unknown_auroc"])
-        recall.append(r["unknown_recall"])
-        false_unknown.append(r["false_unknown_rate"])
+        evaluations, methods, truth, _ = stream_fold(tr, te)
+        for name, r in evaluations.items():
+            aurocs.setdefault(name, []).append(r["unknown_auroc"])
+            recall.setdefault(name, []).append(r["unknown_recall"])
+            false_unknown.setdefault(name, []).append(r["false_unknown_rate"])
         labelled = truth != ""
         unseen = truth[labelled] == held
         for name, result in methods.items():
-            value = auroc(result.novelty[labelled], unseen) if name != PROJECT else None
+            value = auroc(result.novelty[labelled], unseen) if name not in PROJECTS else None
             if value is not None:
                 aurocs.setdefault(name, []).append(value)
         print(f"  {held} out, test {trial} done", file=sys.stderr, flush=True)
@@ -268,9 +287,10 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
     for name, values in aurocs.items():
         row: dict[str, object] = {"method": name, "unknown_auroc": values, "mean_unknown_auroc": float(np.mean(values))}
         extra = "- | -"
-        if name == PROJECT:
-            row |= {"unknown_recall": float(np.mean(recall)), "false_unknown_rate": float(np.mean(false_unknown))}
-            extra = f"{np.mean(recall):.3f} | {np.mean(false_unknown):.3f}"
+        if name in PROJECTS:
+            rate, fu = float(np.mean(recall[name])), float(np.mean(false_unknown[name]))
+            row |= {"unknown_recall": rate, "false_unknown_rate": fu}
+            extra = f"{rate:.3f} | {fu:.3f}"
         rows.append(row)
         print(f"| {name} | {np.mean(values):.3f} ({min(values):.3f}-{max(values):.3f}) | {extra} |")
     print("Only the project decides `unknown`; the peers' AUROC is from their own distance or likelihood.")
