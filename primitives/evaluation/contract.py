@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from primitives.data.loading import LabeledData, load_labeled
+from primitives.data.motion import Motion
 from primitives.evaluation.metrics import (
     adjusted_rand_index,
     auroc,
@@ -24,13 +26,14 @@ from primitives.evaluation.metrics import (
 )
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
+from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
 from primitives.training.trainer import train
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
 
-__all__ = ["cross_validate", "evaluate", "evaluate_vocabulary", "unit_agreement"]
+__all__ = ["cross_validate", "evaluate", "evaluate_vocabulary", "score_ranges", "unit_agreement"]
 
 
 def unit_agreement(vocab: Vocabulary) -> dict[str, Any]:
@@ -82,8 +85,19 @@ def _frame_assignments(
 def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path | LabeledData, stream: bool = False) -> dict[str, Any]:
     """Score a trained vocabulary on a labels CSV (or labelled data already loaded)."""
     test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
-    result: dict[str, Any] = {"n_test": len(test.ranges), "units": vocab.manifest.training.units}
-    result.update(_score_stream(vocab, test) if stream else _score_segments(vocab, test))
+    return score_ranges(vocab, test.motions, test.ranges, stream)
+
+
+def score_ranges(
+    vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange], stream: bool = False
+) -> dict[str, Any]:
+    """Score a trained vocabulary on labelled ranges of motions: :func:`evaluate_vocabulary`'s keys.
+
+    Segment mode classifies each range; stream mode feeds each motion frame by frame and scores
+    its labelled frames.
+    """
+    result: dict[str, Any] = {"n_test": len(ranges), "units": vocab.manifest.training.units}
+    result.update(_score_stream(vocab, motions, ranges) if stream else _score_segments(vocab, motions, ranges))
     return result
 
 
@@ -96,10 +110,10 @@ def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, kn
     }
 
 
-def _score_segments(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
+def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> dict[str, Any]:
     truth, predicted, distance, seconds = [], [], [], []
-    for r in test.ranges:
-        m = test.motions[r.motion]
+    for r in ranges:
+        m = motions[r.motion]
         start, stop = r.start or 0, r.stop if r.stop is not None else m.n_frames
         t0 = time.perf_counter()
         decision = classify_segment(vocab, m.values[start:stop])
@@ -117,10 +131,10 @@ def _score_segments(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
     }
 
 
-def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
+def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> dict[str, Any]:
     labels_per_motion: dict[int, np.ndarray] = {}
-    for r in test.ranges:
-        m = test.motions[r.motion]
+    for r in ranges:
+        m = motions[r.motion]
         lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
         lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
     truth, predicted, by_onset, distance, latencies, spans = [], [], [], [], [], []
@@ -132,7 +146,7 @@ def _score_stream(vocab: Vocabulary, test: LabeledData) -> dict[str, Any]:
         onset = np.empty(len(lab), dtype=object)
         dist = np.empty(len(lab))
         reported, begun = None, 0
-        for t, frame in enumerate(test.motions[index].values):
+        for t, frame in enumerate(motions[index].values):
             t0 = time.perf_counter()
             decision = recognizer.push(frame)
             latencies.append(time.perf_counter() - t0)
@@ -188,12 +202,22 @@ def evaluate(
         "n_train": len(data.ranges),
         "n_train_points": vocab.manifest.n_points,
         "n_units": vocab.n_units,
+        "clustering": vocab.manifest.clustering.method,
+        **_selection(vocab),
         **unit_agreement(vocab),
         "fit_seconds": fit_seconds,
         "stream": stream,
     }
     result.update(evaluate_vocabulary(vocab, test_csv, stream))
     return result
+
+
+def _selection(vocab: Vocabulary) -> dict[str, Any]:
+    """``clustering_scores`` (each candidate's inner mean) when ``clustering: auto`` chose the units."""
+    chosen = vocab.manifest.clustering.selection
+    if chosen is None:
+        return {}
+    return {"clustering_scores": dict(chosen.scores), "clustering_criterion": chosen.criterion}
 
 
 def cross_validate(

@@ -65,10 +65,11 @@ class TrainerConfig(BaseModel):
         description="derived: action units found without the labels (the paper's method); "
         "labels: one unit per training label (a supervised vocabulary)",
     )
-    clustering: Literal["sweep-prune", "kmeans", "ward"] = Field(
+    clustering: Literal["sweep-prune", "kmeans", "ward", "auto"] = Field(
         default="sweep-prune",
         description="sweep-prune: the paper's bounding boxes; kmeans: told a count; ward: Ward agglomeration, "
-        "the count chosen by silhouette unless given",
+        "the count chosen by silhouette unless given; auto: sweep-prune or ward, whichever recognizes the "
+        "labelled training data better by leave-one-group-out",
     )
     n_clusters: int | None = Field(
         default=None, ge=1, description="k-means (default: the label count) and ward (default: by silhouette)"

@@ -10,13 +10,18 @@
 | generalize | :func:`~primitives.training.generalization.primitives`, ``behaviors`` | action and behavior primitives |
 | assemble | :func:`assemble` | the :class:`~primitives.vocab.vocabulary.Vocabulary` |
 
+With ``clustering="auto"`` a stage comes first: :func:`~primitives.evaluation.selection.choose_clustering`
+picks the unit derivation by leave-one-group-out over the labelled training data, training each
+candidate with :func:`train_candidates`.
+
 Labels, when given, only name the units (the majority label of each unit's members); they play
-no part in deriving them.
+no part in deriving them (with ``clustering="auto"`` they score the candidate derivations).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from datetime import UTC, datetime
 
 import numpy as np
@@ -29,7 +34,7 @@ from primitives.training.calibration import Calibration, calibrate
 from primitives.training.config import TrainerConfig
 from primitives.training.embedding import Embedding, embed
 from primitives.training.progress import Progress, silent
-from primitives.training.representation import check_motions, represent
+from primitives.training.representation import Representation, check_motions, represent
 from primitives.training.segmentation import Segmentation, segment
 from primitives.training.units import Units, cluster
 from primitives.vocab.arrays import Parts, behavior_entry
@@ -37,7 +42,7 @@ from primitives.vocab.manifest import FORMAT_VERSION, Manifest, MotionEntry, Rec
 from primitives.vocab.parts import BehaviorModel, TrainingPoints
 from primitives.vocab.vocabulary import Vocabulary
 
-__all__ = ["Progress", "TrainerConfig", "assemble", "train"]
+__all__ = ["Progress", "TrainerConfig", "assemble", "train", "train_candidates"]
 
 
 def train(
@@ -69,14 +74,61 @@ def train(
     report = progress or silent
     check_motions(motions)
     ranges = list(ranges) if ranges is not None else [TrainingRange(i) for i in range(len(motions))]
+    selection = None
+    if config.clustering == "auto" and config.units == "derived":
+        # Model selection trains and scores candidates, so it lives beside the evaluation.
+        from primitives.evaluation.selection import choose_clustering
+
+        choice = choose_clustering(motions, ranges, config, recognizer, report)
+        config = config.model_copy(update={"clustering": choice.method})
+        selection = choice.entry()
     rep = represent(motions, config, report)
     seg = segment(motions, ranges, config, rep)
     emb = embed(rep, seg, config, report)
     units = cluster(emb, seg, config, report)
+    if selection is not None:
+        units = replace(units, clustering=units.clustering.model_copy(update={"selection": selection}))
+    return _after_units(motions, config, rep, seg, emb, units, recognizer or RecognizerSettings(), report)
+
+
+def train_candidates(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    methods: Sequence[str],
+    recognizer: RecognizerSettings | None = None,
+) -> dict[str, Vocabulary]:
+    """One vocabulary per unit derivation of ``methods`` (values of ``TrainerConfig.clustering``
+    but ``auto``), from one representation, segmentation and embedding: the stages before the
+    units do not depend on how the units are found. Otherwise as :func:`train` with ``config``."""
+    check_motions(motions)
+    rep = represent(motions, config, silent)
+    seg = segment(motions, ranges, config, rep)
+    emb = embed(rep, seg, config, silent)
+    out = {}
+    for method in methods:
+        if method == "auto":
+            raise ValueError("methods must name unit derivations, not 'auto'")
+        each = config.model_copy(update={"clustering": method})
+        units = cluster(emb, seg, each, silent)
+        out[method] = _after_units(motions, each, rep, seg, emb, units, recognizer or RecognizerSettings(), silent)
+    return out
+
+
+def _after_units(
+    motions: Sequence[Motion],
+    config: TrainerConfig,
+    rep: Representation,
+    seg: Segmentation,
+    emb: Embedding,
+    units: Units,
+    settings: RecognizerSettings,
+    report: Progress,
+) -> Vocabulary:
+    """The stages from the units on: calibration, primitives, behaviors, the vocabulary."""
     calibration = calibrate(motions, rep, seg, emb, units, config)
     primitives = generalization.primitives(motions, seg, emb, units, config, report)
     behaviors = generalization.behaviors(seg, emb, units, config, report)
-    settings = recognizer or RecognizerSettings()
     return assemble(motions, config, seg, emb, units, calibration, primitives, behaviors, settings)
 
 

@@ -60,6 +60,8 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
     ValueError
         ``units="labels"`` with training points that have no label.
     """
+    if config.clustering == "auto" and config.units == "derived":
+        raise ValueError("clustering 'auto' is resolved by train() before the units are derived")
     report("cluster", 0.0)
     n = len(seg.segments)
     labels = sorted({s.label for s in seg.segments if s.label is not None})

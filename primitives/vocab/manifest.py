@@ -21,6 +21,7 @@ __all__ = [
     "Manifest",
     "MotionEntry",
     "RecognizerSettings",
+    "SelectionEntry",
     "SubstructureEntry",
     "UnitEntry",
 ]
@@ -77,6 +78,16 @@ class MotionEntry(_Model):
     n_frames: int = Field(ge=1)
 
 
+class SelectionEntry(_Model):
+    """How ``clustering: auto`` chose the method: leave one group out over the training data."""
+
+    criterion: Literal["accuracy_known", "accuracy"] = Field(
+        description="accuracy_known: streamed frames of known labels; accuracy: whole segments"
+    )
+    folds: int = Field(ge=1, le=MAX_COUNT, description="groups held out in turn that could be scored")
+    scores: dict[str, float] = Field(description="each candidate's mean criterion over the folds")
+
+
 class ClusteringEntry(_Model):
     """How the action units were found."""
 
@@ -84,6 +95,7 @@ class ClusteringEntry(_Model):
     radius: float | None = Field(default=None, gt=0, description="sweep-and-prune box radius")
     min_core: int | None = Field(default=None, ge=1, description="sweep-and-prune core threshold")
     k: int | None = Field(default=None, ge=1, description="k-means or Ward clusters")
+    selection: SelectionEntry | None = Field(default=None, description="set when the method was chosen (auto)")
 
 
 class BehaviorEntry(_Model):

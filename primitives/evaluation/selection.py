@@ -1,0 +1,146 @@
+"""Choosing the unit derivation by leave-one-group-out over the training data (``--clustering auto``).
+
+The candidates (:data:`CANDIDATES`) are the two derivations that find their own unit count:
+sweep-and-prune, the paper's method, and Ward agglomeration. For each group of the training
+ranges (actor, subject, session; a motion without one is its own group, as for the unknown
+threshold), both are trained on the other groups and score the held-out group's labelled
+ranges as ``primitives evaluate`` does: ``accuracy_known`` streamed frame by frame when the
+training points are windows, else segment ``accuracy``. The candidate of the best mean wins;
+a tie goes to sweep-and-prune. The candidates share the stages before the units
+(:func:`~primitives.training.trainer.train_candidates`) and train without behaviors, which
+take no part in recognition.
+
+The labels score the candidates; they do not take part in deriving the units of either. This
+is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward``, so
+``primitives evaluate --cv ... --clustering auto`` is nested cross-validation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from primitives.data.motion import Motion
+from primitives.evaluation.contract import score_ranges
+from primitives.segment.spans import TrainingRange
+from primitives.training.config import TrainerConfig
+from primitives.training.progress import Progress, silent
+from primitives.training.segmentation import motion_groups
+from primitives.training.trainer import train_candidates
+from primitives.vocab.manifest import RecognizerSettings, SelectionEntry
+
+__all__ = ["CANDIDATES", "ClusteringChoice", "choose_clustering"]
+
+#: The unit derivations ``auto`` chooses among, the default first (it wins ties).
+CANDIDATES: tuple[str, ...] = ("sweep-prune", "ward")
+
+
+@dataclass(frozen=True)
+class ClusteringChoice:
+    """What :func:`choose_clustering` found.
+
+    Attributes
+    ----------
+    method : str
+        The chosen value of ``TrainerConfig.clustering``.
+    scores : dict of str to float
+        Each candidate's mean criterion over the folds.
+    criterion : {"accuracy_known", "accuracy"}
+    folds : int
+        Groups held out in turn (those with labelled ranges the training part knows).
+    """
+
+    method: str
+    scores: dict[str, float]
+    criterion: str
+    folds: int
+
+    def entry(self) -> SelectionEntry:
+        """The choice as the vocabulary records it."""
+        return SelectionEntry.model_validate({"criterion": self.criterion, "folds": self.folds, "scores": self.scores})
+
+
+def choose_clustering(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    recognizer: RecognizerSettings | None = None,
+    progress: Progress | None = None,
+) -> ClusteringChoice:
+    """The unit derivation of :data:`CANDIDATES` that recognizes held-out groups best.
+
+    Parameters
+    ----------
+    motions, ranges
+        The training data, as for :func:`~primitives.training.trainer.train`.
+    config : TrainerConfig
+        Every other setting (``clustering`` is ignored; ``n_clusters``, when given, fixes
+        Ward's count).
+    recognizer : RecognizerSettings, optional
+        How the candidates decide (the decoder); default: the default settings.
+    progress : callable(stage, fraction), optional
+        Called as ``("select", fraction)``.
+
+    Returns
+    -------
+    ClusteringChoice
+
+    Raises
+    ------
+    ValueError
+        No training range has a label, the ranges form fewer than 2 groups, or no held-out
+        group has a labelled range of a label the others have.
+    """
+    report = progress or silent
+    ranges = list(ranges)
+    if not any(r.label is not None for r in ranges):
+        raise ValueError("clustering 'auto' scores the candidates on the training labels: no training range has one")
+    of_motion = motion_groups(ranges, len(motions))
+    group_of = np.array([of_motion[r.motion] for r in ranges])
+    groups = list(dict.fromkeys(group_of.tolist()))
+    if len(groups) < 2:
+        raise ValueError(
+            f"clustering 'auto' holds out one group at a time and needs at least 2, found {len(groups)} "
+            "(name groups with a 'group' column or --group-by, or choose sweep-prune or ward)"
+        )
+    inner = config.model_copy(update={"behavior_iterations": 0})
+    per_fold: dict[str, list[float]] = {name: [] for name in CANDIDATES}
+    criterion = "accuracy"
+    for i, group in enumerate(groups):
+        report("select", i / len(groups))
+        train_motions, train_ranges = _part(motions, ranges, group_of != group)
+        test_motions, test_ranges = _part(motions, ranges, (group_of == group) & _labelled(ranges))
+        known = {r.label for r in train_ranges if r.label is not None}
+        if not test_ranges or not known & {r.label for r in test_ranges}:
+            continue
+        vocabs = train_candidates(train_motions, train_ranges, inner, CANDIDATES, recognizer)
+        stream = next(iter(vocabs.values())).manifest.segmentation == "windows"
+        criterion = "accuracy_known" if stream else "accuracy"
+        for name, vocab in vocabs.items():
+            per_fold[name].append(float(score_ranges(vocab, test_motions, test_ranges, stream)[criterion]))
+    report("select", 1.0)
+    folds = len(per_fold[CANDIDATES[0]])
+    if folds == 0:
+        raise ValueError(
+            "clustering 'auto' found no group whose labelled ranges share a label with the other groups: "
+            "nothing to score the candidates on"
+        )
+    scores = {name: float(np.mean(values)) for name, values in per_fold.items()}
+    best = max(CANDIDATES, key=lambda name: (scores[name], -CANDIDATES.index(name)))
+    return ClusteringChoice(best, scores, criterion, folds)
+
+
+def _labelled(ranges: Sequence[TrainingRange]) -> np.ndarray:
+    return np.array([r.label is not None for r in ranges])
+
+
+def _part(
+    motions: Sequence[Motion], ranges: Sequence[TrainingRange], keep: np.ndarray
+) -> tuple[list[Motion], list[TrainingRange]]:
+    """The ranges where ``keep``, with only the motions they use (renumbered)."""
+    chosen = [r for r, k in zip(ranges, keep, strict=True) if k]
+    used = sorted({r.motion for r in chosen})
+    index = {m: j for j, m in enumerate(used)}
+    return [motions[m] for m in used], [replace(r, motion=index[r.motion]) for r in chosen]

@@ -1,0 +1,99 @@
+"""Choosing the unit derivation by leave-one-group-out (``clustering: auto``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from primitives.data.synthetic import default_training_set, perform
+from primitives.evaluation.contract import score_ranges
+from primitives.evaluation.selection import CANDIDATES, choose_clustering
+from primitives.segment.spans import TrainingRange
+from primitives.training.trainer import TrainerConfig, train, train_candidates
+from primitives.vocab.vocabulary import Vocabulary
+
+
+@pytest.fixture(scope="module")
+def two_performances():  # type: ignore[no-untyped-def]
+    """Two synthetic performances, each its own group (no group named)."""
+    return default_training_set()
+
+
+def test_candidates_trained_together_equal_each_trained_alone(two_performances) -> None:  # type: ignore[no-untyped-def]
+    motions, ranges = two_performances
+    config = TrainerConfig(behavior_iterations=0)
+    together = train_candidates(motions, ranges, config, CANDIDATES)
+    assert list(together) == list(CANDIDATES)
+    for method, vocab in together.items():
+        alone = train(motions, ranges, config.model_copy(update={"clustering": method}))
+        assert vocab.manifest.clustering == alone.manifest.clustering
+        assert np.array_equal(vocab.units, alone.units)
+        assert vocab.manifest.unknown_distance == alone.manifest.unknown_distance
+    with pytest.raises(ValueError, match="not 'auto'"):
+        train_candidates(motions, ranges, config, ["auto"])
+
+
+def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type: ignore[no-untyped-def]
+    two_performances, tmp_path: Path
+) -> None:
+    motions, ranges = two_performances
+    vocab = train(motions, ranges, TrainerConfig(clustering="auto"))
+    selection = vocab.manifest.clustering.selection
+    assert selection is not None and selection.folds == 2 and selection.criterion == "accuracy"
+    assert set(selection.scores) == set(CANDIDATES)
+    best = max(selection.scores.values())
+    # The best mean wins; a tie goes to the paper's method.
+    first_best = next(name for name in CANDIDATES if selection.scores[name] == best)
+    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == first_best
+    # Each score is the held-out group's accuracy, recomputed here by hand for the two folds.
+    inner = TrainerConfig(behavior_iterations=0)
+    for name in CANDIDATES:
+        folds = []
+        for held in (0, 1):
+            keep = [TrainingRange(0, r.start, r.stop, r.label) for r in ranges if r.motion != held]
+            test = [TrainingRange(0, r.start, r.stop, r.label) for r in ranges if r.motion == held]
+            fold = train([motions[1 - held]], keep, inner.model_copy(update={"clustering": name}))
+            folds.append(score_ranges(fold, [motions[held]], test)["accuracy"])
+        assert selection.scores[name] == pytest.approx(np.mean(folds))
+    # The choice's units are those of training with the chosen method directly.
+    direct = train(motions, ranges, TrainerConfig(clustering=first_best))
+    assert np.array_equal(vocab.units, direct.units)
+    loaded = Vocabulary.load(vocab.save(tmp_path / "auto.vocab"))
+    assert loaded.manifest.clustering == vocab.manifest.clustering
+    assert score_ranges(loaded, motions, ranges)["accuracy"] == score_ranges(vocab, motions, ranges)["accuracy"]
+
+
+def test_auto_refuses_data_it_cannot_choose_on(two_performances) -> None:  # type: ignore[no-untyped-def]
+    motions, ranges = two_performances
+    one = [r for r in ranges if r.motion == 0]
+    with pytest.raises(ValueError, match="needs at least 2, found 1"):
+        choose_clustering(motions[:1], one, TrainerConfig())
+    blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in ranges]
+    with pytest.raises(ValueError, match="no training range has one"):
+        train(motions, blank, TrainerConfig(clustering="auto"))
+    # Labels the other group never has: no fold can be scored.
+    renamed = [TrainingRange(r.motion, r.start, r.stop, f"{r.label}-{r.motion}") for r in ranges]
+    with pytest.raises(ValueError, match="share a label"):
+        choose_clustering(motions, renamed, TrainerConfig())
+    # Labelled units need no choice of derivation.
+    labelled = train(motions, ranges, TrainerConfig(clustering="auto", units="labels", behavior_iterations=0))
+    assert labelled.manifest.clustering.method == "labels" and labelled.manifest.clustering.selection is None
+    # The units stage itself never sees 'auto'.
+    from primitives.training.units import cluster
+
+    with pytest.raises(ValueError, match="resolved by train"):
+        cluster(None, None, TrainerConfig(clustering="auto"), lambda stage, fraction: None)  # type: ignore[arg-type]
+
+
+def test_groups_not_motions_are_held_out() -> None:
+    """Three motions of two named groups: two folds, not three."""
+    motions = [perform(seed=s).motion for s in (0, 1, 2)]
+    ranges = [
+        TrainingRange(m, a, b, label, group="alice" if m < 2 else "bob")
+        for m, s in enumerate((0, 1, 2))
+        for a, b, label, _, _ in perform(seed=s).actions
+    ]
+    choice = choose_clustering(motions, ranges, TrainerConfig(segmentation="labels"))
+    assert choice.folds == 2 and choice.method in CANDIDATES
