@@ -15,9 +15,11 @@ them (``behavior_iterations=0``) to save time; everything else is the default.
 criterion is the inner mean ``accuracy`` (stream figures do not apply).
 
 ``--candidates NAME [NAME ...]`` limits the run to some of them (the choice is then among
-those only).
+those only). ``--neighbors K [K ...]`` crosses every candidate with ST-Isomap's neighbour count
+(``n_neighbors``; the candidate is then named ``"ward K=8"``, say): the units are found in the
+embedding, so the embedding's neighbourhoods are a setting of the unit derivation too.
 
-    python bench/units_choice.py [--data cmu|hdm05] [--candidates sweep-prune ward] [--json]
+    python bench/units_choice.py [--data cmu|hdm05] [--candidates sweep-prune ward] [--neighbors 3 5 8] [--json]
 """
 
 from __future__ import annotations
@@ -71,9 +73,22 @@ def main() -> None:
     parser.add_argument(
         "--candidates", nargs="+", choices=list(CANDIDATES), default=list(CANDIDATES), help="default: all"
     )
+    parser.add_argument(
+        "--neighbors",
+        nargs="+",
+        type=int,
+        default=None,
+        help="n_neighbors values to cross with (default: the trainer's)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     candidates = {name: CANDIDATES[name] for name in args.candidates}
+    if args.neighbors:
+        candidates = {
+            f"{name} K={k}": config.model_copy(update={"n_neighbors": k})
+            for name, config in candidates.items()
+            for k in args.neighbors
+        }
     stream = args.data == "cmu"
     if stream:
         data = load_labeled(need(CMU) / "segments.csv")
