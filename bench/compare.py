@@ -14,8 +14,8 @@
 3. Speed and scale against scikit-learn's Isomap (bench/isomap_speed.py).
 
 Settings: the project uses its defaults; a second project row derives the units by Ward
-agglomeration (``--clustering ward``), everything else the same. PCA primitives: 16-frame time normalization, PCA to
-99% variance (at most 40). scikit-learn Isomap: K = 7, 10 components. DTW: dtaidistance
+agglomeration (``--clustering ward``), everything else the same. PCA primitives: 16-frame time
+normalization, PCA to 99% variance (at most 40). scikit-learn Isomap: K = 7, 10 components. DTW: dtaidistance
 multivariate DTW on 30 fps frames, Sakoe-Chiba band 25%. HMM: hmmlearn GaussianHMM, 4 states,
 diagonal covariance, 12 PCA dims, 60 fps frames. Raw 1-NN: the project's own descriptors
 without the embedding. No setting is tuned on test data.
@@ -48,7 +48,7 @@ from primitives.evaluation.segmental import labelled_spans, segmentation_scores 
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
 from primitives.represent.descriptors import segment_descriptor  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
-from primitives.training.trainer import train  # noqa: E402
+from primitives.training.trainer import train, train_candidates  # noqa: E402
 from primitives.units.clustering import kmeans  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary, base_label  # noqa: E402
 
@@ -163,9 +163,12 @@ def stream_fold(
     figures, every method's results, the test trial's true frame labels and the training labels.
     The peers work on the default vocabulary's features."""
     data = load_labeled(tr_csv)
-    vocabs = {name: train(data.motions, data.ranges, config) for name, config in PROJECTS.items()}
+    # One embedding, its units found both ways (the configurations differ only there).
+    methods = [config.clustering for config in PROJECTS.values()]
+    trained = train_candidates(data.motions, data.ranges, TrainerConfig(), methods)
+    vocabs = dict(zip(PROJECTS, trained.values(), strict=True))
     vocab = vocabs[PROJECT]
-    # What evaluate --stream scores, one training each.
+    # What evaluate --stream scores, for each project row.
     evaluations = {name: evaluate_vocabulary(v, te_csv, stream=True) for name, v in vocabs.items()}
     length, every = vocab.manifest.window_frames, 12
     names = vocab.manifest.labels

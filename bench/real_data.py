@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index  # noqa: E402
-from primitives.training.trainer import TrainerConfig, train  # noqa: E402
+from primitives.training.trainer import TrainerConfig, train, train_candidates  # noqa: E402
 from primitives.units.clustering import kmeans  # noqa: E402
 
 
@@ -92,19 +92,19 @@ def cmu_unknown(classes: list[str], config: TrainerConfig | None = None) -> dict
     }
 
 
+#: Part 4's unit derivations: the default's and Ward's.
+METHODS = ("sweep-prune", "ward")
+
+
 def cmu_claim() -> dict[str, float]:
     data = load_labeled(need(CMU) / "segments.csv")
-    st = train(data.motions, data.ranges)
-    plain7 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7))
+    # Each embedding once, its units found both ways.
+    st, ward = train_candidates(data.motions, data.ranges, TrainerConfig(), METHODS).values()
+    plain = TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7)
+    plain7, plain7_ward = train_candidates(data.motions, data.ranges, plain, METHODS).values()
     plain3 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=3))
     k = len(st.manifest.labels)
     raw = [adjusted_rand_index(st.points.labels, kmeans(st.runtime.training.points, k, seed=s)) for s in range(5)]
-    ward = train(data.motions, data.ranges, TrainerConfig(clustering="ward"))
-    plain7_ward = train(
-        data.motions,
-        data.ranges,
-        TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7, clustering="ward"),
-    )
     agreement, ward_agreement = unit_agreement(st), unit_agreement(ward)
     return {
         "st_isomap_units_ari": agreement["ari"],

@@ -36,8 +36,14 @@ def _filter(dt: float, measurement_std: float, acceleration_std: float) -> Kalma
     kf.R = np.array([[measurement_std**2]])
     q = acceleration_std**2
     kf.Q = q * np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]])
-    kf.P = np.diag([kf.R[0, 0], 1e4])
+    _reset(kf)
     return kf
+
+
+def _reset(kf: KalmanFilter) -> None:
+    """The covariance and state of a reset: the angle as measured, the velocity unknown."""
+    kf.P = np.diag([kf.R[0, 0], 1e4])
+    kf.x = np.zeros((2, 1))
 
 
 def _steady(kf: KalmanFilter, before: np.ndarray) -> np.ndarray | None:
@@ -192,8 +198,7 @@ class JointKalman:
         if not self.initialized:
             xz[0] = z
             xz[1] = 0.0
-            self._kf.P = np.diag([self._kf.R[0, 0], 1e4])
-            self._kf.x = np.zeros((2, 1))
+            _reset(self._kf)
             self._step = None
             self._scheduled = 0
             self.initialized = True

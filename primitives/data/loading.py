@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -11,7 +12,16 @@ from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
 from primitives.segment.spans import TrainingRange
 
-__all__ = ["LabeledData", "load_labeled", "load_motions"]
+__all__ = ["LabeledData", "load_labeled", "load_motions", "select_ranges"]
+
+
+def select_ranges(
+    motions: Sequence[Motion], ranges: Sequence[TrainingRange], keep: Sequence[int]
+) -> tuple[list[Motion], list[TrainingRange]]:
+    """The ranges ``keep`` (indices into ``ranges``), with only the motions they use (renumbered)."""
+    used = sorted({ranges[i].motion for i in keep})
+    index = {m: k for k, m in enumerate(used)}
+    return [motions[m] for m in used], [replace(ranges[i], motion=index[ranges[i].motion]) for i in keep]
 
 
 @dataclass(frozen=True)
@@ -31,10 +41,8 @@ class LabeledData:
         """The rows ``keep`` (indices into ``ranges``), with only the motions they use."""
         if not keep:
             raise ValueError("keep is empty: a subset needs at least one row")
-        used = sorted({self.ranges[i].motion for i in keep})
-        index = {m: k for k, m in enumerate(used)}
-        ranges = [replace(self.ranges[i], motion=index[self.ranges[i].motion]) for i in keep]
-        return LabeledData([self.motions[m] for m in used], ranges, [self.rows[i] for i in keep])
+        motions, ranges = select_ranges(self.motions, self.ranges, keep)
+        return LabeledData(motions, ranges, [self.rows[i] for i in keep])
 
     def split(self, group: str) -> tuple[LabeledData, LabeledData]:
         """(every other group, ``group``): a leave-one-group-out fold."""

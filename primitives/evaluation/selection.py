@@ -18,10 +18,11 @@ is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward``, so
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
+from primitives.data.loading import select_ranges
 from primitives.data.motion import Motion
 from primitives.evaluation.contract import score_ranges
 from primitives.segment.spans import TrainingRange
@@ -110,8 +111,9 @@ def choose_clustering(
     criterion = "accuracy"
     for i, group in enumerate(groups):
         report("select", i / len(groups))
-        train_motions, train_ranges = _part(motions, ranges, group_of != group)
-        test_motions, test_ranges = _part(motions, ranges, (group_of == group) & _labelled(ranges))
+        train_motions, train_ranges = select_ranges(motions, ranges, np.flatnonzero(group_of != group).tolist())
+        held = (group_of == group) & np.array([r.label is not None for r in ranges])
+        test_motions, test_ranges = select_ranges(motions, ranges, np.flatnonzero(held).tolist())
         known = {r.label for r in train_ranges if r.label is not None}
         if not test_ranges or not known & {r.label for r in test_ranges}:
             continue
@@ -130,17 +132,3 @@ def choose_clustering(
     scores = {name: float(np.mean(values)) for name, values in per_fold.items()}
     best = max(CANDIDATES, key=lambda name: (scores[name], -CANDIDATES.index(name)))
     return ClusteringChoice(best, scores, criterion, folds)
-
-
-def _labelled(ranges: Sequence[TrainingRange]) -> np.ndarray:
-    return np.array([r.label is not None for r in ranges])
-
-
-def _part(
-    motions: Sequence[Motion], ranges: Sequence[TrainingRange], keep: np.ndarray
-) -> tuple[list[Motion], list[TrainingRange]]:
-    """The ranges where ``keep``, with only the motions they use (renumbered)."""
-    chosen = [r for r, k in zip(ranges, keep, strict=True) if k]
-    used = sorted({r.motion for r in chosen})
-    index = {m: j for j, m in enumerate(used)}
-    return [motions[m] for m in used], [replace(r, motion=index[r.motion]) for r in chosen]
