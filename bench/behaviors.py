@@ -30,7 +30,7 @@ from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import single_thread
+from common import add_clustering_option, single_thread
 
 single_thread()
 
@@ -83,9 +83,7 @@ def main() -> None:
     parser.add_argument(
         "--join-share", type=float, default=None, help="TrainerConfig.behavior_join_share (default: the trainer's)"
     )
-    parser.add_argument(
-        "--clustering", choices=["sweep-prune", "kmeans", "ward"], default="sweep-prune", help="default: sweep-prune"
-    )
+    add_clustering_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     base = TrainerConfig(clustering=args.clustering)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 import os
 import sys
@@ -28,6 +29,20 @@ def single_thread() -> None:
         threadpool_limits(1)
     except ImportError:
         pass
+
+
+#: The values of ``--clustering`` (``TrainerConfig.clustering``), the trainer's default first.
+CLUSTERINGS = ("auto", "sweep-prune", "kmeans", "ward")
+
+
+def add_clustering_option(parser: argparse.ArgumentParser, what: str = "the action units") -> None:
+    """``--clustering``: how the bench derives ``what``; the trainer's default when not given."""
+    parser.add_argument(
+        "--clustering",
+        choices=CLUSTERINGS,
+        default=CLUSTERINGS[0],
+        help=f"how {what} are derived (default: {CLUSTERINGS[0]}, the trainer's)",
+    )
 
 
 def need(path: Path) -> Path:

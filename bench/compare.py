@@ -13,8 +13,9 @@
    the project's recall and false unknown rate at its threshold.
 3. Speed and scale against scikit-learn's Isomap (bench/isomap_speed.py).
 
-Settings: the project uses its defaults; a second project row derives the units by Ward
-agglomeration (``--clustering ward``), everything else the same. PCA primitives: 16-frame time
+Settings: the project uses its defaults (``--clustering auto``: sweep-and-prune or Ward
+agglomeration, chosen by leave-one-group-out on the training data); two more project rows
+derive the units by each candidate alone, everything else the same. PCA primitives: 16-frame time
 normalization, PCA to 99% variance (at most 40). scikit-learn Isomap: K = 7, 10 components. DTW: dtaidistance
 multivariate DTW on 30 fps frames, Sakoe-Chiba band 25%. HMM: hmmlearn GaussianHMM, 4 states,
 diagonal covariance, 12 PCA dims, 60 fps frames. Raw 1-NN: the project's own descriptors
@@ -45,6 +46,7 @@ from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information  # noqa: E402
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores  # noqa: E402
+from primitives.evaluation.selection import CANDIDATES, resolve_clustering  # noqa: E402
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
 from primitives.represent.descriptors import segment_descriptor  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
@@ -98,15 +100,15 @@ def table_hdm05() -> list[dict[str, object]]:
         pred = np.array([base_label(classify_segment(trained, v).label) for v, _ in te])
         ms = 1000 * (time.perf_counter() - t0) / len(te)
         ua = unit_agreement(trained)
-        how = "" if config.clustering == "sweep-prune" else f" {config.clustering}"
-        name = f"project (ST-Isomap,{how} {trained.n_units} units)"
+        method = trained.manifest.clustering.method
+        how = f"auto: {method}" if config.clustering == "auto" else method
+        name = f"project (ST-Isomap, {how}, {trained.n_units} units)"
         out.append(
             {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
             | {"ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
         )
         print(row(name[:28], float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
-        if config.clustering == "sweep-prune":
-            vocab = trained
+        vocab = trained  # the peers use its features, which every project row shares
     feats_tr = [body_features(vocab, v) for v, _ in tr]
     feats_te = [body_features(vocab, v) for v, _ in te]
     vec_tr, vec_te = time_normalized(feats_tr), time_normalized(feats_te)
@@ -142,9 +144,12 @@ def table_hdm05() -> list[dict[str, object]]:
     return out
 
 
-PROJECT = "project (ST-Isomap units)"
-#: The project's rows: the defaults, and Ward's units (``--clustering ward``).
-PROJECTS = {PROJECT: TrainerConfig(), "project (ST-Isomap, Ward units)": TrainerConfig(clustering="ward")}
+PROJECT = "project (ST-Isomap, auto units)"
+#: The project's rows: the defaults (``--clustering auto``), then each candidate it chooses among.
+PROJECTS = {
+    PROJECT: TrainerConfig(),
+    **{f"project (ST-Isomap, {m} units)": TrainerConfig.model_validate({"clustering": m}) for m in CANDIDATES},
+}
 
 
 @dataclass
@@ -163,13 +168,18 @@ def stream_fold(
     figures, every method's results, the test trial's true frame labels and the training labels.
     The peers work on the default vocabulary's features."""
     data = load_labeled(tr_csv)
-    # One embedding, its units found both ways (the configurations differ only there).
-    methods = [config.clustering for config in PROJECTS.values()]
-    trained = train_candidates(data.motions, data.ranges, TrainerConfig(), methods)
-    vocabs = dict(zip(PROJECTS, trained.values(), strict=True))
+    # One embedding, its units found both ways (the configurations differ only there). The
+    # default's units are those of the candidate its inner folds choose: the same vocabulary as
+    # training with auto (tests/primitives/test_selection.py), trained once.
+    choice = resolve_clustering(data.motions, data.ranges, TrainerConfig())
+    trained = train_candidates(data.motions, data.ranges, TrainerConfig(), CANDIDATES)
+    vocabs = {PROJECT: trained[choice.method]} | {
+        name: trained[config.clustering] for name, config in PROJECTS.items() if name != PROJECT
+    }
     vocab = vocabs[PROJECT]
     # What evaluate --stream scores, for each project row.
     evaluations = {name: evaluate_vocabulary(v, te_csv, stream=True) for name, v in vocabs.items()}
+    evaluations[PROJECT] |= {"clustering": choice.method, "clustering_scores": choice.scores}
     length, every = vocab.manifest.window_frames, 12
     names = vocab.manifest.labels
     windows_tr, labels_tr = [], []
@@ -255,6 +265,8 @@ def table_cmu() -> list[dict[str, object]]:
             "n_true_segments": float(np.mean([x["n_true_segments"] for x in seg])),
             "ms_per_decision": float(np.median(timing[name])),
         }
+        if name == PROJECT:
+            row["clustering"] = [x["clustering"] for x in seg]
         rows.append(row)
         cells = " | ".join(f"{a:.3f}" for a in accs)
         print(

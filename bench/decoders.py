@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, need, nested_splits, single_thread
+from common import CMU, add_clustering_option, need, nested_splits, single_thread
 
 single_thread()
 
@@ -89,9 +89,7 @@ def scores(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--clustering", choices=["sweep-prune", "kmeans", "ward"], default="sweep-prune", help="default: sweep-prune"
-    )
+    add_clustering_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     config = TrainerConfig(clustering=args.clustering)

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, HDM05, cmu_class_folds, cmu_folds, need, single_thread
+from common import CMU, HDM05, add_clustering_option, cmu_class_folds, cmu_folds, need, single_thread
 
 single_thread()
 
@@ -127,12 +127,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one held-out class for the unknown test")
     parser.add_argument("--claim-only", action="store_true", help="only part 4, the units against the labels")
-    parser.add_argument(
-        "--clustering",
-        choices=["sweep-prune", "kmeans", "ward"],
-        default="sweep-prune",
-        help="the unit derivation of parts 1-3 (default: sweep-prune; part 4 reports sweep-prune and ward)",
-    )
+    add_clustering_option(parser, "the units of parts 1-3 (part 4 reports sweep-prune and ward)")
     parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
     args = parser.parse_args()
     t0 = time.perf_counter()

@@ -10,7 +10,7 @@ so that column is not a generalization figure, and nothing is chosen on it here)
 
 With a unit count that follows the data, the count levels off near the 11 actions as clips
 are added, and ARI does not fall. ``--clustering`` trains with another unit derivation
-(``TrainerConfig.clustering``: ``sweep-prune``, the default, ``kmeans`` or ``ward``).
+(``TrainerConfig.clustering``: ``auto``, the default, ``sweep-prune``, ``kmeans`` or ``ward``).
 
     python bench/unit_growth.py [--draws 3] [--clustering ward] [--json]
 """
@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, need, single_thread
+from common import HDM05, add_clustering_option, need, single_thread
 
 single_thread()
 
@@ -83,9 +83,7 @@ def measure(name: str, data: LabeledData, test: LabeledData, config: TrainerConf
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--draws", type=int, default=3, help="draws of the 120-clip set")
-    parser.add_argument(
-        "--clustering", choices=["sweep-prune", "kmeans", "ward"], default="sweep-prune", help="default: sweep-prune"
-    )
+    add_clustering_option(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
     args = parser.parse_args()
     config = TrainerConfig(clustering=args.clustering)

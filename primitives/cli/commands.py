@@ -108,9 +108,22 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
                 f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): {vocab.n_units} action units from "
                 f"{vocab.manifest.n_points} segments of {len(motions)} motions in {time.perf_counter() - t0:.1f} s"
             )
+            print(_clustering_summary(vocab))
         return 0
 
     return run
+
+
+def _clustering_summary(vocab: Vocabulary) -> str:
+    """One line: how the action units were derived and, for ``auto``, why that way."""
+    entry = vocab.manifest.clustering
+    chosen = entry.selection
+    if chosen is None:
+        return f"units: {entry.method}"
+    if chosen.fallback is not None:
+        return f"units: {entry.method} (auto could not choose: {chosen.fallback})"
+    scores = ", ".join(f"{name} {score:.3f}" for name, score in chosen.scores.items())
+    return f"units: {entry.method}, chosen by auto over {chosen.folds} held-out folds ({chosen.criterion}: {scores})"
 
 
 def describe(vocab: Vocabulary) -> dict[str, Any]:

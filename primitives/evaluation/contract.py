@@ -83,15 +83,23 @@ def _frame_assignments(
 
 
 def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path | LabeledData, stream: bool = False) -> dict[str, Any]:
-    """Score a trained vocabulary on a labels CSV (or labelled data already loaded)."""
+    """Score a trained vocabulary on a labels CSV (or labelled data already loaded).
+
+    Besides :func:`score_ranges`' keys: ``clustering``, how the vocabulary's units were derived,
+    and for ``auto`` either ``clustering_scores`` and ``clustering_criterion`` or ``clustering_fallback``.
+    """
     test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
-    return score_ranges(vocab, test.motions, test.ranges, stream)
+    return {
+        "clustering": vocab.manifest.clustering.method,
+        **_selection(vocab),
+        **score_ranges(vocab, test.motions, test.ranges, stream),
+    }
 
 
 def score_ranges(
     vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange], stream: bool = False
 ) -> dict[str, Any]:
-    """Score a trained vocabulary on labelled ranges of motions: :func:`evaluate_vocabulary`'s keys.
+    """Score a trained vocabulary on labelled ranges of motions (the scores of :func:`evaluate_vocabulary`).
 
     Segment mode classifies each range; stream mode feeds each motion frame by frame and scores
     its labelled frames.
@@ -202,8 +210,6 @@ def evaluate(
         "n_train": len(data.ranges),
         "n_train_points": vocab.manifest.n_points,
         "n_units": vocab.n_units,
-        "clustering": vocab.manifest.clustering.method,
-        **_selection(vocab),
         **unit_agreement(vocab),
         "fit_seconds": fit_seconds,
         "stream": stream,
@@ -213,10 +219,12 @@ def evaluate(
 
 
 def _selection(vocab: Vocabulary) -> dict[str, Any]:
-    """``clustering_scores`` (each candidate's inner mean) when ``clustering: auto`` chose the units."""
+    """What ``clustering: auto`` did: each candidate's inner mean, or why it chose nothing."""
     chosen = vocab.manifest.clustering.selection
     if chosen is None:
         return {}
+    if chosen.fallback is not None:
+        return {"clustering_fallback": chosen.fallback}
     return {"clustering_scores": dict(chosen.scores), "clustering_criterion": chosen.criterion}
 
 

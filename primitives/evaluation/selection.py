@@ -6,7 +6,13 @@ ranges (actor, subject, session; a motion without one is its own group, as for t
 threshold), both are trained on the other groups and score the held-out group's labelled
 ranges as ``primitives evaluate`` does: ``accuracy_known`` streamed frame by frame when the
 training points are windows, else segment ``accuracy``. The candidate of the best mean wins;
-a tie goes to sweep-and-prune. The candidates share the stages before the units
+a tie goes to sweep-and-prune. With more groups than ``TrainerConfig.selection_folds`` (say,
+every clip its own group), every k-th group in order of appearance is held out together, so
+the cost stays that of a few folds.
+
+``auto`` is the default, so it must train on any data: where there is nothing to choose on
+(no labels, one group, no held-out label the others know), :func:`resolve_clustering` takes
+sweep-and-prune and records why (:class:`NoChoice`). The candidates share the stages before the units
 (:func:`~primitives.training.trainer.train_candidates`) and train without behaviors, which
 take no part in recognition.
 
@@ -32,10 +38,14 @@ from primitives.training.segmentation import motion_groups
 from primitives.training.trainer import train_candidates
 from primitives.vocab.manifest import RecognizerSettings, SelectionEntry
 
-__all__ = ["CANDIDATES", "ClusteringChoice", "choose_clustering"]
+__all__ = ["CANDIDATES", "ClusteringChoice", "NoChoice", "choose_clustering", "resolve_clustering"]
 
 #: The unit derivations ``auto`` chooses among, the default first (it wins ties).
 CANDIDATES: tuple[str, ...] = ("sweep-prune", "ward")
+
+
+class NoChoice(ValueError):
+    """The training data give the candidates nothing to be scored on."""
 
 
 @dataclass(frozen=True)
@@ -47,20 +57,39 @@ class ClusteringChoice:
     method : str
         The chosen value of ``TrainerConfig.clustering``.
     scores : dict of str to float
-        Each candidate's mean criterion over the folds.
-    criterion : {"accuracy_known", "accuracy"}
+        Each candidate's mean criterion over the folds (empty after a fallback).
+    criterion : {"accuracy_known", "accuracy"} or None
     folds : int
-        Groups held out in turn (those with labelled ranges the training part knows).
+        Folds held out in turn and scored (those with labelled ranges the training part knows).
+    fallback : str or None
+        Why nothing was chosen and the first candidate was taken.
     """
 
     method: str
     scores: dict[str, float]
-    criterion: str
+    criterion: str | None
     folds: int
+    fallback: str | None = None
 
     def entry(self) -> SelectionEntry:
         """The choice as the vocabulary records it."""
-        return SelectionEntry.model_validate({"criterion": self.criterion, "folds": self.folds, "scores": self.scores})
+        return SelectionEntry.model_validate(
+            {"criterion": self.criterion, "folds": self.folds, "scores": self.scores, "fallback": self.fallback}
+        )
+
+
+def resolve_clustering(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    recognizer: RecognizerSettings | None = None,
+    progress: Progress | None = None,
+) -> ClusteringChoice:
+    """:func:`choose_clustering`, or the first candidate with the reason when the data allow no choice."""
+    try:
+        return choose_clustering(motions, ranges, config, recognizer, progress)
+    except NoChoice as reason:
+        return ClusteringChoice(CANDIDATES[0], {}, None, 0, str(reason))
 
 
 def choose_clustering(
@@ -90,29 +119,32 @@ def choose_clustering(
 
     Raises
     ------
-    ValueError
+    NoChoice
         No training range has a label, the ranges form fewer than 2 groups, or no held-out
         group has a labelled range of a label the others have.
     """
     report = progress or silent
     ranges = list(ranges)
     if not any(r.label is not None for r in ranges):
-        raise ValueError("clustering 'auto' scores the candidates on the training labels: no training range has one")
+        raise NoChoice("clustering 'auto' scores the candidates on the training labels: no training range has one")
     of_motion = motion_groups(ranges, len(motions))
     group_of = np.array([of_motion[r.motion] for r in ranges])
     groups = list(dict.fromkeys(group_of.tolist()))
     if len(groups) < 2:
-        raise ValueError(
+        raise NoChoice(
             f"clustering 'auto' holds out one group at a time and needs at least 2, found {len(groups)} "
             "(name groups with a 'group' column or --group-by, or choose sweep-prune or ward)"
         )
     inner = config.model_copy(update={"behavior_iterations": 0})
     per_fold: dict[str, list[float]] = {name: [] for name in CANDIDATES}
     criterion = "accuracy"
-    for i, group in enumerate(groups):
-        report("select", i / len(groups))
-        train_motions, train_ranges = select_ranges(motions, ranges, np.flatnonzero(group_of != group).tolist())
-        held = (group_of == group) & np.array([r.label is not None for r in ranges])
+    n_folds = min(len(groups), config.selection_folds)
+    fold_of_group = {group: i % n_folds for i, group in enumerate(groups)}
+    fold_of = np.array([fold_of_group[g] for g in group_of.tolist()])
+    for fold in range(n_folds):
+        report("select", fold / n_folds)
+        train_motions, train_ranges = select_ranges(motions, ranges, np.flatnonzero(fold_of != fold).tolist())
+        held = (fold_of == fold) & np.array([r.label is not None for r in ranges])
         test_motions, test_ranges = select_ranges(motions, ranges, np.flatnonzero(held).tolist())
         known = {r.label for r in train_ranges if r.label is not None}
         if not test_ranges or not known & {r.label for r in test_ranges}:
@@ -125,7 +157,7 @@ def choose_clustering(
     report("select", 1.0)
     folds = len(per_fold[CANDIDATES[0]])
     if folds == 0:
-        raise ValueError(
+        raise NoChoice(
             "clustering 'auto' found no group whose labelled ranges share a label with the other groups: "
             "nothing to score the candidates on"
         )

@@ -66,10 +66,16 @@ class TrainerConfig(BaseModel):
         "labels: one unit per training label (a supervised vocabulary)",
     )
     clustering: Literal["sweep-prune", "kmeans", "ward", "auto"] = Field(
-        default="sweep-prune",
+        default="auto",
         description="sweep-prune: the paper's bounding boxes; kmeans: told a count; ward: Ward agglomeration, "
         "the count chosen by silhouette unless given; auto: sweep-prune or ward, whichever recognizes the "
-        "labelled training data better by leave-one-group-out",
+        "labelled training data better by leave-one-group-out (sweep-prune without labels or groups to hold out)",
+    )
+    selection_folds: int = Field(
+        default=5,
+        ge=2,
+        le=1000,
+        description="auto: most folds; with more groups, every k-th group in order of appearance is held out together",
     )
     n_clusters: int | None = Field(
         default=None, ge=1, description="k-means (default: the label count) and ward (default: by silhouette)"

@@ -10,9 +10,10 @@
 | generalize | :func:`~primitives.training.generalization.primitives`, ``behaviors`` | action and behavior primitives |
 | assemble | :func:`assemble` | the :class:`~primitives.vocab.vocabulary.Vocabulary` |
 
-With ``clustering="auto"`` a stage comes first: :func:`~primitives.evaluation.selection.choose_clustering`
-picks the unit derivation by leave-one-group-out over the labelled training data, training each
-candidate with :func:`train_candidates`.
+With ``clustering="auto"`` (the default) a stage comes first:
+:func:`~primitives.evaluation.selection.resolve_clustering` picks the unit derivation by
+leave-one-group-out over the labelled training data, training each candidate with
+:func:`train_candidates`; without labels or groups to hold out it takes sweep-and-prune.
 
 Labels, when given, only name the units (the majority label of each unit's members); they play
 no part in deriving them (with ``clustering="auto"`` they score the candidate derivations).
@@ -77,9 +78,9 @@ def train(
     selection = None
     if config.clustering == "auto" and config.units == "derived":
         # Model selection trains and scores candidates, so it lives beside the evaluation.
-        from primitives.evaluation.selection import choose_clustering
+        from primitives.evaluation.selection import resolve_clustering
 
-        choice = choose_clustering(motions, ranges, config, recognizer, report)
+        choice = resolve_clustering(motions, ranges, config, recognizer, report)
         config = config.model_copy(update={"clustering": choice.method})
         selection = choice.entry()
     rep = represent(motions, config, report)

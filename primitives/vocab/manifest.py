@@ -79,13 +79,25 @@ class MotionEntry(_Model):
 
 
 class SelectionEntry(_Model):
-    """How ``clustering: auto`` chose the method: leave one group out over the training data."""
+    """How ``clustering: auto`` chose the method: leave one group out over the training data.
 
-    criterion: Literal["accuracy_known", "accuracy"] = Field(
-        description="accuracy_known: streamed frames of known labels; accuracy: whole segments"
+    When the data gave nothing to choose on (no labels, one group), ``fallback`` says why and
+    the first candidate was used: no folds, no scores, no criterion.
+    """
+
+    criterion: Literal["accuracy_known", "accuracy"] | None = Field(
+        default=None, description="accuracy_known: streamed frames of known labels; accuracy: whole segments"
     )
-    folds: int = Field(ge=1, le=MAX_COUNT, description="groups held out in turn that could be scored")
-    scores: dict[str, float] = Field(description="each candidate's mean criterion over the folds")
+    folds: int = Field(ge=0, le=MAX_COUNT, description="groups (or sets of groups) held out in turn and scored")
+    scores: dict[str, float] = Field(default_factory=dict, description="each candidate's mean criterion over the folds")
+    fallback: str | None = Field(default=None, description="why no choice was made; the first candidate was used")
+
+    @model_validator(mode="after")
+    def _chosen_or_fallen_back(self) -> SelectionEntry:
+        chosen = self.folds > 0 and bool(self.scores) and self.criterion is not None
+        if chosen == (self.fallback is not None):
+            raise ValueError("a selection has folds, scores and a criterion, or a fallback reason, not both")
+        return self
 
 
 class ClusteringEntry(_Model):

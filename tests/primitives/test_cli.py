@@ -103,20 +103,19 @@ def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.Capture
     assert [r.group for r in read_labels(both)] == [str(tmp_path / f"{name}.csv") for name in names for _ in range(n)]
     assert main(["evaluate", "--cv", str(both), "--group-by", "actor"]) == 2
     assert "no 'actor' column" in capsys.readouterr().err
-    # --clustering auto chooses inside each fold, on its training groups only (nested).
-    args = ["evaluate", "--cv", str(both), "--group-by", "performer", "--clustering", "auto", "--json"]
-    assert main(args) == 0
-    chosen = json.loads(capsys.readouterr().out)["folds"]
-    for fold in chosen:
+    # The default --clustering auto chooses inside each fold, on its training groups only (nested).
+    for fold in result["folds"]:
         scores = fold["clustering_scores"]
         assert set(scores) == {"sweep-prune", "ward"} and fold["clustering_criterion"] == "accuracy"
         assert fold["clustering"] == max(scores, key=lambda name: (scores[name], name == "sweep-prune"))
-    assert all(f["clustering"] == "sweep-prune" and "clustering_scores" not in f for f in result["folds"])
-    # One group cannot be held out: a clear error.
+        assert "clustering_fallback" not in fold
+    # One group cannot be held out: the paper's method, and the user is told why.
     train_csv = tmp_path / "alice-labels.csv"
-    code = main(["train", str(train_csv), "--out", str(tmp_path / "a.vocab"), "--clustering", "auto", "--quiet"])
-    assert code == 2
-    assert "needs at least 2, found 1" in capsys.readouterr().err
+    assert main(["train", str(train_csv), "--out", str(tmp_path / "a.vocab")]) == 0
+    said = capsys.readouterr().out
+    assert "units: sweep-prune (auto could not choose:" in said and "needs at least 2, found 1" in said
+    assert main(["evaluate", "--vocab", str(tmp_path / "a.vocab"), "--test", str(train_csv), "--json"]) == 0
+    assert "needs at least 2, found 1" in json.loads(capsys.readouterr().out)["clustering_fallback"]
 
 
 def test_trainer_options_come_from_the_config(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -9,9 +9,10 @@ import pytest
 
 from primitives.data.synthetic import default_training_set, perform
 from primitives.evaluation.contract import score_ranges
-from primitives.evaluation.selection import CANDIDATES, choose_clustering
+from primitives.evaluation.selection import CANDIDATES, NoChoice, choose_clustering
 from primitives.segment.spans import TrainingRange
 from primitives.training.trainer import TrainerConfig, train, train_candidates
+from primitives.vocab.manifest import SelectionEntry
 from primitives.vocab.vocabulary import Vocabulary
 
 
@@ -65,18 +66,31 @@ def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type:
     assert score_ranges(loaded, motions, ranges)["accuracy"] == score_ranges(vocab, motions, ranges)["accuracy"]
 
 
-def test_auto_refuses_data_it_cannot_choose_on(two_performances) -> None:  # type: ignore[no-untyped-def]
+def test_auto_falls_back_to_the_paper_method_where_it_cannot_choose(two_performances) -> None:  # type: ignore[no-untyped-def]
     motions, ranges = two_performances
     one = [r for r in ranges if r.motion == 0]
-    with pytest.raises(ValueError, match="needs at least 2, found 1"):
+    with pytest.raises(NoChoice, match="needs at least 2, found 1"):
         choose_clustering(motions[:1], one, TrainerConfig())
-    blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in ranges]
-    with pytest.raises(ValueError, match="no training range has one"):
-        train(motions, blank, TrainerConfig(clustering="auto"))
     # Labels the other group never has: no fold can be scored.
     renamed = [TrainingRange(r.motion, r.start, r.stop, f"{r.label}-{r.motion}") for r in ranges]
-    with pytest.raises(ValueError, match="share a label"):
+    with pytest.raises(NoChoice, match="share a label"):
         choose_clustering(motions, renamed, TrainerConfig())
+    # auto is the default, so training goes on without labels: sweep-prune, and the reason kept.
+    blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in ranges]
+    config = TrainerConfig(behavior_iterations=0)
+    assert config.clustering == "auto"
+    vocab = train(motions, blank, config)
+    selection = vocab.manifest.clustering.selection
+    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == CANDIDATES[0]
+    assert selection is not None and selection.folds == 0 and not selection.scores
+    assert selection.fallback is not None and "no training range has one" in selection.fallback
+    direct = train(motions, blank, config.model_copy(update={"clustering": CANDIDATES[0]}))
+    assert np.array_equal(vocab.units, direct.units)
+    # A record is a choice or a fallback, never both.
+    with pytest.raises(ValueError, match="not both"):
+        SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", fallback="why")
+    with pytest.raises(ValueError, match="not both"):
+        SelectionEntry(folds=0)
     # Labelled units need no choice of derivation.
     labelled = train(motions, ranges, TrainerConfig(clustering="auto", units="labels", behavior_iterations=0))
     assert labelled.manifest.clustering.method == "labels" and labelled.manifest.clustering.selection is None
@@ -97,3 +111,22 @@ def test_groups_not_motions_are_held_out() -> None:
     ]
     choice = choose_clustering(motions, ranges, TrainerConfig(segmentation="labels"))
     assert choice.folds == 2 and choice.method in CANDIDATES
+
+
+def test_many_groups_are_held_out_a_few_folds_at_a_time() -> None:
+    """Three motions, each its own group, with at most 2 folds: motions 0 and 2 are held out together."""
+    motions = [perform(seed=s).motion for s in (0, 1, 2)]
+    ranges = [
+        TrainingRange(m, a, b, label) for m, s in enumerate((0, 1, 2)) for a, b, label, _, _ in perform(seed=s).actions
+    ]
+    config = TrainerConfig(segmentation="labels", behavior_iterations=0, selection_folds=2)
+    choice = choose_clustering(motions, ranges, config)
+    assert choice.folds == 2
+    # Fold 0 holds out motions 0 and 2 together, fold 1 motion 1: each score is the mean of the two.
+    one = [TrainingRange(0, r.start, r.stop, r.label) for r in ranges if r.motion == 1]
+    two = [TrainingRange(0 if r.motion == 0 else 1, r.start, r.stop, r.label) for r in ranges if r.motion != 1]
+    for name in CANDIDATES:
+        each = config.model_copy(update={"clustering": name})
+        out_02 = score_ranges(train([motions[1]], one, each), [motions[0], motions[2]], two)["accuracy"]
+        out_1 = score_ranges(train([motions[0], motions[2]], two, each), [motions[1]], one)["accuracy"]
+        assert choice.scores[name] == pytest.approx(np.mean([out_02, out_1]))
