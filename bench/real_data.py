@@ -92,7 +92,7 @@ def cmu_unknown(classes: list[str], config: TrainerConfig | None = None) -> dict
     }
 
 
-#: Part 4's unit derivations: the default's and Ward's.
+#: Part 4's unit derivations, each named (the default, auto, would choose per data set).
 METHODS = ("sweep-prune", "ward")
 
 
@@ -102,7 +102,8 @@ def cmu_claim() -> dict[str, float]:
     st, ward = train_candidates(data.motions, data.ranges, TrainerConfig(), METHODS).values()
     plain = TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7)
     plain7, plain7_ward = train_candidates(data.motions, data.ranges, plain, METHODS).values()
-    plain3 = train(data.motions, data.ranges, TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=3))
+    plain3_config = TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=3, clustering="sweep-prune")
+    plain3 = train(data.motions, data.ranges, plain3_config)
     k = len(st.manifest.labels)
     raw = [adjusted_rand_index(st.points.labels, kmeans(st.runtime.training.points, k, seed=s)) for s in range(5)]
     agreement, ward_agreement = unit_agreement(st), unit_agreement(ward)
