@@ -71,7 +71,7 @@ def descriptor(vocab: Vocabulary, values: np.ndarray) -> np.ndarray:
 
 def row(name: str, acc: float, f1: float, ari: float | None, nmi: float | None, fit: float, predict_ms: float) -> str:
     fmt = lambda v: "   -  " if v is None else f"{v:6.3f}"  # noqa: E731
-    return f"| {name:<28} | {acc:6.3f} | {f1:6.3f} | {fmt(ari)} | {fmt(nmi)} | {fit:7.2f} | {predict_ms:9.2f} |"
+    return f"| {name:<44} | {acc:6.3f} | {f1:6.3f} | {fmt(ari)} | {fmt(nmi)} | {fit:7.2f} | {predict_ms:9.2f} |"
 
 
 def table_hdm05() -> list[dict[str, object]]:
@@ -89,7 +89,7 @@ def table_hdm05() -> list[dict[str, object]]:
     y_tr, y_te = np.array([label for _, label in tr]), np.array([label for _, label in te])
     k = len(set(y_tr))
     print("Table 1. HDM05 cut clips: train actors bd/bk/dg (57 clips), test mm/tr (38), 11 classes")
-    print("| method                       | acc    | mF1    | ARI    | NMI    | fit s   | ms/segment |")
+    print(f"| {'method':<44} | acc    | mF1    | ARI    | NMI    | fit s   | ms/segment |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     out: list[dict[str, object]] = []
     for config in PROJECTS.values():
@@ -107,7 +107,7 @@ def table_hdm05() -> list[dict[str, object]]:
             {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
             | {"ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
         )
-        print(row(name[:28], float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
+        print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
         vocab = trained  # the peers use its features, which every project row shares
     feats_tr = [body_features(vocab, v) for v, _ in tr]
     feats_te = [body_features(vocab, v) for v, _ in te]
@@ -135,7 +135,7 @@ def table_hdm05() -> list[dict[str, object]]:
         name = model.name + (
             " (project descriptors)" if isinstance(model, RawNN) and not isinstance(model, PCANN | IsomapNN) else ""
         )
-        print(row(name[:28], float(np.mean(pred == y_te)), macro_f1(y_te, pred), ari, nmi, fit, ms))
+        print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ari, nmi, fit, ms))
         out.append(
             {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
             | {"ari": ari, "nmi": nmi, "fit_s": fit, "ms_per_segment": ms}
