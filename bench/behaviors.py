@@ -102,10 +102,11 @@ def main() -> None:
             totals[name].update(key for key, ok in result.items() if ok)
             ari_a = adjusted_rand_index(actions, vocab.units)
             ari_b = adjusted_rand_index(behaviors, result_groups(vocab))
-            per_seed.append({"seed": seed, "config": name, "n_units": vocab.n_units, "unit_ari": ari_a}
-                            | {"behavior_ari": ari_b, **result})  # fmt: skip
+            method = vocab.manifest.clustering.method
+            per_seed.append({"seed": seed, "config": name, "clustering": method, "n_units": vocab.n_units}
+                            | {"unit_ari": ari_a, "behavior_ari": ari_b, **result})  # fmt: skip
             print(
-                f"seed {seed:3d} {name:9s}: {vocab.n_units} units (ARI {ari_a:.3f}), "
+                f"seed {seed:3d} {name:9s}: {vocab.n_units} {method} units (ARI {ari_a:.3f}), "
                 f"{len(vocab.behaviors)} behavior groups (ARI {ari_b:.3f}); "
                 + ", ".join(f"{key} {'yes' if ok else 'no'}" for key, ok in result.items()),
                 flush=True,
