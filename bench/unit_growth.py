@@ -64,6 +64,8 @@ def measure(name: str, data: LabeledData, test: LabeledData, config: TrainerConf
     row: dict[str, object] = {
         "set": name,
         "n_clips": len(data.ranges),
+        "clustering": vocab.manifest.clustering.method,
+        "clustering_scores": scored.get("clustering_scores"),
         "n_units": vocab.n_units,
         "ari": agreement["ari"],
         "nmi": agreement["nmi"],
@@ -72,7 +74,8 @@ def measure(name: str, data: LabeledData, test: LabeledData, config: TrainerConf
         "fit_seconds": seconds,
     }
     print(
-        f"{name:<16} {len(data.ranges):>5} clips: {vocab.n_units:>3} units, ARI {agreement['ari']:.3f}, "
+        f"{name:<16} {len(data.ranges):>5} clips: {vocab.n_units:>3} {row['clustering']} units, "
+        f"ARI {agreement['ari']:.3f}, "
         f"NMI {agreement['nmi']:.3f}, Hungarian {agreement['hungarian_accuracy']:.3f}; "
         f"customary test accuracy {scored['accuracy']:.3f} ({seconds:.0f} s)",
         flush=True,
