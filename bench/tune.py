@@ -4,7 +4,11 @@ For each held-out trial, every candidate setting is scored by leave-one-trial-ou
 three remaining (training) trials only; the best inner mean ``accuracy_known`` is then scored
 once on the held-out trial. No held-out trial influences the setting it is scored with.
 
-    python bench/tune.py [--json]
+The candidates are the product of the ``--grid`` values (``TrainerConfig`` fields; default:
+window 0.5 or 1.0 s crossed with c_atn 1 or 10). Behaviors take no part in recognition, so
+every training here skips them (the figures are those of ``primitives evaluate --stream``).
+
+    python bench/tune.py [--grid descriptor_spread=2,8,16 ...] [--clustering ward] [--json]
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cmu_folds, cmu_rows, single_thread
+from common import add_clustering_option, cmu_folds, cmu_rows, single_thread
 
 single_thread()
 
@@ -30,12 +34,29 @@ GRID = {
 }
 
 
+def grid_option(text: str) -> tuple[str, list[float]]:
+    """``NAME=V1,V2,...`` as a field of TrainerConfig and its numeric values."""
+    name, _, values = text.partition("=")
+    if name not in TrainerConfig.model_fields or not values:
+        raise argparse.ArgumentTypeError(f"expected NAME=V1,V2,... with NAME a trainer setting, got {text!r}")
+    try:
+        return name, [float(v) for v in values.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"values of {name} must be numbers, got {values!r}") from None
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--grid", type=grid_option, nargs="+", default=None, help="NAME=V1,V2,... (default: window x c_atn)"
+    )
+    add_clustering_option(parser)
     parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
     args = parser.parse_args()
+    grid = dict(args.grid) if args.grid else GRID
+    base = {"clustering": args.clustering, "behavior_iterations": 0}
     trials = sorted({r["file"] for r in cmu_rows()})
-    candidates = [dict(zip(GRID, values, strict=True)) for values in itertools.product(*GRID.values())]
+    candidates = [dict(zip(grid, values, strict=True)) for values in itertools.product(*grid.values())]
     report = []
     t0 = time.perf_counter()
     for held_out in trials:
@@ -43,14 +64,14 @@ def main() -> None:
         scores = []
         for cand in candidates:
             inner = [
-                evaluate(tr, te, True, TrainerConfig.model_validate(cand))["accuracy_known"]
+                evaluate(tr, te, True, TrainerConfig.model_validate(base | cand))["accuracy_known"]
                 for _, tr, te in cmu_folds(inner_trials)
             ]
             scores.append((float(sum(inner) / len(inner)), cand))
             print(f"  {Path(held_out).stem} inner {cand} -> {scores[-1][0]:.3f}", flush=True)
         best_score, best = max(scores, key=lambda s: s[0])
         ((_, tr, te),) = [f for f in cmu_folds(trials) if f[0] == Path(held_out).stem]
-        outer = evaluate(tr, te, True, TrainerConfig.model_validate(best))
+        outer = evaluate(tr, te, True, TrainerConfig.model_validate(base | best))
         report.append(
             {
                 "held_out": Path(held_out).stem,
@@ -61,7 +82,7 @@ def main() -> None:
             }
         )
         print(json.dumps(report[-1]), flush=True)
-    final = {"folds": report, "seconds": time.perf_counter() - t0}
+    final = {"grid": grid, "clustering": args.clustering, "folds": report, "seconds": time.perf_counter() - t0}
     print(json.dumps(final) if args.json else json.dumps(final, indent=1))
 
 
