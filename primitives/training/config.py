@@ -80,6 +80,12 @@ class TrainerConfig(BaseModel):
     n_clusters: int | None = Field(
         default=None, ge=1, description="k-means (default: the label count) and ward (default: by silhouette)"
     )
+    group_merge: float | None = Field(
+        default=None,
+        gt=0,
+        description="merge derived units of different groups (performers) that are mutual nearest and closer "
+        "than this many times their summed mean radii; default: no merging",
+    )
     cluster_radius: float | None = Field(default=None, gt=0)
     cluster_min_core: int | None = Field(default=None, ge=1)
     cluster_min_share: float = Field(

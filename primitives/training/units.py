@@ -19,6 +19,7 @@ from primitives.training.progress import Progress
 from primitives.training.segmentation import Segmentation
 from primitives.units.agglomeration import ward_clusters
 from primitives.units.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
+from primitives.units.merging import merge_across_groups
 from primitives.vocab.manifest import ClusteringEntry, UnitEntry
 
 __all__ = ["Units", "cluster", "median_run_frames"]
@@ -91,6 +92,10 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         )
         of_point = result.labels
         info = ClusteringEntry(method="sweep-prune", radius=result.radius, min_core=result.min_core)
+    if config.units == "derived" and config.group_merge is not None:
+        groups = seg.motion_groups[[s.motion for s in seg.segments]]
+        of_point, merges = merge_across_groups(emb.body, of_point, groups, config.group_merge)
+        info = info.model_copy(update={"merges": merges})
     report("cluster", 1.0)
     durations = median_run_frames(of_point, seg.segments, seg.sequence)
     return Units(of_point, _name_units(of_point, seg.segments, durations), info, labels, point_labels)

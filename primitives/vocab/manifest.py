@@ -106,7 +106,8 @@ class ClusteringEntry(_Model):
     method: Literal["sweep-prune", "kmeans", "ward", "labels"]
     radius: float | None = Field(default=None, gt=0, description="sweep-and-prune box radius")
     min_core: int | None = Field(default=None, ge=1, description="sweep-and-prune core threshold")
-    k: int | None = Field(default=None, ge=1, description="k-means or Ward clusters")
+    k: int | None = Field(default=None, ge=1, description="k-means or Ward clusters (before any merge)")
+    merges: int | None = Field(default=None, ge=0, description="units merged across groups (group_merge)")
     selection: SelectionEntry | None = Field(default=None, description="set when the method was chosen (auto)")
 
 
