@@ -1,9 +1,11 @@
 """Choose the unit derivation by nested cross-validation over the CMU trials (or the HDM05 actors).
 
-Candidates: sweep-and-prune (the paper's method and the default), k-means on the same
+Candidates: sweep-and-prune (the paper's method), k-means on the same
 body-level ST-Isomap embedding with k = 8, 12, 16, 24 (k-means is told a count, not the
 labels; the labels only name its units afterwards, as they name sweep-and-prune's), and Ward
-agglomeration with the count chosen by silhouette (``ward``; no count told). For each
+agglomeration with the count chosen by silhouette (``ward``; no count told), and each of
+sweep-and-prune and Ward followed by the merge across groups (``+merge``, ``--group-merge 2``).
+Sweep-and-prune is named here (the trainer's default is ``auto``, which chooses). For each
 held-out trial every candidate is scored by leave-one-trial-out over the three remaining
 (training) trials only, and the best is then scored once on the held-out trial. The criterion,
 fixed before any run: the mean ``accuracy_known`` of the inner folds, streamed with the default
@@ -41,13 +43,18 @@ from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  
 from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 
+#: R of the ``+merge`` candidates (``--group-merge``; compared among 1.0, 1.5, 2.0 on the units'
+#: agreement with the labels in a scratch run, README).
+GROUP_MERGE = 2.0
 CANDIDATES = {
-    "sweep-prune": TrainerConfig(behavior_iterations=0),
+    "sweep-prune": TrainerConfig(behavior_iterations=0, clustering="sweep-prune"),
     **{
         f"kmeans k={k}": TrainerConfig(behavior_iterations=0, clustering="kmeans", n_clusters=k)
         for k in (8, 12, 16, 24)
     },
     "ward": TrainerConfig(behavior_iterations=0, clustering="ward"),
+    "sweep-prune+merge": TrainerConfig(behavior_iterations=0, clustering="sweep-prune", group_merge=GROUP_MERGE),
+    "ward+merge": TrainerConfig(behavior_iterations=0, clustering="ward", group_merge=GROUP_MERGE),
 }
 STREAM_KEYS = ("accuracy_known", "accuracy_known_by_onset", "false_unknown_rate", "edit_score", "n_runs")
 SEGMENT_KEYS = ("accuracy", "false_unknown_rate", "macro_f1")
