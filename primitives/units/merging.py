@@ -11,6 +11,9 @@ The rule, repeated until nothing merges: among pairs of units whose group shares
 most ``1 - share`` (the sum over groups of the smaller of the two shares), take the pairs that
 are mutual nearest by centroid distance, keep those closer than ``ratio`` times the sum of the
 two units' mean member-to-centroid distances, and merge the closest one.
+
+The groups must be coarser than the units (performers, sessions, trials): where every point or
+clip is its own group, any two units have different groups and the rule is proximity alone.
 """
 
 from __future__ import annotations
