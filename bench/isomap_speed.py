@@ -9,14 +9,17 @@ project's rows also give the time of each stage of its last round's fit (``stage
 neighbours, graph, joining, geodesics, mds, projector; empty for scikit-learn).
 
 With ``--jobs`` (default: every core), the project's fits run a second time with
-``n_jobs``: Dijkstra split over that many processes (scikit-learn's Isomap has no such option;
-its ``n_jobs`` covers the neighbour search only). Their peak memory adds the shared geodesic
-matrix, which tracemalloc does not see.
+``n_jobs``: the neighbour search, Dijkstra and the MDS shared by that many threads
+(scikit-learn's Isomap has no such option for Dijkstra; its ``n_jobs`` covers the neighbour
+search only).
+
+The project's Dijkstra is compiled by Numba. It is compiled, or loaded from Numba's on-disk
+cache, once per process before anything is measured, as scikit-learn is imported before;
+that time is printed and reported as ``compile_s``.
 
 With ``--repeats R``, every fit of one N runs R times, the methods taking turns round by round
 (so that a slow spell of the machine falls on all of them); ``fit_s`` is the fastest and
-``first_fit_s`` the first round's. The first parallel fit starts the worker processes; later
-rounds find them running, as a program that fits more than once does.
+``first_fit_s`` the first round's.
 
     python bench/isomap_speed.py [--sizes 1000 5000 20000] [--jobs 2] [--repeats 3]
 """
@@ -43,7 +46,8 @@ import numpy as np  # noqa: E402
 
 from primitives.data.io import read_motion  # noqa: E402
 from primitives.isomap import STIsomap  # noqa: E402
-from primitives.isomap.parallel import PARALLEL_FROM, resolve_jobs  # noqa: E402
+from primitives.isomap.dijkstra import shortest_paths  # noqa: E402
+from primitives.isomap.parallel import resolve_jobs  # noqa: E402
 from primitives.represent.features import FeatureLayout  # noqa: E402
 from primitives.represent.pca import fit_pca  # noqa: E402
 
@@ -80,10 +84,13 @@ def per_point(fn, queries: np.ndarray) -> float:
     return 1000.0 * float(np.median(times))
 
 
-def shared_mb(rows: int, n: int, n_jobs: int | None) -> float:
-    """The geodesic matrix that parallel Dijkstra keeps in shared memory, which tracemalloc does not see."""
-    parallel = resolve_jobs(n_jobs) > 1 and rows * n >= PARALLEL_FROM
-    return rows * n * 8 / 2**20 if parallel else 0.0
+def compile_dijkstra() -> float:
+    """Seconds to compile the project's Dijkstra (or load it from Numba's cache) in this process."""
+    import scipy.sparse as sp
+
+    t0 = time.perf_counter()
+    shortest_paths(sp.csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]])))
+    return time.perf_counter() - t0
 
 
 def fit_project(x: np.ndarray, n_landmarks: int | None, n_jobs: int | None) -> STIsomap:
@@ -107,9 +114,11 @@ def run(
     """
     import sklearn.manifold  # noqa: F401  (imported before any fit is measured)
 
+    compile_s = compile_dijkstra()
     pool = cmu_points()
     rng = np.random.default_rng(0)
     print(f"data: {pool.shape[0]} CMU frames, {pool.shape[1]} PCA dims; k={K}, {COMPONENTS} components, 1 thread")
+    print(f"Dijkstra compiled or loaded from cache in {compile_s:.2f} s (before any fit)")
     print(f"{'N':>6} {'method':<22} {'fit s':>8} {'peak MB':>9} {'project 1 ms':>13}")
     table: list[dict[str, object]] = []
     ratios: dict[str, float] = {}
@@ -121,26 +130,23 @@ def run(
         else:
             x = pool[np.linspace(0, pool.shape[0] - 1, n).astype(int)]
         queries = pool[rng.integers(0, pool.shape[0], 200)] + rng.normal(scale=0.01, size=(200, x.shape[1]))
-        fitters: dict[str, tuple[Callable[[], Any], float]] = {}
+        fitters: dict[str, Callable[[], Any]] = {}
         for n_jobs in [None] + ([jobs] if jobs > 1 else []):
             tag = "" if n_jobs is None else f" x{jobs}"
             if n <= exact_max:
-                fitters[f"project exact{tag}"] = (partial(fit_project, x, None, n_jobs), shared_mb(n, n, n_jobs))
-            fitters[f"project landmark {LANDMARKS}{tag}"] = (
-                partial(fit_project, x, LANDMARKS, n_jobs),
-                shared_mb(LANDMARKS, n, n_jobs),
-            )
+                fitters[f"project exact{tag}"] = partial(fit_project, x, None, n_jobs)
+            fitters[f"project landmark {LANDMARKS}{tag}"] = partial(fit_project, x, LANDMARKS, n_jobs)
         if n <= sklearn_max:
-            fitters["scikit-learn Isomap"] = (partial(fit_sklearn, x), 0.0)
+            fitters["scikit-learn Isomap"] = partial(fit_sklearn, x)
         times: dict[str, list[float]] = {name: [] for name in fitters}
         peaks: dict[str, float] = dict.fromkeys(fitters, 0.0)
         rows = {}
         stages: dict[str, dict[str, float]] = {}
         for round_ in range(repeats):
-            for name, (fit, shared) in fitters.items():
+            for name, fit in fitters.items():
                 fitted, t, mb = measure(fit)
                 times[name].append(t)
-                peaks[name] = max(peaks[name], mb + shared)
+                peaks[name] = max(peaks[name], mb)
                 if round_ == repeats - 1:
                     rows[name] = (min(times[name]), peaks[name], per_point(fitted.transform, queries))
                     stages[name] = dataclasses.asdict(fitted.fit_seconds_) if hasattr(fitted, "fit_seconds_") else {}
@@ -173,7 +179,7 @@ def run(
                 print(f"{n:>6} ratio sklearn/project x{jobs}  fit {sk_t / par_t:.2f}x  memory {sk_mb / par_mb:.2f}x")
                 ratios.update({"jobs": jobs, "fit_jobs": sk_t / par_t, "memory_jobs": sk_mb / par_mb})
         sys.stdout.flush()
-    return {"rows": table, "ratios": ratios}
+    return {"rows": table, "ratios": ratios, "compile_s": compile_s}
 
 
 def main() -> None:
@@ -182,7 +188,7 @@ def main() -> None:
     parser.add_argument("--sklearn-max", type=int, default=5000, help="run scikit-learn up to this N")
     parser.add_argument("--exact-max", type=int, default=5000, help="run exact MDS up to this N")
     parser.add_argument(
-        "--jobs", type=int, default=-1, help="also fit with n_jobs=JOBS processes (default -1: every core; 1: not)"
+        "--jobs", type=int, default=-1, help="also fit with n_jobs=JOBS threads (default -1: every core; 1: not)"
     )
     parser.add_argument("--repeats", type=int, default=1, help="fits per method and N, in turns; the fastest counts")
     parser.add_argument("--json", action="store_true", help="print one JSON object last")

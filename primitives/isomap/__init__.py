@@ -1,8 +1,7 @@
 """Spatio-temporal Isomap: neighbourhoods, graph, geodesics, MDS and out-of-sample projection.
 
-The names below are imported on first use, so that a worker process that needs only
-:mod:`primitives.isomap.parallel` does not load the rest of the package (and SciPy's k-d trees)
-as it starts.
+The names below are imported on first use, so that a process that only projects (the
+service, through :mod:`primitives.isomap.projection`) does not load the rest of the package.
 """
 
 from __future__ import annotations

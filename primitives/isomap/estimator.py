@@ -19,7 +19,7 @@ from primitives.isomap.graph import (
 )
 from primitives.isomap.mds import classical_mds, landmark_mds
 from primitives.isomap.neighbors import TREE_FROM, nontrivial_knn_and_nearest
-from primitives.isomap.parallel import PARALLEL_FROM, resolve_jobs, start_workers
+from primitives.isomap.parallel import resolve_jobs
 from primitives.isomap.projection import Projector, make_projector
 
 __all__ = ["FitSeconds", "STIsomap", "finite_velocity"]
@@ -93,9 +93,9 @@ class STIsomap:
     random_state : int, default=0
         Seed for landmark choice and the eigensolver start.
     n_jobs : int or None, default=None
-        Processes that share the geodesics (Dijkstra from every point, or from the
-        landmarks) when there are at least 4 million of them; ``None``: one, ``-1``: every
-        core. The embedding is the same for any value.
+        Threads that share the neighbour search, the geodesics (Dijkstra from every point,
+        or from the landmarks, when there are at least 262,144 of them) and the MDS;
+        ``None``: one, ``-1``: every core. The embedding is the same for any value.
 
     Attributes
     ----------
@@ -201,9 +201,6 @@ class STIsomap:
         n = x.shape[0]
         self._check_params(n)
         jobs = resolve_jobs(self.n_jobs)
-        sources = n if self.n_landmarks is None or self.n_landmarks >= n else self.n_landmarks
-        if jobs > 1 and sources * n >= PARALLEL_FROM:
-            start_workers(jobs)  # their start-up overlaps the neighbour search
         space = self._space(x, velocity, seq)
         position = None
         if seq is not None:

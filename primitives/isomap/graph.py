@@ -14,12 +14,12 @@ import warnings
 
 import numpy as np
 import scipy.sparse as sp
-from joblib.externals.loky.process_executor import TerminatedWorkerError
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from primitives.isomap.dijkstra import shortest_paths
 from primitives.isomap.neighbors import TREE_FROM, pairwise_sq_distances
-from primitives.isomap.parallel import PARALLEL_FROM, parallel_geodesics
+from primitives.isomap.parallel import PARALLEL_FROM
 
 __all__ = [
     "DisconnectedGraphWarning",
@@ -344,10 +344,9 @@ def _closest_pair(a: np.ndarray, b: np.ndarray) -> tuple[int, int, float]:
 def geodesics(graph: sp.csr_matrix, sources: np.ndarray | None = None, jobs: int = 1) -> np.ndarray:
     """Shortest-path lengths from ``sources`` (all points by default) to every point (Dijkstra).
 
-    ``jobs`` processes share the sources when the result has at least
+    ``jobs`` threads share the sources when the result has at least
     :data:`~primitives.isomap.parallel.PARALLEL_FROM` entries (the same values; smaller
-    results are not worth the processes). If the worker processes cannot be used, the
-    geodesics are computed here, with a warning.
+    results are not worth the threads).
 
     Returns
     -------
@@ -355,10 +354,5 @@ def geodesics(graph: sp.csr_matrix, sources: np.ndarray | None = None, jobs: int
     """
     n = graph.shape[0]
     rows = n if sources is None else len(sources)
-    if jobs > 1 and rows * n >= PARALLEL_FROM:
-        try:
-            return parallel_geodesics(graph, np.arange(n) if sources is None else sources, jobs)
-        except (OSError, TerminatedWorkerError) as exc:
-            warnings.warn(f"geodesics computed in one process: workers failed ({exc})", RuntimeWarning, stacklevel=2)
-    # The graph is symmetric: directed=True gives the same paths without a symmetrized copy.
-    return dijkstra(graph, directed=True, indices=sources)
+    # The graph is symmetric: its edges taken as directed give the same paths.
+    return shortest_paths(graph, sources, jobs if rows * n >= PARALLEL_FROM else 1)

@@ -24,7 +24,7 @@ def test_importing_one_submodule_does_not_load_the_trainer() -> None:
     assert out == ["False", "False"]
 
 
-def test_isomap_names_resolve_and_its_parallel_module_loads_alone() -> None:
+def test_isomap_names_resolve_and_projecting_does_not_load_the_compiler() -> None:
     import pytest
 
     import primitives.isomap as isomap
@@ -35,10 +35,10 @@ def test_isomap_names_resolve_and_its_parallel_module_loads_alone() -> None:
         assert getattr(isomap, name) is not None
     with pytest.raises(AttributeError, match=r"module 'primitives\.isomap' has no attribute 'nope'"):
         isomap.nope  # noqa: B018
-    # What a Dijkstra worker process imports as it starts: not the estimator, nor SciPy's k-d trees.
+    # What the service loads to project: not the estimator, nor Numba (loaded by the geodesics only).
     code = (
-        "import sys, primitives.isomap.parallel; "
-        "print('primitives.isomap.estimator' in sys.modules, 'scipy.spatial' in sys.modules)"
+        "import sys, primitives.isomap.projection, primitives.isomap.graph; "
+        "print('primitives.isomap.estimator' in sys.modules, 'numba' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False"]

@@ -7,6 +7,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from primitives.isomap import DisconnectedGraphWarning, STIsomap, nontrivial_knn
 from primitives.isomap.graph import phase_space
@@ -362,20 +364,65 @@ def test_many_tight_components_are_joined_with_fewer_representatives_each(monkey
     assert np.all(added.row // 20 != added.col // 20)  # only edges between the clouds
 
 
-def test_geodesics_over_two_processes_equal_one_process() -> None:
+def test_compiled_dijkstra_equals_scipys_over_any_number_of_threads(monkeypatch: pytest.MonkeyPatch) -> None:
+    from scipy.sparse.csgraph import dijkstra
+
+    from primitives.isomap import dijkstra as compiled
     from primitives.isomap.graph import _knn_graph, geodesics
     from primitives.isomap.neighbors import knn
-    from primitives.isomap.parallel import parallel_geodesics
 
     x, _ = figure_eight()
     idx, dist = knn(x, 6)
     graph = _knn_graph(idx, dist, x.shape[0])
-    every = parallel_geodesics(graph, np.arange(x.shape[0]), jobs=2)
-    assert every.flags.writeable and np.array_equal(every, geodesics(graph))
+    expected = dijkstra(graph, directed=True)
+    assert np.array_equal(geodesics(graph), expected)
+    monkeypatch.setattr(compiled, "CHUNK", 7)  # 72 chunks: the threads take turns
+    for jobs in (1, 2, 3):
+        got = compiled.shortest_paths(graph, jobs=jobs)
+        assert got.flags.writeable and np.array_equal(got, expected)
     some = np.array([3, 250, 499, 0])
-    assert np.array_equal(parallel_geodesics(graph, some, jobs=3), geodesics(graph, some))
-    with pytest.raises(ValueError, match="jobs must be at least 2, got 1"):
-        parallel_geodesics(graph, some, jobs=1)
+    assert np.array_equal(compiled.shortest_paths(graph, some, jobs=2), expected[some])
+    assert compiled.shortest_paths(graph, np.array([], dtype=int)).shape == (0, x.shape[0])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(1, 30),
+    density=st.floats(0.0, 0.5),
+    zeros=st.booleans(),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_compiled_dijkstra_equals_scipys_on_any_directed_graph(n: int, density: float, zeros: bool, seed: int) -> None:
+    """Directed edges, unreachable points, ties and edges of length 0 stored explicitly."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    from primitives.isomap.dijkstra import shortest_paths
+
+    rng = np.random.default_rng(seed)
+    dense = np.where(rng.random((n, n)) < density, rng.integers(0, 4, (n, n)) * 0.5, np.nan)
+    rows, cols = np.nonzero(~np.isnan(dense))
+    lengths = dense[rows, cols] if zeros else dense[rows, cols] + 0.25
+    graph = sp.csr_matrix((lengths, (rows, cols)), shape=(n, n))
+    assert np.array_equal(shortest_paths(graph, jobs=2), dijkstra(graph, directed=True))
+
+
+def test_compiled_dijkstra_checks_its_arguments() -> None:
+    import scipy.sparse as sp
+
+    from primitives.isomap.dijkstra import shortest_paths
+
+    good = sp.csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]]))
+    with pytest.raises(ValueError, match=r"graph must be square, got shape \(2, 3\)"):
+        shortest_paths(sp.csr_matrix(np.ones((2, 3))))
+    with pytest.raises(ValueError, match="edge lengths must be finite and non-negative"):
+        shortest_paths(sp.csr_matrix(np.array([[0.0, -1.0], [1.0, 0.0]])))
+    with pytest.raises(ValueError, match="edge lengths must be finite and non-negative"):
+        shortest_paths(sp.csr_matrix(np.array([[0.0, np.inf], [1.0, 0.0]])))
+    with pytest.raises(ValueError, match=r"sources must be point indices in \[0, 2\), got 0\.\.2"):
+        shortest_paths(good, np.array([0, 2]))
+    with pytest.raises(ValueError, match="jobs must be a positive int, got 0"):
+        shortest_paths(good, jobs=0)
 
 
 def test_the_centring_in_blocks_and_threads_is_the_double_centring() -> None:
@@ -395,31 +442,25 @@ def test_the_centring_in_blocks_and_threads_is_the_double_centring() -> None:
     assert np.array_equal(d, (d + d.T) / 2)  # without overwrite, d itself is left alone
 
 
-def test_the_workers_compute_every_chunk_the_caller_does_not_claim(monkeypatch: pytest.MonkeyPatch) -> None:
-    from primitives.isomap import parallel
-    from primitives.isomap.graph import _knn_graph, geodesics
-    from primitives.isomap.neighbors import knn
-
-    x, _ = figure_eight()
-    idx, dist = knn(x, 6)
-    graph = _knn_graph(idx, dist, x.shape[0])
-    # This process claims nothing: every row (4 chunks of 128) comes from the two workers.
-    monkeypatch.setattr(parallel, "_claim", lambda handle, chunks: None)
-    assert np.array_equal(parallel.parallel_geodesics(graph, np.arange(x.shape[0]), jobs=3), geodesics(graph))
-
-
 @pytest.mark.parametrize("n_landmarks", [None, 60])
-def test_a_fit_over_two_processes_is_the_same_fit(monkeypatch: pytest.MonkeyPatch, n_landmarks: int | None) -> None:
+def test_a_fit_over_two_threads_is_the_same_fit(monkeypatch: pytest.MonkeyPatch, n_landmarks: int | None) -> None:
     from primitives.isomap import estimator, graph
 
     x, _ = figure_eight()
     one = STIsomap(n_components=2, n_neighbors=8, n_landmarks=n_landmarks).fit(x)
-    # Every result counts as large, and two jobs are two processes even on one core.
+    # Every result counts as large, and two jobs are two threads even on one core.
     monkeypatch.setattr(graph, "PARALLEL_FROM", 0)
-    monkeypatch.setattr(estimator, "PARALLEL_FROM", 0)
     monkeypatch.setattr(estimator, "resolve_jobs", lambda n_jobs: 2)
-    monkeypatch.setattr(graph, "dijkstra", None)  # the one-process path may not run
+    jobs_used: list[int] = []
+    real = graph.shortest_paths
+
+    def counted(g: object, sources: object = None, jobs: int = 1) -> np.ndarray:
+        jobs_used.append(jobs)
+        return real(g, sources, jobs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(graph, "shortest_paths", counted)
     two = STIsomap(n_components=2, n_neighbors=8, n_landmarks=n_landmarks, n_jobs=2).fit(x)
+    assert jobs_used == [2]
     assert np.array_equal(one.embedding_, two.embedding_)
     assert np.array_equal(one.transform(x[:20] + 0.01), two.transform(x[:20] + 0.01))
 
@@ -432,29 +473,6 @@ def test_n_jobs_is_checked() -> None:
         with pytest.raises(ValueError, match=r"n_jobs must be None, -1 or a positive int, got"):
             STIsomap(n_jobs=bad).fit(x)  # type: ignore[arg-type]
     assert resolve_jobs(None) == 1 and 1 <= resolve_jobs(-1) == resolve_jobs(10_000)
-
-
-def test_no_room_for_the_shared_geodesics_falls_back_to_one_process(monkeypatch: pytest.MonkeyPatch) -> None:
-    import errno
-    import os
-
-    from primitives.isomap import graph
-    from primitives.isomap.graph import _knn_graph, geodesics
-    from primitives.isomap.neighbors import knn
-
-    x, _ = figure_eight()
-    idx, dist = knn(x, 6)
-    knn_graph = _knn_graph(idx, dist, x.shape[0])
-    expected = geodesics(knn_graph)
-
-    def full(fd: int, offset: int, length: int) -> None:
-        raise OSError(errno.ENOSPC, "No space left on device")
-
-    monkeypatch.setattr(os, "posix_fallocate", full)
-    monkeypatch.setattr(graph, "PARALLEL_FROM", 0)
-    with pytest.warns(RuntimeWarning, match="geodesics computed in one process: workers failed"):
-        got = geodesics(knn_graph, jobs=2)
-    assert np.array_equal(got, expected)
 
 
 @pytest.mark.parametrize("tree_from", [10**9, 0])
