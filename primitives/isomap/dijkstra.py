@@ -29,12 +29,19 @@ _kernel: Any = None
 
 
 def _compiled() -> Any:
-    """The compiled kernel, built (or loaded from Numba's cache) on first call."""
+    """The compiled kernel, built (or loaded from Numba's cache) on first call.
+
+    Where Numba finds no writeable place for its cache (a read-only installation without a
+    writeable home), the kernel is compiled in every process instead (about 2 s).
+    """
     global _kernel
     if _kernel is None:
-        from numba import njit
+        import numba
 
-        _kernel = njit(cache=True, nogil=True)(_rows)
+        try:
+            _kernel = numba.njit(cache=True, nogil=True)(_rows)
+        except RuntimeError:  # "cannot cache function ...: no locator available"
+            _kernel = numba.njit(nogil=True)(_rows)
     return _kernel
 
 

@@ -407,6 +407,26 @@ def test_compiled_dijkstra_equals_scipys_on_any_directed_graph(n: int, density: 
     assert np.array_equal(shortest_paths(graph, jobs=2), dijkstra(graph, directed=True))
 
 
+def test_compiled_dijkstra_without_a_place_for_its_cache_compiles_anyway(monkeypatch: pytest.MonkeyPatch) -> None:
+    import numba
+    import scipy.sparse as sp
+
+    from primitives.isomap import dijkstra
+
+    real = numba.njit
+
+    def no_cache(*args: object, **kwargs: object) -> object:
+        if kwargs.get("cache"):
+            raise RuntimeError("cannot cache function '_rows': no locator available for file")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(numba, "njit", no_cache)
+    monkeypatch.setattr(dijkstra, "_kernel", None)
+    graph = sp.csr_matrix(np.array([[0.0, 2.0, 0.0], [2.0, 0.0, 1.5], [0.0, 1.5, 0.0]]))
+    assert np.array_equal(dijkstra.shortest_paths(graph, np.array([0])), [[0.0, 2.0, 3.5]])
+    assert type(dijkstra._kernel._cache).__name__ == "NullCache"  # compiled here, not cached
+
+
 def test_compiled_dijkstra_checks_its_arguments() -> None:
     import scipy.sparse as sp
 
