@@ -94,7 +94,7 @@ class STIsomap:
         Seed for landmark choice and the eigensolver start.
     n_jobs : int or None, default=None
         Threads that share the neighbour search, the geodesics (Dijkstra from every point,
-        or from the landmarks, when there are at least 262,144 of them) and the MDS;
+        or from the landmarks, when there are at least 65,536 of them) and the MDS;
         ``None``: one, ``-1``: every core. The embedding is the same for any value.
 
     Attributes
