@@ -5,8 +5,8 @@ position per point), over the graph's CSR arrays, compiled by Numba without the 
 lock. Rows of the result are independent, so threads claim chunks of sources and write
 their rows into one array. The lengths equal SciPy's Dijkstra's bit for bit (tested).
 
-Measured on a 5,000-point neighbourhood graph of CMU frames (53,744 edges, one BLAS
-thread): SciPy 4.0-4.2 s, this kernel 2.0-2.4 s in one thread and 1.2-1.35 s over two.
+On the 5,000-point graph of ``bench/isomap_speed.py`` it is 1.2-1.6x as fast as SciPy's in one
+thread, and about twice that over two (figures and commands in the README).
 
 Numba is imported on first use, so modules that only project (the service) do not load it;
 the compiled kernel is cached on disk after the first run.
