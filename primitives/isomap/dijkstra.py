@@ -2,8 +2,8 @@
 
 The kernel is Dijkstra with a 4-ary heap that holds each point once (decrease-key through a
 position per point), over the graph's CSR arrays, compiled by Numba without the interpreter
-lock. Rows of the result are independent, so threads claim chunks of sources and write
-their rows into one array. The lengths equal SciPy's Dijkstra's bit for bit (tested).
+lock. Rows of the result are independent, so a pool of threads takes chunks of sources and
+writes their rows into one array. The lengths equal SciPy's Dijkstra's bit for bit (tested).
 
 On the 5,000-point graph of ``bench/isomap_speed.py`` it is 1.2-1.6x as fast as SciPy's in one
 thread, and about twice that over two (figures and commands in the README).
@@ -14,7 +14,7 @@ the compiled kernel is cached on disk after the first run.
 
 from __future__ import annotations
 
-import threading
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,7 @@ import scipy.sparse as sp
 
 __all__ = ["shortest_paths"]
 
-#: Sources per kernel call: a thread claims this many at a time.
+#: Sources per kernel call: a thread of the pool takes this many at a time.
 CHUNK = 64
 
 _kernel: Any = None
@@ -159,33 +159,18 @@ def shortest_paths(graph: sp.spmatrix | sp.sparray, sources: np.ndarray | None =
     if src.size == 0 or n == 0:
         return out
     kernel = _compiled()
-    indptr, indices = csr.indptr.astype(np.int64), csr.indices.astype(np.int64)
+    indptr, indices = csr.indptr.astype(np.int64, copy=False), csr.indices.astype(np.int64, copy=False)
     chunks = -(-src.size // CHUNK)
+
+    def chunk(c: int) -> None:
+        rows = slice(c * CHUNK, min(src.size, (c + 1) * CHUNK))
+        kernel(indptr, indices, csr.data, src[rows], out[rows])
+
     if jobs == 1 or chunks == 1:
         kernel(indptr, indices, csr.data, src, out)
-        return out
-    claimed = iter(range(chunks))
-    lock = threading.Lock()
-    errors: list[BaseException] = []
-
-    def work() -> None:
-        try:
-            while True:
-                with lock:
-                    c = next(claimed, None)
-                if c is None:
-                    return
-                rows = slice(c * CHUNK, min(src.size, (c + 1) * CHUNK))
-                kernel(indptr, indices, csr.data, src[rows], out[rows])
-        except BaseException as exc:  # re-raised in the caller's thread
-            errors.append(exc)
-
-    threads = [threading.Thread(target=work, name=f"dijkstra-{i}", daemon=True) for i in range(min(jobs, chunks) - 1)]
-    for t in threads:
-        t.start()
-    work()
-    for t in threads:
-        t.join()
-    if errors:
-        raise errors[0]
+    else:
+        # The pool's queue hands the chunks out in turn; a kernel's error is raised here.
+        with ThreadPoolExecutor(min(jobs, chunks), thread_name_prefix="dijkstra") as pool:
+            for _ in pool.map(chunk, range(chunks)):
+                pass
     return out

@@ -12,8 +12,8 @@ import os
 __all__ = ["PARALLEL_FROM", "resolve_jobs"]
 
 #: Entries of the geodesic result (sources x points) from which sharing its sources over
-#: threads pays for starting them. Two threads halved Dijkstra from every point of a
-#: 256-point graph already (8.5 against 4.5 ms).
+#: threads pays for starting them. Two threads took Dijkstra from every point of a
+#: 256-point graph in 6.1 ms against 8.7 ms in one, of a 1,024-point graph in 94 against 156 ms.
 PARALLEL_FROM = 1 << 16
 
 
