@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from primitives.compiled import compile_kernel
+
 __all__ = ["shortest_paths"]
 
 #: Sources per kernel call: a thread of the pool takes this many at a time.
@@ -36,12 +38,7 @@ def _compiled() -> Any:
     """
     global _kernel
     if _kernel is None:
-        import numba
-
-        try:
-            _kernel = numba.njit(cache=True, nogil=True)(_rows)
-        except RuntimeError:  # "cannot cache function ...: no locator available"
-            _kernel = numba.njit(nogil=True)(_rows)
+        _kernel = compile_kernel(_rows)
     return _kernel
 
 
