@@ -4,7 +4,8 @@ A constant-velocity model per channel (state: angle, angular velocity). All chan
 noise model, so one filterpy :class:`~filterpy.kalman.KalmanFilter` of two states propagates the
 covariance and computes the gain (its ``predict`` and ``update``), and the gain is applied to
 every channel's state at once. Once the gain is steady, a frame is one product: the new state
-is ``[(I - K H) F | K]`` times the old state with the measurement below it. A dropped frame is
+is ``[(I - K H) F | K]`` times the old state with the measurement below it, and the frames
+held between two decisions take that step in one compiled call. A dropped frame is
 a predict step without an update; a long gap resets the filter.
 
 The gains after a reset do not depend on the measurements either: every filter of one noise
@@ -17,11 +18,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-__all__ = ["GainSchedule", "JointKalman", "gain_schedule"]
+from primitives.compiled import compile_kernel
+
+__all__ = ["GainSchedule", "JointKalman", "gain_schedule", "steady_frames"]
 
 #: Measured frames after a reset that :func:`gain_schedule` follows at most; a model whose gain
 #: is not steady by then leaves the rest to filterpy frame by frame.
@@ -51,6 +55,32 @@ def _steady(kf: KalmanFilter, before: np.ndarray) -> np.ndarray | None:
     if np.allclose(kf.P, before, rtol=1e-12, atol=0.0):
         return np.hstack([(np.eye(2) - kf.K @ kf.H) @ kf.F, kf.K])
     return None
+
+
+def steady_frames(step: np.ndarray, xz: np.ndarray, z: np.ndarray, angles: np.ndarray, velocities: np.ndarray) -> None:
+    """Frames ``z`` (k, n) through the steady step (2, 3), every channel at once, compiled.
+
+    ``xz`` (3, n): the state (angles, velocities) and the newest measurement, updated in place;
+    each frame's angles and velocities go to the rows of ``angles`` and ``velocities`` (k, n).
+    """
+    global _steady_kernel
+    if _steady_kernel is None:
+        _steady_kernel = compile_kernel(_steady_frames)
+    _steady_kernel(step, xz, z, angles, velocities)
+
+
+_steady_kernel: Any = None
+
+
+def _steady_frames(step: np.ndarray, xz: np.ndarray, z: np.ndarray, angles: np.ndarray, velocities: np.ndarray) -> None:
+    for t in range(z.shape[0]):
+        for c in range(z.shape[1]):
+            angle, velocity, measured = xz[0, c], xz[1, c], z[t, c]
+            xz[0, c] = step[0, 0] * angle + step[0, 1] * velocity + step[0, 2] * measured
+            xz[1, c] = step[1, 0] * angle + step[1, 1] * velocity + step[1, 2] * measured
+            angles[t, c] = xz[0, c]
+            velocities[t, c] = xz[1, c]
+            xz[2, c] = measured
 
 
 @dataclass(frozen=True)
@@ -135,8 +165,6 @@ class JointKalman:
         self._no_gain = np.zeros((2, 1))
         # With the steady gain K: the state's step [(I - K H) F | K], (2, 3); its last column is K.
         self._step: np.ndarray | None = None
-        # Steady steps of several frames at once, by their number of frames (:meth:`update_many`).
-        self._blocks: dict[int, np.ndarray] = {}
         # The state (rows 0-1: angles, velocities) and the newest measurement (row 2).
         self._xz = np.zeros((3, n_channels))
         self.initialized = False
@@ -174,7 +202,6 @@ class JointKalman:
         step = _steady(kf, before)
         if step is not None:
             self._step = step
-            self._blocks.clear()
         return kf.K
 
     def _scheduled_gain(self) -> np.ndarray | None:
@@ -187,7 +214,6 @@ class JointKalman:
         self._scheduled = i + 1
         if i + 1 == len(schedule.gains) and schedule.step is not None:
             self._step = schedule.step
-            self._blocks.clear()
             self._kf.P = schedule.covariances[i].copy()
             self._scheduled = None
         return schedule.gains[i]
@@ -220,11 +246,8 @@ class JointKalman:
         """:meth:`update` for each row of ``z`` (n_frames, n_channels) in turn; returns the
         angles and velocities, each (n_frames, n_channels).
 
-        Once the gain is steady, the states of a block are one product: with ``A = (I - K H) F``,
-        the state after frame ``i`` is ``A^(i+1) s + sum_j A^(i-j) K z_j``, so the block's
-        (2 n_frames, 2 + n_frames) matrix of powers (kept per block length) times the old
-        state above the measurements gives them all. Equal to frame-by-frame updates to
-        rounding.
+        Once the gain is steady, the block's frames take the steady step in one compiled call
+        (:func:`steady_frames`). Equal to frame-by-frame updates to rounding.
         """
         z = np.asarray(z, dtype=np.float64)
         if z.ndim != 2 or z.shape[1] != self.n_channels:
@@ -236,29 +259,9 @@ class JointKalman:
             angles[i], velocities[i] = self.update(z[i])
             i += 1
         if i < k:
-            states = self._block(k - i) @ np.vstack([self._xz[:2], z[i:]])  # (2 (k - i), n)
-            angles[i:], velocities[i:] = states[0::2], states[1::2]
-            self._xz[0], self._xz[1], self._xz[2] = states[-2], states[-1], z[-1]
-        return angles, velocities
-
-    def _block(self, k: int) -> np.ndarray:
-        """The steady step of ``k`` frames at once: (2 k, 2 + k), state after each frame from the
-        state before the block and the block's measurements."""
-        block = self._blocks.get(k)
-        if block is None:
             assert self._step is not None
-            a, gain = self._step[:, :2], self._step[:, 2]
-            block = np.zeros((2 * k, 2 + k))
-            power = np.eye(2)
-            for i in range(k):
-                power = a @ power
-                block[2 * i : 2 * i + 2, :2] = power
-                if i:
-                    block[2 * i : 2 * i + 2, 2 : 2 + i] = a @ block[2 * i - 2 : 2 * i, 2 : 2 + i]
-                block[2 * i : 2 * i + 2, 2 + i] = gain
-            if len(self._blocks) < 64:
-                self._blocks[k] = block
-        return block
+            steady_frames(self._step, self._xz, np.ascontiguousarray(z[i:]), angles[i:], velocities[i:])
+        return angles, velocities
 
     def predict(self) -> tuple[np.ndarray, np.ndarray]:
         """Advance one frame without a measurement (a dropped frame); returns (angle, velocity)."""

@@ -166,7 +166,7 @@ class PerformerPipeline:
         """The held frames through the filter, as the recognizer sees them (None when none are held)."""
         if not self._held:
             return None
-        block = np.array(self._held)
+        block = np.array(self._held, dtype=np.float64)
         self._held.clear()
         filtered, _velocity = self.kalman.update_many(block)
         observed = filtered if self.settings.recognize_on == "filtered" else block
@@ -184,7 +184,7 @@ class PerformerPipeline:
             current = self.recognizer.current
             assert current is not None
             return current
-        return self.recognizer.extend(observed)
+        return self.recognizer.extend(observed, checked=True)  # validated on intake, filtered here
 
     def _decide(self, decision: Decision, t: float, seq: int) -> list[BaseModel]:
         if self._current is not None and decision.label == self._current.label:
@@ -310,7 +310,8 @@ def settle_together(pipelines: Sequence[PerformerPipeline]) -> list[list[BaseMod
     due = [i for i, p in enumerate(pipelines) if p._due is not None]
     blocks = [pipelines[i]._observed() for i in due]
     ready = [(i, b) for i, b in zip(due, blocks, strict=True) if b is not None]
-    decisions = extend_together([pipelines[i].recognizer for i, _ in ready], [b for _, b in ready]) if ready else []
+    recognizers = [pipelines[i].recognizer for i, _ in ready]
+    decisions = extend_together(recognizers, [b for _, b in ready], checked=True) if ready else []
     made = dict(zip([i for i, _ in ready], decisions, strict=True))
     for i in due:
         p = pipelines[i]

@@ -13,8 +13,9 @@ live decisions only confirm the action in progress and never need it.
 
 from __future__ import annotations
 
+import math
 from collections import Counter, deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import partial
 
 import numpy as np
@@ -29,8 +30,10 @@ from primitives.recognize.decoding import (
     MajorityDecoder,
     decisions_to_change,
 )
+from primitives.recognize.kernels import nearest
 from primitives.recognize.streaming import WindowEncoder, points_together
 from primitives.represent.descriptors import segment_descriptor
+from primitives.vocab.runtime import Reference
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
 __all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment", "extend_together"]
@@ -47,39 +50,70 @@ def assign(
     decision also carries the distance to each unit (:attr:`Decision.unit_distances`).
     """
     body = np.hstack(reduced)
-    runtime = vocab.runtime
-    reference = runtime.reference(stream)
-    reference_units, threshold = reference.units, reference.unknown_distance
+    reference = vocab.runtime.reference(stream)
     d2 = pairwise_sq_distances(body, reference.points, reference.sq)
     k = min(vocab.recognizer.recognize_neighbors, d2.shape[1])
-    rows = np.arange(body.shape[0])
-    projection = _Projection(vocab, reduced)
     if k == 1:
-        nearest_point = d2.argmin(axis=1)
-        winners = reference_units[nearest_point]
-        confidence = np.ones(body.shape[0])
-        nearest = np.sqrt(d2[rows, nearest_point]) / threshold
+        nn = d2.argmin(axis=1)[:, None]
     else:
         nn = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.argsort(d2, axis=1)
-        nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
+    nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
+    threshold = reference.unknown_distance
+    by_unit = np.sqrt(reference.nearest_by_unit(d2, vocab.n_units)) / threshold if per_unit else None
+    return _decisions(vocab, reduced, reference, nn, nn_d, by_unit)
+
+
+def _decisions(
+    vocab: Vocabulary,
+    reduced: list[np.ndarray],
+    reference: Reference,
+    nn: np.ndarray,
+    nn_d: np.ndarray,
+    by_unit: np.ndarray | None,
+) -> list[Decision]:
+    """The decisions of points whose nearest reference points are ``nn`` (m, k) at distances ``nn_d``."""
+    threshold = reference.unknown_distance
+    voters = reference.units[nn]
+    m = nn.shape[0]
+    rows = np.arange(m)
+    if nn.shape[1] == 1:
+        winners = voters[:, 0]
+        confidence = np.ones(m)
+    else:
         # Distance-weighted votes of the nearest reference points, per unit.
-        votes = np.zeros((body.shape[0], vocab.n_units))
-        np.add.at(votes, (rows[:, None], reference_units[nn]), 1.0 / (nn_d + 1e-9 * threshold))
+        votes = np.zeros((m, vocab.n_units))
+        np.add.at(votes, (rows[:, None], voters), 1.0 / (nn_d + 1e-9 * threshold))
         winners = votes.argmax(axis=1)
         confidence = votes[rows, winners] / votes.sum(axis=1)
-        nearest = nn_d.min(axis=1) / threshold
-    by_unit = np.sqrt(reference.nearest_by_unit(d2, vocab.n_units)) / threshold if per_unit else None
+    nearest = nn_d.min(axis=1) / threshold
+    projection = _Projection(vocab, reduced)
     names = vocab.unit_names
-    out = []
-    for row in range(body.shape[0]):
-        distances = by_unit[row] if by_unit is not None else None
-        source = partial(projection.row, row)
-        if nearest[row] > 1.0:
-            out.append(Decision(UNKNOWN, -1, 0.0, float(nearest[row]), source, distances))
-        else:
-            unit = int(winners[row])
-            out.append(Decision(names[unit], unit, float(confidence[row]), float(nearest[row]), source, distances))
-    return out
+    return [
+        _decision(
+            names,
+            int(winners[row]),
+            float(confidence[row]),
+            float(nearest[row]),
+            partial(projection.row, row),
+            by_unit[row] if by_unit is not None else None,
+        )
+        for row in range(m)
+    ]
+
+
+def _decision(
+    names: list[str],
+    unit: int,
+    confidence: float,
+    nearest: float,
+    source: Callable[[], np.ndarray],
+    distances: np.ndarray | None = None,
+) -> Decision:
+    """The winning ``unit``'s decision, or ``unknown`` when the nearest reference point lies beyond
+    the threshold (``nearest``, in units of it, above 1)."""
+    if nearest > 1.0:
+        return Decision(UNKNOWN, -1, 0.0, nearest, source, distances)
+    return Decision(names[unit], unit, confidence, nearest, source, distances)
 
 
 class _Projection:
@@ -239,15 +273,27 @@ class OnlineRecognizer:
             raise ValueError("frame contains NaN or infinity")
         return self._extend(frame[None, :])
 
-    def extend(self, frames: np.ndarray) -> Decision:
+    def extend(self, frames: np.ndarray, checked: bool = False) -> Decision:
         """Add frames (n_frames, n_channels), oldest first; return the decision after the last.
 
         Equal to pushing them one by one. A block of at most :attr:`frames_to_decision`
         frames is stored only (its features are evaluated when a window is read) and decided
         on at its end when it reaches the next decision; a longer block is decided on at every
         decision it passes, and only the last decision is returned.
+
+        ``checked``: the caller hands over a float64 array whose values it has checked
+        (finite) and will not modify, such as the service's validated and filtered frames;
+        it is kept without the copy and the scan for NaN (its shape is still checked).
         """
-        return self._extend(self._checked(frames))
+        return self._extend(self._owned(frames) if checked else self._checked(frames))
+
+    def _owned(self, frames: np.ndarray) -> np.ndarray:
+        """``frames`` as handed over by a caller that checked them (``extend(checked=True)``)."""
+        if not isinstance(frames, np.ndarray) or frames.dtype != np.float64:
+            raise ValueError("checked frames must be a float64 array")
+        if frames.ndim != 2 or frames.shape[1] != self._channels or frames.shape[0] == 0:
+            raise ValueError(f"frames have shape {frames.shape}, expected (n_frames >= 1, {self._channels})")
+        return frames
 
     def _checked(self, frames: np.ndarray) -> np.ndarray:
         frames = np.array(frames, dtype=np.float64)  # a copy: it waits until its window is read
@@ -271,7 +317,22 @@ class OnlineRecognizer:
         return self._current
 
     def _decide(self) -> None:
-        self._settle(assign(self.vocab, self._window.points(), stream=True, per_unit=self._per_unit)[0])
+        if self._per_unit:
+            self._settle(assign(self.vocab, self._window.points(), stream=True, per_unit=True)[0])
+            return
+        # One window: its descriptor and nearest reference points in two compiled calls.
+        vocab = self.vocab
+        point = self._window.point()
+        reference = vocab.runtime.reference(stream=True)
+        index, d2 = nearest(point, reference.columns, reference.sq, vocab.recognizer.recognize_neighbors)
+        reduced = self._window.split(point)
+        if index.size > 1:
+            self._settle(_decisions(vocab, reduced, reference, index[None, :], np.sqrt(d2)[None, :], None)[0])
+            return
+        # The nearest point's unit, in scalars (what ``_decisions`` gives for one point and k = 1).
+        source = partial(_Projection(vocab, reduced).row, 0)
+        unit = int(reference.units[index[0]])
+        self._settle(_decision(vocab.unit_names, unit, 1.0, math.sqrt(d2[0]) / reference.unknown_distance, source))
 
     def _settle(self, newest: Decision) -> None:
         """The decoder takes the newest window's decision."""
@@ -282,12 +343,14 @@ class OnlineRecognizer:
             self._onset_frame = self._decided[-1 - back]
 
 
-def extend_together(recognizers: Sequence[OnlineRecognizer], blocks: Sequence[np.ndarray]) -> list[Decision]:
-    """``recognizers[i].extend(blocks[i])`` for every ``i``, the decisions due made together.
+def extend_together(
+    recognizers: Sequence[OnlineRecognizer], blocks: Sequence[np.ndarray], checked: bool = False
+) -> list[Decision]:
+    """``recognizers[i].extend(blocks[i], checked)`` for every ``i``, the decisions due made together.
 
     Where a block ends at its recognizer's next decision (it holds
     :attr:`OnlineRecognizer.frames_to_decision` frames), the recognizers of one vocabulary
-    describe their windows with one feature evaluation and one stack of products
+    describe their windows with one stack of products
     (:func:`~primitives.recognize.streaming.points_together`) and are assigned in one
     distance computation; any other block is taken on its own. Each recognizer must appear
     once. The decisions equal those of one :meth:`~OnlineRecognizer.extend` each, to rounding.
@@ -301,10 +364,10 @@ def extend_together(recognizers: Sequence[OnlineRecognizer], blocks: Sequence[np
         raise ValueError(f"{len(recognizers)} recognizers for {len(blocks)} blocks")
     if len({id(r) for r in recognizers}) != len(recognizers):
         raise ValueError("a recognizer appears more than once")
-    checked = [r._checked(b) for r, b in zip(recognizers, blocks, strict=True)]
+    taken = [r._owned(b) if checked else r._checked(b) for r, b in zip(recognizers, blocks, strict=True)]
     together: dict[tuple[int, int], list[int]] = {}
     out: list[Decision | None] = [None] * len(recognizers)
-    for i, (r, b) in enumerate(zip(recognizers, checked, strict=True)):
+    for i, (r, b) in enumerate(zip(recognizers, taken, strict=True)):
         if b.shape[0] == r.frames_to_decision:
             together.setdefault((id(r.vocab), r.length), []).append(i)
         else:
@@ -312,8 +375,8 @@ def extend_together(recognizers: Sequence[OnlineRecognizer], blocks: Sequence[np
     for members in together.values():
         group = [recognizers[i] for i in members]
         for i, r in zip(members, group, strict=True):
-            r._window.extend(checked[i], evaluate=False)
-            r._count += checked[i].shape[0]
+            r._window.extend(taken[i], evaluate=False)
+            r._count += taken[i].shape[0]
         first = group[0]
         reduced = points_together([r._window for r in group])
         for i, r, newest in zip(members, group, assign(first.vocab, reduced, True, first._per_unit), strict=True):

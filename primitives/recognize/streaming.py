@@ -3,9 +3,10 @@
 A frame is only stored; its features are evaluated when a window is read, for all frames
 pushed since at once, so the frames between decisions cost next to nothing. One decision costs
 that feature evaluation and the three small matrix products of the vocabulary's
-:class:`~primitives.represent.window_plan.EncoderPlan`. Windows shorter than ``length`` (the
-first frames of a stream) take the same products with the resampling matrix of their own
-length. The result equals the batch path (``Vocabulary.window_points``) to rounding.
+:class:`~primitives.represent.window_plan.EncoderPlan`, each one compiled call
+(:mod:`primitives.recognize.kernels`). Windows shorter than ``length`` (the first frames of a
+stream) take the same products with the resampling matrix of their own length. The result
+equals the batch path (``Vocabulary.window_points``) to rounding.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from primitives.recognize.kernels import describe, store_features
 from primitives.represent.window_plan import resample_matrix
 from primitives.vocab.vocabulary import Vocabulary
 
@@ -82,17 +84,11 @@ class WindowEncoder:
         self._pending_rows = 0
         return frames[-self.length :]
 
-    def _store(self, rows: np.ndarray) -> None:
-        """Features of the newest ``len(rows)`` frames into the buffer."""
-        at = (self._count - len(rows) + np.arange(len(rows))) % self.length
-        self._buffer[at] = rows
-        self._buffer[at + self.length] = rows
-
     def _evaluate(self) -> None:
-        """Features of the pending frames, all at once, into the buffer."""
+        """Features of the pending frames, all at once, into the buffer (one compiled call)."""
         frames = self._take_pending()
         if frames is not None:
-            self._store(self.layout.transform(frames))
+            store_features(self.layout, frames, self._buffer, self._count - len(frames))
 
     def window(self) -> np.ndarray:
         """Features of the current window (min(frames, length), n_features), oldest first."""
@@ -108,20 +104,26 @@ class WindowEncoder:
         """The resampling matrix of a window of ``frames`` frames (short ones: the first of a stream)."""
         return self._resampling if frames == self.length else resample_matrix(frames, self._resampling.shape[0])
 
+    def point(self) -> np.ndarray:
+        """The current window's reduced descriptor, all substructures side by side (n_dims,)."""
+        x = self.window()
+        return describe(x, self._resampling_of(x.shape[0]), self._traj, self._spread, self._bias)
+
+    def split(self, point: np.ndarray) -> list[np.ndarray]:
+        """A descriptor of :meth:`point` as one (1, p_s) array per substructure."""
+        return [point[None, ps] for ps in self._point_slices]
+
     def points(self) -> list[np.ndarray]:
         """The current window's reduced descriptor, one (1, p_s) array per substructure."""
-        x = self.window()
-        resampling = self._resampling_of(x.shape[0])
-        reduced = (resampling @ x).reshape(-1) @ self._traj + x.std(axis=0) @ self._spread - self._bias
-        return [reduced[None, ps] for ps in self._point_slices]
+        return self.split(self.point())
 
 
 def points_together(encoders: Sequence[WindowEncoder]) -> list[np.ndarray]:
     """The current windows' reduced descriptors of several encoders of one vocabulary and window
     length, one (n_encoders, p_s) array per substructure (row ``i``: ``encoders[i].points()``).
 
-    The frames waiting in all of them go through the feature layout as one block, and the
-    full windows through the plan's products as one stack, so that many performers' decisions
+    The frames waiting in each take the compiled feature evaluation, and the windows of one
+    length go through the plan's products as one stack, so that many performers' decisions
     cost little more than one. Equal to each encoder's :meth:`WindowEncoder.points` to rounding.
     """
     if not encoders:
@@ -132,15 +134,8 @@ def points_together(encoders: Sequence[WindowEncoder]) -> list[np.ndarray]:
             raise ValueError("encoders must share one vocabulary and one window length")
         if e.frames == 0:
             raise ValueError("no frame pushed yet")
-    pending = [e._take_pending() for e in encoders]
-    waiting = [frames for frames in pending if frames is not None]
-    if waiting:
-        rows = first.layout.transform(waiting[0] if len(waiting) == 1 else np.concatenate(waiting))
-        at = 0
-        for e, frames in zip(encoders, pending, strict=True):
-            if frames is not None:
-                e._store(rows[at : at + len(frames)])
-                at += len(frames)
+    for e in encoders:
+        e._evaluate()
     body = np.empty((len(encoders), first._bias.shape[0]))
     # The windows by their length: full ones, and the short ones of streams that just began.
     by_length: dict[int, list[int]] = {}

@@ -181,6 +181,13 @@ class FeatureLayout:
         """Features per frame."""
         return sum(b.size for b in self.bones)
 
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What :meth:`transform` computes with, for the compiled live path
+        (:func:`primitives.recognize.kernels.store_features`): each bone's three angle columns
+        (n_bones, 3) and which of them it has, its coefficients of the 27 products
+        (n_bones, 9, 27), the flattened matrices' entries that are features and their scale."""
+        return self._cols, self._used, self._monomials, self._gather, self._scale
+
     def transform(self, values: np.ndarray) -> np.ndarray:
         """Features of frames.
 

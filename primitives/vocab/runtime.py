@@ -33,12 +33,15 @@ class Reference:
         Squared norms of ``points``.
     units : ndarray of shape (m,) of int
     unknown_distance : float
+    columns : ndarray of shape (n_reduced, m)
+        ``points`` transposed, C-ordered (derived).
     """
 
     points: np.ndarray
     sq: np.ndarray
     units: np.ndarray
     unknown_distance: float
+    columns: np.ndarray = field(init=False, repr=False, compare=False)
     _order: np.ndarray = field(init=False, repr=False, compare=False)
     _starts: np.ndarray = field(init=False, repr=False, compare=False)
     _present: np.ndarray = field(init=False, repr=False, compare=False)
@@ -48,6 +51,8 @@ class Reference:
         order = np.argsort(self.units, kind="stable")
         grouped = self.units[order]
         starts = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1]]) if grouped.size else np.zeros(0, np.int64)
+        # The points as columns, for the live path's compiled nearest points.
+        object.__setattr__(self, "columns", np.ascontiguousarray(self.points.T))
         object.__setattr__(self, "_order", order)
         object.__setattr__(self, "_starts", starts)
         object.__setattr__(self, "_present", grouped[starts])

@@ -153,6 +153,22 @@ def test_frames_in_blocks_are_decided_as_one_by_one(vocab: Vocabulary) -> None:
     assert blocks.onset_frames_ago == one.onset_frames_ago
 
 
+def test_checked_blocks_are_kept_as_handed_over_and_decided_the_same(vocab: Vocabulary) -> None:
+    values = perform(seed=14).motion.values[:300]
+    plain, handed = OnlineRecognizer(vocab), OnlineRecognizer(vocab)
+    for start in range(0, len(values), 12):
+        block = np.array(values[start : start + 12])
+        a, b = plain.extend(block), handed.extend(block, checked=True)
+        assert (a.label, a.unit, a.distance) == (b.label, b.unit, b.distance)
+    with pytest.raises(ValueError, match="float64"):
+        handed.extend(values[:3].astype(np.float32), checked=True)
+    with pytest.raises(ValueError, match=r"frames have shape \(3, 19\), expected \(n_frames >= 1, 20\)"):
+        handed.extend(np.zeros((3, 19)), checked=True)
+    with pytest.raises(ValueError, match=r"expected \(n_frames >= 1, 20\)"):
+        handed.extend(np.zeros((0, 20)), checked=True)
+    assert handed.frames_seen == len(values)
+
+
 def test_bad_blocks_are_refused(vocab: Vocabulary) -> None:
     rec = OnlineRecognizer(vocab)
     assert rec.current is None and rec.frames_to_decision == 1

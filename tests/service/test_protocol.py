@@ -203,7 +203,7 @@ def test_kalman_blocks_of_frames_equal_frame_by_frame_updates() -> None:
         np.testing.assert_allclose(np.stack([angles, velocities], axis=1), expected, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(blocks.x, one.x, rtol=1e-9, atol=1e-9)
         i += len(block)
-    assert blocks._step is not None and blocks._blocks  # the steady products were used
+    assert blocks._step is not None  # the steady step (compiled) took the later blocks
     with pytest.raises(ValueError, match=r"z has shape \(3,\), expected \(n_frames, 4\)"):
         blocks.update_many(np.zeros(3))
 
