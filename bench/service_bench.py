@@ -119,6 +119,13 @@ def worker_cost(
         native_frames(values[(np.arange(frames) + 37 * p) % len(values)], lid, f"w{p}") for p in range(performers)
     ]
     names = ("with_commands", "without", "alone")
+    # A process's first decisions load the compiled kernels (Numba's cache): not a frame's cost.
+    warm = Ingest(vocab, PipelineSettings())
+    for f in range(min(frames, 3 * vocab.manifest.window_frames)):
+        got = warm.push("warm", streams[0][f][0], defer=True)
+        warm.settle([got])
+        if got.pipeline is not None:
+            got.pipeline.take_command()
     ingests = {name: Ingest(vocab, PipelineSettings()) for name in names}
     spent = dict.fromkeys(names, 0.0)
     for first in range(0, frames, 60):

@@ -65,7 +65,7 @@ def steady_frames(step: np.ndarray, xz: np.ndarray, z: np.ndarray, angles: np.nd
     """
     global _steady_kernel
     if _steady_kernel is None:
-        _steady_kernel = compile_kernel(_steady_frames)
+        _steady_kernel = compile_kernel(_steady_frames, release_gil=False)
     _steady_kernel(step, xz, z, angles, velocities)
 
 

@@ -8,8 +8,8 @@ writes their rows into one array. The lengths equal SciPy's Dijkstra's bit for b
 On the 5,000-point graph of ``bench/isomap_speed.py`` it is 1.2-1.6x as fast as SciPy's in one
 thread, and about twice that over two (figures and commands in the README).
 
-Numba is imported on first use, so modules that only project (the service) do not load it;
-the compiled kernel is cached on disk after the first run.
+Numba is imported when the kernel is first needed (:mod:`primitives.compiled`), and the
+compiled kernel is cached on disk after the first run.
 """
 
 from __future__ import annotations

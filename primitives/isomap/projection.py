@@ -191,6 +191,11 @@ class StackedProjector(_Arrays):
             n_neighbors=first.n_neighbors,
         )
 
+    @cached_property
+    def bounds(self) -> np.ndarray:
+        """The first column of each block in ``train``, then the end of the last (n_blocks + 1,)."""
+        return np.append(np.argmax(self.mask > 0, axis=1), self.mask.shape[1]).astype(np.int64)
+
     def project(self, x: np.ndarray) -> np.ndarray:
         """Embeddings of new points, shape (m, n_blocks, n_components), from x of shape (m, n_features)."""
         if x.ndim != 2 or x.shape[1] != self.train.shape[1]:

@@ -30,13 +30,19 @@ from primitives.recognize.decoding import (
     MajorityDecoder,
     decisions_to_change,
 )
-from primitives.recognize.kernels import nearest
+from primitives.recognize.kernels import nearest, project
 from primitives.recognize.streaming import WindowEncoder, points_together
 from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.runtime import Reference
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
-__all__ = ["Decision", "OnlineRecognizer", "assign", "classify_segment", "extend_together"]
+__all__ = ["TOGETHER_FROM", "Decision", "OnlineRecognizer", "assign", "classify_segment", "extend_together"]
+
+#: Decisions of one vocabulary due at once from which :func:`extend_together` makes them in one
+#: stack of products: below it, one by one through the compiled kernels is faster (per
+#: decision, back to back, on this project's 2-core machine: 163 against 396 us alone, 112
+#: against 154 us for four, 97 against 94 us for eight, 98 against 88 us for sixteen).
+TOGETHER_FROM = 8
 
 
 def assign(
@@ -127,7 +133,13 @@ class _Projection:
     def row(self, row: int) -> np.ndarray:
         if self._embeddings is None:
             assert self._vocab is not None and self._reduced is not None
-            self._embeddings = self._vocab.runtime.project(self._reduced)
+            runtime = self._vocab.runtime
+            if runtime.stacked is not None and self._reduced[0].shape[0] == 1:
+                # One live window: the compiled projection (the same, to rounding).
+                y = project(runtime.stacked, np.hstack(self._reduced)[0]) / runtime.scales[:, None]
+                self._embeddings = y.reshape(1, -1)
+            else:
+                self._embeddings = runtime.project(self._reduced)
             self._vocab = self._reduced = None
         return self._embeddings[row]
 
@@ -352,7 +364,8 @@ def extend_together(
     :attr:`OnlineRecognizer.frames_to_decision` frames), the recognizers of one vocabulary
     describe their windows with one stack of products
     (:func:`~primitives.recognize.streaming.points_together`) and are assigned in one
-    distance computation; any other block is taken on its own. Each recognizer must appear
+    distance computation, when they are at least :data:`TOGETHER_FROM`; any other block is
+    taken on its own (fewer decisions are faster one by one, through the compiled kernels). Each recognizer must appear
     once. The decisions equal those of one :meth:`~OnlineRecognizer.extend` each, to rounding.
 
     Returns
@@ -372,6 +385,12 @@ def extend_together(
             together.setdefault((id(r.vocab), r.length), []).append(i)
         else:
             out[i] = r._extend(b)
+    for key, members in list(together.items()):
+        if len(members) < TOGETHER_FROM:
+            # Few: each decided on its own, by the compiled kernels.
+            for i in members:
+                out[i] = recognizers[i]._extend(taken[i])
+            del together[key]
     for members in together.values():
         group = [recognizers[i] for i in members]
         for i, r in zip(members, group, strict=True):

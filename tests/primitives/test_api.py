@@ -35,7 +35,7 @@ def test_isomap_names_resolve_and_projecting_does_not_load_the_compiler() -> Non
         assert getattr(isomap, name) is not None
     with pytest.raises(AttributeError, match=r"module 'primitives\.isomap' has no attribute 'nope'"):
         isomap.nope  # noqa: B018
-    # What the service loads to project: not the estimator, nor Numba (loaded by the geodesics only).
+    # What the service loads to project: not the estimator, nor Numba (loaded when a kernel is first called).
     code = (
         "import sys, primitives.isomap.projection, primitives.isomap.graph; "
         "print('primitives.isomap.estimator' in sys.modules, 'numba' in sys.modules)"

@@ -7,6 +7,7 @@ import pytest
 
 from primitives.data.synthetic import PROGRAM, perform
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
+from primitives.recognize.streaming import points_together
 from primitives.training.trainer import TrainerConfig, train
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
@@ -87,11 +88,13 @@ def test_a_decisions_embedding_is_projected_once_when_first_read(
     assert np.array_equal(decisions[2].embedding, expected[2])
     assert all(np.array_equal(d.embedding, e) for d, e in zip(decisions, expected, strict=True))
     assert calls == [1]  # every point of the call, in one projection
-    # A recognizer's reported decision carries the newest window's embedding.
+    # A recognizer's reported decision carries the newest window's embedding (projected by the
+    # compiled kernel, equal to the batch projection to rounding; its geodesics are float32).
     rec = OnlineRecognizer(vocab)
     for frame in motion.values[: rec.every * -(-length // rec.every)]:  # ends on a decision's frame
         decision = rec.push(frame)
-    assert np.array_equal(decision.embedding, vocab.runtime.project(rec._window.points())[0])
+    want = vocab.runtime.project(rec._window.points())[0]
+    np.testing.assert_allclose(decision.embedding, want, rtol=1e-6, atol=1e-9)
 
 
 def test_per_unit_distances_are_each_units_nearest_reference_point(vocab: Vocabulary) -> None:
@@ -186,10 +189,19 @@ def test_bad_blocks_are_refused(vocab: Vocabulary) -> None:
     assert rec.frames_to_decision == rec.every - 2 % rec.every
 
 
-def test_recognizers_decided_together_decide_as_each_alone(vocab: Vocabulary) -> None:
-    from primitives.recognize.recognizer import extend_together
+def test_recognizers_decided_together_decide_as_each_alone(vocab: Vocabulary, monkeypatch: pytest.MonkeyPatch) -> None:
+    from primitives.recognize import recognizer
+    from primitives.recognize.recognizer import TOGETHER_FROM, extend_together
 
-    streams = [perform(seed=20 + i).motion.values[:500] for i in range(5)]
+    stacked: list[int] = []  # the sizes of the rounds decided in one stack of products
+
+    def counted(encoders):  # type: ignore[no-untyped-def]
+        stacked.append(len(encoders))
+        return points_together(encoders)
+
+    monkeypatch.setattr(recognizer, "points_together", counted)
+    # Enough streams that a round holds sometimes fewer, sometimes more than TOGETHER_FROM due.
+    streams = [perform(seed=20 + i).motion.values[:700] for i in range(TOGETHER_FROM + 3)]
     alone = [OnlineRecognizer(vocab) for _ in streams]
     together = [OnlineRecognizer(vocab) for _ in streams]
     at = [0] * len(streams)
@@ -208,6 +220,7 @@ def test_recognizers_decided_together_decide_as_each_alone(vocab: Vocabulary) ->
             np.testing.assert_allclose(g.embedding, e.embedding, rtol=1e-7, atol=1e-9)
         at = [a + len(b) for a, b in zip(at, blocks, strict=True)]
     assert [r.frames_seen for r in together] == [r.frames_seen for r in alone]
+    assert stacked and min(stacked) >= TOGETHER_FROM  # the stacked path ran, and only for many
     with pytest.raises(ValueError, match="more than once"):
         extend_together([together[0], together[0]], [streams[0][:1], streams[0][:1]])
     with pytest.raises(ValueError, match="2 recognizers for 1 blocks"):
