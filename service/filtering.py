@@ -63,6 +63,11 @@ def steady_frames(step: np.ndarray, xz: np.ndarray, z: np.ndarray, angles: np.nd
     ``xz`` (3, n): the state (angles, velocities) and the newest measurement, updated in place;
     each frame's angles and velocities go to the rows of ``angles`` and ``velocities`` (k, n).
     """
+    n = xz.shape[1] if xz.ndim == 2 else -1
+    if step.shape != (2, 3) or xz.shape != (3, n) or z.ndim != 2 or z.shape[1] != n:
+        raise ValueError(f"step {step.shape}, xz {xz.shape} and z {z.shape} do not fit: need (2, 3), (3, n), (k, n)")
+    if angles.shape != z.shape or velocities.shape != z.shape:
+        raise ValueError(f"angles {angles.shape} and velocities {velocities.shape} must have z's shape {z.shape}")
     global _steady_kernel
     if _steady_kernel is None:
         _steady_kernel = compile_kernel(_steady_frames, release_gil=False)

@@ -365,8 +365,9 @@ def extend_together(
     describe their windows with one stack of products
     (:func:`~primitives.recognize.streaming.points_together`) and are assigned in one
     distance computation, when they are at least :data:`TOGETHER_FROM`; any other block is
-    taken on its own (fewer decisions are faster one by one, through the compiled kernels). Each recognizer must appear
-    once. The decisions equal those of one :meth:`~OnlineRecognizer.extend` each, to rounding.
+    taken on its own (fewer decisions are faster one by one, through the compiled kernels).
+    Each recognizer must appear once. The decisions equal those of one
+    :meth:`~OnlineRecognizer.extend` each, to rounding.
 
     Returns
     -------

@@ -206,6 +206,12 @@ def test_kalman_blocks_of_frames_equal_frame_by_frame_updates() -> None:
     assert blocks._step is not None  # the steady step (compiled) took the later blocks
     with pytest.raises(ValueError, match=r"z has shape \(3,\), expected \(n_frames, 4\)"):
         blocks.update_many(np.zeros(3))
+    from service.filtering import steady_frames
+
+    with pytest.raises(ValueError, match=r"need \(2, 3\), \(3, n\), \(k, n\)"):
+        steady_frames(blocks._step, np.zeros((3, 4)), np.zeros((2, 5)), np.zeros((2, 5)), np.zeros((2, 5)))
+    with pytest.raises(ValueError, match="must have z's shape"):
+        steady_frames(blocks._step, np.zeros((3, 4)), np.zeros((2, 4)), np.zeros((2, 4)), np.zeros((3, 4)))
 
 
 def test_matcher_follows_a_behavior_and_ends_it() -> None:
