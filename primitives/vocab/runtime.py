@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -33,15 +34,12 @@ class Reference:
         Squared norms of ``points``.
     units : ndarray of shape (m,) of int
     unknown_distance : float
-    columns : ndarray of shape (n_reduced, m)
-        ``points`` transposed, C-ordered (derived).
     """
 
     points: np.ndarray
     sq: np.ndarray
     units: np.ndarray
     unknown_distance: float
-    columns: np.ndarray = field(init=False, repr=False, compare=False)
     _order: np.ndarray = field(init=False, repr=False, compare=False)
     _starts: np.ndarray = field(init=False, repr=False, compare=False)
     _present: np.ndarray = field(init=False, repr=False, compare=False)
@@ -51,11 +49,15 @@ class Reference:
         order = np.argsort(self.units, kind="stable")
         grouped = self.units[order]
         starts = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1]]) if grouped.size else np.zeros(0, np.int64)
-        # The points as columns, for the live path's compiled nearest points.
-        object.__setattr__(self, "columns", np.ascontiguousarray(self.points.T))
         object.__setattr__(self, "_order", order)
         object.__setattr__(self, "_starts", starts)
         object.__setattr__(self, "_present", grouped[starts])
+
+    @cached_property
+    def columns(self) -> np.ndarray:
+        """``points`` transposed, C-ordered (n_reduced, m): for the live path's compiled nearest
+        points, made on first use."""
+        return np.ascontiguousarray(self.points.T)
 
     @classmethod
     def of(cls, points: np.ndarray, units: np.ndarray, unknown_distance: float) -> Reference:
