@@ -64,6 +64,10 @@ def describe(
     window: np.ndarray, resampling: np.ndarray, traj: np.ndarray, spread: np.ndarray, bias: np.ndarray
 ) -> np.ndarray:
     """The reduced descriptor (n_dims,) of ``window`` (n_frames, n_features): the plan's products."""
+    if window.ndim != 2 or resampling.ndim != 2 or bias.ndim != 1:
+        raise ValueError(
+            f"window and resampling must be 2-d and bias 1-d, got {window.shape}, {resampling.shape}, {bias.shape}"
+        )
     n_frames, n_features = window.shape
     n_samples, n_dims = resampling.shape[0], bias.shape[0]
     if (

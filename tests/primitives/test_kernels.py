@@ -43,6 +43,10 @@ def test_described_window_is_the_plans_products() -> None:
     want = (resample_matrix(10, n_samples) @ ring[3:13]).reshape(-1) @ traj + ring[3:13].std(axis=0) @ spread - bias
     got = describe(ring[3:13], resample_matrix(10, n_samples), traj, spread, bias)
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="window and resampling must be 2-d"):
+        describe(ring[3], resample_matrix(10, n_samples), traj, spread, bias)
+    with pytest.raises(ValueError, match=r"do not fit: need \(n, f\), \(s, n\)"):
+        describe(ring[3:12], resample_matrix(10, n_samples), traj, spread, bias)
 
 
 @settings(max_examples=60, deadline=None)
