@@ -14,10 +14,12 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from primitives.compiled import compile_kernel
 from primitives.isomap.neighbors import TREE_FROM, pairwise_sq_distances
 
 __all__ = ["Projector", "StackedProjector", "make_projector"]
@@ -197,12 +199,24 @@ class StackedProjector(_Arrays):
         return np.append(np.argmax(self.mask > 0, axis=1), self.mask.shape[1]).astype(np.int64)
 
     def project(self, x: np.ndarray) -> np.ndarray:
-        """Embeddings of new points, shape (m, n_blocks, n_components), from x of shape (m, n_features)."""
+        """Embeddings of new points, shape (m, n_blocks, n_components), from x of shape (m, n_features).
+
+        One point (a live window read by an event or a command) takes one compiled call, equal
+        to the array path to rounding (its geodesics in float32 as there).
+        """
         if x.ndim != 2 or x.shape[1] != self.train.shape[1]:
             raise ValueError(f"x has shape {x.shape}, but the projectors expect (m, {self.train.shape[1]})")
         n_blocks, n = self.train_sq.shape
         k = min(self.n_neighbors, n)
         out = np.empty((x.shape[0], n_blocks, self.pinv.shape[1]))
+        if x.shape[0] == 1:
+            global _one_point
+            if _one_point is None:
+                _one_point = compile_kernel(_project_one, release_gil=False)
+            point = np.ascontiguousarray(x[0], dtype=np.float64)
+            arrays = (self.train, self.bounds, self.train_sq, self.geodesic, self.pinv, self.mu, self.centre)
+            _one_point(point, *arrays, k, out[0])
+            return out
         blocks = np.arange(n_blocks)[None, :, None]
         for lo in range(0, x.shape[0], self.chunk):
             xc = x[lo : lo + self.chunk]
@@ -217,3 +231,60 @@ class StackedProjector(_Arrays):
             y = np.matmul(self.pinv, (g * g - self.mu).transpose(1, 2, 0)).transpose(2, 0, 1)
             out[lo : lo + self.chunk] = self.centre - 0.5 * y
         return out
+
+
+_one_point: Any = None
+
+
+def _project_one(
+    point: np.ndarray,
+    train: np.ndarray,
+    bounds: np.ndarray,
+    train_sq: np.ndarray,
+    geodesic: np.ndarray,
+    pinv: np.ndarray,
+    mu: np.ndarray,
+    centre: np.ndarray,
+    k: int,
+    out: np.ndarray,
+) -> None:
+    n_blocks, n = train_sq.shape
+    n_components, n_landmarks = pinv.shape[1], pinv.shape[2]
+    index = np.empty(k, np.int64)
+    bracket = np.empty(k)
+    g = np.empty(n_landmarks)
+    for b in range(n_blocks):
+        lo, hi = bounds[b], bounds[b + 1]
+        own = 0.0
+        for f in range(lo, hi):
+            own += point[f] * point[f]
+        for j in range(k):
+            bracket[j] = np.inf
+            index[j] = -1
+        # |x_b - t_b|^2 = |x_b|^2 + (|t_b|^2 - 2 x_b . t_b): the neighbours need only the bracket.
+        for i in range(n):
+            dot = 0.0
+            for f in range(lo, hi):
+                dot += point[f] * train[i, f]
+            value = train_sq[b, i] - 2.0 * dot
+            if value < bracket[k - 1]:
+                j = k - 1
+                while j > 0 and bracket[j - 1] > value:
+                    bracket[j] = bracket[j - 1]
+                    index[j] = index[j - 1]
+                    j -= 1
+                bracket[j] = value
+                index[j] = i
+        for mark in range(n_landmarks):
+            g[mark] = np.inf
+        for j in range(k):
+            d = np.float32(np.sqrt(max(bracket[j] + own, 0.0)))
+            for mark in range(n_landmarks):
+                through = np.float64(geodesic[b, index[j], mark] + d)
+                if through < g[mark]:
+                    g[mark] = through
+        for c in range(n_components):
+            y = 0.0
+            for mark in range(n_landmarks):
+                y += pinv[b, c, mark] * (g[mark] * g[mark] - mu[b, mark])
+            out[b, c] = centre[b, c] - 0.5 * y

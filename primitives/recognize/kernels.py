@@ -2,8 +2,7 @@
 
 At 120 Hz a performer's decision comes after a pause, with the caches refilled by other work,
 and its cost then grows with the number of distinct calls more than with the arithmetic (the
-README's "latency floor"). These kernels do one decision's arithmetic in three calls, and a
-fourth when the window's embedding is read:
+README's "latency floor"). These kernels do one decision's arithmetic in three calls:
 
 - :func:`store_features`: the rotation features of new frames (:class:`FeatureLayout`'s
   27 products of ``(1, cos, sin)`` per bone times its coefficient matrix), written into the
@@ -11,9 +10,10 @@ fourth when the window's embedding is read:
 - :func:`describe`: the window's reduced descriptor ``vec(R @ X) @ T + std(X) @ S - b``
   (:class:`~primitives.represent.window_plan.EncoderPlan`);
 - :func:`nearest`: its ``k`` nearest reference points by the same expansion of the squared
-  distance as :func:`~primitives.isomap.neighbors.pairwise_sq_distances`;
-- :func:`project`: when an event or a command reads the window's embedding, its out-of-sample
-  projection into every substructure's embedding.
+  distance as :func:`~primitives.isomap.neighbors.pairwise_sq_distances`.
+
+When an event or a command reads the window's embedding, its out-of-sample projection of one
+point is compiled too (:meth:`~primitives.isomap.projection.StackedProjector.project`).
 
 They equal the numpy paths to rounding (tested); the batch path of training keeps numpy.
 Compiled on first use (:func:`~primitives.compiled.compile_kernel`), keeping the interpreter
@@ -28,10 +28,9 @@ from typing import Any
 import numpy as np
 
 from primitives.compiled import compile_kernel
-from primitives.isomap.projection import StackedProjector
 from primitives.represent.features import FeatureLayout
 
-__all__ = ["describe", "nearest", "project", "store_features"]
+__all__ = ["describe", "nearest", "store_features"]
 
 _kernels: dict[str, Any] = {}
 
@@ -104,20 +103,6 @@ def nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, k: int) -> t
     index, d2 = np.empty(k, np.int64), np.empty(k)
     _kernel("nearest")(point, columns, sq, index, d2)
     return index, d2
-
-
-def project(stacked: StackedProjector, point: np.ndarray) -> np.ndarray:
-    """The out-of-sample projection (n_blocks, n_components) of one ``point`` (n_features,):
-    :meth:`StackedProjector.project <primitives.isomap.projection.StackedProjector.project>`
-    of one row, in one compiled call (the geodesics in float32, as there)."""
-    n_blocks, n = stacked.train_sq.shape
-    if point.shape != (stacked.train.shape[1],):
-        raise ValueError(f"point has shape {point.shape}, the projector expects ({stacked.train.shape[1]},)")
-    out = np.empty((n_blocks, stacked.pinv.shape[1]))
-    k = min(stacked.n_neighbors, n)
-    args = (stacked.train, stacked.bounds, stacked.train_sq, stacked.geodesic, stacked.pinv, stacked.mu, stacked.centre)
-    _kernel("project")(np.ascontiguousarray(point, dtype=np.float64), *args, k, out)
-    return out
 
 
 def _store(
@@ -221,57 +206,3 @@ def _nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, index: np.n
                 j -= 1
             d2[j] = value
             index[j] = i
-
-
-def _project(
-    point: np.ndarray,
-    train: np.ndarray,
-    bounds: np.ndarray,
-    train_sq: np.ndarray,
-    geodesic: np.ndarray,
-    pinv: np.ndarray,
-    mu: np.ndarray,
-    centre: np.ndarray,
-    k: int,
-    out: np.ndarray,
-) -> None:
-    n_blocks, n = train_sq.shape
-    n_components, n_landmarks = pinv.shape[1], pinv.shape[2]
-    index = np.empty(k, np.int64)
-    bracket = np.empty(k)
-    g = np.empty(n_landmarks)
-    for b in range(n_blocks):
-        lo, hi = bounds[b], bounds[b + 1]
-        own = 0.0
-        for f in range(lo, hi):
-            own += point[f] * point[f]
-        for j in range(k):
-            bracket[j] = np.inf
-            index[j] = -1
-        # |x_b - t_b|^2 = |x_b|^2 + (|t_b|^2 - 2 x_b . t_b): the neighbours need only the bracket.
-        for i in range(n):
-            dot = 0.0
-            for f in range(lo, hi):
-                dot += point[f] * train[i, f]
-            value = train_sq[b, i] - 2.0 * dot
-            if value < bracket[k - 1]:
-                j = k - 1
-                while j > 0 and bracket[j - 1] > value:
-                    bracket[j] = bracket[j - 1]
-                    index[j] = index[j - 1]
-                    j -= 1
-                bracket[j] = value
-                index[j] = i
-        for mark in range(n_landmarks):
-            g[mark] = np.inf
-        for j in range(k):
-            d = np.float32(np.sqrt(max(bracket[j] + own, 0.0)))
-            for mark in range(n_landmarks):
-                through = np.float64(geodesic[b, index[j], mark] + d)
-                if through < g[mark]:
-                    g[mark] = through
-        for c in range(n_components):
-            y = 0.0
-            for mark in range(n_landmarks):
-                y += pinv[b, c, mark] * (g[mark] * g[mark] - mu[b, mark])
-            out[b, c] = centre[b, c] - 0.5 * y

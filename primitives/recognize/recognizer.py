@@ -30,7 +30,7 @@ from primitives.recognize.decoding import (
     MajorityDecoder,
     decisions_to_change,
 )
-from primitives.recognize.kernels import nearest, project
+from primitives.recognize.kernels import nearest
 from primitives.recognize.streaming import WindowEncoder, points_together
 from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.runtime import Reference
@@ -133,13 +133,7 @@ class _Projection:
     def row(self, row: int) -> np.ndarray:
         if self._embeddings is None:
             assert self._vocab is not None and self._reduced is not None
-            runtime = self._vocab.runtime
-            if runtime.stacked is not None and self._reduced[0].shape[0] == 1:
-                # One live window: the compiled projection (the same, to rounding).
-                y = project(runtime.stacked, np.hstack(self._reduced)[0]) / runtime.scales[:, None]
-                self._embeddings = y.reshape(1, -1)
-            else:
-                self._embeddings = runtime.project(self._reduced)
+            self._embeddings = self._vocab.runtime.project(self._reduced)
             self._vocab = self._reduced = None
         return self._embeddings[row]
 

@@ -515,3 +515,22 @@ def test_the_nearest_point_of_another_group_is_found_however_far(
     assert np.all(np.isinf(neighbors.nearest_other_group(x, np.zeros(len(x)))))
     with pytest.raises(ValueError, match="groups"):
         neighbors.nearest_other_group(x, groups[:-1])
+
+
+def test_projection_of_one_point_compiled_is_the_array_path() -> None:
+    from primitives.data.synthetic import perform
+    from primitives.training.trainer import TrainerConfig, train
+
+    p = perform(seed=0)
+    vocab = train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
+    stacked = vocab.runtime.stacked
+    assert stacked is not None
+    train_points = np.hstack([s.projector.train for s in vocab.substructures])
+    rng = np.random.default_rng(5)
+    for i in range(40):
+        point = train_points[(7 * i) % len(train_points)] + rng.normal(scale=0.5, size=train_points.shape[1])
+        one = stacked.project(point[None, :])[0]  # one row: the compiled kernel
+        want = stacked.project(np.vstack([point, point]))[0]  # two rows: the array path
+        np.testing.assert_allclose(one, want, rtol=1e-6, atol=1e-9)
+    with pytest.raises(ValueError, match=r"x has shape \(1, 3\), but the projectors expect"):
+        stacked.project(np.zeros((1, 3)))

@@ -79,21 +79,3 @@ def test_nearest_of_one_point_is_the_argmin() -> None:
     assert index.tolist() == [1] and d2.tolist() == [0.0]  # of the two equal points, the first
     with pytest.raises(ValueError):
         nearest(np.array([1.0, 1.0]), np.ascontiguousarray(points.T), sq, 0)
-
-
-def test_projection_of_one_point_is_the_stacked_projection() -> None:
-    from primitives.recognize.kernels import project
-    from primitives.training.trainer import TrainerConfig, train
-
-    p = perform(seed=0)
-    vocab = train([p.motion], p.ranges(), TrainerConfig(segmentation="labels"))
-    stacked = vocab.runtime.stacked
-    assert stacked is not None
-    train_points = np.hstack([s.projector.train for s in vocab.substructures])
-    rng = np.random.default_rng(5)
-    for i in range(40):
-        point = train_points[(7 * i) % len(train_points)] + rng.normal(scale=0.5, size=train_points.shape[1])
-        want = stacked.project(point[None, :])[0]
-        np.testing.assert_allclose(project(stacked, point), want, rtol=1e-6, atol=1e-9)
-    with pytest.raises(ValueError, match=r"point has shape \(3,\), the projector expects"):
-        project(stacked, np.zeros(3))
