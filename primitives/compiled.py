@@ -9,7 +9,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["compile_kernel"]
+__all__ = ["compile_kernel", "loaded"]
+
+#: Every kernel made by :func:`compile_kernel` in this process, by its function's qualified name.
+_made: dict[str, Any] = {}
 
 
 def compile_kernel(function: Callable[..., Any], release_gil: bool = True) -> Any:
@@ -26,6 +29,18 @@ def compile_kernel(function: Callable[..., Any], release_gil: bool = True) -> An
     import numba
 
     try:
-        return numba.njit(cache=True, nogil=release_gil)(function)
+        kernel = numba.njit(cache=True, nogil=release_gil)(function)
     except RuntimeError:  # "cannot cache function ...: no locator available"
-        return numba.njit(nogil=release_gil)(function)
+        kernel = numba.njit(nogil=release_gil)(function)
+    _made[f"{function.__module__}.{function.__qualname__}"] = kernel
+    return kernel
+
+
+def loaded() -> dict[str, int]:
+    """The kernels made in this process, each with how many signatures it has compiled or
+    loaded from the cache so far (0: made, never called).
+
+    A latency path checks with it that its warm-up left nothing to load: a kernel's first
+    call compiles it or loads it from the cache (milliseconds, up to seconds uncached).
+    """
+    return {name: len(kernel.signatures) for name, kernel in _made.items()}

@@ -179,6 +179,12 @@ class JointKalman:
         """The state (2, n_channels): angles and angular velocities (a view; do not modify)."""
         return self._xz[:2]
 
+    @property
+    def frames_to_steady(self) -> int:
+        """Measured frames after a reset before the steady step is taken (the first frame
+        initializes the state, then the gain schedule's frames)."""
+        return 1 + len(self._schedule.gains)
+
     def reset(self) -> None:
         """Forget the state (next update starts fresh)."""
         self.initialized = False

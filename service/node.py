@@ -36,10 +36,12 @@ import zenoh
 from pydantic import BaseModel
 
 from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positions, read_joint_map
+from primitives.segment.resampling import resample
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_BATCH_PAYLOAD, MAX_PAYLOAD, CodecError, encode, parse, split_batch
 from service.ingest import Accepted, Ingest
+from service.pipeline import PerformerPipeline
 from service.ros2 import JointMap
 from service.scheduler import FairQueue, Waiting
 from service.schemas import PERFORMER_ID, ErrorReport, Frame, ImitationCommand, Status, layout_id
@@ -162,10 +164,17 @@ class ServiceNode:
         # outputs encoded like live output: the first real performer then finds every code path
         # loaded and every lazy structure built (its first event otherwise took several times
         # as long).
-        primitive = next(iter(self.vocab.primitives.values()), None)
-        n = self.vocab.manifest.window_frames + 1
-        rows = primitive.instances[0] if primitive is not None else np.zeros((n, len(self.vocab.channels)))
         ingest = Ingest(self.vocab, self.pipeline_settings)
+        # Long enough for a full window and the filter's steady step, with decisions after
+        # both: each takes compiled kernels that would otherwise load on a live performer's
+        # frame (a first event took 7-12 ms loading the filter's and the projection's).
+        probe = PerformerPipeline(self.vocab, "warm-up", self.pipeline_settings)
+        n = max(self.vocab.manifest.window_frames, probe.kalman.frames_to_steady) + 2 * probe.recognizer.every + 1
+        primitive = next(iter(self.vocab.primitives.values()), None)
+        if primitive is not None:
+            rows = resample(primitive.instances[0], n)
+        else:
+            rows = np.zeros((n, len(self.vocab.channels)))
         fps, layout = self.vocab.manifest.fps, ingest.layouts.own
         # With a JointState subscriber, every other frame comes as CDR (building the decoder
         # took a first JointState 0.1-0.3 s).

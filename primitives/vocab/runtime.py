@@ -154,6 +154,9 @@ class Runtime:
         return y.reshape(y.shape[0], -1)
 
     def warm(self) -> None:
-        """Fit every primitive's interpolant now (a unit's first command otherwise pays for it)."""
+        """Fit every primitive's interpolant now (a unit's first command otherwise pays for it),
+        and project one point, so that the compiled projection an event reads is loaded."""
         for primitive in self._primitives.values():
             primitive.interpolate()
+        # The mean descriptor: zero in every substructure's reduced coordinates.
+        self.project([np.zeros((1, s.pca_components.shape[1])) for s in self._substructures])

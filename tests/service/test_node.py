@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -97,6 +100,58 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         sub2.undeclare()
     finally:
         node.stop()
+
+
+_FIRST_PERFORMER = """
+import json, sys
+import zenoh
+from primitives.compiled import loaded
+from primitives.data.synthetic import perform
+from primitives.vocab.vocabulary import Vocabulary
+from service import keys
+from service.codec import encode
+from service.node import ServiceNode
+from service.schemas import Frame, layout_id
+from service.settings import ServiceSettings
+from service.zconfig import zenoh_config
+
+vocab = Vocabulary.load(sys.argv[1])
+node = ServiceNode(vocab, ServiceSettings(listen=[sys.argv[2]]), "test").start()
+try:
+    warm = loaded()
+    test = perform(seed=21).motion
+    with zenoh.open(zenoh_config("peer", connect=[sys.argv[2]])) as session:
+        pub = session.declare_publisher(keys.frames(performer="p1"), congestion_control=zenoh.CongestionControl.BLOCK)
+        lid = layout_id(list(vocab.channels))
+        for i, row in enumerate(test.values):
+            pub.put(encode(Frame(performer="p1", seq=i, t=i / test.fps, values=row.tolist(), layout=lid)))
+        assert node.wait_idle(30, received=len(test.values))
+        pub.undeclare()
+    print(json.dumps({"warm": warm, "after": loaded(), "actions": node.published["action"]}))
+finally:
+    node.stop()
+"""
+
+
+def test_the_warm_up_leaves_no_kernel_to_load_for_a_live_performer(
+    synthetic_vocab: Vocabulary, endpoint: str, tmp_path: Path
+) -> None:
+    # A fresh process, so that nothing was loaded before the service's warm-up: a kernel's first
+    # call compiles it or loads it from Numba's cache, milliseconds on a live performer's frame.
+    path = synthetic_vocab.save(tmp_path / "v.vocab")
+    run = subprocess.run(
+        [sys.executable, "-c", _FIRST_PERFORMER, str(path), endpoint], capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    got = json.loads(run.stdout.strip().splitlines()[-1])
+    live = {
+        "primitives.recognize.kernels._store", "primitives.recognize.kernels._describe",
+        "primitives.recognize.kernels._nearest", "primitives.isomap.projection._project_one",
+        "service.filtering._steady_frames",
+    }  # fmt: skip
+    assert got["actions"] >= 4
+    assert live <= {name for name, signatures in got["warm"].items() if signatures >= 1}
+    assert got["after"] == got["warm"]
 
 
 def test_commands_are_built_only_for_imitated_performers_while_a_robot_listens(

@@ -185,6 +185,13 @@ def test_kalman_gains_after_a_reset_come_from_one_shared_schedule() -> None:
     a.reset()
     assert [np.array(a.update(row)).tolist() for row in z] == [np.array(b.update(row)).tolist() for row in z]
     assert a._step is not None and a._step is schedule.step
+    # frames_to_steady measured frames after a reset, and not one fewer, reach the steady step.
+    c = JointKalman(n, dt)
+    for row in z[: c.frames_to_steady - 1]:
+        c.update(row)
+    assert c._step is None
+    c.update(z[c.frames_to_steady - 1])
+    assert c._step is schedule.step
 
 
 def test_kalman_blocks_of_frames_equal_frame_by_frame_updates() -> None:
