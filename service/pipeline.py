@@ -54,6 +54,8 @@ class PerformerPipeline:
             "frames": 0, "bridged": 0, "resets": 0, "actions": 0, "behaviors": 0, "commands": 0, "commands_unheard": 0,
         }  # fmt: skip
         self._current: Decision | None = None
+        # The parameters of the current action, as its start event gave them.
+        self._current_params: list[float] = []
         self._started_at = 0.0
         self._started_seq = 0
         self._behavior_start = 0.0
@@ -261,8 +263,11 @@ class PerformerPipeline:
     def _action_event(
         self, phase: str, decision: Decision, t: float, seq: int, end: float | None = None
     ) -> ActionEvent:
-        primitive = self.vocab.primitives.get(decision.unit)
-        params = primitive.params_of(decision.embedding).tolist() if primitive is not None else []
+        if phase == "start":
+            primitive = self.vocab.primitives.get(decision.unit)
+            params = primitive.params_of(decision.embedding).tolist() if primitive is not None else []
+            self._current_params = [round(p, 5) for p in params]
+        # An end event is the current action's (its start's decision): the same parameters.
         return ActionEvent(
             performer=self.performer,
             phase=phase,  # type: ignore[arg-type]
@@ -273,7 +278,7 @@ class PerformerPipeline:
             end=(t if end is None else end) if phase == "end" else None,
             seq=seq,
             start_seq=self._started_seq,
-            params=[round(p, 5) for p in params],
+            params=self._current_params,
         )
 
     def _behavior_event(self, match: Match, t: float) -> BehaviorEvent:

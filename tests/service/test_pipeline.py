@@ -41,6 +41,11 @@ def test_action_events_start_at_the_decoders_onset_not_at_the_report(synthetic_v
     # One action ends where the next begins; starts never go back in time.
     for end, nxt in zip(ends[:-1], starts[1:], strict=True):
         assert end.end == pytest.approx(nxt.start) and end.seq == nxt.seq
+    # An end event is its start's action: the same unit, start and parameters.
+    for start, end in zip(starts, ends, strict=True):
+        same = ("unit", "start", "start_seq", "params")
+        assert [getattr(end, f) for f in same] == [getattr(start, f) for f in same]
+    assert any(start.params for start in starts)
     onsets = [e.start_seq for e in starts if e.start_seq is not None]
     assert onsets == sorted(onsets)
     # The onsets lie nearer the performance's true action starts than the reports do.
