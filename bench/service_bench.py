@@ -7,7 +7,9 @@ synthetic performances at 120 Hz and listens to the events.
 
 1. Latency: one performer; for every action event and imitation command, the time from
    publishing the frame that caused it to receiving the event (p50, p99). Baseline, side by
-   side: the same frames through the performer pipeline in this process, without Zenoh.
+   side: the same frames through the performer pipeline in this process, without Zenoh. The
+   performance lasts ``--latency-seconds`` (50 s: about 73 action events, so the p99 is one of
+   the two largest; the JSON gives ``latency_action_events``).
 2. The same latency with the frames sent as ROS 2 ``sensor_msgs/msg/JointState`` (CDR, with
    rmw_zenoh's attachment) on rmw_zenoh's key; beside it, in this process, the cost of taking a
    frame in (``Ingest.push`` of a native frame against ``Ingest.push_joint_state`` of the same
@@ -33,12 +35,13 @@ synthetic performances at 120 Hz and listens to the events.
    instances (``scale_out`` in the JSON, one object per N).
 
     python bench/service_bench.py [--seconds 8] [--max-performers 128] [--generators 1]
-        [--capacity-only] [--batch] [--instances 1 2] [--json]
+        [--latency-seconds 50] [--capacity-only] [--batch] [--instances 1 2] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import socket
 import subprocess
@@ -46,6 +49,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -77,6 +81,8 @@ from service.settings import PipelineSettings  # noqa: E402
 from service.zconfig import zenoh_config  # noqa: E402
 
 RATE = 120.0
+#: Numbers the capacity runs, so that each run's performers are new to the service.
+_RUNS = itertools.count()
 
 
 def free_port() -> int:
@@ -241,9 +247,14 @@ def capacity(
     mode: str = "peer",
     batch: bool = False,
 ) -> tuple[bool, float, int, int, str, LoadReport]:
-    """N performers at 120 Hz from the load generator; whether the service(s) kept up, and why not."""
+    """N performers at 120 Hz from the load generator; whether the service(s) kept up, and why not.
+
+    Every run's performers are new ones: a name used by an earlier run (whose pipeline lives
+    until ``idle_seconds`` of silence) would see its frames, numbered from 0 again, refused as
+    duplicates. A run in which any frame is refused, for any reason, is not sustained.
+    """
     before = statuses(session, instances)
-    names = [f"cap{n}-{k}" for k in range(n)]
+    names = [f"cap{next(_RUNS)}-{n}-{k}" for k in range(n)]
     load = run_load(endpoint, values, lid, names, seconds, generators, mode=mode, batch=batch)
     end = time.perf_counter()
     expected = sum(b.frames for b in before) + load.frames
@@ -256,12 +267,19 @@ def capacity(
             break
         time.sleep(0.02)
     processed = sum(x.frames for x in now) - sum(b.frames for b in before)
-    overload = sum(x.rejected.get("overload", 0) for x in now) - sum(b.rejected.get("overload", 0) for b in before)
+    refused = Counter[str]()
+    for x in now:
+        refused.update(x.rejected)
+    for b in before:
+        refused.subtract(b.rejected)
     why = []
     if drained is None or drained >= 0.5:
         why.append("backlog not drained within 0.5 s")
-    if overload:
-        why.append(f"{overload} frames refused for overload")
+    if refused["overload"]:
+        why.append(f"{refused['overload']} frames refused for overload")
+    others = {reason: count for reason, count in refused.items() if count > 0 and reason != "overload"}
+    if others:
+        why.append(f"frames refused: {others}")
     if load.fell_behind:
         # The generator itself fell behind: the run says nothing of the service.
         why.append(f"the load generator ran up to {load.lag_max * 1000:.0f} ms late (its own failure)")
@@ -374,14 +392,28 @@ def scale_out(
     return rows
 
 
+def performance(fps: float, seconds: float) -> np.ndarray:
+    """``seconds`` of synthetic performance at the 120 Hz stream rate: the test performance
+    (seed 50) and, beyond its 101 s, the next seeds' after it."""
+    parts: list[np.ndarray] = []
+    needed = max(1, round(seconds * RATE))
+    seed = 50
+    while sum(len(p) for p in parts) < needed:
+        motion = perform(seed=seed, fps=fps).motion
+        parts.append(resample(motion.values, round(motion.n_frames * RATE / fps)))
+        seed += 1
+    return np.concatenate(parts)[:needed]
+
+
 def latency_phases(
     session: zenoh.Session, vocab: Vocabulary, values: np.ndarray, lid: str, report: dict[str, object]
 ) -> None:
-    """Phases 1 and 2: one performer's latency, native and as JointState, with their baselines."""
-    # 50 s of performance: enough action events (~130) that the p99 is not just the maximum.
-    base = baseline(vocab, values[:6000], lid)
-    native = native_frames(values[:6000], lid)
+    """Phases 1 and 2: one performer's latency over ``values``, native and as JointState, with their baselines."""
+    base = baseline(vocab, values, lid)
+    native = native_frames(values, lid)
     lat = latency(session, native, keys.frames(performer="lat"))
+    report["latency_seconds"] = len(values) / RATE
+    report["latency_action_events"] = len(lat["action"])
     inside = status(session).latency_ms
     print("latency, one performer at 120 Hz (ms):")
     b50, b99 = np.percentile(base, [50, 99])
@@ -396,7 +428,7 @@ def latency_phases(
         print(f"  inside the service, frame arrival -> {kind} published ({summary['n']:.0f} events): ", end="")
         print(f"p50 {summary['p50']:.3f}  p99 {summary['p99']:.3f}  max {summary['max']:.3f}")
         report[f"service_{kind}_p50_ms"], report[f"service_{kind}_p99_ms"] = summary["p50"], summary["p99"]
-    cdr = joint_states(values[:6000], vocab.channels)
+    cdr = joint_states(values, vocab.channels)
     taken = intake(vocab, native, cdr)
     ros2 = latency(session, cdr, rmw_key("/joint_states", JOINT_STATE), "lat-ros2")
     print("the same frames as ROS 2 JointState (CDR) on rmw_zenoh's key (ms):")
@@ -435,6 +467,13 @@ def main() -> None:
     parser.add_argument(
         "--scale-latency-seconds", type=float, default=20.0, help="one performer's latency run per instance count"
     )
+    parser.add_argument(
+        "--latency-seconds",
+        type=float,
+        default=50.0,
+        help="length of the latency phases' performance (default 50 s, about 73 action events; longer "
+        "runs take further synthetic performances after the first, so that the p99 is not the maximum)",
+    )
     parser.add_argument("--capacity-only", action="store_true", help="skip the latency phases (1 and 2)")
     parser.add_argument(
         "--batch",
@@ -467,7 +506,7 @@ def main() -> None:
         with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
             status(session)
             if not args.capacity_only:
-                latency_phases(session, vocab, values, lid, report)
+                latency_phases(session, vocab, performance(args.vocab_fps, args.latency_seconds), lid, report)
             cost = worker_cost(vocab, values, lid)
             print(
                 f"worker time per frame in this process, 16 performers in rounds: {cost['without']:.0f} us without "
