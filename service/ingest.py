@@ -31,6 +31,8 @@ from service.settings import PipelineSettings
 __all__ = ["Accepted", "Ingest", "LayoutMap"]
 
 _PERFORMER_ID = re.compile(PERFORMER_ID)
+#: Verdicts of a performer's frame ordering that refuse the frame (:class:`service.ordering.Reorderer`).
+_REFUSED_BY_ORDER = ("duplicate", "late")
 
 
 class LayoutMap:
@@ -282,8 +284,10 @@ class Ingest:
         pipeline = self.pipelines.get(performer)
         if pipeline is None:
             pipeline = self.pipelines[performer] = PerformerPipeline(self.vocab, performer, self.settings)
-        self.frames += 1
         outputs, errors = pipeline.push(seq, t, values, defer)
+        if not any(e.reason in _REFUSED_BY_ORDER for e in errors):
+            # Accepted: a duplicate or late frame counts among the rejections only.
+            self.frames += 1
         accepted = Accepted(pipeline, errors=[self.count(e) for e in errors])
         if outputs:
             accepted.add(outputs)

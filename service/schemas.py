@@ -207,7 +207,8 @@ class ErrorReport(_Message):
 class Status(_Message):
     """The service's health: counters overall, and per performer for one page of performers.
 
-    ``frames`` and ``rejected`` count everything since start, evicted performers included.
+    ``frames`` (accepted) and ``rejected`` count everything since start, evicted performers
+    included; a frame refused as a duplicate or late counts in ``rejected`` only.
     ``performers`` holds at most one page: by default the performers with the most frames; the
     queries ``status?page=N`` (by id, from 0, of ``pages``) and ``status?performer=ID`` pick others.
     """

@@ -297,6 +297,7 @@ def test_bad_input_is_rejected_counted_and_reported(
         for reason in ("malformed", "schema", "non_finite", "channels", "too_large", "layout", "duplicate"):
             assert status.rejected.get(reason, 0) >= 1, (reason, status.rejected)
         assert status.performers["good"]["frames"] == len(values)
+        assert status.frames == len(values)  # the duplicates count among the rejections only
         assert_matches_offline(actions, synthetic_vocab, values)  # exactly as without the bad input
         assert errors.wait(lambda items: len(items) >= 8)
         assert all(isinstance(e, ErrorReport) for e in errors.items)
