@@ -392,17 +392,17 @@ def scale_out(
     return rows
 
 
-def performance(fps: float, seconds: float) -> np.ndarray:
-    """``seconds`` of synthetic performance at the 120 Hz stream rate: the test performance
-    (seed 50) and, beyond its 101 s, the next seeds' after it."""
+def performance(fps: float, seconds: float | None = None) -> np.ndarray:
+    """Synthetic performance at ``fps``, resampled to the 120 Hz stream rate: the test
+    performance (seed 50) whole, or ``seconds`` of it and, beyond its 101 s, of the next seeds'."""
     parts: list[np.ndarray] = []
-    needed = max(1, round(seconds * RATE))
+    needed = 1 if seconds is None else max(1, round(seconds * RATE))
     seed = 50
     while sum(len(p) for p in parts) < needed:
         motion = perform(seed=seed, fps=fps).motion
         parts.append(resample(motion.values, round(motion.n_frames * RATE / fps)))
         seed += 1
-    return np.concatenate(parts)[:needed]
+    return parts[0] if seconds is None else np.concatenate(parts)[:needed]
 
 
 def latency_phases(
@@ -496,8 +496,7 @@ def main() -> None:
     folder = Path(tempfile.mkdtemp(prefix="service-bench-"))
     path = vocab.save(folder / "bench.vocab")
     # The test performance at the vocabulary's rate, resampled to the 120 Hz stream rate.
-    test = perform(seed=50, fps=args.vocab_fps).motion
-    values = resample(test.values, round(test.n_frames * RATE / args.vocab_fps))
+    values = performance(args.vocab_fps)
     print(f"vocabulary at {args.vocab_fps:g} fps: a decision every {OnlineRecognizer(vocab).every} frames")
     lid = layout_id(list(vocab.channels))
     endpoint = f"tcp/127.0.0.1:{free_port()}"
