@@ -23,7 +23,8 @@ synthetic performances at 120 Hz and listens to the events.
    (``capacity_limited_by_generator``). The service builds imitation commands only while a
    robot subscribes to them, so the search runs twice: with no robot (``capacity_performers``,
    a capture stage that recognizes), then with this process subscribed to the robot's commands
-   (``capacity_performers_with_commands``: every performer imitated). Beside it, in this
+   (``capacity_performers_with_commands``: every performer imitated; the commands this
+   process received over that search, ``capacity_commands_received``). Beside it, in this
    process, the worker's mean time per frame for 16 interleaved performers with and without
    commands (``worker_us_per_frame``, ``worker_us_per_frame_with_commands``). With
    ``--batch`` each generator publishes one frame batch per tick, all its performers' frames
@@ -540,6 +541,7 @@ def main() -> None:
             best, own = search()
             robot.undeclare()
             print(f"sustained: {best} performers at 120 Hz with commands ({received[0]} commands received)")
+            report["capacity_commands_received"] = received[0]
             report["capacity_performers_with_commands"] = best
             report["capacity_with_commands_limited_by_generator"] = own
     finally:
