@@ -36,12 +36,12 @@ import zenoh
 from pydantic import BaseModel
 
 from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positions, read_joint_map
-from primitives.segment.resampling import resample
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_BATCH_PAYLOAD, MAX_PAYLOAD, CodecError, encode, parse, split_batch
 from service.ingest import Accepted, Ingest
 from service.pipeline import PerformerPipeline
+from service.rehearsal import DecisionClock, Rehearsal, instance_rows
 from service.ros2 import JointMap
 from service.scheduler import FairQueue, Waiting
 from service.schemas import PERFORMER_ID, ErrorReport, Frame, ImitationCommand, Status, layout_id
@@ -124,6 +124,9 @@ class ServiceNode:
             raise ValueError(f"imitate must be a key-expression chunk, got {settings.imitate!r} ({error})") from None
         self._imitated: dict[str, bool] = {}
         self._robot_listening = False
+        # When live decision frames are due, for the rehearsals of an idle worker (service.rehearsal).
+        self._clock = DecisionClock(settings.rehearse_seconds) if settings.rehearse_seconds > 0 else None
+        self._rehearsal: Rehearsal | None = None
 
     # -- lifecycle ----------------------------------------------------------------------
     def start(self) -> ServiceNode:
@@ -170,11 +173,7 @@ class ServiceNode:
         # frame (a first event took 7-12 ms loading the filter's and the projection's).
         probe = PerformerPipeline(self.vocab, "warm-up", self.pipeline_settings)
         n = max(self.vocab.manifest.window_frames, probe.kalman.frames_to_steady) + 2 * probe.recognizer.every + 1
-        primitive = next(iter(self.vocab.primitives.values()), None)
-        if primitive is not None:
-            rows = resample(primitive.instances[0], n)
-        else:
-            rows = np.zeros((n, len(self.vocab.channels)))
+        rows = instance_rows(self.vocab, n)
         fps, layout = self.vocab.manifest.fps, ingest.layouts.own
         # With a JointState subscriber, every other frame comes as CDR (building the decoder
         # took a first JointState 0.1-0.3 s).
@@ -194,6 +193,9 @@ class ServiceNode:
         # Each primitive's interpolant is fitted on first use: a unit's first command paid for it
         # (up to 3.7 ms in the service's trace).
         self.vocab.runtime.warm()
+        if self._clock is not None:
+            self._rehearsal = Rehearsal(self.vocab, self.pipeline_settings, layout)
+            self._rehearsal.run()
 
     def stop(self) -> None:
         """Stop taking frames, finish the queued ones (``drain_seconds`` at most, the rest dropped
@@ -361,24 +363,38 @@ class ServiceNode:
                     log.warning("shutdown: %d queued frame(s) dropped", dropped)
                     with self._refused_lock:
                         self._refused["shutdown"] += dropped
-            items = self._queue.get_round(self.settings.round_frames, timeout=0.2)
+            wait = self._clock.wait(time.perf_counter()) if self._clock is not None else 0.2
+            items = self._queue.get_round(self.settings.round_frames, timeout=wait)
             if not items:
                 if self._stopping.is_set():
                     self._guarded(self._flush_all)
                     self._guarded(self._report_refused)
                     return
+                self._guarded(self._rehearse)
             else:
                 began = time.perf_counter()
                 try:
                     self._handle_round(items)
                 finally:
-                    self._queue.done(time.perf_counter() - began)
+                    ended = time.perf_counter()
+                    self._queue.done(ended - began)
+                    if self._clock is not None:
+                        self._clock.worked(ended)
             if time.monotonic() >= next_housekeeping:
                 next_housekeeping = time.monotonic() + _HOUSEKEEPING
                 self._guarded(self._housekeeping)
             if time.monotonic() >= next_report:
                 next_report = time.monotonic() + _REPORTS
                 self._guarded(self._report_refused)
+
+    def _rehearse(self) -> None:
+        """With nothing waiting: one decision on the throwaway performer, when the clock says a
+        live decision frame is due within ``rehearse_seconds`` (:class:`~service.rehearsal.DecisionClock`)."""
+        if self._clock is None or self._rehearsal is None or not self._clock.take(time.perf_counter()):
+            return
+        began = time.perf_counter()
+        self._rehearsal.run(lambda: self._queue.pending > 0)
+        self._queue.charge(time.perf_counter() - began)
 
     def _guarded(self, work: Any, *args: Any) -> Any:
         """``work(*args)``, or None when it raised (logged and counted as ``internal``)."""
@@ -411,6 +427,8 @@ class ServiceNode:
         if not self._queue.release(performer):
             return
         self._imitated.pop(performer, None)
+        if self._clock is not None:
+            self._clock.forget(performer)
         self._emit(performer, self.ingest.evict(performer))
         prefix = self.settings.prefix
         for key in (keys.actions(prefix, performer), keys.behaviors(prefix, performer)):
@@ -465,6 +483,8 @@ class ServiceNode:
             self._publish(keys.errors(self.settings.prefix), report)
         if got.pipeline is None:
             return
+        if self._clock is not None:
+            self._clock.saw(performer, received, got.pipeline.frames_to_decision)
         # Action events first, then the robot's command, then behavior progress: the command
         # does not wait for the behavior events' publication.
         self._emit(performer, got.actions)
@@ -589,6 +609,7 @@ class ServiceNode:
             performers_evicted=self.ingest.evicted,
             page=page,
             pages=pages,
+            rehearsals=self._rehearsal.count if self._rehearsal is not None else 0,
         )
 
     def _on_status(self, query: zenoh.Query) -> None:

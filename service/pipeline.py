@@ -108,6 +108,11 @@ class PerformerPipeline:
         return out, errors
 
     @property
+    def frames_to_decision(self) -> int:
+        """Frames still to come before the next decision: the push of that many makes it (>= 1)."""
+        return max(self.recognizer.frames_to_decision - len(self._held), 1)
+
+    @property
     def due(self) -> bool:
         """Whether the newest frame waits for its decision (a push with ``defer``)."""
         return self._due is not None

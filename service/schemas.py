@@ -228,3 +228,6 @@ class Status(_Message):
         default_factory=dict,
         description="per event kind, a frame's arrival to its event's publication: p50, p99, max, n (recent events)",
     )
+    rehearsals: int = Field(
+        default=0, ge=0, description="decisions rehearsed on a throwaway performer while the worker was idle"
+    )

@@ -117,6 +117,13 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
     idle_seconds: float = Field(
         default=30.0, ge=0.0, description="a performer silent this long is evicted, its actions ended (0: never)"
     )
+    rehearse_seconds: float = Field(
+        default=0.002,
+        ge=0.0,
+        le=0.05,
+        description="an idle worker rehearses one decision on a throwaway performer this long before a live "
+        "performer's next decision frame is due, so that it finds the caches warm (0: off)",
+    )
     max_layouts: int = Field(default=64, ge=1, le=100_000, description="channel layouts remembered at most")
     drain_seconds: float = Field(
         default=5.0, ge=0.0, le=600.0, description="at shutdown, seconds to finish queued frames before dropping them"

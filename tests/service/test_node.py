@@ -102,6 +102,47 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         node.stop()
 
 
+def stream_paced(session: zenoh.Session, performer: str, values: np.ndarray, channels: list[str], fps: float) -> None:
+    """``stream`` at the frames' own rate, as a live capture sends them."""
+    pub = session.declare_publisher(keys.frames(performer=performer), congestion_control=zenoh.CongestionControl.BLOCK)
+    wait_for_match(pub)
+    began = time.perf_counter()
+    for i, v in enumerate(values):
+        time.sleep(max(0.0, began + i / fps - time.perf_counter()))
+        pub.put(encode(Frame(performer=performer, seq=i, t=i / fps, values=v.tolist(), layout=layout_id(channels))))
+    pub.undeclare()
+
+
+@pytest.mark.parametrize("rehearse", [0.0, 0.002])
+def test_an_idle_worker_rehearses_before_a_paced_performers_decisions(  # type: ignore[no-untyped-def]
+    synthetic_vocab: Vocabulary, endpoint: str, client, collector, rehearse: float
+) -> None:
+    test = perform(seed=21).motion
+    values = test.values[: int(3 * test.fps)]
+    node = start(synthetic_vocab, endpoint, rehearse_seconds=rehearse)
+    try:
+        session = client()
+        actions = collector()
+        sub = session.declare_subscriber(keys.actions(performer="p1"), actions)
+        time.sleep(0.3)
+        stream_paced(session, "p1", values, list(test.channels), test.fps)
+        assert node.wait_idle(30, received=len(values))
+        assert_matches_offline(actions, synthetic_vocab, values)
+        status = node.status()
+        # The throwaway performer is in no count, and the live one's frames are all there.
+        assert status.frames == len(values) and "rehearsal" not in status.performers and not status.rejected
+        decisions = len(values) // OnlineRecognizer(synthetic_vocab).every
+        if rehearse:
+            # At most one per decision frame, one for the frame expected after the last, and the
+            # warm-up's; on a quiet machine nearly all.
+            assert decisions // 4 <= status.rehearsals <= decisions + 2
+        else:
+            assert status.rehearsals == 0
+        sub.undeclare()
+    finally:
+        node.stop()
+
+
 _FIRST_PERFORMER = """
 import json, sys
 import zenoh
