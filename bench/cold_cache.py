@@ -9,17 +9,21 @@ so the work starts after a pause. This measures how much slower the same work ru
    thread (the CPU never idle).
 2. The performer pipeline itself (``PerformerPipeline.push``, a vocabulary of the embedded
    default at 120 fps): its frames back to back, and paced at 120 Hz asleep and spinning; per
-   frame p50 and p99, and the median of the decision frames (the slowest 1/12).
+   frame p50 and p99, and the median of the decision frames (the slowest 1/12). Paced asleep
+   once more with the service's rehearsal (``service.rehearsal.Rehearsal``): one decision on a
+   throwaway performer 2 ms before each decision frame, as an idle service worker makes it.
 
 If spinning does not keep the work fast, the slowdown is not the CPU's idle states nor the
 scheduler's wake-up: the caches are refilled by other work on the host while this process
-waits, and the only lever left to the service is doing less distinct work per frame.
+waits. The service's levers are then less distinct work per frame, and the same work done
+just before the frame comes (the rehearsal row).
 
     python bench/cold_cache.py [--repeat 300] [--json]
 
 Prints the medians and their ratio to back to back; with ``--json``, one JSON object last with
 ``rows`` (``part``, ``pause_ms``, ``wait``, ``median_us``, ``p90_us``; the pipeline's rows add
-``p99_us`` and ``decision_us``) and ``ratios`` (paused over back to back, by row).
+``p99_us`` and ``decision_us``, and its ``wait`` is ``none``, ``sleep``, ``spin`` or
+``sleep_rehearsed``) and ``ratios`` (paused over back to back, by row).
 """
 
 from __future__ import annotations
@@ -42,8 +46,13 @@ from primitives.data.synthetic import default_training_set, perform  # noqa: E40
 from primitives.training.trainer import train  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
 from service.pipeline import PerformerPipeline  # noqa: E402
+from service.rehearsal import Rehearsal  # noqa: E402
+from service.schemas import layout_id  # noqa: E402
+from service.settings import PipelineSettings  # noqa: E402
 
 RATE = 120.0
+#: Seconds before a decision frame that the service's rehearsal runs (its default).
+LEAD = 0.002
 PAUSES_MS = (0.0, 0.1, 1.0, 1000.0 / RATE, 30.0)
 
 
@@ -76,13 +85,19 @@ def paused_workload(pause_s: float, wait: Callable[[float], None], repeat: int) 
     return times * 1e6
 
 
-def paced_pipeline(vocab: Vocabulary, values: np.ndarray, wait: Callable[[float], None] | None) -> np.ndarray:
-    """Per-frame times (us) of one performer's pipeline, the frames at 120 Hz (``wait``) or back to back."""
+def paced_pipeline(
+    vocab: Vocabulary, values: np.ndarray, wait: Callable[[float], None] | None, rehearsal: Rehearsal | None = None
+) -> np.ndarray:
+    """Per-frame times (us) of one performer's pipeline, the frames at 120 Hz (``wait``) or back to
+    back; with ``rehearsal``, one rehearsed decision ``LEAD`` seconds before each decision frame."""
     pipeline = PerformerPipeline(vocab, "cold")
     times = np.empty(len(values))
     start = time.perf_counter()
     for i, row in enumerate(values):
         if wait is not None:
+            if rehearsal is not None and pipeline.frames_to_decision == 1:
+                wait(max(0.0, start + i / RATE - LEAD - time.perf_counter()))
+                rehearsal.run()
             wait(max(0.0, start + i / RATE - time.perf_counter()))
         began = time.perf_counter()
         pipeline.push(i, i / RATE, row)
@@ -120,8 +135,10 @@ def main() -> None:
     every = 1000.0 / RATE
     print(f"the performer pipeline, {len(values)} frames, us per frame:")
     decision_base = 0.0
-    for name, pacing in (("none", None), ("sleep", time.sleep), ("spin", spin)):
-        times = paced_pipeline(vocab, values, pacing)
+    rehearsal = Rehearsal(vocab, PipelineSettings(), layout_id(vocab.channels))
+    pacings = (("none", None), ("sleep", time.sleep), ("spin", spin), ("sleep_rehearsed", time.sleep))
+    for name, pacing in pacings:
+        times = paced_pipeline(vocab, values, pacing, rehearsal if name == "sleep_rehearsed" else None)
         p50, p90, p99 = (float(x) for x in np.percentile(times, [50, 90, 99]))
         decision = float(np.median(times[times >= np.percentile(times, 100 - 100 / 12)]))
         rows.append({"part": "pipeline", "pause_ms": every if pacing else 0.0, "wait": name,
@@ -130,8 +147,8 @@ def main() -> None:
             decision_base = decision
         else:
             ratios[f"pipeline_decision_{name}"] = decision / decision_base
-        label = "back to back" if pacing is None else f"120 Hz, {name}"
-        print(f"  {label:>16}: p50 {p50:7.1f}  p99 {p99:7.1f}  decision frames {decision:7.1f}")
+        label = "back to back" if pacing is None else f"120 Hz, {name.replace('_', ', ')}"
+        print(f"  {label:>24}: p50 {p50:7.1f}  p99 {p99:7.1f}  decision frames {decision:7.1f}")
     if args.json:
         print(json.dumps({"rows": rows, "ratios": ratios}))
 

@@ -363,7 +363,10 @@ class ServiceNode:
                     log.warning("shutdown: %d queued frame(s) dropped", dropped)
                     with self._refused_lock:
                         self._refused["shutdown"] += dropped
-            wait = self._clock.wait(time.perf_counter()) if self._clock is not None else 0.2
+            wait = 0.2
+            if self._clock is not None and self._queue.pending == 0:
+                # Read only when the worker would block: it looks at every performer.
+                wait = self._clock.wait(time.perf_counter())
             items = self._queue.get_round(self.settings.round_frames, timeout=wait)
             if not items:
                 if self._stopping.is_set():

@@ -265,6 +265,11 @@ class PerformerPipeline:
             self.counts["commands"] += 1
         return command
 
+    def start_event(self, decision: Decision, t: float, seq: int) -> ActionEvent:
+        """The start event ``decision`` gives at frame ``seq`` (``t`` s), with its parameters,
+        as a change to it would publish it; it becomes the parameters of the current action."""
+        return self._action_event("start", decision, t, seq)
+
     def _action_event(
         self, phase: str, decision: Decision, t: float, seq: int, end: float | None = None
     ) -> ActionEvent:

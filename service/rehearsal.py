@@ -11,7 +11,9 @@ and no live performer's state is touched.
 
 It is worth only to an idle worker: a busy one has its caches warm, and
 the worker asks :meth:`DecisionClock.take` only when it has nothing waiting, and the clock
-says no when the worker worked within the last 2 ms.
+says no when the worker worked within the last 4 ms (at 120 Hz one performer leaves it idle
+about 6 ms before a rehearsal; a worker busy for more than about a quarter of each frame period
+is left alone).
 """
 
 from __future__ import annotations
@@ -66,7 +68,7 @@ class DecisionClock:
         A rehearsal is skipped when the frame is due within this many seconds.
     """
 
-    def __init__(self, lead: float, min_idle: float = 0.002, margin: float = 0.0005) -> None:
+    def __init__(self, lead: float, min_idle: float = 0.004, margin: float = 0.0005) -> None:
         if not lead > 0:
             raise ValueError(f"lead must be > 0 seconds, got {lead}")
         if not (min_idle >= 0 and 0 <= margin < lead):
@@ -156,7 +158,7 @@ class Rehearsal:
             self.restarts += 1
             pipeline = None
         # The frames before the decision frame are only held: pushed without their intake.
-        while pipeline is not None and pipeline.recognizer.frames_to_decision - len(pipeline._held) > 1:
+        while pipeline is not None and pipeline.frames_to_decision > 1:
             pipeline.push(self._seq, self._seq / fps, self._rows[self._seq % len(self._rows)])
             self._seq += 1
         if interrupted():
@@ -172,7 +174,7 @@ class Rehearsal:
         decision = got.pipeline.recognizer.current
         if decision is not None:
             # The event a change would give, with its parameters (the projection), encoded.
-            event = got.pipeline._action_event("start", decision, self._seq / fps, self._seq)
+            event = got.pipeline.start_event(decision, self._seq / fps, self._seq)
             parse(encode(event))
         self.count += 1
         return True
