@@ -44,11 +44,21 @@ def frame_labels_from_events(events: list[ActionEvent], n_frames: int) -> np.nda
 
 
 def stream(
-    session: zenoh.Session, performer: str, values: np.ndarray, channels: list[str], fps: float, first: int = 0
+    session: zenoh.Session,
+    performer: str,
+    values: np.ndarray,
+    channels: list[str],
+    fps: float,
+    first: int = 0,
+    paced: bool = False,
 ) -> None:
+    """Publish ``values`` as frames from ``first`` on, as fast as possible or, ``paced``, at ``fps``."""
     pub = session.declare_publisher(keys.frames(performer=performer), congestion_control=zenoh.CongestionControl.BLOCK)
     wait_for_match(pub)
+    began = time.perf_counter()
     for i, v in enumerate(values, start=first):
+        if paced:
+            time.sleep(max(0.0, began + (i - first) / fps - time.perf_counter()))
         frame = Frame(performer=performer, seq=i, t=i / fps, values=v.tolist(), layout=layout_id(channels))
         pub.put(encode(frame))
     pub.undeclare()
@@ -102,17 +112,6 @@ def test_the_network_changes_nothing(synthetic_vocab: Vocabulary, endpoint: str,
         node.stop()
 
 
-def stream_paced(session: zenoh.Session, performer: str, values: np.ndarray, channels: list[str], fps: float) -> None:
-    """``stream`` at the frames' own rate, as a live capture sends them."""
-    pub = session.declare_publisher(keys.frames(performer=performer), congestion_control=zenoh.CongestionControl.BLOCK)
-    wait_for_match(pub)
-    began = time.perf_counter()
-    for i, v in enumerate(values):
-        time.sleep(max(0.0, began + i / fps - time.perf_counter()))
-        pub.put(encode(Frame(performer=performer, seq=i, t=i / fps, values=v.tolist(), layout=layout_id(channels))))
-    pub.undeclare()
-
-
 @pytest.mark.parametrize("rehearse", [0.0, 0.002])
 def test_an_idle_worker_rehearses_before_a_paced_performers_decisions(  # type: ignore[no-untyped-def]
     synthetic_vocab: Vocabulary, endpoint: str, client, collector, rehearse: float
@@ -125,7 +124,7 @@ def test_an_idle_worker_rehearses_before_a_paced_performers_decisions(  # type: 
         actions = collector()
         sub = session.declare_subscriber(keys.actions(performer="p1"), actions)
         time.sleep(0.3)
-        stream_paced(session, "p1", values, list(test.channels), test.fps)
+        stream(session, "p1", values, list(test.channels), test.fps, paced=True)
         assert node.wait_idle(30, received=len(values))
         assert_matches_offline(actions, synthetic_vocab, values)
         status = node.status()
