@@ -98,23 +98,30 @@ class DecisionClock:
         """The worker finished a piece of work at ``now``."""
         self._worked = now
 
-    def next_due(self) -> float | None:
-        """The earliest expected arrival of a decision frame (``perf_counter``), None when none is known."""
-        due = [last + interval * left for last, interval, left in self._state.values() if not math.isnan(interval)]
+    def next_due(self, after: float = -math.inf) -> float | None:
+        """The earliest expected arrival of a decision frame later than ``after`` (``perf_counter``),
+        None when none is known."""
+        due = [
+            at
+            for last, interval, left in self._state.values()
+            if not math.isnan(interval) and (at := last + interval * left) > after
+        ]
         return min(due) if due else None
 
     def wait(self, now: float) -> float:
         """Seconds the worker may block for frames before the next rehearsal is due (at most 0.2)."""
-        due = self.next_due()
-        if due is None or due <= self._taken:
+        # Frames already rehearsed for (or skipped) are passed over: a performer that stopped
+        # sending keeps its last expectation until it is evicted, and must not hold back others.
+        due = self.next_due(self._taken)
+        if due is None:
             return _LONGEST_WAIT
         return min(_LONGEST_WAIT, max(0.0, due - self.lead - now))
 
     def take(self, now: float) -> bool:
         """Whether to rehearse now (the worker has nothing waiting). A rehearsal due now is
         taken, made or skipped, so that the worker blocks again until new frames come."""
-        due = self.next_due()
-        if due is None or due <= self._taken or due - now > self.lead:
+        due = self.next_due(self._taken)
+        if due is None or due - now > self.lead:
             return False
         self._taken = due
         return due - now >= self.margin and now - self._worked >= self.min_idle

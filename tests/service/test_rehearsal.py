@@ -63,6 +63,12 @@ def test_a_rehearsal_is_due_once_per_expected_frame_and_only_to_an_idle_worker()
     for i in range(36, 48):
         clock.saw("ann", 1.0 + i / 100, 48 - i)
     assert clock.wait(1.5) == 0.0 and not clock.take(1.5) and clock.wait(1.5) == 0.2
+    # A performer that stopped (ann, expected at 1.48 s) does not hold back one that goes on.
+    for i in range(12):
+        clock.saw("bob", 1.5 + i / 100, 12 - i)
+    clock.worked(1.6102)
+    assert clock.next_due() == pytest.approx(1.48) and clock.next_due(1.5) == pytest.approx(1.62)
+    assert clock.wait(1.611) == pytest.approx(0.007) and clock.take(1.6185)
     with pytest.raises(ValueError, match="lead"):
         DecisionClock(lead=0.0)
     with pytest.raises(ValueError, match="margin"):
