@@ -40,7 +40,6 @@ from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_BATCH_PAYLOAD, MAX_PAYLOAD, CodecError, encode, parse, split_batch
 from service.ingest import Accepted, Ingest
-from service.pipeline import PerformerPipeline
 from service.rehearsal import DecisionClock, Rehearsal, instance_rows
 from service.ros2 import JointMap
 from service.scheduler import FairQueue, Waiting
@@ -171,9 +170,7 @@ class ServiceNode:
         # Long enough for a full window and the filter's steady step, with decisions after
         # both: each takes compiled kernels that would otherwise load on a live performer's
         # frame (a first event took 7-12 ms loading the filter's and the projection's).
-        probe = PerformerPipeline(self.vocab, "warm-up", self.pipeline_settings)
-        n = max(self.vocab.manifest.window_frames, probe.kalman.frames_to_steady) + 2 * probe.recognizer.every + 1
-        rows = instance_rows(self.vocab, n)
+        rows = instance_rows(self.vocab, self.pipeline_settings, 2)
         fps, layout = self.vocab.manifest.fps, ingest.layouts.own
         # With a JointState subscriber, every other frame comes as CDR (building the decoder
         # took a first JointState 0.1-0.3 s).

@@ -39,9 +39,13 @@ _INTERVAL_WEIGHT = 0.1
 _LONGEST_WAIT = 0.2
 
 
-def instance_rows(vocab: Vocabulary, frames: int) -> np.ndarray:
-    """A primitive's first training instance resampled to ``frames`` rows, shape (frames,
-    n_channels): motion the vocabulary knows, for a throwaway performer (zeros without primitives)."""
+def instance_rows(vocab: Vocabulary, settings: PipelineSettings, decisions: int) -> np.ndarray:
+    """Motion the vocabulary knows, for a throwaway performer: a primitive's first training
+    instance (zeros without primitives), shape (n_frames, n_channels), resampled long enough
+    for a full window and the Kalman filter's steady step with ``decisions`` decisions after
+    both, so that every kernel a live performer's frames take runs on it."""
+    probe = PerformerPipeline(vocab, "probe", settings)
+    frames = max(vocab.manifest.window_frames, probe.kalman.frames_to_steady) + decisions * probe.recognizer.every + 1
     primitive = next(iter(vocab.primitives.values()), None)
     if primitive is None:
         return np.zeros((frames, len(vocab.channels)))
@@ -142,9 +146,7 @@ class Rehearsal:
         self.vocab = vocab
         self._settings = settings.model_copy(update={"commands": False})
         self._layout = layout
-        probe = PerformerPipeline(vocab, "rehearsal", self._settings)
-        n = max(vocab.manifest.window_frames, probe.kalman.frames_to_steady) + 4 * probe.recognizer.every
-        self._rows = instance_rows(vocab, n)
+        self._rows = instance_rows(vocab, self._settings, 4)
         self._ingest = Ingest(vocab, self._settings)
         self._seq = 0
         #: Rehearsals run to their end, and times the instance was started again.
@@ -160,7 +162,7 @@ class Rehearsal:
         pipeline = self._ingest.pipelines.get("rehearsal")
         if pipeline is not None and self._seq >= len(self._rows):
             # Start the instance again, as a fresh performer would (the filter back on its schedule).
-            self._ingest.pipelines.clear()
+            self._ingest = Ingest(self.vocab, self._settings)
             self._seq = 0
             self.restarts += 1
             pipeline = None
