@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 import os
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -43,6 +44,16 @@ def add_clustering_option(parser: argparse.ArgumentParser, what: str = "the acti
         default=CLUSTERINGS[0],
         help=f"how {what} are derived (default: {CLUSTERINGS[0]}, the trainer's)",
     )
+
+
+def figure(report: Mapping[str, object], key: str) -> float:
+    """A numeric figure of an evaluation report (``primitives evaluate``'s keys), NaN where it is ``None``."""
+    value = report[key]
+    if value is None:
+        return math.nan
+    if not isinstance(value, int | float):
+        raise TypeError(f"{key} is not a number: {value!r}")
+    return float(value)
 
 
 def need(path: Path) -> Path:

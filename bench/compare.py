@@ -30,12 +30,13 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, cmu_class_folds, cmu_folds, need, single_thread
+from common import HDM05, cmu_class_folds, cmu_folds, figure, need, single_thread
 
 single_thread()
 
@@ -45,6 +46,7 @@ from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normal
 from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information  # noqa: E402
+from primitives.evaluation.report import VocabularyScores  # noqa: E402
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores  # noqa: E402
 from primitives.evaluation.selection import CANDIDATES, resolve_clustering  # noqa: E402
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
@@ -163,7 +165,7 @@ class StreamResult:
 
 def stream_fold(
     tr_csv: Path, te_csv: Path
-) -> tuple[dict[str, dict[str, Any]], dict[str, StreamResult], np.ndarray, set[str]]:
+) -> tuple[dict[str, VocabularyScores], dict[str, StreamResult], np.ndarray, set[str]]:
     """The project and every peer on one split, streamed: each project row's evaluate --stream
     figures, every method's results, the test trial's true frame labels and the training labels.
     The peers work on the default vocabulary's features."""
@@ -232,12 +234,12 @@ def table_cmu() -> list[dict[str, object]]:
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     results: dict[str, list[float]] = {}
-    segmentation: dict[str, list[dict[str, Any]]] = {}
+    segmentation: dict[str, list[Mapping[str, Any]]] = {}
     timing: dict[str, list[float]] = {}
     for trial, tr_csv, te_csv in cmu_folds():
         evaluations, methods, truth, known_labels = stream_fold(tr_csv, te_csv)
         for name, r in evaluations.items():
-            results.setdefault(name, []).append(r["accuracy_known"])
+            results.setdefault(name, []).append(figure(r, "accuracy_known"))
             segmentation.setdefault(name, []).append(r)
             timing.setdefault(name, []).append(methods[name].ms_per_decision)
         known = np.isin(truth, list(known_labels))
@@ -288,9 +290,9 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
     for held, trial, tr, te in cmu_class_folds(classes):
         evaluations, methods, truth, _ = stream_fold(tr, te)
         for name, r in evaluations.items():
-            aurocs.setdefault(name, []).append(r["unknown_auroc"])
-            recall.setdefault(name, []).append(r["unknown_recall"])
-            false_unknown.setdefault(name, []).append(r["false_unknown_rate"])
+            aurocs.setdefault(name, []).append(figure(r, "unknown_auroc"))
+            recall.setdefault(name, []).append(figure(r, "unknown_recall"))
+            false_unknown.setdefault(name, []).append(figure(r, "false_unknown_rate"))
         labelled = truth != ""
         unseen = truth[labelled] == held
         for name, result in methods.items():

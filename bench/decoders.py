@@ -28,6 +28,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -83,7 +84,8 @@ def scores(
     out = {}
     for name, settings in CANDIDATES.items():
         result = evaluate_vocabulary(vocab.with_recognizer(settings), test_data, stream=True)
-        out[name] = {k: result[k] for k in KEYS}
+        figures: Mapping[str, object] = result
+        out[name] = {k: figures[k] for k in KEYS}
     return out
 
 

@@ -30,7 +30,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from common import CMU, cmu_folds, need, single_thread
+from common import CMU, cmu_folds, figure, need, single_thread
 
 single_thread()
 
@@ -139,8 +139,8 @@ def fold_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]) 
     predicted = np.repeat(decided, every)[: motion.n_frames]
     known = np.isin(truth, names)
     return {
-        "project_accuracy_known": float(scores["accuracy_known"]),
-        "project_false_unknown_rate": float(scores["false_unknown_rate"]),
+        "project_accuracy_known": figure(scores, "accuracy_known"),
+        "project_false_unknown_rate": figure(scores, "false_unknown_rate"),
         "raw_1nn_accuracy_known": float(np.mean(predicted[known] == truth[known])),
     }
 

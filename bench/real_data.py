@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, HDM05, add_clustering_option, cmu_class_folds, cmu_folds, need, single_thread
+from common import CMU, HDM05, add_clustering_option, cmu_class_folds, cmu_folds, figure, need, single_thread
 
 single_thread()
 
@@ -31,11 +31,12 @@ import numpy as np  # noqa: E402
 from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index  # noqa: E402
+from primitives.evaluation.report import Evaluation  # noqa: E402
 from primitives.training.trainer import TrainerConfig, train, train_candidates  # noqa: E402
 from primitives.units.clustering import kmeans  # noqa: E402
 
 
-def hdm05(config: TrainerConfig | None = None) -> dict[str, object]:
+def hdm05(config: TrainerConfig | None = None) -> Evaluation:
     need(HDM05)
     return evaluate(HDM05 / "train.csv", HDM05 / "test.csv", config=config)
 
@@ -63,8 +64,8 @@ def cmu_stream(config: TrainerConfig | None = None) -> dict[str, object]:
         print("  ", json.dumps(folds[-1]), flush=True)
     return {
         "folds": folds,
-        "mean_accuracy_known": float(np.mean([f["accuracy_known"] for f in folds])),
-        "mean_false_unknown_rate": float(np.mean([f["false_unknown_rate"] for f in folds])),
+        "mean_accuracy_known": float(np.mean([figure(f, "accuracy_known") for f in folds])),
+        "mean_false_unknown_rate": float(np.mean([figure(f, "false_unknown_rate") for f in folds])),
     }
 
 
@@ -85,10 +86,10 @@ def cmu_unknown(classes: list[str], config: TrainerConfig | None = None) -> dict
         print("  ", json.dumps(out[-1]), flush=True)
     return {
         "runs": out,
-        "mean_unknown_recall": float(np.mean([o["unknown_recall"] for o in out])),
-        "mean_false_unknown_rate": float(np.mean([o["false_unknown_rate"] for o in out])),
-        "mean_unknown_auroc": float(np.mean([o["unknown_auroc"] for o in out])),
-        "mean_accuracy_known": float(np.mean([o["accuracy_known"] for o in out])),
+        "mean_unknown_recall": float(np.mean([figure(o, "unknown_recall") for o in out])),
+        "mean_false_unknown_rate": float(np.mean([figure(o, "false_unknown_rate") for o in out])),
+        "mean_unknown_auroc": float(np.mean([figure(o, "unknown_auroc") for o in out])),
+        "mean_accuracy_known": float(np.mean([figure(o, "accuracy_known") for o in out])),
     }
 
 

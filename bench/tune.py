@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import add_clustering_option, cmu_folds, cmu_rows, single_thread
+from common import add_clustering_option, cmu_folds, cmu_rows, figure, single_thread
 
 single_thread()
 
@@ -64,7 +64,7 @@ def main() -> None:
         scores = []
         for cand in candidates:
             inner = [
-                evaluate(tr, te, True, TrainerConfig.model_validate(base | cand))["accuracy_known"]
+                figure(evaluate(tr, te, True, TrainerConfig.model_validate(base | cand)), "accuracy_known")
                 for _, tr, te in cmu_folds(inner_trials)
             ]
             scores.append((float(sum(inner) / len(inner)), cand))

@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, HDM05, need, nested_splits, single_thread
+from common import CMU, HDM05, figure, need, nested_splits, single_thread
 
 single_thread()
 
@@ -67,7 +67,7 @@ def score(
     vocab = train(train_data.motions, train_data.ranges, config)
     result = evaluate_vocabulary(vocab, test_data, stream=stream)
     agreement = unit_agreement(vocab)
-    return {k: float(result[k]) for k in (STREAM_KEYS if stream else SEGMENT_KEYS)} | {
+    return {k: figure(result, k) for k in (STREAM_KEYS if stream else SEGMENT_KEYS)} | {
         "n_units": vocab.n_units,
         "ari": agreement["ari"],
         "hungarian_accuracy": agreement["hungarian_accuracy"],

@@ -292,8 +292,10 @@ def evaluate_command(parser: argparse.ArgumentParser) -> Any:
     def run(args: argparse.Namespace) -> int:
         from primitives.data.loading import load_labeled
         from primitives.evaluation.contract import cross_validate, evaluate, evaluate_vocabulary
+        from primitives.evaluation.report import CrossValidation, Evaluation, VocabularyScores
 
         bar = ProgressBar(enabled=False if args.json else None)
+        result: CrossValidation | VocabularyScores | Evaluation
         if args.cv is not None:
             if args.train or args.test or args.vocab:
                 raise PrimitivesError("--cv takes one labels CSV: give it without --train, --test or --vocab")

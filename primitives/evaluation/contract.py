@@ -9,9 +9,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -23,6 +22,16 @@ from primitives.evaluation.metrics import (
     hungarian_accuracy,
     macro_f1,
     normalized_mutual_information,
+)
+from primitives.evaluation.report import (
+    CrossValidation,
+    Evaluation,
+    Fold,
+    OpenSetScores,
+    RangeScores,
+    Selection,
+    UnitAgreement,
+    VocabularyScores,
 )
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores
 from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
@@ -36,7 +45,7 @@ from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
 __all__ = ["cross_validate", "evaluate", "evaluate_vocabulary", "score_ranges", "unit_agreement"]
 
 
-def unit_agreement(vocab: Vocabulary) -> dict[str, Any]:
+def unit_agreement(vocab: Vocabulary) -> UnitAgreement:
     """How the units agree with the training labels (labelled points only).
 
     ``ari`` and ``nmi`` over the points; ``hungarian_accuracy``: the share of labelled training
@@ -82,7 +91,9 @@ def _frame_assignments(
     return out
 
 
-def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path | LabeledData, stream: bool = False) -> dict[str, Any]:
+def evaluate_vocabulary(
+    vocab: Vocabulary, test_csv: str | Path | LabeledData, stream: bool = False
+) -> VocabularyScores:
     """Score a trained vocabulary on a labels CSV (or labelled data already loaded).
 
     Besides :func:`score_ranges`' keys: ``clustering``, how the vocabulary's units were derived,
@@ -98,18 +109,16 @@ def evaluate_vocabulary(vocab: Vocabulary, test_csv: str | Path | LabeledData, s
 
 def score_ranges(
     vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange], stream: bool = False
-) -> dict[str, Any]:
+) -> RangeScores:
     """Score a trained vocabulary on labelled ranges of motions (the scores of :func:`evaluate_vocabulary`).
 
     Segment mode classifies each range; stream mode feeds each motion frame by frame and scores
     its labelled frames.
     """
-    result: dict[str, Any] = {"n_test": len(ranges), "units": vocab.manifest.training.units}
-    result.update(_score_stream(vocab, motions, ranges) if stream else _score_segments(vocab, motions, ranges))
-    return result
+    return _score_stream(vocab, motions, ranges) if stream else _score_segments(vocab, motions, ranges)
 
 
-def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, known: np.ndarray) -> dict[str, Any]:
+def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, known: np.ndarray) -> OpenSetScores:
     """Unknown detection: recall on unseen labels, false unknowns on known ones, AUROC of the distance."""
     return {
         "unknown_recall": float(np.mean(predicted[~known] == UNKNOWN)) if (~known).any() else None,
@@ -118,7 +127,7 @@ def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, kn
     }
 
 
-def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> dict[str, Any]:
+def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
     truth, predicted, distance, seconds = [], [], [], []
     for r in ranges:
         m = motions[r.motion]
@@ -132,6 +141,8 @@ def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequen
     truth_a, pred_a = np.array(truth), np.array(predicted)
     known = np.isin(truth_a, vocab.manifest.labels)
     return {
+        "n_test": len(ranges),
+        "units": vocab.manifest.training.units,
         "accuracy": float(np.mean(truth_a == pred_a)),
         "macro_f1": macro_f1(truth, predicted),
         "predict_ms_per_segment": 1000.0 * float(np.mean(seconds)),
@@ -139,7 +150,7 @@ def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequen
     }
 
 
-def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> dict[str, Any]:
+def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
     labels_per_motion: dict[int, np.ndarray] = {}
     for r in ranges:
         m = motions[r.motion]
@@ -178,6 +189,8 @@ def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence
     known = np.isin(truth_a, vocab.manifest.labels)
     lat = np.array(latencies) * 1000.0
     return {
+        "n_test": len(ranges),
+        "units": vocab.manifest.training.units,
         "accuracy": float(np.mean(truth_a == pred_a)),
         "accuracy_known": float(np.mean(truth_a[known] == pred_a[known])) if known.any() else None,
         "accuracy_known_by_onset": float(np.mean(truth_a[known] == onset_a[known])) if known.any() else None,
@@ -200,25 +213,24 @@ def evaluate(
     config: TrainerConfig | None = None,
     progress: Progress | None = None,
     recognizer: RecognizerSettings | None = None,
-) -> dict[str, Any]:
+) -> Evaluation:
     """Train on ``train_csv`` and score on ``test_csv``; the output of ``primitives evaluate``."""
     data = train_csv if isinstance(train_csv, LabeledData) else load_labeled(train_csv)
     t0 = time.perf_counter()
     vocab = train(data.motions, data.ranges, config, progress, recognizer)
     fit_seconds = time.perf_counter() - t0
-    result: dict[str, Any] = {
+    return {
         "n_train": len(data.ranges),
         "n_train_points": vocab.manifest.n_points,
         "n_units": vocab.n_units,
         **unit_agreement(vocab),
         "fit_seconds": fit_seconds,
         "stream": stream,
+        **evaluate_vocabulary(vocab, test_csv, stream),
     }
-    result.update(evaluate_vocabulary(vocab, test_csv, stream))
-    return result
 
 
-def _selection(vocab: Vocabulary) -> dict[str, Any]:
+def _selection(vocab: Vocabulary) -> Selection:
     """What ``clustering: auto`` did: each candidate's inner mean, or why it chose nothing."""
     chosen = vocab.manifest.clustering.selection
     if chosen is None:
@@ -235,7 +247,7 @@ def cross_validate(
     progress: Progress | None = None,
     recognizer: RecognizerSettings | None = None,
     group_by: str | None = None,
-) -> dict[str, Any]:
+) -> CrossValidation:
     """Leave one group out over a labels CSV: ``primitives evaluate --cv``.
 
     Groups come from the ``group`` column, or from the column ``group_by`` names; without
@@ -244,7 +256,7 @@ def cross_validate(
 
     Returns
     -------
-    dict
+    CrossValidation
         ``folds``: one :func:`evaluate` object per group, with ``group``; ``mean``: the mean of
         every numeric key over the folds (``None`` where no fold has it); ``n_groups``; ``stream``.
     """
@@ -252,19 +264,20 @@ def cross_validate(
     groups = data.groups
     if len(groups) < 2:
         raise ValueError(f"{csv_path}: cross-validation needs at least 2 groups, found {len(groups)}")
-    folds = []
+    folds: list[Fold] = []
     for group in groups:
         train_part, test_part = data.split(group)
         folds.append({"group": group, **evaluate(train_part, test_part, stream, config, progress, recognizer)})
     return {"folds": folds, "mean": _mean(folds), "n_groups": len(groups), "stream": stream}
 
 
-def _mean(folds: list[dict[str, Any]]) -> dict[str, float | None]:
+def _mean(folds: Sequence[Mapping[str, object]]) -> dict[str, float | None]:
     keys = list(
         dict.fromkeys(k for f in folds for k, v in f.items() if isinstance(v, int | float) and not isinstance(v, bool))
     )
     out: dict[str, float | None] = {}
     for key in keys:
-        values = [float(f[key]) for f in folds if isinstance(f.get(key), int | float) and math.isfinite(f[key])]
+        numbers = [v for v in (f.get(key) for f in folds) if isinstance(v, int | float) and not isinstance(v, bool)]
+        values = [float(v) for v in numbers if math.isfinite(v)]
         out[key] = float(np.mean(values)) if values else None
     return out

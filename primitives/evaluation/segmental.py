@@ -13,10 +13,10 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from primitives.evaluation.report import SegmentationScores
 from primitives.vocab.vocabulary import UNKNOWN
 
 __all__ = ["Run", "edit_score", "labelled_spans", "runs", "segmental_counts", "segmental_f1", "segmentation_scores"]
@@ -100,7 +100,7 @@ def labelled_spans(mask: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
-def segmentation_scores(spans: list[tuple[np.ndarray, np.ndarray]], known: set[str]) -> dict[str, Any]:
+def segmentation_scores(spans: list[tuple[np.ndarray, np.ndarray]], known: set[str]) -> SegmentationScores:
     """Edit score and segmental F1@{10,25,50} over the labelled stretches (Lea et al. 2017).
 
     A true label absent from training counts as ``unknown``, so reporting it is a match. The
@@ -116,7 +116,12 @@ def segmentation_scores(spans: list[tuple[np.ndarray, np.ndarray]], known: set[s
         n_true += len(runs(truth))
         for k in counts:
             counts[k] += segmental_counts(predicted, truth, k / 100)
-    out: dict[str, Any] = {"edit_score": edit / frames if frames else None}
-    for k, (tp, fp, fn) in counts.items():
-        out[f"f1_at_{k}"] = float(2 * tp / (2 * tp + fp + fn)) if tp else 0.0
-    return out | {"n_runs": n_runs, "n_true_segments": n_true}
+    f1 = {k: float(2 * tp / (2 * tp + fp + fn)) if tp else 0.0 for k, (tp, fp, fn) in counts.items()}
+    return {
+        "edit_score": edit / frames if frames else None,
+        "f1_at_10": f1[10],
+        "f1_at_25": f1[25],
+        "f1_at_50": f1[50],
+        "n_runs": n_runs,
+        "n_true_segments": n_true,
+    }

@@ -152,8 +152,12 @@ def choose_clustering(
         vocabs = train_candidates(train_motions, train_ranges, inner, CANDIDATES, recognizer)
         stream = next(iter(vocabs.values())).manifest.segmentation == "windows"
         criterion = "accuracy_known" if stream else "accuracy"
-        for name, vocab in vocabs.items():
-            per_fold[name].append(float(score_ranges(vocab, test_motions, test_ranges, stream)[criterion]))
+        scored = {name: score_ranges(vocab, test_motions, test_ranges, stream) for name, vocab in vocabs.items()}
+        values = {name: x.get("accuracy_known") if stream else x["accuracy"] for name, x in scored.items()}
+        for name, value in values.items():
+            # None: no held-out frame of a label the training part knows (the same for every candidate).
+            if value is not None:
+                per_fold[name].append(value)
     report("select", 1.0)
     folds = len(per_fold[CANDIDATES[0]])
     if folds == 0:

@@ -12,7 +12,21 @@ from primitives.cli import main
 from primitives.data.io import write_csv_motion
 from primitives.data.labels import read_labels
 from primitives.data.synthetic import perform
+from primitives.evaluation.report import CrossValidation, Evaluation, Fold, RangeScores, VocabularyScores
 from tests.conftest import write_amc
+
+#: The keys of stream mode alone (``--stream``), and of segment mode alone.
+STREAM_KEYS = RangeScores.__optional_keys__ - {"predict_ms_per_segment"}
+SEGMENT_KEYS = frozenset({"predict_ms_per_segment"})
+
+
+def assert_report(report: dict[str, object], kind: type, stream: bool) -> None:
+    """``report`` has every key ``kind`` requires, no key it does not name, and its mode's keys."""
+    keys = set(report)
+    assert kind.__required_keys__ <= keys, f"missing {sorted(kind.__required_keys__ - keys)}"
+    named = kind.__required_keys__ | kind.__optional_keys__
+    assert keys <= named, f"keys the report types do not name: {sorted(keys - named)}"
+    assert (STREAM_KEYS <= keys) == stream and not keys & (SEGMENT_KEYS if stream else STREAM_KEYS)
 
 
 def labelled_csv(folder: Path, seed: int, name: str) -> Path:
@@ -49,11 +63,13 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     assert result["accuracy"] > 0.6
     assert result["units"] == "derived" and 0 < result["hungarian_accuracy"] <= 1
     assert 0 < result["hungarian_accuracy_per_motion"] <= 1
+    assert_report(result, Evaluation, stream=False)
     args = ["evaluate", "--train", str(train_csv), "--test", str(test_csv), "--stream", "--json"]
     assert main(args) == 0
     streamed = json.loads(capsys.readouterr().out)
     for key in ("accuracy_known", "unknown_recall", "latency_ms_p50", "latency_ms_p99"):
         assert key in streamed
+    assert_report(streamed, Evaluation, stream=True)
     assert streamed["unknown_recall"] is None  # every test label occurs in training
     assert streamed["unknown_auroc"] is None and 0 <= streamed["false_unknown_rate"] < 0.2
     assert 0 < streamed["latency_ms_p50"] <= streamed["latency_ms_p99"]
@@ -75,6 +91,7 @@ def test_evaluate_prints_the_contract_json(tmp_path: Path, capsys: pytest.Captur
     assert saved["accuracy"] == result["accuracy"] and saved["n_test"] == result["n_test"]
     assert saved["units"] == "derived" and "hungarian_accuracy" not in saved
     assert "n_train" not in saved and "fit_seconds" not in saved  # nothing was trained
+    assert_report(saved, VocabularyScores, stream=False)
     for wrong in (
         ["--vocab", str(vocab)],
         ["--cv", str(train_csv), "--test", str(test_csv)],
@@ -95,6 +112,9 @@ def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.Capture
     assert main(["evaluate", "--cv", str(both), "--group-by", "performer", "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert [f["group"] for f in result["folds"]] == ["alice", "bob", "carol"] and result["n_groups"] == 3
+    assert set(result) == CrossValidation.__required_keys__
+    for fold in result["folds"]:
+        assert_report(fold, Fold, stream=False)
     n = len(perform(seed=0).actions)
     assert all(f["n_test"] == n and f["n_train"] == 2 * n for f in result["folds"])
     assert result["mean"]["accuracy"] == pytest.approx(np.mean([f["accuracy"] for f in result["folds"]]))
