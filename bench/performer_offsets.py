@@ -10,13 +10,15 @@ This bench prints
    project's own descriptors (Table 2's raw 1-NN), on the motions as recorded and on motions
    with chosen channels normalized per performer. A channel set is either centered by the
    performer's running mean so far (causal: what a live service could do) or held constant
-   (the channels dropped, as far as any distance sees).
+   (the channels dropped, as far as any distance sees);
+3. leave one trial and one class out (Table 2b's nine runs), the project's unknown AUROC,
+   recall and false unknown rate, as recorded and with the elbows centered.
 
 The channel sets are fixed in this file; the elbow set was found by looking at these folds, so
 no figure here is a generalization figure. Vocabularies are trained without behaviors (they take
 no part in recognition). One BLAS thread.
 
-``python bench/performer_offsets.py [--json]`` (about 2 minutes on this project's 2-core machine).
+``python bench/performer_offsets.py [--json]`` (about 5 minutes on this project's 2-core machine).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from common import CMU, cmu_folds, figure, need, single_thread
+from common import CMU, cmu_class_folds, cmu_folds, figure, need, single_thread
 
 single_thread()
 
@@ -56,6 +58,11 @@ VARIANTS: tuple[tuple[str, tuple[str, ...] | None, str], ...] = (
     ("forearms held constant", FOREARMS, "hold"),
     ("all joints centered", None, "center"),
 )
+#: Part 3's variants, and the classes held out there (Table 2b's).
+UNKNOWN_VARIANTS = VARIANTS[:2]
+HELD_OUT = ["ArmCircle", "Jog", "Squat"]
+#: The open-set figures part 3 reports.
+OPEN_SET = ("unknown_auroc", "unknown_recall", "false_unknown_rate")
 
 
 def running_mean(values: np.ndarray) -> np.ndarray:
@@ -145,6 +152,14 @@ def fold_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]) 
     }
 
 
+def unknown_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]) -> dict[str, float]:
+    """The project's open-set figures on a test trial that holds a class training lacks."""
+    data = transformed(load_labeled(tr_csv), change)
+    vocab = train(data.motions, data.ranges, TrainerConfig(behavior_iterations=0))
+    scores = evaluate_vocabulary(vocab, transformed(load_labeled(te_csv), change), stream=True)
+    return {key: figure(scores, key) for key in OPEN_SET}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON object last")
@@ -182,6 +197,24 @@ def main() -> None:
         raw = " | ".join(f"{f['raw_1nn_accuracy_known']:.3f}" for f in per_fold)
         print(f"| {name} | raw 1-NN | {raw} | {np.mean([f['raw_1nn_accuracy_known'] for f in per_fold]):.3f} |")
         print(f"  {name} done", file=sys.stderr, flush=True)
+    print(f"\nLeave one trial and one class out ({', '.join(HELD_OUT)}), streamed; the project, mean over the runs")
+    print("| channels | unknown_auroc (min-max) | unknown_recall | false_unknown_rate |")
+    print("| --- | --- | --- | --- |")
+    unknown = []
+    runs = cmu_class_folds(HELD_OUT)
+    for name, channels, how in UNKNOWN_VARIANTS:
+        change = functools.partial(normalized, channels=channels, how=how)
+        per_run = [unknown_scores(tr, te, change) for _, _, tr, te in runs]
+        auroc = [r["unknown_auroc"] for r in per_run]
+        means = {key: float(np.mean([r[key] for r in per_run])) for key in OPEN_SET}
+        unknown.append(
+            {"variant": name, "runs": [f"{c}/{t}" for c, t, _, _ in runs], "per_run": per_run, "mean": means}
+        )
+        print(
+            f"| {name} | {means['unknown_auroc']:.3f} ({min(auroc):.3f}-{max(auroc):.3f}) | "
+            f"{means['unknown_recall']:.3f} | {means['false_unknown_rate']:.3f} |"
+        )
+        print(f"  {name}, unknown runs done", file=sys.stderr, flush=True)
     seconds = time.perf_counter() - t0
     print(f"\n{seconds:.0f} s")
     if args.json:
@@ -191,6 +224,7 @@ def main() -> None:
                     "offsets": [dataclasses.asdict(o) for o in offsets],
                     "trials": trials,
                     "variants": variants,
+                    "unknown": unknown,
                     "seconds": seconds,
                 }
             )
