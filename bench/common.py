@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # numpy is imported only after single_thread()
+    import numpy as np
+
     from primitives.data.loading import LabeledData
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
@@ -54,6 +56,16 @@ def figure(report: Mapping[str, object], key: str) -> float:
     if not isinstance(value, int | float):
         raise TypeError(f"{key} is not a number: {value!r}")
     return float(value)
+
+
+def frame_labels(test: LabeledData) -> np.ndarray:
+    """The true label of every frame of a one-motion test set ("" where no range covers it)."""
+    import numpy as np
+
+    truth = np.full(test.motions[0].n_frames, "", dtype=object)
+    for r in test.ranges:
+        truth[r.start : r.stop] = r.label
+    return truth
 
 
 def need(path: Path) -> Path:

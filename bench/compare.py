@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, cmu_class_folds, cmu_folds, figure, need, single_thread
+from common import HDM05, cmu_class_folds, cmu_folds, figure, frame_labels, need, single_thread
 
 single_thread()
 
@@ -192,9 +192,7 @@ def stream_fold(
     y_tr = np.array(labels_tr)
     test = load_labeled(te_csv)
     motion = test.motions[0]
-    truth = np.full(motion.n_frames, "", dtype=object)
-    for rr in test.ranges:
-        truth[rr.start : rr.stop] = rr.label
+    truth = frame_labels(test)
     feats = body_features(vocab, motion.values)
     ends = np.arange(0, motion.n_frames, every)
     windows_te = [feats[max(0, e - length + 1) : e + 1] for e in ends]

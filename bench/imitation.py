@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cmu_folds, single_thread
+from common import cmu_folds, frame_labels, single_thread
 
 single_thread()
 
@@ -155,11 +155,7 @@ def cmu() -> list[tuple[str, Vocabulary, Motion, np.ndarray]]:
         data = load_labeled(train_csv)
         vocab = train(data.motions, data.ranges)
         test = load_labeled(test_csv)
-        motion = test.motions[0]
-        truth = np.full(motion.n_frames, "", dtype=object)
-        for r in test.ranges:
-            truth[r.start : r.stop] = r.label
-        out.append((trial, vocab, motion, truth))
+        out.append((trial, vocab, test.motions[0], frame_labels(test)))
     return out
 
 

@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from common import CMU, cmu_class_folds, cmu_folds, figure, need, single_thread
+from common import CMU, cmu_class_folds, cmu_folds, figure, frame_labels, need, single_thread
 
 single_thread()
 
@@ -42,8 +42,10 @@ from peers import RawNN  # noqa: E402
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
 from primitives.data.motion import Motion  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary  # noqa: E402
+from primitives.evaluation.report import VocabularyScores  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
+from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
 
 #: The other subject's trial.
 OTHER = "14_14"
@@ -127,19 +129,23 @@ def subject_offsets(top: int = 8) -> list[ExerciseOffsets]:
     return rows
 
 
-def fold_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]) -> dict[str, float]:
-    """The project's streamed accuracy_known and false_unknown_rate, and the raw 1-NN's accuracy."""
+def trained(
+    tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]
+) -> tuple[Vocabulary, LabeledData, VocabularyScores]:
+    """A vocabulary of the changed training motions, the changed test set and its streamed scores."""
     data = transformed(load_labeled(tr_csv), change)
     test = transformed(load_labeled(te_csv), change)
     vocab = train(data.motions, data.ranges, TrainerConfig(behavior_iterations=0))
-    scores = evaluate_vocabulary(vocab, test, stream=True)
+    return vocab, test, evaluate_vocabulary(vocab, test, stream=True)
+
+
+def fold_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]) -> dict[str, float]:
+    """The project's streamed accuracy_known and false_unknown_rate, and the raw 1-NN's accuracy."""
+    vocab, test, scores = trained(tr_csv, te_csv, change)
     names = vocab.manifest.labels
     labelled = vocab.points.labels >= 0
     nn = RawNN().fit(vocab.runtime.training.points[labelled], np.array(names)[vocab.points.labels[labelled]])
-    motion = test.motions[0]
-    truth = np.full(motion.n_frames, "", dtype=object)
-    for r in test.ranges:
-        truth[r.start : r.stop] = r.label
+    motion, truth = test.motions[0], frame_labels(test)
     every, length = 12, vocab.manifest.window_frames
     ends = np.arange(0, motion.n_frames, every)
     decided = nn.predict(np.hstack(vocab.window_points(vocab.frame_features(motion.values), ends, length)))
@@ -154,9 +160,7 @@ def fold_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]) 
 
 def unknown_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion]) -> dict[str, float]:
     """The project's open-set figures on a test trial that holds a class training lacks."""
-    data = transformed(load_labeled(tr_csv), change)
-    vocab = train(data.motions, data.ranges, TrainerConfig(behavior_iterations=0))
-    scores = evaluate_vocabulary(vocab, transformed(load_labeled(te_csv), change), stream=True)
+    scores = trained(tr_csv, te_csv, change)[2]
     return {key: figure(scores, key) for key in OPEN_SET}
 
 
