@@ -109,13 +109,25 @@ def main() -> None:
     report = []
     for held_out, outer_train, outer_test, inner_splits in nested_splits(data):
         inner: dict[str, list[float]] = {name: [] for name in candidates}
+        inner_units: dict[str, list[int]] = {name: [] for name in candidates}
         for inner_train, inner_test in inner_splits:
             for name, config in candidates.items():
-                inner[name].append(score(inner_train, inner_test, config, stream)[criterion])
+                scored = score(inner_train, inner_test, config, stream)
+                inner[name].append(scored[criterion])
+                inner_units[name].append(int(scored["n_units"]))
         means = {name: sum(v) / len(v) for name, v in inner.items()}
         chosen = max(means, key=lambda name: means[name])
         outer = {name: score(outer_train, outer_test, config, stream) for name, config in candidates.items()}
-        report.append({"held_out": Path(held_out).stem, "inner": means, "chosen": chosen, "outer": outer})
+        report.append(
+            {
+                "held_out": Path(held_out).stem,
+                "inner": means,
+                "inner_folds": inner,
+                "inner_units": inner_units,
+                "chosen": chosen,
+                "outer": outer,
+            }
+        )
         print(
             f"{Path(held_out).stem}: inner {', '.join(f'{k} {v:.3f}' for k, v in means.items())} -> {chosen}; "
             f"held-out {chosen}: " + ", ".join(f"{k} {outer[chosen][k]:.3f}" for k in keys),

@@ -1,14 +1,18 @@
 """Choosing the unit derivation by leave-one-group-out over the training data (``--clustering auto``).
 
-The candidates (:data:`CANDIDATES`) are the two derivations that find their own unit count:
-sweep-and-prune, the paper's method, and Ward agglomeration. For each group of the training
-ranges (actor, subject, session; a motion without one is its own group, as for the unknown
-threshold), both are trained on the other groups and score the held-out group's labelled
-ranges as ``primitives evaluate`` does: ``accuracy_known`` streamed frame by frame when the
-training points are windows, else segment ``accuracy``. The candidate of the best mean wins;
-a tie goes to sweep-and-prune. With more groups than ``TrainerConfig.selection_folds`` (say,
-every clip its own group), every k-th group in order of appearance is held out together, so
-the cost stays that of a few folds.
+The candidates (:func:`candidates`) are the two derivations that find their own unit count,
+sweep-and-prune (the paper's method) and Ward agglomeration, each as derived and followed by
+the merge across groups (``+merge``: ``group_merge`` = :data:`GROUP_MERGE`, or the ratio the
+user gave, when only the merged two are candidates). For each group of the training ranges
+(actor, subject, session; a motion without one is its own group, as for the unknown
+threshold), every candidate is trained on the other groups and scores the held-out group's
+labelled ranges as ``primitives evaluate`` does: ``accuracy_known`` streamed frame by frame
+when the training points are windows, else segment ``accuracy``. The candidate of the best
+mean wins. Among candidates with the same mean, the one with the fewest units (mean over the
+folds) wins, then the earlier in order: where held-out recognition cannot tell two
+vocabularies apart, the smaller is taken. With more groups than
+``TrainerConfig.selection_folds`` (say, every clip its own group), every k-th group in order
+of appearance is held out together, so the cost stays that of a few folds.
 
 ``auto`` is the default, so it must train on any data: where there is nothing to choose on
 (no labels, one group, no held-out label the others know), :func:`resolve_clustering` takes
@@ -16,15 +20,15 @@ sweep-and-prune and records why (:class:`NoChoice`). The candidates share the st
 (:func:`~primitives.training.trainer.train_candidates`) and train without behaviors, which
 take no part in recognition.
 
-The labels score the candidates; they do not take part in deriving the units of either. This
-is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward``, so
-``primitives evaluate --cv ... --clustering auto`` is nested cross-validation.
+The labels score the candidates; they do not take part in deriving the units of any. This
+is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward sweep-prune+merge
+ward+merge``, so ``primitives evaluate --cv ... --clustering auto`` is nested cross-validation.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -35,13 +39,75 @@ from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
 from primitives.training.segmentation import motion_groups
-from primitives.training.trainer import train_candidates
+from primitives.training.trainer import iter_candidates
 from primitives.vocab.manifest import RecognizerSettings, SelectionEntry
 
-__all__ = ["CANDIDATES", "ClusteringChoice", "NoChoice", "choose_clustering", "resolve_clustering"]
+__all__ = [
+    "CANDIDATES",
+    "GROUP_MERGE",
+    "ClusteringChoice",
+    "NoChoice",
+    "candidates",
+    "choose_clustering",
+    "resolve_clustering",
+    "take",
+]
 
-#: The unit derivations ``auto`` chooses among, the default first (it wins ties).
+#: The unit derivations ``auto`` chooses among, the default first (it wins ties of score and size).
 CANDIDATES: tuple[str, ...] = ("sweep-prune", "ward")
+
+#: ``group_merge`` of the ``+merge`` candidates when the user names none. Compared among 1.0, 1.5
+#: and 2.0 on the merged units' agreement with the labels (README, "Merging across performers").
+GROUP_MERGE = 2.0
+
+
+def candidates(config: TrainerConfig) -> dict[str, TrainerConfig]:
+    """The candidates of ``auto`` for ``config``, by name, in order (earlier wins a full tie).
+
+    Without ``config.group_merge``: each of :data:`CANDIDATES` as derived, then each merged
+    with :data:`GROUP_MERGE` (``"ward+merge"``). With it, only the merged ones, with the
+    user's ratio: the user asked for merged units.
+    """
+    base = config.model_copy(update={"behavior_iterations": 0})
+    merged = {
+        f"{method}+merge": base.model_copy(
+            update={"clustering": method, "group_merge": config.group_merge or GROUP_MERGE}
+        )
+        for method in CANDIDATES
+    }
+    if config.group_merge is not None:
+        return merged
+    derived = {method: base.model_copy(update={"clustering": method, "group_merge": None}) for method in CANDIDATES}
+    return derived | merged
+
+
+def take(scores: dict[str, float], units: dict[str, float]) -> str:
+    """The candidate of the best mean score; among equal means the fewest units, then the first.
+
+    Parameters
+    ----------
+    scores : dict of str to float
+        Each candidate's mean criterion, in the candidates' order.
+    units : dict of str to float
+        Each candidate's mean unit count (the same keys).
+
+    Returns
+    -------
+    str
+        Equal means are the same held-out recognition, to the frame; the smaller vocabulary is
+        taken there, as it says no more than the data showed.
+
+    Raises
+    ------
+    ValueError
+        ``scores`` is empty or ``units`` does not name the same candidates.
+    """
+    if not scores or set(units) != set(scores):
+        raise ValueError(f"scores and units must name the same candidates, got {list(scores)} and {list(units)}")
+    order = list(scores)
+    top = max(scores.values())
+    tied = [name for name in order if scores[name] >= top - 1e-12]
+    return min(tied, key=lambda name: (units[name], order.index(name)))
 
 
 class NoChoice(ValueError):
@@ -56,6 +122,8 @@ class ClusteringChoice:
     ----------
     method : str
         The chosen value of ``TrainerConfig.clustering``.
+    group_merge : float or None
+        The chosen value of ``TrainerConfig.group_merge``.
     scores : dict of str to float
         Each candidate's mean criterion over the folds (empty after a fallback).
     criterion : {"accuracy_known", "accuracy"} or None
@@ -63,18 +131,32 @@ class ClusteringChoice:
         Folds held out in turn and scored (those with labelled ranges the training part knows).
     fallback : str or None
         Why nothing was chosen and the first candidate was taken.
+    units : dict of str to float
+        Each candidate's mean unit count over the folds.
+    chosen : str or None
+        The name of the candidate taken (``"ward+merge"``, say); None after a fallback.
     """
 
     method: str
+    group_merge: float | None
     scores: dict[str, float]
     criterion: str | None
     folds: int
     fallback: str | None = None
+    units: dict[str, float] = field(default_factory=dict)
+    chosen: str | None = None
 
     def entry(self) -> SelectionEntry:
         """The choice as the vocabulary records it."""
         return SelectionEntry.model_validate(
-            {"criterion": self.criterion, "folds": self.folds, "scores": self.scores, "fallback": self.fallback}
+            {
+                "criterion": self.criterion,
+                "folds": self.folds,
+                "scores": self.scores,
+                "units": self.units,
+                "chosen": self.chosen,
+                "fallback": self.fallback,
+            }
         )
 
 
@@ -89,7 +171,7 @@ def resolve_clustering(
     try:
         return choose_clustering(motions, ranges, config, recognizer, progress)
     except NoChoice as reason:
-        return ClusteringChoice(CANDIDATES[0], {}, None, 0, str(reason))
+        return ClusteringChoice(CANDIDATES[0], config.group_merge, {}, None, 0, str(reason))
 
 
 def choose_clustering(
@@ -99,7 +181,7 @@ def choose_clustering(
     recognizer: RecognizerSettings | None = None,
     progress: Progress | None = None,
 ) -> ClusteringChoice:
-    """The unit derivation of :data:`CANDIDATES` that recognizes held-out groups best.
+    """The candidate of :func:`candidates` that recognizes held-out groups best.
 
     Parameters
     ----------
@@ -107,7 +189,7 @@ def choose_clustering(
         The training data, as for :func:`~primitives.training.trainer.train`.
     config : TrainerConfig
         Every other setting (``clustering`` is ignored; ``n_clusters``, when given, fixes
-        Ward's count).
+        Ward's count; ``group_merge``, when given, is the merged candidates' ratio).
     recognizer : RecognizerSettings, optional
         How the candidates decide (the decoder); default: the default settings.
     progress : callable(stage, fraction), optional
@@ -116,6 +198,7 @@ def choose_clustering(
     Returns
     -------
     ClusteringChoice
+        The best mean criterion; among equal means the fewest units, then the earlier candidate.
 
     Raises
     ------
@@ -135,8 +218,9 @@ def choose_clustering(
             f"clustering 'auto' holds out one group at a time and needs at least 2, found {len(groups)} "
             "(name groups with a 'group' column or --group-by, or choose sweep-prune or ward)"
         )
-    inner = config.model_copy(update={"behavior_iterations": 0})
-    per_fold: dict[str, list[float]] = {name: [] for name in CANDIDATES}
+    configs = candidates(config)
+    per_fold: dict[str, list[float]] = {name: [] for name in configs}
+    sizes: dict[str, list[int]] = {name: [] for name in configs}
     criterion = "accuracy"
     n_folds = min(len(groups), config.selection_folds)
     fold_of_group = {group: i % n_folds for i, group in enumerate(groups)}
@@ -149,22 +233,33 @@ def choose_clustering(
         known = {r.label for r in train_ranges if r.label is not None}
         if not test_ranges or not known & {r.label for r in test_ranges}:
             continue
-        vocabs = train_candidates(train_motions, train_ranges, inner, CANDIDATES, recognizer)
-        stream = next(iter(vocabs.values())).manifest.segmentation == "windows"
-        criterion = "accuracy_known" if stream else "accuracy"
-        scored = {name: score_ranges(vocab, test_motions, test_ranges, stream) for name, vocab in vocabs.items()}
-        values = {name: x.get("accuracy_known") if stream else x["accuracy"] for name, x in scored.items()}
-        for name, value in values.items():
+        # One vocabulary at a time: only its units are kept once it is scored.
+        seen: list[tuple[np.ndarray, float | None]] = []
+        for name, vocab in iter_candidates(train_motions, train_ranges, config, configs, recognizer):
+            stream = vocab.manifest.segmentation == "windows"
+            criterion = "accuracy_known" if stream else "accuracy"
+            # A merge that joined nothing leaves the derived units' vocabulary: the same score.
+            match = next((i for i, (units, _) in enumerate(seen) if np.array_equal(units, vocab.units)), None)
+            if match is None:
+                scored = score_ranges(vocab, test_motions, test_ranges, stream)
+                value = scored.get("accuracy_known") if stream else scored["accuracy"]
+                seen.append((vocab.units, value))
+            else:
+                value = seen[match][1]
             # None: no held-out frame of a label the training part knows (the same for every candidate).
             if value is not None:
                 per_fold[name].append(value)
+                sizes[name].append(vocab.n_units)
     report("select", 1.0)
-    folds = len(per_fold[CANDIDATES[0]])
+    first = next(iter(configs))
+    folds = len(per_fold[first])
     if folds == 0:
         raise NoChoice(
             "clustering 'auto' found no group whose labelled ranges share a label with the other groups: "
             "nothing to score the candidates on"
         )
     scores = {name: float(np.mean(values)) for name, values in per_fold.items()}
-    best = max(CANDIDATES, key=lambda name: (scores[name], -CANDIDATES.index(name)))
-    return ClusteringChoice(best, scores, criterion, folds)
+    units = {name: float(np.mean(n)) for name, n in sizes.items()}
+    best = take(scores, units)
+    chosen = configs[best]
+    return ClusteringChoice(chosen.clustering, chosen.group_merge, scores, criterion, folds, units=units, chosen=best)

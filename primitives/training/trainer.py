@@ -21,7 +21,7 @@ no part in deriving them (with ``clustering="auto"`` they score the candidate de
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
 from datetime import UTC, datetime
 
@@ -37,13 +37,13 @@ from primitives.training.embedding import Embedding, embed
 from primitives.training.progress import Progress, silent
 from primitives.training.representation import Representation, check_motions, represent
 from primitives.training.segmentation import Segmentation, segment
-from primitives.training.units import Units, cluster
+from primitives.training.units import UNIT_SETTINGS, Units, cluster
 from primitives.vocab.arrays import Parts, behavior_entry
 from primitives.vocab.manifest import FORMAT_VERSION, Manifest, MotionEntry, RecognizerSettings
 from primitives.vocab.parts import BehaviorModel, TrainingPoints
 from primitives.vocab.vocabulary import Vocabulary
 
-__all__ = ["Progress", "TrainerConfig", "assemble", "train", "train_candidates"]
+__all__ = ["Progress", "TrainerConfig", "assemble", "iter_candidates", "train", "train_candidates"]
 
 
 def train(
@@ -81,7 +81,7 @@ def train(
         from primitives.evaluation.selection import resolve_clustering
 
         choice = resolve_clustering(motions, ranges, config, recognizer, report)
-        config = config.model_copy(update={"clustering": choice.method})
+        config = config.model_copy(update={"clustering": choice.method, "group_merge": choice.group_merge})
         selection = choice.entry()
     rep = represent(motions, config, report)
     seg = segment(motions, ranges, config, rep)
@@ -96,24 +96,65 @@ def train_candidates(
     motions: Sequence[Motion],
     ranges: Sequence[TrainingRange],
     config: TrainerConfig,
-    methods: Sequence[str],
+    methods: Sequence[str] | Mapping[str, TrainerConfig],
     recognizer: RecognizerSettings | None = None,
 ) -> dict[str, Vocabulary]:
-    """One vocabulary per unit derivation of ``methods`` (values of ``TrainerConfig.clustering``
-    but ``auto``), from one representation, segmentation and embedding: the stages before the
-    units do not depend on how the units are found. Otherwise as :func:`train` with ``config``."""
+    """One vocabulary per unit derivation, from one representation, segmentation and embedding:
+    the stages before the units do not depend on how the units are found.
+
+    ``methods`` names values of ``TrainerConfig.clustering`` (but ``auto``), each trained as
+    :func:`train` with ``config`` and that method; or maps names to configurations that differ
+    from ``config`` only in the unit stage's settings (:data:`UNIT_SETTINGS`) and in
+    ``behavior_iterations``. :func:`iter_candidates` gives them one at a time.
+
+    Raises
+    ------
+    ValueError
+        A method is ``auto``, or a configuration differs from ``config`` before the units.
+    """
+    return dict(iter_candidates(motions, ranges, config, methods, recognizer))
+
+
+def iter_candidates(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    methods: Sequence[str] | Mapping[str, TrainerConfig],
+    recognizer: RecognizerSettings | None = None,
+) -> Iterator[tuple[str, Vocabulary]]:
+    """:func:`train_candidates` one candidate at a time, so that a caller keeps only the one it scores.
+
+    The arguments are checked before the first candidate is trained.
+    """
     check_motions(motions)
+    configs = (
+        dict(methods)
+        if isinstance(methods, Mapping)
+        else {method: config.model_copy(update={"clustering": method}) for method in methods}
+    )
+    shared = set(TrainerConfig.model_fields) - UNIT_SETTINGS - {"behavior_iterations"}
+    for name, each in configs.items():
+        if each.clustering == "auto":
+            raise ValueError(f"methods must name unit derivations, not 'auto' (candidate {name!r})")
+        differ = sorted(key for key in shared if getattr(each, key) != getattr(config, key))
+        if differ:
+            raise ValueError(f"candidate {name!r} differs from config before the units: {differ}")
+    return _iter_trained(motions, ranges, config, configs, recognizer or RecognizerSettings())
+
+
+def _iter_trained(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    configs: dict[str, TrainerConfig],
+    recognizer: RecognizerSettings,
+) -> Iterator[tuple[str, Vocabulary]]:
     rep = represent(motions, config, silent)
     seg = segment(motions, ranges, config, rep)
     emb = embed(rep, seg, config, silent)
-    out = {}
-    for method in methods:
-        if method == "auto":
-            raise ValueError("methods must name unit derivations, not 'auto'")
-        each = config.model_copy(update={"clustering": method})
+    for name, each in configs.items():
         units = cluster(emb, seg, each, silent)
-        out[method] = _after_units(motions, each, rep, seg, emb, units, recognizer or RecognizerSettings(), silent)
-    return out
+        yield name, _after_units(motions, each, rep, seg, emb, units, recognizer, silent)
 
 
 def _after_units(

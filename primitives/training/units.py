@@ -22,7 +22,13 @@ from primitives.units.clustering import kmeans, relabel_by_size, sweep_and_prune
 from primitives.units.merging import merge_across_groups
 from primitives.vocab.manifest import ClusteringEntry, UnitEntry
 
-__all__ = ["Units", "cluster", "median_run_frames"]
+__all__ = ["UNIT_SETTINGS", "Units", "cluster", "median_run_frames"]
+
+#: The ``TrainerConfig`` fields that only this stage reads: how the units are derived from the
+#: embedding. Candidates that differ only in these can share the stages before it.
+UNIT_SETTINGS: frozenset[str] = frozenset(
+    {"clustering", "n_clusters", "group_merge", "cluster_radius", "cluster_min_core", "cluster_min_share"}
+)
 
 
 @dataclass(frozen=True)

@@ -90,6 +90,10 @@ class SelectionEntry(_Model):
     )
     folds: int = Field(ge=0, le=MAX_COUNT, description="groups (or sets of groups) held out in turn and scored")
     scores: dict[str, float] = Field(default_factory=dict, description="each candidate's mean criterion over the folds")
+    units: dict[str, float] = Field(
+        default_factory=dict, description="each candidate's mean unit count over the folds (ties go to the fewest)"
+    )
+    chosen: str | None = Field(default=None, description="the candidate taken, e.g. 'ward+merge'")
     fallback: str | None = Field(default=None, description="why no choice was made; the first candidate was used")
 
     @model_validator(mode="after")
@@ -97,6 +101,11 @@ class SelectionEntry(_Model):
         chosen = self.folds > 0 and bool(self.scores) and self.criterion is not None
         if chosen == (self.fallback is not None):
             raise ValueError("a selection has folds, scores and a criterion, or a fallback reason, not both")
+        if self.chosen is not None and self.chosen not in self.scores:
+            raise ValueError(f"selection chosen {self.chosen!r} is not a scored candidate: {sorted(self.scores)}")
+        unscored = sorted(set(self.units) - set(self.scores))
+        if unscored:
+            raise ValueError(f"selection units name candidates without a score: {unscored}")
         return self
 
 

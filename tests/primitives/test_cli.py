@@ -13,6 +13,7 @@ from primitives.data.io import write_csv_motion
 from primitives.data.labels import read_labels
 from primitives.data.synthetic import perform
 from primitives.evaluation.report import CrossValidation, Evaluation, Fold, RangeScores, VocabularyScores
+from primitives.evaluation.selection import take
 from tests.conftest import write_amc
 
 #: The keys of stream mode alone (``--stream``), and of segment mode alone.
@@ -126,8 +127,10 @@ def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.Capture
     # The default --clustering auto chooses inside each fold, on its training groups only (nested).
     for fold in result["folds"]:
         scores = fold["clustering_scores"]
-        assert set(scores) == {"sweep-prune", "ward"} and fold["clustering_criterion"] == "accuracy"
-        assert fold["clustering"] == max(scores, key=lambda name: (scores[name], name == "sweep-prune"))
+        assert list(scores) == ["sweep-prune", "ward", "sweep-prune+merge", "ward+merge"]
+        assert fold["clustering_criterion"] == "accuracy" and list(fold["clustering_units"]) == list(scores)
+        assert fold["clustering_choice"] == take(scores, fold["clustering_units"])
+        assert fold["clustering"] == fold["clustering_choice"].removesuffix("+merge")
         assert "clustering_fallback" not in fold
     # One group cannot be held out: the paper's method, and the user is told why.
     train_csv = tmp_path / "alice-labels.csv"

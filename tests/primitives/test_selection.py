@@ -9,7 +9,14 @@ import pytest
 
 from primitives.data.synthetic import default_training_set, perform
 from primitives.evaluation.contract import score_ranges
-from primitives.evaluation.selection import CANDIDATES, NoChoice, choose_clustering
+from primitives.evaluation.selection import (
+    CANDIDATES,
+    GROUP_MERGE,
+    NoChoice,
+    candidates,
+    choose_clustering,
+    take,
+)
 from primitives.segment.spans import TrainingRange
 from primitives.training.trainer import TrainerConfig, train, train_candidates
 from primitives.vocab.manifest import SelectionEntry
@@ -34,6 +41,17 @@ def test_candidates_trained_together_equal_each_trained_alone(two_performances) 
         assert vocab.manifest.unknown_distance == alone.manifest.unknown_distance
     with pytest.raises(ValueError, match="not 'auto'"):
         train_candidates(motions, ranges, config, ["auto"])
+    # Named configurations: the merged candidates, each as trained alone.
+    named = candidates(config)
+    merged = train_candidates(motions, ranges, config, named)
+    assert list(merged) == list(named)
+    for name, each in named.items():
+        alone = train(motions, ranges, each)
+        assert merged[name].manifest.clustering == alone.manifest.clustering
+        assert np.array_equal(merged[name].units, alone.units)
+    # A candidate may not change the stages before the units: they are shared.
+    with pytest.raises(ValueError, match=r"differs from config before the units: \['n_neighbors'\]"):
+        train_candidates(motions, ranges, config, {"other": named["ward"].model_copy(update={"n_neighbors": 5})})
 
 
 def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type: ignore[no-untyped-def]
@@ -43,23 +61,28 @@ def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type:
     vocab = train(motions, ranges, TrainerConfig(clustering="auto"))
     selection = vocab.manifest.clustering.selection
     assert selection is not None and selection.folds == 2 and selection.criterion == "accuracy"
-    assert set(selection.scores) == set(CANDIDATES)
-    best = max(selection.scores.values())
-    # The best mean wins; a tie goes to the paper's method.
-    first_best = next(name for name in CANDIDATES if selection.scores[name] == best)
-    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == first_best
-    # Each score is the held-out group's accuracy, recomputed here by hand for the two folds.
-    inner = TrainerConfig(behavior_iterations=0)
-    for name in CANDIDATES:
-        folds = []
+    named = candidates(TrainerConfig())
+    assert list(selection.scores) == list(selection.units) == list(named)
+    assert list(named) == ["sweep-prune", "ward", "sweep-prune+merge", "ward+merge"]
+    # The best mean wins; among equal means the fewest units, then the paper's method.
+    assert selection.chosen == take(selection.scores, selection.units)
+    chosen = named[selection.chosen]
+    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == chosen.clustering
+    assert vocab.manifest.training.group_merge == chosen.group_merge
+    # Each score is the held-out group's accuracy, and each size its unit count, recomputed here
+    # by hand for the two folds.
+    for name, each in named.items():
+        folds, sizes = [], []
         for held in (0, 1):
             keep = [TrainingRange(0, r.start, r.stop, r.label) for r in ranges if r.motion != held]
             test = [TrainingRange(0, r.start, r.stop, r.label) for r in ranges if r.motion == held]
-            fold = train([motions[1 - held]], keep, inner.model_copy(update={"clustering": name}))
+            fold = train([motions[1 - held]], keep, each)
             folds.append(score_ranges(fold, [motions[held]], test)["accuracy"])
+            sizes.append(fold.n_units)
         assert selection.scores[name] == pytest.approx(np.mean(folds))
-    # The choice's units are those of training with the chosen method directly.
-    direct = train(motions, ranges, TrainerConfig(clustering=first_best))
+        assert selection.units[name] == pytest.approx(np.mean(sizes))
+    # The choice's units are those of training with the chosen settings directly.
+    direct = train(motions, ranges, TrainerConfig(clustering=chosen.clustering, group_merge=chosen.group_merge))
     assert np.array_equal(vocab.units, direct.units)
     loaded = Vocabulary.load(vocab.save(tmp_path / "auto.vocab"))
     assert loaded.manifest.clustering == vocab.manifest.clustering
@@ -125,8 +148,42 @@ def test_many_groups_are_held_out_a_few_folds_at_a_time() -> None:
     # Fold 0 holds out motions 0 and 2 together, fold 1 motion 1: each score is the mean of the two.
     one = [TrainingRange(0, r.start, r.stop, r.label) for r in ranges if r.motion == 1]
     two = [TrainingRange(0 if r.motion == 0 else 1, r.start, r.stop, r.label) for r in ranges if r.motion != 1]
-    for name in CANDIDATES:
-        each = config.model_copy(update={"clustering": name})
+    for name, each in candidates(config).items():
         out_02 = score_ranges(train([motions[1]], one, each), [motions[0], motions[2]], two)["accuracy"]
         out_1 = score_ranges(train([motions[0], motions[2]], two, each), [motions[1]], one)["accuracy"]
         assert choice.scores[name] == pytest.approx(np.mean([out_02, out_1]))
+
+
+def test_equal_scores_go_to_the_fewest_units_then_the_first() -> None:
+    scores = {"sweep-prune": 0.9, "ward": 0.8, "sweep-prune+merge": 0.9, "ward+merge": 0.85}
+    units = {"sweep-prune": 20.0, "ward": 10.0, "sweep-prune+merge": 14.5, "ward+merge": 9.0}
+    assert take(scores, units) == "sweep-prune+merge"
+    # A better score wins whatever its size.
+    assert take(scores | {"ward": 0.91}, units) == "ward"
+    # A merge that joined nothing: the same score and size, so the derived units (first).
+    assert take(scores, units | {"sweep-prune+merge": 20.0}) == "sweep-prune"
+    with pytest.raises(ValueError, match="same candidates"):
+        take(scores, {"ward": 1.0})
+    with pytest.raises(ValueError, match="same candidates"):
+        take({}, {})
+
+
+def test_candidates_merge_with_the_users_ratio_when_one_is_given() -> None:
+    default = candidates(TrainerConfig())
+    assert [(c.clustering, c.group_merge) for c in default.values()] == [
+        ("sweep-prune", None),
+        ("ward", None),
+        ("sweep-prune", GROUP_MERGE),
+        ("ward", GROUP_MERGE),
+    ]
+    assert all(c.behavior_iterations == 0 for c in default.values())
+    asked = candidates(TrainerConfig(group_merge=1.5))
+    assert {name: (c.clustering, c.group_merge) for name, c in asked.items()} == {
+        "sweep-prune+merge": ("sweep-prune", 1.5),
+        "ward+merge": ("ward", 1.5),
+    }
+    # A record names a chosen candidate among the scored ones, and sizes only of those.
+    with pytest.raises(ValueError, match="not a scored candidate"):
+        SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", chosen="ward+merge")
+    with pytest.raises(ValueError, match="without a score"):
+        SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", units={"kmeans": 3.0})
