@@ -9,8 +9,10 @@ Sweep-and-prune is named here (the trainer's default is ``auto``, which chooses)
 held-out trial every candidate is scored by leave-one-trial-out over the three remaining
 (training) trials only, and the best is then scored once on the held-out trial. The criterion,
 fixed before any run: the mean ``accuracy_known`` of the inner folds, streamed with the default
-decoder. Behaviors do not take part in recognition, so the vocabularies here are trained without
-them (``behavior_iterations=0``) to save time; everything else is the default.
+decoder; among equal means (since 2026-12-22) the fewest units, mean over the inner folds, then
+the first listed, as ``--clustering auto`` takes them. Behaviors do not take part in
+recognition, so the vocabularies here are trained without them (``behavior_iterations=0``)
+to save time; everything else is the default.
 
 ``--data hdm05``: the same over the five HDM05 actors of the shared clips (``train_all.csv`` and
 ``test.csv``, as ``bench/hdm05_actors.py``), leave one actor out, each clip one segment; the
@@ -40,6 +42,7 @@ single_thread()
 
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
+from primitives.evaluation.selection import take  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 
@@ -116,7 +119,8 @@ def main() -> None:
                 inner[name].append(scored[criterion])
                 inner_units[name].append(int(scored["n_units"]))
         means = {name: sum(v) / len(v) for name, v in inner.items()}
-        chosen = max(means, key=lambda name: means[name])
+        # auto's rule: the best inner mean, among equal means the fewest units, then the first listed.
+        chosen = take(means, {name: sum(n) / len(n) for name, n in inner_units.items()})
         outer = {name: score(outer_train, outer_test, config, stream) for name, config in candidates.items()}
         report.append(
             {

@@ -1,18 +1,17 @@
 """Choosing the unit derivation by leave-one-group-out over the training data (``--clustering auto``).
 
-The candidates (:func:`candidates`) are the two derivations that find their own unit count,
-sweep-and-prune (the paper's method) and Ward agglomeration, each as derived and followed by
-the merge across groups (``+merge``: ``group_merge`` = :data:`GROUP_MERGE`, or the ratio the
-user gave, when only the merged two are candidates). For each group of the training ranges
-(actor, subject, session; a motion without one is its own group, as for the unknown
-threshold), every candidate is trained on the other groups and scores the held-out group's
-labelled ranges as ``primitives evaluate`` does: ``accuracy_known`` streamed frame by frame
-when the training points are windows, else segment ``accuracy``. The candidate of the best
-mean wins. Among candidates with the same mean, the one with the fewest units (mean over the
-folds) wins, then the earlier in order: where held-out recognition cannot tell two
-vocabularies apart, the smaller is taken. With more groups than
-``TrainerConfig.selection_folds`` (say, every clip its own group), every k-th group in order
-of appearance is held out together, so the cost stays that of a few folds.
+The candidates (:func:`candidates`) are the two derivations that find their own unit count:
+sweep-and-prune, the paper's method, and Ward agglomeration (each followed by the merge
+across groups when ``group_merge`` is set). For each group of the training ranges (actor,
+subject, session; a motion without one is its own group, as for the unknown threshold), both
+are trained on the other groups and score the held-out group's labelled ranges as
+``primitives evaluate`` does: ``accuracy_known`` streamed frame by frame when the training
+points are windows, else segment ``accuracy``. The candidate of the best mean wins. Among
+candidates with the same mean the one with the fewest units (mean over the folds) wins, then
+sweep-and-prune: where held-out recognition cannot tell two vocabularies apart, the smaller
+is taken. With more groups than ``TrainerConfig.selection_folds`` (say, every clip its own
+group), every k-th group in order of appearance is held out together, so the cost stays that
+of a few folds.
 
 ``auto`` is the default, so it must train on any data: where there is nothing to choose on
 (no labels, one group, no held-out label the others know), :func:`resolve_clustering` takes
@@ -20,9 +19,9 @@ sweep-and-prune and records why (:class:`NoChoice`). The candidates share the st
 (:func:`~primitives.training.trainer.train_candidates`) and train without behaviors, which
 take no part in recognition.
 
-The labels score the candidates; they do not take part in deriving the units of any. This
-is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward sweep-prune+merge
-ward+merge``, so ``primitives evaluate --cv ... --clustering auto`` is nested cross-validation.
+The labels score the candidates; they do not take part in deriving the units of either. This
+is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward``, so
+``primitives evaluate --cv ... --clustering auto`` is nested cross-validation.
 """
 
 from __future__ import annotations
@@ -44,7 +43,6 @@ from primitives.vocab.manifest import RecognizerSettings, SelectionEntry
 
 __all__ = [
     "CANDIDATES",
-    "GROUP_MERGE",
     "ClusteringChoice",
     "NoChoice",
     "candidates",
@@ -56,29 +54,12 @@ __all__ = [
 #: The unit derivations ``auto`` chooses among, the default first (it wins ties of score and size).
 CANDIDATES: tuple[str, ...] = ("sweep-prune", "ward")
 
-#: ``group_merge`` of the ``+merge`` candidates when the user names none. Compared among 1.0, 1.5
-#: and 2.0 on the merged units' agreement with the labels (README, "Merging across performers").
-GROUP_MERGE = 2.0
-
 
 def candidates(config: TrainerConfig) -> dict[str, TrainerConfig]:
-    """The candidates of ``auto`` for ``config``, by name, in order (earlier wins a full tie).
-
-    Without ``config.group_merge``: each of :data:`CANDIDATES` as derived, then each merged
-    with :data:`GROUP_MERGE` (``"ward+merge"``). With it, only the merged ones, with the
-    user's ratio: the user asked for merged units.
-    """
-    base = config.model_copy(update={"behavior_iterations": 0})
-    merged = {
-        f"{method}+merge": base.model_copy(
-            update={"clustering": method, "group_merge": config.group_merge or GROUP_MERGE}
-        )
-        for method in CANDIDATES
-    }
-    if config.group_merge is not None:
-        return merged
-    derived = {method: base.model_copy(update={"clustering": method, "group_merge": None}) for method in CANDIDATES}
-    return derived | merged
+    """The candidates of ``auto`` for ``config``: each of :data:`CANDIDATES` by name, in order
+    (the earlier wins a full tie), with ``config``'s other settings (``group_merge`` included)
+    and no behaviors."""
+    return {method: config.model_copy(update={"clustering": method, "behavior_iterations": 0}) for method in CANDIDATES}
 
 
 def take(scores: dict[str, float], units: dict[str, float]) -> str:

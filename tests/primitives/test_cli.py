@@ -127,10 +127,9 @@ def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.Capture
     # The default --clustering auto chooses inside each fold, on its training groups only (nested).
     for fold in result["folds"]:
         scores = fold["clustering_scores"]
-        assert list(scores) == ["sweep-prune", "ward", "sweep-prune+merge", "ward+merge"]
-        assert fold["clustering_criterion"] == "accuracy" and list(fold["clustering_units"]) == list(scores)
-        assert fold["clustering_choice"] == take(scores, fold["clustering_units"])
-        assert fold["clustering"] == fold["clustering_choice"].removesuffix("+merge")
+        assert list(scores) == ["sweep-prune", "ward"] and fold["clustering_criterion"] == "accuracy"
+        assert list(fold["clustering_units"]) == list(scores)
+        assert fold["clustering"] == fold["clustering_choice"] == take(scores, fold["clustering_units"])
         assert "clustering_fallback" not in fold
     # One group cannot be held out: the paper's method, and the user is told why.
     train_csv = tmp_path / "alice-labels.csv"

@@ -9,14 +9,7 @@ import pytest
 
 from primitives.data.synthetic import default_training_set, perform
 from primitives.evaluation.contract import score_ranges
-from primitives.evaluation.selection import (
-    CANDIDATES,
-    GROUP_MERGE,
-    NoChoice,
-    candidates,
-    choose_clustering,
-    take,
-)
+from primitives.evaluation.selection import CANDIDATES, NoChoice, candidates, choose_clustering, take
 from primitives.segment.spans import TrainingRange
 from primitives.training.trainer import TrainerConfig, train, train_candidates
 from primitives.vocab.manifest import SelectionEntry
@@ -41,8 +34,8 @@ def test_candidates_trained_together_equal_each_trained_alone(two_performances) 
         assert vocab.manifest.unknown_distance == alone.manifest.unknown_distance
     with pytest.raises(ValueError, match="not 'auto'"):
         train_candidates(motions, ranges, config, ["auto"])
-    # Named configurations: the merged candidates, each as trained alone.
-    named = candidates(config)
+    # Named configurations: here the candidates merged across groups, each as trained alone.
+    named = candidates(config.model_copy(update={"group_merge": 2.0}))
     merged = train_candidates(motions, ranges, config, named)
     assert list(merged) == list(named)
     for name, each in named.items():
@@ -50,8 +43,15 @@ def test_candidates_trained_together_equal_each_trained_alone(two_performances) 
         assert merged[name].manifest.clustering == alone.manifest.clustering
         assert np.array_equal(merged[name].units, alone.units)
     # A candidate may not change the stages before the units: they are shared.
+    other = candidates(config)["ward"].model_copy(update={"n_neighbors": 5})
     with pytest.raises(ValueError, match=r"differs from config before the units: \['n_neighbors'\]"):
-        train_candidates(motions, ranges, config, {"other": named["ward"].model_copy(update={"n_neighbors": 5})})
+        train_candidates(motions, ranges, config, {"other": other})
+    # auto with merging asked for: both candidates merge, and so does the vocabulary it chose.
+    vocab = train(motions, ranges, config.model_copy(update={"group_merge": 2.0}))
+    assert vocab.manifest.training.group_merge == 2.0 and vocab.manifest.clustering.merges is not None
+    selection = vocab.manifest.clustering.selection
+    assert selection is not None and selection.chosen == vocab.manifest.clustering.method
+    assert np.array_equal(vocab.units, merged[selection.chosen].units)
 
 
 def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type: ignore[no-untyped-def]
@@ -63,7 +63,6 @@ def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type:
     assert selection is not None and selection.folds == 2 and selection.criterion == "accuracy"
     named = candidates(TrainerConfig())
     assert list(selection.scores) == list(selection.units) == list(named)
-    assert list(named) == ["sweep-prune", "ward", "sweep-prune+merge", "ward+merge"]
     # The best mean wins; among equal means the fewest units, then the paper's method.
     assert selection.chosen == take(selection.scores, selection.units)
     chosen = named[selection.chosen]
@@ -168,22 +167,21 @@ def test_equal_scores_go_to_the_fewest_units_then_the_first() -> None:
         take({}, {})
 
 
-def test_candidates_merge_with_the_users_ratio_when_one_is_given() -> None:
+def test_candidates_are_the_two_derivations_with_the_users_other_settings() -> None:
     default = candidates(TrainerConfig())
-    assert [(c.clustering, c.group_merge) for c in default.values()] == [
-        ("sweep-prune", None),
-        ("ward", None),
-        ("sweep-prune", GROUP_MERGE),
-        ("ward", GROUP_MERGE),
+    assert list(default) == list(CANDIDATES)
+    assert [(c.clustering, c.group_merge, c.behavior_iterations) for c in default.values()] == [
+        ("sweep-prune", None, 0),
+        ("ward", None, 0),
     ]
-    assert all(c.behavior_iterations == 0 for c in default.values())
-    asked = candidates(TrainerConfig(group_merge=1.5))
-    assert {name: (c.clustering, c.group_merge) for name, c in asked.items()} == {
-        "sweep-prune+merge": ("sweep-prune", 1.5),
-        "ward+merge": ("ward", 1.5),
-    }
+    # Merging, when asked for, applies to both.
+    asked = candidates(TrainerConfig(group_merge=1.5, n_neighbors=5))
+    assert [(c.clustering, c.group_merge, c.n_neighbors) for c in asked.values()] == [
+        ("sweep-prune", 1.5, 5),
+        ("ward", 1.5, 5),
+    ]
     # A record names a chosen candidate among the scored ones, and sizes only of those.
     with pytest.raises(ValueError, match="not a scored candidate"):
-        SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", chosen="ward+merge")
+        SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", chosen="kmeans")
     with pytest.raises(ValueError, match="without a score"):
         SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", units={"kmeans": 3.0})
