@@ -9,12 +9,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from primitives.cli.description import describe
 from primitives.cli.options import add_model_options, model_from_args
 from primitives.cli.progress import ProgressBar
 from primitives.data.motion import Motion
 from primitives.errors import PrimitivesError
 from primitives.segment.spans import TrainingRange
-from primitives.synthesis.action import ActionPrimitive
 from primitives.training.config import TrainerConfig
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
@@ -127,50 +127,6 @@ def _clustering_summary(vocab: Vocabulary) -> str:
     return f"units: {name}, chosen by auto over {chosen.folds} held-out folds ({chosen.criterion}: {scores})"
 
 
-def describe(vocab: Vocabulary) -> dict[str, Any]:
-    """A JSON-able summary of a vocabulary."""
-    m = vocab.manifest
-    return {
-        "format_version": m.format_version,
-        "created": m.created,
-        "fps": m.fps,
-        "channels": len(m.channels),
-        "segmentation": m.segmentation,
-        "window_frames": m.window_frames,
-        "points": m.n_points,
-        "motions": [e.name for e in m.motions],
-        "substructures": [
-            {
-                "name": s.name,
-                "bones": s.bones,
-                "pca": s.pca_components,
-                "graph": s.graph,
-                "eigenvalues": [round(v, 4) for v in s.eigenvalues],
-            }
-            for s in m.substructures
-        ],
-        "clustering": m.clustering.model_dump(exclude_none=True),
-        "recognizer": m.recognizer.model_dump(),
-        "units": [{"id": u.id, "name": u.name, "size": u.size, "purity": u.purity} for u in m.units],
-        "primitives": [_primitive_summary(p) for p in vocab.primitives.values()],
-        "behaviors": [b.model_dump() for b in m.behaviors],
-    }
-
-
-def _primitive_summary(primitive: ActionPrimitive) -> dict[str, Any]:
-    _pre, pre_radius = primitive.precondition
-    _post, post_radius = primitive.postcondition
-    return {
-        "unit": primitive.unit,
-        "name": primitive.name,
-        "instances": len(primitive.instances),
-        "params": int(primitive.params.shape[1]),
-        "duration_s": [round(float(primitive.durations.min()), 3), round(float(primitive.durations.max()), 3)],
-        "pre_radius_deg": round(pre_radius, 2),
-        "post_radius_deg": round(post_radius, 2),
-    }
-
-
 def inspect_command(parser: argparse.ArgumentParser) -> Any:
     """Summarize a vocabulary file: substructures, embeddings, action units (and primitives, behaviors)."""
     parser.add_argument("file", help="vocabulary file")
@@ -194,7 +150,7 @@ def inspect_command(parser: argparse.ArgumentParser) -> Any:
         for u in info["units"]:
             purity = "" if u["purity"] is None else f" purity {u['purity']:.2f}"
             print(f"    {u['id']:>3} {u['name']:<32} {u['size']:>5} segments{purity}")
-        primitives = {p["unit"]: p for p in info.get("primitives", [])}
+        primitives = {p["unit"]: p for p in info["primitives"]}
         if primitives:
             print(
                 f"  {len(primitives)} action primitives (instances, parameters, duration range s, pre/post radius deg):"
@@ -205,7 +161,7 @@ def inspect_command(parser: argparse.ArgumentParser) -> Any:
                     f"{p['duration_s'][0]:.2f}-{p['duration_s'][1]:.2f} s  "
                     f"pre {p['pre_radius_deg']:.0f} post {p['post_radius_deg']:.0f}"
                 )
-        behaviors = info.get("behaviors", [])
+        behaviors = info["behaviors"]
         if behaviors:
             coherent = [b for b in behaviors if b["coherent"]]
             print(

@@ -13,7 +13,7 @@
 With ``clustering="auto"`` (the default) a stage comes first:
 :func:`~primitives.evaluation.selection.resolve_clustering` picks the unit derivation by
 leave-one-group-out over the labelled training data, training each candidate with
-:func:`train_candidates`; without labels or groups to hold out it takes sweep-and-prune.
+:func:`iter_candidates`; without labels or groups to hold out it takes sweep-and-prune.
 
 Labels, when given, only name the units (the majority label of each unit's members); they play
 no part in deriving them (with ``clustering="auto"`` they score the candidate derivations).

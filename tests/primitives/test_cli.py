@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from primitives.cli import main
+from primitives.cli.description import Description, PrimitiveSummary, SubstructureSummary, UnitSummary
 from primitives.data.io import write_csv_motion
 from primitives.data.labels import read_labels
 from primitives.data.synthetic import perform
@@ -47,6 +48,12 @@ def test_train_inspect_plot_on_the_embedded_default(tmp_path: Path, capsys: pyte
     info = json.loads(capsys.readouterr().out)
     assert info["channels"] == 20 and len(info["units"]) >= 8
     assert [s["name"] for s in info["substructures"]] == ["torso", "left_arm", "right_arm"]
+    # Exactly the keys the inspect contract names, at every level.
+    assert set(info) == Description.__required_keys__
+    assert all(set(s) == SubstructureSummary.__required_keys__ for s in info["substructures"])
+    assert all(set(u) == UnitSummary.__required_keys__ for u in info["units"])
+    assert info["primitives"] and all(set(p) == PrimitiveSummary.__required_keys__ for p in info["primitives"])
+    assert info["clustering"]["selection"]["chosen"] == info["clustering"]["method"]
     assert main(["inspect", str(out)]) == 0
     assert "action units:" in capsys.readouterr().out
     png = tmp_path / "v.png"
