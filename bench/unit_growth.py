@@ -66,7 +66,6 @@ def measure(name: str, data: LabeledData, test: LabeledData, config: TrainerConf
         "n_clips": len(data.ranges),
         "clustering": vocab.manifest.clustering.method,
         "clustering_scores": scored.get("clustering_scores"),
-        "clustering_choice": scored.get("clustering_choice"),
         "n_units": vocab.n_units,
         "ari": agreement["ari"],
         "nmi": agreement["nmi"],
@@ -74,9 +73,8 @@ def measure(name: str, data: LabeledData, test: LabeledData, config: TrainerConf
         "test_accuracy": scored["accuracy"],
         "fit_seconds": seconds,
     }
-    method = row["clustering_choice"] or row["clustering"]
     print(
-        f"{name:<16} {len(data.ranges):>5} clips: {vocab.n_units:>3} {method} units, "
+        f"{name:<16} {len(data.ranges):>5} clips: {vocab.n_units:>3} {row['clustering']} units, "
         f"ARI {agreement['ari']:.3f}, "
         f"NMI {agreement['nmi']:.3f}, Hungarian {agreement['hungarian_accuracy']:.3f}; "
         f"customary test accuracy {scored['accuracy']:.3f} ({seconds:.0f} s)",

@@ -123,8 +123,7 @@ def _clustering_summary(vocab: Vocabulary) -> str:
     if chosen.fallback is not None:
         return f"units: {entry.method} (auto could not choose: {chosen.fallback})"
     scores = ", ".join(f"{name} {score:.3f}" for name, score in chosen.scores.items())
-    name = chosen.chosen or entry.method
-    return f"units: {name}, chosen by auto over {chosen.folds} held-out folds ({chosen.criterion}: {scores})"
+    return f"units: {entry.method}, chosen by auto over {chosen.folds} held-out folds ({chosen.criterion}: {scores})"
 
 
 def inspect_command(parser: argparse.ArgumentParser) -> Any:

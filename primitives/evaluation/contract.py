@@ -97,9 +97,8 @@ def evaluate_vocabulary(
     """Score a trained vocabulary on a labels CSV (or labelled data already loaded).
 
     Besides :func:`score_ranges`' keys: ``clustering``, how the vocabulary's units were derived,
-    and for ``auto`` either ``clustering_scores``, ``clustering_criterion``, ``clustering_choice``
-    (the candidate taken, ``"ward+merge"`` say) and ``clustering_units`` (each candidate's mean
-    unit count), or ``clustering_fallback``.
+    and for ``auto`` either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
+    (each candidate's mean unit count), or ``clustering_fallback``.
     """
     test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
     return {
@@ -240,9 +239,8 @@ def _selection(vocab: Vocabulary) -> Selection:
     if chosen.fallback is not None:
         return {"clustering_fallback": chosen.fallback}
     out: Selection = {"clustering_scores": dict(chosen.scores), "clustering_criterion": chosen.criterion}
-    if chosen.chosen is not None:
-        # Vocabularies of format 2 written before the merged candidates record neither.
-        out["clustering_choice"] = chosen.chosen
+    if chosen.units:
+        # Vocabularies written before 2026-12-22 (format 2 too) record no unit counts.
         out["clustering_units"] = dict(chosen.units)
     return out
 

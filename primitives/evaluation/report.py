@@ -82,7 +82,6 @@ class Selection(TypedDict, total=False):
 
     clustering_scores: dict[str, float]
     clustering_criterion: str | None
-    clustering_choice: str
     clustering_units: dict[str, float]
     clustering_fallback: str
 
@@ -93,7 +92,6 @@ class VocabularyScores(RangeScores):
     clustering: str
     clustering_scores: NotRequired[dict[str, float]]
     clustering_criterion: NotRequired[str | None]
-    clustering_choice: NotRequired[str]
     clustering_units: NotRequired[dict[str, float]]
     clustering_fallback: NotRequired[str]
 

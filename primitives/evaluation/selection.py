@@ -103,8 +103,6 @@ class ClusteringChoice:
     ----------
     method : str
         The chosen value of ``TrainerConfig.clustering``.
-    group_merge : float or None
-        The chosen value of ``TrainerConfig.group_merge``.
     scores : dict of str to float
         Each candidate's mean criterion over the folds (empty after a fallback).
     criterion : {"accuracy_known", "accuracy"} or None
@@ -113,19 +111,15 @@ class ClusteringChoice:
     fallback : str or None
         Why nothing was chosen and the first candidate was taken.
     units : dict of str to float
-        Each candidate's mean unit count over the folds.
-    chosen : str or None
-        The name of the candidate taken (``"ward+merge"``, say); None after a fallback.
+        Each candidate's mean unit count over the folds (empty after a fallback).
     """
 
     method: str
-    group_merge: float | None
     scores: dict[str, float]
     criterion: str | None
     folds: int
     fallback: str | None = None
     units: dict[str, float] = field(default_factory=dict)
-    chosen: str | None = None
 
     def entry(self) -> SelectionEntry:
         """The choice as the vocabulary records it."""
@@ -135,7 +129,6 @@ class ClusteringChoice:
                 "folds": self.folds,
                 "scores": self.scores,
                 "units": self.units,
-                "chosen": self.chosen,
                 "fallback": self.fallback,
             }
         )
@@ -152,7 +145,7 @@ def resolve_clustering(
     try:
         return choose_clustering(motions, ranges, config, recognizer, progress)
     except NoChoice as reason:
-        return ClusteringChoice(CANDIDATES[0], config.group_merge, {}, None, 0, str(reason))
+        return ClusteringChoice(CANDIDATES[0], {}, None, 0, str(reason))
 
 
 def choose_clustering(
@@ -170,7 +163,7 @@ def choose_clustering(
         The training data, as for :func:`~primitives.training.trainer.train`.
     config : TrainerConfig
         Every other setting (``clustering`` is ignored; ``n_clusters``, when given, fixes
-        Ward's count; ``group_merge``, when given, is the merged candidates' ratio).
+        Ward's count; ``group_merge``, when given, merges both candidates' units).
     recognizer : RecognizerSettings, optional
         How the candidates decide (the decoder); default: the default settings.
     progress : callable(stage, fraction), optional
@@ -214,19 +207,12 @@ def choose_clustering(
         known = {r.label for r in train_ranges if r.label is not None}
         if not test_ranges or not known & {r.label for r in test_ranges}:
             continue
-        # One vocabulary at a time: only its units are kept once it is scored.
-        seen: list[tuple[np.ndarray, float | None]] = []
+        # One vocabulary at a time, each dropped once it is scored.
         for name, vocab in iter_candidates(train_motions, train_ranges, config, configs, recognizer):
             stream = vocab.manifest.segmentation == "windows"
             criterion = "accuracy_known" if stream else "accuracy"
-            # A merge that joined nothing leaves the derived units' vocabulary: the same score.
-            match = next((i for i, (units, _) in enumerate(seen) if np.array_equal(units, vocab.units)), None)
-            if match is None:
-                scored = score_ranges(vocab, test_motions, test_ranges, stream)
-                value = scored.get("accuracy_known") if stream else scored["accuracy"]
-                seen.append((vocab.units, value))
-            else:
-                value = seen[match][1]
+            scored = score_ranges(vocab, test_motions, test_ranges, stream)
+            value = scored.get("accuracy_known") if stream else scored["accuracy"]
             # None: no held-out frame of a label the training part knows (the same for every candidate).
             if value is not None:
                 per_fold[name].append(value)
@@ -241,6 +227,4 @@ def choose_clustering(
         )
     scores = {name: float(np.mean(values)) for name, values in per_fold.items()}
     units = {name: float(np.mean(n)) for name, n in sizes.items()}
-    best = take(scores, units)
-    chosen = configs[best]
-    return ClusteringChoice(chosen.clustering, chosen.group_merge, scores, criterion, folds, units=units, chosen=best)
+    return ClusteringChoice(take(scores, units), scores, criterion, folds, units=units)

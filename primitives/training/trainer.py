@@ -81,7 +81,7 @@ def train(
         from primitives.evaluation.selection import resolve_clustering
 
         choice = resolve_clustering(motions, ranges, config, recognizer, report)
-        config = config.model_copy(update={"clustering": choice.method, "group_merge": choice.group_merge})
+        config = config.model_copy(update={"clustering": choice.method})
         selection = choice.entry()
     rep = represent(motions, config, report)
     seg = segment(motions, ranges, config, rep)

@@ -93,7 +93,6 @@ class SelectionEntry(_Model):
     units: dict[str, float] = Field(
         default_factory=dict, description="each candidate's mean unit count over the folds (ties go to the fewest)"
     )
-    chosen: str | None = Field(default=None, description="the candidate taken, e.g. 'ward+merge'")
     fallback: str | None = Field(default=None, description="why no choice was made; the first candidate was used")
 
     @model_validator(mode="after")
@@ -101,8 +100,6 @@ class SelectionEntry(_Model):
         chosen = self.folds > 0 and bool(self.scores) and self.criterion is not None
         if chosen == (self.fallback is not None):
             raise ValueError("a selection has folds, scores and a criterion, or a fallback reason, not both")
-        if self.chosen is not None and self.chosen not in self.scores:
-            raise ValueError(f"selection chosen {self.chosen!r} is not a scored candidate: {sorted(self.scores)}")
         unscored = sorted(set(self.units) - set(self.scores))
         if unscored:
             raise ValueError(f"selection units name candidates without a score: {unscored}")

@@ -50,8 +50,8 @@ def test_candidates_trained_together_equal_each_trained_alone(two_performances) 
     vocab = train(motions, ranges, config.model_copy(update={"group_merge": 2.0}))
     assert vocab.manifest.training.group_merge == 2.0 and vocab.manifest.clustering.merges is not None
     selection = vocab.manifest.clustering.selection
-    assert selection is not None and selection.chosen == vocab.manifest.clustering.method
-    assert np.array_equal(vocab.units, merged[selection.chosen].units)
+    assert selection is not None and selection.units
+    assert np.array_equal(vocab.units, merged[vocab.manifest.clustering.method].units)
 
 
 def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type: ignore[no-untyped-def]
@@ -64,10 +64,8 @@ def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type:
     named = candidates(TrainerConfig())
     assert list(selection.scores) == list(selection.units) == list(named)
     # The best mean wins; among equal means the fewest units, then the paper's method.
-    assert selection.chosen == take(selection.scores, selection.units)
-    chosen = named[selection.chosen]
-    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == chosen.clustering
-    assert vocab.manifest.training.group_merge == chosen.group_merge
+    best = take(selection.scores, selection.units)
+    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == best
     # Each score is the held-out group's accuracy, and each size its unit count, recomputed here
     # by hand for the two folds.
     for name, each in named.items():
@@ -81,7 +79,7 @@ def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type:
         assert selection.scores[name] == pytest.approx(np.mean(folds))
         assert selection.units[name] == pytest.approx(np.mean(sizes))
     # The choice's units are those of training with the chosen settings directly.
-    direct = train(motions, ranges, TrainerConfig(clustering=chosen.clustering, group_merge=chosen.group_merge))
+    direct = train(motions, ranges, TrainerConfig(clustering=best))
     assert np.array_equal(vocab.units, direct.units)
     loaded = Vocabulary.load(vocab.save(tmp_path / "auto.vocab"))
     assert loaded.manifest.clustering == vocab.manifest.clustering
@@ -180,8 +178,6 @@ def test_candidates_are_the_two_derivations_with_the_users_other_settings() -> N
         ("sweep-prune", 1.5, 5),
         ("ward", 1.5, 5),
     ]
-    # A record names a chosen candidate among the scored ones, and sizes only of those.
-    with pytest.raises(ValueError, match="not a scored candidate"):
-        SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", chosen="kmeans")
+    # A record gives sizes only of the scored candidates.
     with pytest.raises(ValueError, match="without a score"):
         SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", units={"kmeans": 3.0})
