@@ -8,9 +8,11 @@ loopback. What a deployment must configure is the README's "Security" section.
 from __future__ import annotations
 
 import json
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 import zenoh
@@ -20,7 +22,7 @@ from service import keys
 from service.codec import encode
 from service.schemas import Frame
 from service.settings import ZenohSettings
-from service.zconfig import config_of, open_session
+from service.zconfig import config_of, insert_setting, load_config_file, open_session
 from tests.service.conftest import Collector, free_port
 
 trustme = pytest.importorskip("trustme", reason="trustme makes the test certificates (pip install -e '.[test]')")
@@ -181,42 +183,170 @@ def test_passwords_and_access_control_keep_performers_to_their_frames(
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy" / "zenoh"
 
+#: Every key kind the service uses, with a second identity where keys carry one (bob, castor).
+MATRIX_KEYS = {
+    "frames/alice": keys.frames(performer="alice"),
+    "frames/bob": keys.frames(performer="bob"),
+    "batches": keys.frame_batches(),
+    "actions/alice": keys.actions(performer="alice"),
+    "behaviors/alice": keys.behaviors(performer="alice"),
+    "commands/adonis": keys.commands(robot="adonis"),
+    "commands/castor": keys.commands(robot="castor"),
+    "state/adonis": keys.robot_state(robot="adonis"),
+    "state/castor": keys.robot_state(robot="castor"),
+    "errors": keys.errors(),
+    "status": keys.status(instance="s0"),
+}
+_EVERY_KEY = frozenset(MATRIX_KEYS)
+#: The cells ``deploy/zenoh/router.json5`` allows, per operation and login; every other is refused.
+#: put: the login's put reaches the router. subscribe: the login's subscriber receives a put.
+#: query: the login's query is answered. answer: the login's queryable answers a query.
+ALLOWED: dict[str, dict[str, frozenset[str]]] = {
+    "put": {
+        "service": frozenset({"actions/alice", "behaviors/alice", "commands/adonis", "commands/castor", "errors"}),
+        "alice": frozenset({"frames/alice"}),
+        "bob": frozenset({"frames/bob"}),
+        "capture": frozenset({"frames/alice", "frames/bob", "batches"}),
+        "adonis": frozenset({"state/adonis"}),
+    },
+    "subscribe": {
+        "service": frozenset({"frames/alice", "frames/bob", "batches"}),
+        "watcher": _EVERY_KEY,
+        "dashboard": _EVERY_KEY,
+        "adonis": frozenset({"commands/adonis", "frames/alice", "frames/bob", "actions/alice"}),
+    },
+    "query": {"watcher": _EVERY_KEY, "dashboard": _EVERY_KEY},
+    "answer": {"service": frozenset({"status"})},
+}
 
-def test_the_shipped_access_control_lets_each_role_do_its_job_only(
-    tmp_path: Path, sessions: list[zenoh.Session]
-) -> None:
-    """``deploy/zenoh``, as compose runs it: each role's file, its endpoint given by a flag over the file."""
-    from service.zconfig import insert_setting, load_config_file
 
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    users = tmp_path / "users.txt"
-    users.write_text((DEPLOY / "users.example.txt").read_text())
+def _shipped_router(tmp_path: Path) -> tuple[zenoh.Config, str, dict[str, str]]:
+    """``deploy/zenoh/router.json5`` as compose runs it, on a free loopback port."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    text = (DEPLOY / "users.example.txt").read_text()
+    users = dict(line.split(":", 1) for line in text.split())
+    (tmp_path / "users.txt").write_text(text)
     router = load_config_file(DEPLOY / "router.json5")
     insert_setting(router, "listen/endpoints", [endpoint])
-    insert_setting(router, "transport/auth/usrpwd/dictionary_file", str(users))
-    sessions.append(open_session(router))
+    insert_setting(router, "transport/auth/usrpwd/dictionary_file", str(tmp_path / "users.txt"))
+    return router, endpoint, users
+
+
+def _login(endpoint: str, user: str, password: str) -> zenoh.Config:
+    config = load_config_file(DEPLOY / "service.json5")
+    insert_setting(config, "connect/endpoints", [endpoint])
+    insert_setting(config, "transport/auth/usrpwd/user", user)
+    insert_setting(config, "transport/auth/usrpwd/password", password)
+    return config
+
+
+def _observe(router: zenoh.Session, role: dict[str, zenoh.Session]) -> set[tuple[str, str, str]]:
+    """Every (operation, login, key) cell that went through, the router's own session the other side.
+
+    The router's session is not subject to its access control, so it sees what a login's traffic
+    reaches (put, answer) and its puts and replies go wherever the login may receive them.
+    """
+    names = {expr: name for name, expr in MATRIX_KEYS.items()}
+    seen: set[tuple[str, str, str]] = set()
+    lock = threading.Lock()
+
+    def record(cell: tuple[str, str, str]) -> None:
+        with lock:
+            seen.add(cell)
+
+    def subscribed(login: str, name: str) -> Callable[[zenoh.Sample], None]:
+        # A session delivers its own puts to its own subscribers: count only the router's.
+        return lambda s: record(("subscribe", login, name)) if s.payload.to_bytes() == b"router" else None
+
+    def answering(login: str) -> Callable[[zenoh.Query], None]:
+        return lambda q: q.reply(q.key_expr, login.encode())
+
+    declared: list[Any] = [
+        router.declare_subscriber(
+            "primitives/**", lambda s: record(("put", s.payload.to_bytes().decode(), names[str(s.key_expr)]))
+        ),
+        router.declare_queryable("primitives/**", lambda q: q.reply(q.key_expr, b"router")),
+    ]
+    for login, session in role.items():
+        for name, expr in MATRIX_KEYS.items():
+            declared.append(session.declare_subscriber(expr, subscribed(login, name)))
+            declared.append(session.declare_queryable(expr, answering(login)))
+    time.sleep(1.0)  # declarations reach the router
+    every = zenoh.ConsolidationMode.NONE
+    for login, session in role.items():
+        for expr in MATRIX_KEYS.values():
+            session.put(expr, login.encode())
+    for expr in MATRIX_KEYS.values():
+        router.put(expr, b"router")
+    asked = [
+        (login, name, session.get(expr, consolidation=every, timeout=2.0))
+        for login, session in role.items()
+        for name, expr in MATRIX_KEYS.items()
+    ]
+    answered = [
+        (name, router.get(expr, target=zenoh.QueryTarget.ALL, consolidation=every, timeout=2.0))
+        for name, expr in MATRIX_KEYS.items()
+    ]
+    for login, name, replies in asked:
+        if any(r.ok is not None and r.ok.payload.to_bytes() == b"router" for r in replies):
+            record(("query", login, name))
+    for name, replies in answered:
+        for reply in replies:
+            if reply.ok is not None:
+                record(("answer", reply.ok.payload.to_bytes().decode(), name))
+    time.sleep(0.5)
+    for declaration in declared:
+        declaration.undeclare()
+    return seen
+
+
+def test_the_shipped_access_control_allows_each_login_exactly_its_cells(
+    tmp_path: Path, sessions: list[zenoh.Session]
+) -> None:
+    """Every login of ``deploy/zenoh`` against every key and operation: robot against robot and
+    performer against performer included, so a robot forges no command and no frame."""
+    router_config, endpoint, users = _shipped_router(tmp_path)
+    router = open_session(router_config)
+    sessions.append(router)
     role: dict[str, zenoh.Session] = {}
-    for name in ("service", "performer", "robot", "watcher"):
+    for user, password in users.items():
+        role[user] = open_session(_login(endpoint, user, password))
+        sessions.append(role[user])
+    assert set(role) == {"service", "watcher", "dashboard", "alice", "bob", "capture", "adonis"}
+    seen = _observe(router, role)
+    for operation, allowed in ALLOWED.items():
+        for login in role:
+            got = {name for (op, who, name) in seen if op == operation and who == login}
+            assert got == allowed.get(login, frozenset()), (operation, login)
+
+
+def test_the_shipped_logins_do_their_jobs_through_publishers(tmp_path: Path, sessions: list[zenoh.Session]) -> None:
+    """Each login's own file, as compose runs it; publishers send only to subscriptions they are shown."""
+    router_config, endpoint, _ = _shipped_router(tmp_path)
+    sessions.append(open_session(router_config))
+    role: dict[str, zenoh.Session] = {}
+    for name in ("service", "performer", "robot", "watcher", "dashboard"):
         settings = ZenohSettings(zenoh_config=DEPLOY / f"{name}.json5", connect=[endpoint])
         role[name] = open_session(config_of(settings))
         sessions.append(role[name])
-    frames, actions, commands, state = (
-        keys.frames(performer="p1"),
-        keys.actions(performer="p1"),
-        keys.commands(robot="adonis"),
-        keys.robot_state(robot="adonis"),
-    )
-    assert _delivered(role["performer"], role["service"], frames)
-    assert _delivered(role["service"], role["watcher"], actions)
-    assert _delivered(role["service"], role["robot"], commands)
-    assert _delivered(role["robot"], role["watcher"], state)
-    assert not _delivered(role["performer"], role["watcher"], actions)  # no forged events
-    assert not _delivered(role["watcher"], role["robot"], commands)  # no forged commands
-    assert not _delivered(role["performer"], role["robot"], commands)
-    queryable = role["service"].declare_queryable(keys.status(instance="s0"), lambda q: q.reply(q.key_expr, b"ok"))
-    time.sleep(0.5)
-    asked = [r for r in role["watcher"].get(keys.status(instance="s0"), timeout=2.0) if r.ok is not None]
-    refused = [r for r in role["performer"].get(keys.status(instance="s0"), timeout=2.0) if r.ok is not None]
-    queryable.undeclare()
-    assert len(asked) == 1 and not refused
+
+    def published(publisher: zenoh.Session, key: str, subscriber: zenoh.Session, pattern: str) -> bool:
+        got = Collector()
+        sub = subscriber.declare_subscriber(pattern, got)
+        pub = publisher.declare_publisher(key)
+        time.sleep(0.5)
+        pub.put(encode(Frame(performer="alice", seq=0, t=0.0, values=[1.0])))
+        arrived = got.wait(lambda items: len(items) >= 1, timeout=2.0)
+        pub.undeclare()
+        sub.undeclare()
+        return arrived
+
+    assert published(role["performer"], keys.frames(performer="alice"), role["service"], keys.frames())
+    assert not published(role["performer"], keys.frames(performer="bob"), role["service"], keys.frames())
+    assert published(role["service"], keys.actions(performer="alice"), role["dashboard"], keys.actions())
+    assert published(role["service"], keys.commands(robot="adonis"), role["robot"], keys.commands(robot="adonis"))
+    assert published(role["robot"], keys.robot_state(robot="adonis"), role["watcher"], keys.robot_state())
+    assert not published(role["robot"], keys.robot_state(robot="castor"), role["watcher"], keys.robot_state())
+    assert not published(role["robot"], keys.commands(robot="castor"), role["service"], keys.commands())
+    assert not published(role["robot"], keys.frames(performer="alice"), role["service"], keys.frames())
+    assert not published(role["watcher"], keys.commands(robot="adonis"), role["robot"], keys.commands(robot="adonis"))
