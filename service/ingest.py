@@ -23,6 +23,7 @@ from pydantic import BaseModel
 from primitives.data.io.ros2 import JointStateError, decode_joint_state
 from primitives.vocab.vocabulary import Vocabulary
 from service.codec import CodecError, parse, validate
+from service.owners import Owners
 from service.pipeline import PerformerPipeline, settle_together
 from service.ros2 import Attachment, JointMap
 from service.schemas import PERFORMER_ID, ActionEvent, ErrorReport, Frame, Reason, layout_id
@@ -38,25 +39,41 @@ _REFUSED_BY_ORDER = ("duplicate", "late")
 class LayoutMap:
     """Channel layouts seen so far, each as the column order that gives the vocabulary's channels.
 
+    A layout is held by the performers whose frames use it (:class:`~service.owners.Owners`):
+    it is freed when the last of them is evicted, and one performer holds ``per_performer``
+    layouts at most (using another lets go of its least recently used), so that no sender can
+    fill the table for good.
+
     Parameters
     ----------
     channels : sequence of str
-        The vocabulary's channels; their own layout id is known from the start.
+        The vocabulary's channels; their own layout id is known from the start and never freed.
     max_layouts : int, optional
         Layouts remembered at most (the vocabulary's own included); a frame with a layout beyond
         them is refused, so that a layout per frame cannot grow the table without limit.
+    per_performer : int, optional
+        Layouts one performer holds at most.
     """
 
-    def __init__(self, channels: tuple[str, ...], max_layouts: int = 64) -> None:
+    def __init__(self, channels: tuple[str, ...], max_layouts: int = 64, per_performer: int = 4) -> None:
         if max_layouts < 1:
             raise ValueError(f"max_layouts must be >= 1, got {max_layouts}")
         self.channels = channels
         self.max_layouts = max_layouts
         self.own = layout_id(channels)
         self._orders: dict[str, np.ndarray] = {self.own: np.arange(len(channels))}
+        self.owners: Owners[str] = Owners(per_performer)
 
     def __len__(self) -> int:
         return len(self._orders)
+
+    def release(self, performer: str) -> None:
+        """``performer`` was evicted: the layouts no other performer holds are freed."""
+        self._free(self.owners.release(performer))
+
+    def _free(self, layouts: list[str]) -> None:
+        for lid in layouts:
+            self._orders.pop(lid, None)
 
     def values(self, frame: Frame) -> np.ndarray | ErrorReport:
         """The frame's values in the vocabulary's channel order, or the report of why not."""
@@ -85,8 +102,11 @@ class LayoutMap:
             if lid == self.own and len(frame.values) != n:
                 return _report(frame, "channels", f"frame has {len(frame.values)} values, the vocabulary {n} channels")
         values = np.asarray(frame.values, dtype=np.float64)
-        if lid == self.own and frame.channels is None:
-            return values  # in the vocabulary's order already, and of its length (checked above)
+        if lid == self.own:
+            if frame.channels is None:
+                return values  # in the vocabulary's order already, and of its length (checked above)
+        else:
+            self._free(self.owners.use(frame.performer, lid))
         if order.max(initial=-1) >= len(values):
             return _report(frame, "channels", f"frame has {len(values)} values for its layout")
         return values[order]
@@ -124,7 +144,9 @@ class Ingest:
     vocab : Vocabulary
     settings : PipelineSettings
     max_layouts : int, optional
-        Channel layouts remembered at most (:class:`LayoutMap`).
+        Channel layouts remembered at most (:class:`LayoutMap`), and JointState name lists.
+    layouts_per_performer : int, optional
+        Of those, held by one performer at most.
     max_tracked : int, optional
         Performers whose rejections are counted one by one at most; beyond them, rejections
         count in the totals only.
@@ -142,11 +164,16 @@ class Ingest:
         max_tracked: int = 10_000,
         joints: JointMap | None = None,
         ros2_seq: str = "auto",
+        layouts_per_performer: int = 4,
     ) -> None:
         self.vocab = vocab
         self.settings = settings
-        self.layouts = LayoutMap(vocab.channels, max_layouts)
-        self.joints = joints if joints is not None else JointMap(vocab.channels, max_layouts=max_layouts)
+        self.layouts = LayoutMap(vocab.channels, max_layouts, layouts_per_performer)
+        self.joints = (
+            joints
+            if joints is not None
+            else JointMap(vocab.channels, max_layouts=max_layouts, per_performer=layouts_per_performer)
+        )
         self.ros2_seq = ros2_seq
         self.max_tracked = max_tracked
         self.pipelines: dict[str, PerformerPipeline] = {}
@@ -208,8 +235,11 @@ class Ingest:
 
     def evict(self, performer: str) -> list[BaseModel]:
         """Forget a performer: its open action and behavior are ended (the events returned) and
-        its counts folded into :attr:`retired`; its rejections stay in the totals."""
+        its counts folded into :attr:`retired`; its rejections stay in the totals. The channel
+        layouts and joint name lists no other performer holds are freed."""
         with self.lock:
+            self.layouts.release(performer)
+            self.joints.release(performer)
             self.last_seen.pop(performer, None)
             self.rejected_by.pop(performer, None)
             pipeline = self.pipelines.pop(performer, None)
@@ -254,7 +284,7 @@ class Ingest:
             sample = decode_joint_state(payload)
         except JointStateError as error:
             return Accepted(None, errors=[self.count(_report(None, error.reason, str(error), performer))])  # type: ignore[arg-type]
-        values = self.joints.values(sample.names, sample.positions)
+        values = self.joints.values(sample.names, sample.positions, performer)
         if isinstance(values, str):
             return Accepted(None, errors=[self.count(_report(None, "joint_names", values, performer))])
         seq = self._sequence(sample.stamp, attachment)

@@ -64,6 +64,8 @@ _EVICTING = 0.002
 _DECLARE_AFTER = 3
 #: A performer whose frames were all refused is forgotten after this many seconds of silence.
 _REFUSED_IDLE = 1.0
+#: Seconds without an arrival after which a stopping service takes the frames in flight to have come.
+_QUIET = 0.25
 
 
 class ServiceNode:
@@ -83,9 +85,16 @@ class ServiceNode:
         self.vocab_name = vocab_name
         self.pipeline_settings = settings.pipeline()
         renames = read_joint_map(settings.ros2_joint_map) if settings.ros2_joint_map is not None else None
-        joints = JointMap(vocab.channels, renames, settings.max_layouts)
+        per_performer = settings.max_layouts_per_performer
+        joints = JointMap(vocab.channels, renames, settings.max_layouts, per_performer)
         self.ingest = Ingest(
-            vocab, self.pipeline_settings, settings.max_layouts, settings.max_performers, joints, settings.ros2_seq
+            vocab,
+            self.pipeline_settings,
+            settings.max_layouts,
+            settings.max_performers,
+            joints,
+            settings.ros2_seq,
+            layouts_per_performer=per_performer,
         )
         self.published = Counter[str]()
         self._queue = FairQueue(
@@ -195,17 +204,24 @@ class ServiceNode:
             self._rehearsal.run()
 
     def stop(self) -> None:
-        """Stop taking frames, finish the queued ones (``drain_seconds`` at most, the rest dropped
-        and counted as ``shutdown``), end open actions, undeclare and close the session."""
-        # The subscriber first: nothing new arrives while the backlog drains.
+        """Stop admitting frames, finish the queued ones (``drain_seconds`` at most, the rest dropped
+        and counted as ``shutdown``), end open actions, undeclare and close the session.
+
+        Every frame that arrives counts: the subscribers stay declared until the frames in flight
+        have arrived (no arrival for ``_QUIET`` seconds, ``drain_seconds`` at most), each refused as
+        ``shutdown``, so that ``frames`` and ``rejected`` add up to what was received.
+        """
+        self._queue.close()
+        self._stopping.set()
+        deadline = time.monotonic() + self.settings.drain_seconds
+        while time.monotonic() < deadline and time.monotonic() - self._last_arrival < _QUIET:
+            time.sleep(_QUIET / 5)
         for item in self._declared:
             try:
                 item.undeclare()
             except Exception:
                 log.debug("undeclare failed", exc_info=True)
         self._declared.clear()
-        self._queue.close()
-        self._stopping.set()
         if self._worker is not None:
             self._worker.join(timeout=self.settings.drain_seconds + 30.0)
             if self._worker.is_alive():

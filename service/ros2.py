@@ -23,6 +23,7 @@ from functools import cache
 import numpy as np
 
 from primitives.data.io.ros2 import channel_of, rotation_mask, typestore
+from service.owners import Owners
 from service.settings import JOINT_STATE_KEY
 
 __all__ = [
@@ -106,15 +107,23 @@ class JointMap:
         ignore that joint.
     max_layouts : int, optional
         Distinct name lists remembered at most (each costs one index array).
+    per_performer : int, optional
+        Name lists one performer holds at most; a list is freed with its last performer
+        (:class:`~service.owners.Owners`), as the channel layouts are.
     """
 
     def __init__(
-        self, channels: Sequence[str], renames: Mapping[str, str | None] | None = None, max_layouts: int = 64
+        self,
+        channels: Sequence[str],
+        renames: Mapping[str, str | None] | None = None,
+        max_layouts: int = 64,
+        per_performer: int = 4,
     ) -> None:
         self.channels = tuple(channels)
         self.renames = dict(renames or {})
         self.max_layouts = max_layouts
         self._orders: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self.owners: Owners[tuple[str, ...]] = Owners(per_performer)
         self._rotation = rotation_mask(self.channels)
 
     def _channel(self, name: str) -> str | None:
@@ -148,11 +157,23 @@ class JointMap:
         self._orders[names] = (order, self._rotation)
         return order, self._rotation
 
-    def values(self, names: tuple[str, ...], positions: np.ndarray) -> np.ndarray | str:
-        """The positions in the vocabulary's channel order (rotations in degrees), or why not."""
+    def __len__(self) -> int:
+        return len(self._orders)
+
+    def release(self, performer: str) -> None:
+        """``performer`` was evicted: the name lists no other performer holds are freed."""
+        for names in self.owners.release(performer):
+            self._orders.pop(names, None)
+
+    def values(self, names: tuple[str, ...], positions: np.ndarray, performer: str = "") -> np.ndarray | str:
+        """The positions in the vocabulary's channel order (rotations in degrees), or why not.
+
+        ``performer`` holds the name list from now on (:meth:`release`)."""
         found = self._order(names)
         if isinstance(found, str):
             return found
+        for old in self.owners.use(performer, names):
+            self._orders.pop(old, None)
         order, rotation = found
         values = positions[order]
         values[rotation] = np.degrees(values[rotation])

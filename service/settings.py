@@ -124,7 +124,16 @@ class ServiceSettings(ZenohSettings, PipelineSettings, BaseSettings):
         description="an idle worker rehearses one decision on a throwaway performer this long before a live "
         "performer's next decision frame is due, so that it finds the caches warm (0: off)",
     )
-    max_layouts: int = Field(default=64, ge=1, le=100_000, description="channel layouts remembered at most")
+    max_layouts: int = Field(
+        default=64, ge=1, le=100_000, description="channel layouts (and JointState name lists) remembered at most"
+    )
+    max_layouts_per_performer: int = Field(
+        default=4,
+        ge=1,
+        le=100_000,
+        description="of those, held by one performer at most (its least recently used let go); a layout is "
+        "freed when its last performer is evicted",
+    )
     drain_seconds: float = Field(
         default=5.0, ge=0.0, le=600.0, description="at shutdown, seconds to finish queued frames before dropping them"
     )

@@ -133,6 +133,48 @@ def test_layouts_and_per_performer_counters_are_bounded(synthetic_vocab: Vocabul
     assert not ingest.last_seen and not ingest.rejected_by and ingest.rejected["malformed"] == 20
 
 
+def test_a_sender_that_filled_the_layout_table_frees_it_when_evicted(synthetic_vocab: Vocabulary) -> None:
+    vocab = synthetic_vocab
+    ingest = Ingest(vocab, PipelineSettings(), max_layouts=8, layouts_per_performer=2)
+    row = np.zeros(len(vocab.channels))
+    rng = np.random.default_rng(1)
+
+    def shuffled(performer: str, seq: int) -> Accepted:
+        order = rng.permutation(len(vocab.channels))
+        channels = [vocab.channels[i] for i in order]
+        return ingest.push(performer, _frame(vocab, seq, row[order], performer=performer, channels=channels))
+
+    # One performer id holds two layouts at most: its oldest is let go for each new one.
+    for seq in range(10):
+        assert not shuffled("flood", seq).errors
+    assert len(ingest.layouts) == 3 and len(ingest.layouts.owners.held("flood")) == 2
+    # Many ids from one sender fill the table; a newcomer is refused while they are live ...
+    for i in range(7):
+        shuffled(f"flood{i}", 0)
+    assert len(ingest.layouts) == 8
+    assert [e.reason for e in shuffled("newcomer", 0).errors] == ["layout"]
+    # ... and accepted once they were evicted for their silence; the vocabulary's own stays.
+    for name in ingest.idle(max(ingest.last_seen.values()) + 2.0, 1.0):
+        ingest.evict(name)
+    assert len(ingest.layouts) == 1 and ingest.layouts.own in ingest.layouts._orders
+    assert not shuffled("newcomer", 0).errors and len(ingest.layouts) == 2
+
+
+def test_a_layout_two_performers_use_stays_until_both_are_gone(synthetic_vocab: Vocabulary) -> None:
+    vocab = synthetic_vocab
+    ingest = Ingest(vocab, PipelineSettings())
+    row = np.zeros(len(vocab.channels))
+    order = np.random.default_rng(2).permutation(len(vocab.channels))
+    channels = [vocab.channels[i] for i in order]
+    lid = layout_id(channels)
+    assert not ingest.push("ann", _frame(vocab, 0, row[order], channels=channels)).errors
+    assert not ingest.push("bob", _frame(vocab, 0, row[order], performer="bob", layout=lid)).errors
+    ingest.evict("ann")
+    assert not ingest.push("bob", _frame(vocab, 1, row[order], performer="bob", layout=lid)).errors
+    ingest.evict("bob")
+    assert [e.reason for e in ingest.push("cy", _frame(vocab, 0, row, performer="cy", layout=lid)).errors] == ["layout"]
+
+
 def test_eviction_ends_the_open_action_and_folds_the_counts(synthetic_vocab: Vocabulary) -> None:
     vocab = synthetic_vocab
     ingest = Ingest(vocab, PipelineSettings())

@@ -520,6 +520,44 @@ def test_idle_performers_are_evicted_with_their_actions_ended(  # type: ignore[n
         node.stop()
 
 
+def test_a_filled_layout_table_takes_a_new_client_once_its_filler_is_idle(  # type: ignore[no-untyped-def]
+    synthetic_vocab: Vocabulary, endpoint: str, client
+) -> None:
+    """One sender shuffles its channel order under many performer ids until the table is full, then
+    stops: a new client with an order of its own is refused, then accepted within ``idle_seconds``."""
+    vocab = synthetic_vocab
+    node = start(vocab, endpoint, idle_seconds=0.5, max_layouts=4, max_layouts_per_performer=1)
+    rng = np.random.default_rng(5)
+    row = np.zeros(len(vocab.channels))
+
+    def send(session: zenoh.Session, performer: str, seq: int) -> None:
+        order = rng.permutation(len(vocab.channels))
+        channels = [vocab.channels[i] for i in order]
+        frame = Frame(performer=performer, seq=seq, t=seq / 60.0, values=row[order].tolist(), channels=channels)
+        session.put(keys.frames(performer=performer), encode(frame))
+
+    try:
+        session = client()
+        time.sleep(0.3)
+        for i in range(20):
+            send(session, f"flood{i % 5}", i // 5)
+        assert node.wait_idle(30, received=20)
+        assert len(node.ingest.layouts) == 4 and node.status().rejected.get("layout", 0) > 0
+        send(session, "newcomer", 0)
+        assert node.wait_idle(30, received=21)
+        refused = node.status().rejected["layout"]
+        assert "newcomer" not in node.ingest.pipelines
+        time.sleep(0.5)
+        deadline = time.monotonic() + 10
+        while any(name.startswith("flood") for name in node.ingest.last_seen) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        send(session, "newcomer", 1)
+        assert node.wait_idle(30, received=22)
+        assert node.status().rejected["layout"] == refused and "newcomer" in node.ingest.pipelines
+    finally:
+        node.stop()
+
+
 def test_shutdown_with_a_backlog_drains_then_drops_and_counts(  # type: ignore[no-untyped-def]
     synthetic_vocab: Vocabulary, endpoint: str, client, caplog
 ) -> None:
