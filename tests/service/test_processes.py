@@ -189,3 +189,48 @@ def test_service_and_robot_killed_and_restarted_mid_stream(synthetic_vocab: Voca
     finally:
         logs = {name: stop(p) for name, p in reversed(processes.items())}
     assert "Traceback" not in logs["service"], logs["service"]
+
+
+def test_sigterm_mid_burst_leaves_every_frame_counted(synthetic_vocab: Vocabulary, tmp_path: Path) -> None:
+    """60,000 frames in batches, SIGTERM when half are sent: the final counters (frames accepted
+    and refused by reason, ``shutdown`` among them) add up to every frame the client sent."""
+    import json
+
+    from service.codec import encode
+    from service.schemas import Frame, FrameBatch, layout_id
+
+    vocab_file = synthetic_vocab.save(tmp_path / "v.vocab")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    service = spawn("serve", "--vocab", str(vocab_file), "--connect", endpoint, "--instance", "s0")
+    try:
+        with zenoh.open(zenoh_config("peer", listen=[endpoint])) as session:
+            status_of(session, "s0", timeout=60)
+            pub = session.declare_publisher(keys.frame_batches(), congestion_control=zenoh.CongestionControl.BLOCK)
+            row, lid = [0.0] * len(synthetic_vocab.channels), layout_id(synthetic_vocab.channels)
+            n_batches, per_batch, n_performers = 60, 1000, 50
+            batches = [
+                encode(
+                    FrameBatch(
+                        frames=[
+                            Frame(performer=f"p{j % n_performers}", seq=seq, t=seq / 120.0, values=row, layout=lid)
+                            for j in range(per_batch)
+                            for seq in [b * (per_batch // n_performers) + j // n_performers]
+                        ]
+                    )
+                )
+                for b in range(n_batches)
+            ]
+            for i, batch in enumerate(batches):
+                pub.put(batch)
+                if i == n_batches // 2:
+                    service.send_signal(signal.SIGTERM)
+            out, _ = service.communicate(timeout=60)
+    finally:
+        if service.poll() is None:
+            service.kill()
+            service.communicate()
+    log = out.decode(errors="replace")
+    assert service.returncode == 0, log[-2000:]
+    final = json.loads(log.split("stopped: ")[-1].splitlines()[0])
+    assert final["frames"] + sum(final["rejected"].values()) == n_batches * per_batch, final["rejected"]
+    assert final["frames"] > 0 and final["rejected"].get("shutdown", 0) > 0 and "internal" not in final["rejected"]
