@@ -114,7 +114,7 @@ def split_batch(payload: bytes, max_bytes: int = MAX_BATCH_PAYLOAD) -> list[tupl
         obj = msgpack.unpackb(payload, raw=False, strict_map_key=True, max_array_len=MAX_BATCH, max_map_len=4096)
     except (msgpack.ExtraData, msgpack.FormatError, msgpack.StackError, ValueError, TypeError) as error:
         raise CodecError("malformed", f"not msgpack ({type(error).__name__})") from None
-    if not isinstance(obj, dict) or obj.get("kind") != "frames" or obj.get("v") != 2:
+    if not isinstance(obj, dict) or obj.get("kind") != "frames" or type(obj.get("v")) is not int or obj["v"] != 2:
         raise CodecError("schema", "expected a frame batch (v 2, kind 'frames')")
     frames = obj.get("frames")
     if not isinstance(frames, list) or not frames or set(obj) != {"v", "kind", "frames"}:

@@ -11,7 +11,7 @@ import hashlib
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -60,6 +60,15 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 class _Message(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     v: Literal[2] = 2
+
+    @field_validator("v", mode="before")
+    @classmethod
+    def _integer_version(cls, value: object) -> object:
+        # A Literal compares by equality, so 2.0 (and True for 1) would pass: the version is an
+        # integer on the wire, like every integer field (strict validation refuses 3.0 for seq).
+        if type(value) is not int:
+            raise ValueError(f"the schema version is the integer {SCHEMA_VERSION}, got {value!r}")
+        return value
 
 
 class Frame(_Message):

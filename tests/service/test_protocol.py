@@ -9,14 +9,25 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic import BaseModel
 
 from primitives.synthesis.behavior import BehaviorPrimitive
 from service import keys
-from service.codec import _KINDS, MAX_PAYLOAD, CodecError, encode, parse
+from service.codec import _KINDS, MAX_PAYLOAD, CodecError, encode, parse, split_batch
 from service.filtering import JointKalman
 from service.matching import BehaviorMatcher
 from service.ordering import Reorderer
-from service.schemas import SCHEMA_VERSION, ActionEvent, Frame, ImitationCommand
+from service.schemas import (
+    SCHEMA_VERSION,
+    ActionEvent,
+    BehaviorEvent,
+    ErrorReport,
+    Frame,
+    FrameBatch,
+    ImitationCommand,
+    RobotState,
+    Status,
+)
 from service.settings import ServiceSettings
 
 
@@ -64,6 +75,83 @@ def test_round_trip_and_rejections() -> None:
         parse(encode(command).replace(np.float32(-4.5).tobytes(), np.float32(np.nan).tobytes()))
     with pytest.raises(ValueError, match=r"must be \(n_targets, n_channels\)"):
         ImitationCommand.pack(rows[0], **fields)
+
+
+def _one_of_each_kind() -> list[BaseModel]:
+    """A valid message of every kind, every optional field given."""
+    frame = Frame(performer="p", seq=1, t=0.5, values=[1.0], layout="abc", channels=["a"])
+    return [
+        frame,
+        FrameBatch(frames=[frame]),
+        ActionEvent(
+            performer="p", phase="start", label="x", unit=1, confidence=0.5, start=0.0, end=1.0, seq=1, start_seq=0,
+            params=[0.5],
+        ),
+        BehaviorEvent(
+            performer="p", phase="start", behavior=0, label="x", progress=0.5, actions_done=1, confidence=0.5,
+            start=0.0, end=1.0,
+        ),
+        ImitationCommand.pack(
+            np.zeros((1, 1)), robot="r", performer="p", label="x", t0=0.0, dt=0.01, channels=["a"], max_speed=[1.0]
+        ),
+        RobotState(
+            robot="r", t=0.0, positions=[1.0], tracking_error_deg=0.5, command_label="x", imitation_rms_deg=1.0,
+            imitation_lag_s=0.1, imitation_within_10deg=0.5, imitation_seconds=1.0,
+        ),
+        ErrorReport(performer="p", reason="schema", detail="x", count=1),
+        Status(
+            instance="s", uptime_s=1.0, frames=1, rejected={"a": 1}, performers={"p": {"a": 1}}, vocabulary="v",
+            page=0, pages=1, latency_ms={"a": {"p50": 1.0}}, rehearsals=1,
+        ),
+    ]  # fmt: skip
+
+
+#: One value of each msgpack type, by the JSON schema type it would satisfy.
+_PROBES: dict[str, object] = {
+    "integer": 7, "number": 7.5, "string": "x", "boolean": True, "null": None, "array": [1], "object": {"a": 1},
+    "bytes": b"x",
+}  # fmt: skip
+
+
+def _schema_types(prop: dict[str, Any]) -> set[str]:
+    """The probe types a JSON schema property admits (a constant admits none of them)."""
+    if "const" in prop or "enum" in prop:
+        return set()
+    if "anyOf" in prop:
+        return set().union(*(_schema_types(p) for p in prop["anyOf"]))
+    if "$ref" in prop:
+        return {"object"}
+    if prop.get("type") == "string" and prop.get("format") == "binary":
+        return {"bytes"}
+    kind = prop["type"]
+    return {kind, "integer"} if kind == "number" else {kind}
+
+
+def test_every_field_of_every_message_refuses_every_wrong_type() -> None:
+    """Nothing is converted: each field of each kind, sent with a value of each type it does not
+    admit, is refused as a schema error; the version too (2.0 and True are not 2)."""
+    messages = _one_of_each_kind()
+    assert {type(m) for m in messages} == set(_KINDS.values())
+    tried = 0
+    for message in messages:
+        model = type(message)
+        sent = msgpack.unpackb(encode(message), raw=False)
+        assert parse(msgpack.packb(sent)) == message
+        properties = model.model_json_schema(mode="validation")["properties"]
+        assert set(properties) == set(sent)
+        for name, prop in properties.items():
+            admitted = _schema_types(prop)
+            wrong = [value for kind, value in _PROBES.items() if kind not in admitted]
+            if name == "v":
+                wrong += [float(SCHEMA_VERSION), str(SCHEMA_VERSION)]
+            for value in wrong:
+                tried += 1
+                with pytest.raises(CodecError, match=rf"^(schema|non_finite): {name}"):
+                    parse(msgpack.packb({**sent, name: value}), model)
+    assert tried > 300
+    batch = {"v": 2.0, "kind": "frames", "frames": [{"performer": "p"}]}
+    with pytest.raises(CodecError, match="expected a frame batch"):
+        split_batch(msgpack.packb(batch))
 
 
 def test_keys() -> None:
