@@ -23,14 +23,10 @@ share was chosen on ``--first-seed 1000``, apart from the default seeds this rep
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 from collections import Counter
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import add_clustering_option, single_thread
+from bench import harness
+from bench.common import add_clustering_option, single_thread
 
 single_thread()
 
@@ -77,15 +73,14 @@ def check(vocab: Vocabulary, behavior_truth: np.ndarray) -> dict[str, bool]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=False)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=0, help="seeds first, first + 10, ... (default 0)")
     parser.add_argument(
         "--join-share", type=float, default=None, help="TrainerConfig.behavior_join_share (default: the trainer's)"
     )
     add_clustering_option(parser)
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     base = TrainerConfig(clustering=args.clustering)
     if args.join_share is not None:
         base = TrainerConfig(clustering=args.clustering, behavior_join_share=args.join_share)
@@ -118,10 +113,9 @@ def main() -> None:
                 f"{key} in {counts[key]}/{args.seeds} seeds" for key in ("punch_left", "punch_right", "semaphore")
             )
         )
-    if args.json:
-        share = base.behavior_join_share
-        summary = {"seeds": per_seed, "totals": {name: dict(counts) for name, counts in totals.items()}}
-        print(json.dumps(summary | {"first_seed": args.first_seed, "join_share": share, "clustering": args.clustering}))
+    share = base.behavior_join_share
+    summary = {"seeds": per_seed, "totals": {name: dict(counts) for name, counts in totals.items()}}
+    harness.finish(args, summary | {"first_seed": args.first_seed, "join_share": share, "clustering": args.clustering})
 
 
 if __name__ == "__main__":

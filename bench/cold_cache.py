@@ -28,15 +28,11 @@ Prints the medians and their ratio to back to back; with ``--json``, one JSON ob
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import single_thread
+from bench import harness
+from bench.common import single_thread
 
 single_thread()
 
@@ -106,11 +102,10 @@ def paced_pipeline(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = harness.parser(__doc__, mocap=False)
     parser.add_argument("--repeat", type=int, default=300, help="workload runs per pause (default 300)")
     parser.add_argument("--frames", type=int, default=2400, help="pipeline frames per pacing (default 2400, 20 s)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     if args.repeat < 10 or args.frames < 240:
         parser.error(f"--repeat must be >= 10 and --frames >= 240, got {args.repeat} and {args.frames}")
     rows: list[dict[str, object]] = []
@@ -149,8 +144,7 @@ def main() -> None:
             ratios[f"pipeline_decision_{name}"] = decision / decision_base
         label = "back to back" if pacing is None else f"120 Hz, {name.replace('_', ', ')}"
         print(f"  {label:>24}: p50 {p50:7.1f}  p99 {p99:7.1f}  decision frames {decision:7.1f}")
-    if args.json:
-        print(json.dumps({"rows": rows, "ratios": ratios}))
+    harness.finish(args, {"rows": rows, "ratios": ratios})
 
 
 if __name__ == "__main__":

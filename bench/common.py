@@ -1,4 +1,4 @@
-"""Shared helpers of the benchmarks: data location, label CSV splits, thread settings."""
+"""Shared helpers of the benchmarks: the data folders, label CSV splits, thread settings, nested splits."""
 
 from __future__ import annotations
 
@@ -12,14 +12,22 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from bench.harness import MOCAP_ENV, mocap
+
 if TYPE_CHECKING:  # numpy is imported only after single_thread()
     import numpy as np
 
     from primitives.data.loading import LabeledData
 
-MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
-CMU = MOCAP / "cmu_mocap6_exercises"
-HDM05 = MOCAP / "hdm05_cut_subset"
+
+def cmu_dir() -> Path:
+    """The CMU exercises folder of the motion capture (:func:`bench.harness.mocap`)."""
+    return mocap() / "cmu_mocap6_exercises"
+
+
+def hdm05_dir() -> Path:
+    """The HDM05 cut clips folder of the motion capture (:func:`bench.harness.mocap`)."""
+    return mocap() / "hdm05_cut_subset"
 
 
 def single_thread() -> None:
@@ -69,13 +77,17 @@ def frame_labels(test: LabeledData) -> np.ndarray:
 
 
 def need(path: Path) -> Path:
+    """``path``, or the benchmark ends with a message saying where the data was looked for."""
     if not path.exists():
-        sys.exit(f"real motion capture not found at {path} (see shared/mocap/README.md)")
+        sys.exit(
+            f"real motion capture not found at {path} (see shared/mocap/README.md; "
+            f"give its folder with --mocap DIR or ${MOCAP_ENV})"
+        )
     return path
 
 
 def cmu_rows() -> list[dict[str, str]]:
-    with (need(CMU) / "segments.csv").open(encoding="latin-1") as handle:
+    with (need(cmu_dir()) / "segments.csv").open(encoding="latin-1") as handle:
         return list(csv.DictReader(handle))
 
 
@@ -85,7 +97,7 @@ def write_split(rows: list[dict[str, str]], folder: Path, name: str) -> Path:
     with path.open("w") as handle:
         handle.write("file,label,start,end\n")
         for r in rows:
-            handle.write(f"{CMU / r['file']},{r['label']},{r['start']},{r['end']}\n")
+            handle.write(f"{cmu_dir() / r['file']},{r['label']},{r['start']},{r['end']}\n")
     return path
 
 

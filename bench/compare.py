@@ -26,8 +26,6 @@ without the embedding. No setting is tuned on test data.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
 from collections.abc import Mapping
@@ -35,14 +33,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, cmu_class_folds, cmu_folds, figure, frame_labels, need, single_thread
+from bench import harness
+from bench.common import cmu_class_folds, cmu_folds, figure, frame_labels, hdm05_dir, need, single_thread
 
 single_thread()
 
 import numpy as np  # noqa: E402
-from peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normalized  # noqa: E402
 
+from bench.peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normalized  # noqa: E402
 from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information  # noqa: E402
@@ -77,8 +75,8 @@ def row(name: str, acc: float, f1: float, ari: float | None, nmi: float | None, 
 
 
 def table_hdm05() -> list[dict[str, object]]:
-    need(HDM05)
-    train_data, test_data = load_labeled(HDM05 / "train.csv"), load_labeled(HDM05 / "test.csv")
+    need(hdm05_dir())
+    train_data, test_data = load_labeled(hdm05_dir() / "train.csv"), load_labeled(hdm05_dir() / "test.csv")
 
     def segs(data):
         out = []
@@ -314,33 +312,30 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--full", action="store_true", help="table 3 with exact MDS and scikit-learn at N = 20,000")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     t0 = time.perf_counter()
     print(f"bench/compare.py, {time.strftime('%Y-%m-%d')}, one BLAS thread\n")
     hdm05 = table_hdm05()
     cmu = table_cmu()
     cmu_unknown = table_cmu_unknown(["ArmCircle", "Jog", "Squat"])
     print("Table 3. Speed and scale (fit, peak traced memory, out-of-sample projection of one point)")
-    from isomap_speed import run
+    from bench.isomap_speed import run
 
     limit = 20000 if args.full else 5000
     speed = run([1000, 5000, 20000], sklearn_max=limit, exact_max=limit)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    "hdm05": hdm05,
-                    "cmu": cmu,
-                    "cmu_unknown": cmu_unknown,
-                    "speed": speed,
-                    "seconds": time.perf_counter() - t0,
-                }
-            )
-        )
+    harness.finish(
+        args,
+        {
+            "hdm05": hdm05,
+            "cmu": cmu,
+            "cmu_unknown": cmu_unknown,
+            "speed": speed,
+            "seconds": time.perf_counter() - t0,
+        },
+    )
 
 
 if __name__ == "__main__":

@@ -24,15 +24,12 @@ choice can be made again for those units.
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, add_clustering_option, need, nested_splits, single_thread
+from bench import harness
+from bench.common import add_clustering_option, cmu_dir, need, nested_splits, single_thread
 
 single_thread()
 
@@ -90,12 +87,11 @@ def scores(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     add_clustering_option(parser)
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     config = TrainerConfig(clustering=args.clustering)
-    data = load_labeled(need(CMU) / "segments.csv")
+    data = load_labeled(need(cmu_dir()) / "segments.csv")
     t0 = time.perf_counter()
     report = []
     for held_out, outer_train, outer_test, inner_splits in nested_splits(data):
@@ -118,8 +114,7 @@ def main() -> None:
             )
         report.append(fold)
     print(f"{time.perf_counter() - t0:.0f} s")
-    if args.json:
-        print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0, "clustering": args.clustering}))
+    harness.finish(args, {"folds": report, "seconds": time.perf_counter() - t0, "clustering": args.clustering})
 
 
 if __name__ == "__main__":

@@ -13,14 +13,10 @@ called ``unknown``.
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 from dataclasses import replace
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, need, single_thread
+from bench import harness
+from bench.common import hdm05_dir, need, single_thread
 
 single_thread()
 
@@ -55,14 +51,13 @@ def score(train_data: LabeledData, test_data: LabeledData) -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
-    need(HDM05)
+    parser = harness.parser(__doc__, mocap=True)
+    args = harness.parse(parser)
+    need(hdm05_dir())
     folds = []
-    everything = load_labeled(HDM05 / "train_all.csv", group_by="actor")
+    everything = load_labeled(hdm05_dir() / "train_all.csv", group_by="actor")
     splits = [(f"hold out {g}", *everything.split(g)) for g in everything.groups]
-    customary = load_labeled(HDM05 / "train.csv", group_by="actor"), load_labeled(HDM05 / "test.csv")
+    customary = load_labeled(hdm05_dir() / "train.csv", group_by="actor"), load_labeled(hdm05_dir() / "test.csv")
     splits.append(("customary: test mm/tr", *customary))
     for name, train_data, test_data in splits:
         a, b = score(ungrouped(train_data), test_data), score(train_data, test_data)
@@ -72,8 +67,7 @@ def main() -> None:
             f"per actor: accuracy {b['accuracy']:.3f}, false unknown {b['false_unknown_rate']:.3f}",
             flush=True,
         )
-    if args.json:
-        print(json.dumps({"folds": folds}))
+    harness.finish(args, {"folds": folds})
 
 
 if __name__ == "__main__":

@@ -15,22 +15,19 @@ with the defaults. The test actors mm/tr were looked at before (the customary sp
 
 from __future__ import annotations
 
-import argparse
 import csv
-import json
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, need, single_thread
+from bench import harness
+from bench.common import hdm05_dir, need, single_thread
 
 single_thread()
 
 import numpy as np  # noqa: E402
-from peers import RawNN, time_normalized  # noqa: E402
 
+from bench.peers import RawNN, time_normalized  # noqa: E402
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
 from primitives.recognize.recognizer import classify_segment  # noqa: E402
 from primitives.represent.descriptors import segment_descriptor  # noqa: E402
@@ -45,9 +42,9 @@ def all_actors(folder: Path) -> Path:
         writer = csv.writer(out)
         writer.writerow(["file", "label", "actor"])
         for name in ("train_all.csv", "test.csv"):
-            with (HDM05 / name).open(encoding="utf-8") as handle:
+            with (hdm05_dir() / name).open(encoding="utf-8") as handle:
                 for row in csv.DictReader(handle):
-                    writer.writerow([HDM05 / row["file"], row["label"], row["actor"]])
+                    writer.writerow([hdm05_dir() / row["file"], row["label"], row["actor"]])
     return path
 
 
@@ -101,14 +98,13 @@ def fold(train_data: LabeledData, test_data: LabeledData) -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
-    need(HDM05)
+    parser = harness.parser(__doc__, mocap=True)
+    args = harness.parse(parser)
+    need(hdm05_dir())
     t0 = time.perf_counter()
     everything = load_labeled(all_actors(Path(tempfile.mkdtemp(prefix="hdm05-actors-"))), group_by="actor")
     splits = [(f"hold out {g}", *everything.split(g)) for g in everything.groups]
-    customary = load_labeled(HDM05 / "train.csv", group_by="actor"), load_labeled(HDM05 / "test.csv")
+    customary = load_labeled(hdm05_dir() / "train.csv", group_by="actor"), load_labeled(hdm05_dir() / "test.csv")
     splits.append(("customary: test mm/tr", *customary))
     print("| fold | clips train / test | project: accuracy | false unknown | rotation 1-NN | descriptor 1-NN |")
     print("| --- | --- | --- | --- | --- | --- |")
@@ -132,8 +128,7 @@ def main() -> None:
     )
     seconds = time.perf_counter() - t0
     print(f"{seconds:.0f} s")
-    if args.json:
-        print(json.dumps({"folds": folds, "mean": mean, "seconds": seconds}))
+    harness.finish(args, {"folds": folds, "mean": mean, "seconds": seconds})
 
 
 if __name__ == "__main__":

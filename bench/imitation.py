@@ -25,17 +25,13 @@ streamed by a vocabulary trained on the other three (leave one trial out).
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cmu_folds, frame_labels, single_thread
+from bench import harness
+from bench.common import cmu_folds, frame_labels, single_thread
 
 single_thread()
 
@@ -145,7 +141,7 @@ def synthetic() -> tuple[Vocabulary, Motion, np.ndarray]:
     return vocab, performance.motion, performance.frame_labels()
 
 
-def cmu() -> list[tuple[str, Vocabulary, Motion, np.ndarray]]:
+def cmu_runs() -> list[tuple[str, Vocabulary, Motion, np.ndarray]]:
     """Each CMU trial with the vocabulary of the other three."""
     from primitives.data.loading import load_labeled
     from primitives.training.trainer import train
@@ -160,13 +156,12 @@ def cmu() -> list[tuple[str, Vocabulary, Motion, np.ndarray]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--cmu", action="store_true", help="also each CMU trial, leave one trial out")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     runs: list[tuple[str, Vocabulary, Motion, np.ndarray]] = [("synthetic", *synthetic())]
     if args.cmu:
-        runs += cmu()
+        runs += cmu_runs()
     rows, linked = [], []
     for name, vocab, motion, truth in runs:
         for setting, settings in SETTINGS.items():
@@ -197,8 +192,7 @@ def main() -> None:
             f"{behaviors['linked_executed_peak_acceleration_ratio']}",
             flush=True,
         )
-    if args.json:
-        print(json.dumps({"rows": rows, "behaviors": linked}))
+    harness.finish(args, {"rows": rows, "behaviors": linked})
 
 
 if __name__ == "__main__":

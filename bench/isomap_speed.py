@@ -26,19 +26,16 @@ With ``--repeats R``, every fit of one N runs R times, the methods taking turns 
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import sys
 import time
 import tracemalloc
 from collections.abc import Callable
 from functools import partial
-from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, need, single_thread
+from bench import harness
+from bench.common import cmu_dir, need, single_thread
 
 single_thread()
 
@@ -56,7 +53,7 @@ K, COMPONENTS, LANDMARKS = 10, 5, 500
 
 def cmu_points() -> np.ndarray:
     frames = []
-    for path in sorted((need(CMU) / "amc").glob("*.amc")):
+    for path in sorted((need(cmu_dir()) / "amc").glob("*.amc")):
         m = read_motion(path)
         frames.append(FeatureLayout.from_channels(m.channels, None, m.euler).transform(m.values))
     x = np.vstack(frames)
@@ -183,7 +180,7 @@ def run(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 5000])
     parser.add_argument("--sklearn-max", type=int, default=5000, help="run scikit-learn up to this N")
     parser.add_argument("--exact-max", type=int, default=5000, help="run exact MDS up to this N")
@@ -191,13 +188,11 @@ def main() -> None:
         "--jobs", type=int, default=-1, help="also fit with n_jobs=JOBS threads (default -1: every core; 1: not)"
     )
     parser.add_argument("--repeats", type=int, default=1, help="fits per method and N, in turns; the fastest counts")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     if args.repeats < 1:
         parser.error(f"--repeats must be at least 1, got {args.repeats}")
     report = run(args.sizes, args.sklearn_max, args.exact_max, resolve_jobs(args.jobs), args.repeats)
-    if args.json:
-        print(json.dumps(report))
+    harness.finish(args, report)
 
 
 if __name__ == "__main__":

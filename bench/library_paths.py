@@ -21,15 +21,11 @@ and ``ratios`` (alternative over current; > 1: the project's path is faster).
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import timeit
 from collections.abc import Callable
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import single_thread
+from bench import harness
+from bench.common import single_thread
 
 single_thread()
 
@@ -145,10 +141,9 @@ def kalman(repeat: int) -> list[dict[str, object]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=False)
     parser.add_argument("--repeat", type=int, default=5, help="timings per figure (the median is reported)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     rows = [*features(args.repeat), *rbf(args.repeat), *kalman(args.repeat)]
     for row in rows:
         print(
@@ -156,8 +151,7 @@ def main() -> None:
             f"{row['alternative_us']:>9.2f} us   ratio {float(row['alternative_us']) / float(row['current_us']):5.2f}x"  # type: ignore[arg-type]
         )
     ratios = {str(r["what"]): float(r["alternative_us"]) / float(r["current_us"]) for r in rows}  # type: ignore[arg-type]
-    if args.json:
-        print(json.dumps({"rows": rows, "ratios": ratios}))
+    harness.finish(args, {"rows": rows, "ratios": ratios})
 
 
 if __name__ == "__main__":

@@ -7,7 +7,7 @@ each process reports how late it ran: the lag of each tick's last put behind the
 time. A capacity run whose generators fell behind says nothing of the service, and the
 caller says so.
 
-    from loadgen import run_load
+    from bench.loadgen import run_load
     report = run_load(endpoint, values, layout, names, seconds=5.0, generators=2)
 """
 

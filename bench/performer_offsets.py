@@ -23,22 +23,21 @@ no part in recognition). One BLAS thread.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import functools
-import json
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 
-from common import CMU, cmu_class_folds, cmu_folds, figure, frame_labels, need, single_thread
+from bench import harness
+from bench.common import cmu_class_folds, cmu_dir, cmu_folds, figure, frame_labels, need, single_thread
 
 single_thread()
 
 import numpy as np  # noqa: E402
-from peers import RawNN  # noqa: E402
 
+from bench.peers import RawNN  # noqa: E402
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
 from primitives.data.motion import Motion  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary  # noqa: E402
@@ -107,7 +106,7 @@ class ExerciseOffsets:
 
 def subject_offsets(top: int = 8) -> list[ExerciseOffsets]:
     """Per exercise that both subjects perform: the channels whose mean differs most between them."""
-    data = load_labeled(need(CMU) / "segments.csv")
+    data = load_labeled(need(cmu_dir()) / "segments.csv")
     by_label: dict[str, dict[bool, list[np.ndarray]]] = {}
     spread: dict[str, list[np.ndarray]] = {}
     for r, row in zip(data.ranges, data.rows, strict=True):
@@ -165,9 +164,8 @@ def unknown_scores(tr_csv: Path, te_csv: Path, change: Callable[[Motion], Motion
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    parser = harness.parser(__doc__, mocap=True)
+    args = harness.parse(parser)
     t0 = time.perf_counter()
     offsets = subject_offsets()
     print(f"Channels whose mean differs most between subject 14 ({OTHER}) and subject 13, per exercise")
@@ -221,18 +219,16 @@ def main() -> None:
         print(f"  {name}, unknown runs done", file=sys.stderr, flush=True)
     seconds = time.perf_counter() - t0
     print(f"\n{seconds:.0f} s")
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    "offsets": [dataclasses.asdict(o) for o in offsets],
-                    "trials": trials,
-                    "variants": variants,
-                    "unknown": unknown,
-                    "seconds": seconds,
-                }
-            )
-        )
+    harness.finish(
+        args,
+        {
+            "offsets": [dataclasses.asdict(o) for o in offsets],
+            "trials": trials,
+            "variants": variants,
+            "unknown": unknown,
+            "seconds": seconds,
+        },
+    )
 
 
 if __name__ == "__main__":

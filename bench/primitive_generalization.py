@@ -17,17 +17,13 @@ Synthetic: the default training set. ``--data``: also CMU (all four trials) and 
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, HDM05, need, single_thread
+from bench import harness
+from bench.common import cmu_dir, hdm05_dir, need, single_thread
 
 single_thread()
 
@@ -93,17 +89,16 @@ def vocabularies(data: bool) -> list[tuple[str, Vocabulary]]:
     motions, ranges = default_training_set()
     out = [("synthetic", train(motions, ranges))]
     if data:
-        for name, csv in (("cmu", need(CMU) / "segments.csv"), ("hdm05", need(HDM05) / "train.csv")):
+        for name, csv in (("cmu", need(cmu_dir()) / "segments.csv"), ("hdm05", need(hdm05_dir()) / "train.csv")):
             labeled = load_labeled(csv)
             out.append((name, train(labeled.motions, labeled.ranges)))
     return out
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True, data_alias=False)
     parser.add_argument("--data", action="store_true", help="also CMU and HDM05 (../shared/mocap)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     rows = []
     for name, vocab in vocabularies(args.data):
         t0 = time.perf_counter()
@@ -118,8 +113,7 @@ def main() -> None:
             f"RBF below both baselines in {row['units_rbf_beats_both_baselines']} of {row['units']} units",
             flush=True,
         )
-    if args.json:
-        print(json.dumps({"rows": rows}))
+    harness.finish(args, {"rows": rows})
 
 
 if __name__ == "__main__":

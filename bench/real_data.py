@@ -15,14 +15,20 @@
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, HDM05, add_clustering_option, cmu_class_folds, cmu_folds, figure, need, single_thread
+from bench import harness
+from bench.common import (
+    add_clustering_option,
+    cmu_class_folds,
+    cmu_dir,
+    cmu_folds,
+    figure,
+    hdm05_dir,
+    need,
+    single_thread,
+)
 
 single_thread()
 
@@ -37,8 +43,8 @@ from primitives.units.clustering import kmeans  # noqa: E402
 
 
 def hdm05(config: TrainerConfig | None = None) -> Evaluation:
-    need(HDM05)
-    return evaluate(HDM05 / "train.csv", HDM05 / "test.csv", config=config)
+    need(hdm05_dir())
+    return evaluate(hdm05_dir() / "train.csv", hdm05_dir() / "test.csv", config=config)
 
 
 def cmu_stream(config: TrainerConfig | None = None) -> dict[str, object]:
@@ -98,7 +104,7 @@ METHODS = ("sweep-prune", "ward")
 
 
 def cmu_claim() -> dict[str, float]:
-    data = load_labeled(need(CMU) / "segments.csv")
+    data = load_labeled(need(cmu_dir()) / "segments.csv")
     # Each embedding once, its units found both ways.
     st, ward = train_candidates(data.motions, data.ranges, TrainerConfig(), METHODS).values()
     plain = TrainerConfig(c_ctn=1, c_atn=1, nontrivial_window=0, n_neighbors=7)
@@ -126,12 +132,11 @@ def cmu_claim() -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--quick", action="store_true", help="one held-out class for the unknown test")
     parser.add_argument("--claim-only", action="store_true", help="only part 4, the units against the labels")
     add_clustering_option(parser, "the units of parts 1-3 (part 4 reports sweep-prune and ward)")
-    parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     t0 = time.perf_counter()
     report: dict[str, object] = {"clustering": args.clustering}
     config = TrainerConfig(clustering=args.clustering)
@@ -147,7 +152,9 @@ def main() -> None:
     print("CMU units vs labels (all frames)", flush=True)
     report["cmu_claim"] = cmu_claim()
     report["seconds"] = time.perf_counter() - t0
-    print(json.dumps(report, default=float) if args.json else json.dumps(report, indent=1, default=float))
+    if not args.json:
+        print(json.dumps(report, indent=1, default=float))
+    harness.finish(args, report)
 
 
 if __name__ == "__main__":

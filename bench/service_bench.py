@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import socket
 import subprocess
 import sys
@@ -53,15 +52,15 @@ import time
 from collections import Counter
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import single_thread
+from bench import harness
+from bench.common import single_thread
 
 single_thread()
 
 import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
-from loadgen import LoadReport, run_load  # noqa: E402
 
+from bench.loadgen import LoadReport, run_load  # noqa: E402
 from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state, joint_name, joint_positions  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
 from primitives.recognize.recognizer import OnlineRecognizer  # noqa: E402
@@ -453,7 +452,7 @@ def latency_phases(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=False)
     parser.add_argument("--seconds", type=float, default=8.0)
     parser.add_argument("--max-performers", type=int, default=128)
     parser.add_argument("--generators", type=int, default=1, help="load generator processes (default 1)")
@@ -489,8 +488,7 @@ def main() -> None:
         help="frame rate of the synthetic training performances (default: the 120 Hz stream rate; "
         "60, the performer's own rate, gives a vocabulary that decides twice as often per frame)",
     )
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     report: dict[str, object] = {"vocab_fps": args.vocab_fps, "batched": args.batch}
     motions, ranges = default_training_set(fps=args.vocab_fps)
     vocab = train(motions, ranges)
@@ -549,8 +547,7 @@ def main() -> None:
         service.wait(timeout=20)
     if args.instances:
         report["scale_out"] = scale_out(path, values, lid, args.instances, args)
-    if args.json:
-        print(json.dumps(report))
+    harness.finish(args, report)
 
 
 if __name__ == "__main__":

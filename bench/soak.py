@@ -20,8 +20,6 @@ The service runs as its own process on the embedded default vocabulary, on loopb
 
 from __future__ import annotations
 
-import argparse
-import json
 import multiprocessing
 import subprocess
 import sys
@@ -31,8 +29,8 @@ import time
 from collections import Counter
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import single_thread
+from bench import harness
+from bench.common import single_thread
 
 single_thread()
 
@@ -301,14 +299,13 @@ def status_loop(session: zenoh.Session, channels: list[str], queries: int) -> di
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=False)
     parser.add_argument("--malformed", type=int, default=100_000, help="malformed messages")
     parser.add_argument("--rate", type=float, default=3000.0, help="malformed messages per second")
     parser.add_argument("--flood", type=int, default=100_000, help="new performer ids in the flood")
     parser.add_argument("--queries", type=int, default=10_000, help="status queries")
     parser.add_argument("--max-performers", type=int, default=1000, help="the service's --max-performers")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     motions, ranges = default_training_set()
     vocab = train(motions, ranges)
     folder = Path(tempfile.mkdtemp(prefix="soak-"))
@@ -342,8 +339,7 @@ def main() -> None:
     report["service_tracebacks"] = tracebacks
     report["service_exit"] = service.process.returncode
     print(f"service log: {tracebacks} tracebacks; exit status {service.process.returncode}")
-    if args.json:
-        print(json.dumps(report))
+    harness.finish(args, report)
 
 
 if __name__ == "__main__":

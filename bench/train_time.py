@@ -13,17 +13,14 @@ times are not the training's.
 
 from __future__ import annotations
 
-import argparse
-import json
 import resource
-import sys
 import tempfile
 import time
 import tracemalloc
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, need, single_thread
+from bench import harness
+from bench.common import cmu_dir, need, single_thread
 
 single_thread()
 
@@ -32,14 +29,13 @@ from primitives.training.trainer import train  # noqa: E402
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--traced", action="store_true", help="also trace allocations (slows training)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     if args.traced:
         tracemalloc.start()
     t0 = time.perf_counter()
-    data = load_labeled(need(CMU) / "segments.csv")
+    data = load_labeled(need(cmu_dir()) / "segments.csv")
     t_read = time.perf_counter()
     stages: dict[str, float] = {}
     since, current = [time.perf_counter()], [""]
@@ -72,19 +68,18 @@ def main() -> None:
     print(f"peak memory: {traced}{peak_rss:.0f} MB resident")
     verdicts = "; ".join(f"under {limit} s -> {'met' if t_end - t0 < limit else 'NOT met'}" for limit in (120, 30))
     print(f"targets: {verdicts}")
-    if args.json:
-        report = {
-            "seconds": t_end - t0,
-            "read_s": t_read - t0,
-            "train_s": now - t_read,
-            "stages_s": stages,
-            "peak_mb": peak_rss,
-            "peak_traced_mb": peak_traced,
-            "n_points": vocab.manifest.n_points,
-            "n_units": vocab.n_units,
-            "file_mb": size / 1e6,
-        }
-        print(json.dumps(report))
+    report = {
+        "seconds": t_end - t0,
+        "read_s": t_read - t0,
+        "train_s": now - t_read,
+        "stages_s": stages,
+        "peak_mb": peak_rss,
+        "peak_traced_mb": peak_traced,
+        "n_points": vocab.manifest.n_points,
+        "n_units": vocab.n_units,
+        "file_mb": size / 1e6,
+    }
+    harness.finish(args, report)
 
 
 if __name__ == "__main__":

@@ -16,12 +16,11 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import add_clustering_option, cmu_folds, cmu_rows, figure, single_thread
+from bench import harness
+from bench.common import add_clustering_option, cmu_folds, cmu_rows, figure, single_thread
 
 single_thread()
 
@@ -46,13 +45,12 @@ def grid_option(text: str) -> tuple[str, list[float]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument(
         "--grid", type=grid_option, nargs="+", default=None, help="NAME=V1,V2,... (default: window x c_atn)"
     )
     add_clustering_option(parser)
-    parser.add_argument("--json", action="store_true", help="the report as one JSON line, last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     grid = dict(args.grid) if args.grid else GRID
     base = {"clustering": args.clustering, "behavior_iterations": 0}
     trials = sorted({r["file"] for r in cmu_rows()})
@@ -83,7 +81,9 @@ def main() -> None:
         )
         print(json.dumps(report[-1]), flush=True)
     final = {"grid": grid, "clustering": args.clustering, "folds": report, "seconds": time.perf_counter() - t0}
-    print(json.dumps(final) if args.json else json.dumps(final, indent=1))
+    if not args.json:
+        print(json.dumps(final, indent=1))
+    harness.finish(args, final)
 
 
 if __name__ == "__main__":

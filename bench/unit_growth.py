@@ -17,14 +17,10 @@ are added, and ARI does not fall. ``--clustering`` trains with another unit deri
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, add_clustering_option, need, single_thread
+from bench import harness
+from bench.common import add_clustering_option, hdm05_dir, need, single_thread
 
 single_thread()
 
@@ -84,22 +80,20 @@ def measure(name: str, data: LabeledData, test: LabeledData, config: TrainerConf
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--draws", type=int, default=3, help="draws of the 120-clip set")
     add_clustering_option(parser)
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     config = TrainerConfig(clustering=args.clustering)
-    need(HDM05)
-    everything = load_labeled(HDM05 / "train_all.csv", group_by="actor")
-    test = load_labeled(HDM05 / "test.csv")
-    base = {r.path.name for r in load_labeled(HDM05 / "train.csv", group_by="actor").rows}
+    need(hdm05_dir())
+    everything = load_labeled(hdm05_dir() / "train_all.csv", group_by="actor")
+    test = load_labeled(hdm05_dir() / "test.csv")
+    base = {r.path.name for r in load_labeled(hdm05_dir() / "train.csv", group_by="actor").rows}
     rows = [measure("train.csv", everything.subset(grown(everything, base, len(base), 0)), test, config)]
     for seed in range(args.draws):
         rows.append(measure(f"120, draw {seed}", everything.subset(grown(everything, base, 120, seed)), test, config))
     rows.append(measure("train_all.csv", everything, test, config))
-    if args.json:
-        print(json.dumps({"clustering": args.clustering, "rows": rows}))
+    harness.finish(args, {"clustering": args.clustering, "rows": rows})
 
 
 if __name__ == "__main__":

@@ -17,13 +17,8 @@ accuracy, unit count and ARI (only the chosen one's is the fold's figure).
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import HDM05, need, single_thread
+from bench import harness
+from bench.common import hdm05_dir, need, single_thread
 
 single_thread()
 
@@ -54,17 +49,16 @@ def choose(train_data: LabeledData) -> tuple[float, dict[float, float]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
-    need(HDM05)
-    everything = load_labeled(HDM05 / "train_all.csv", group_by="actor")
+    parser = harness.parser(__doc__, mocap=True)
+    args = harness.parse(parser)
+    need(hdm05_dir())
+    everything = load_labeled(hdm05_dir() / "train_all.csv", group_by="actor")
     outer = [(f"hold out {g}", *everything.split(g)) for g in everything.groups]
     outer.append(
         (
             "customary (test looked at before)",
-            load_labeled(HDM05 / "train.csv", group_by="actor"),
-            load_labeled(HDM05 / "test.csv"),
+            load_labeled(hdm05_dir() / "train.csv", group_by="actor"),
+            load_labeled(hdm05_dir() / "test.csv"),
         )
     )
     folds: list[dict[str, object]] = []
@@ -91,8 +85,7 @@ def main() -> None:
         np.mean([scores[c]["accuracy"] for scores, c in zip(outer_scores[:-1], chosen_shares, strict=False)])
     )
     print(f"leave one actor out, outer mean accuracy with the inner choice: {nested:.3f}")
-    if args.json:
-        print(json.dumps({"folds": folds, "nested_mean_accuracy": nested, "mean_accuracy_by_share": mean}))
+    harness.finish(args, {"folds": folds, "nested_mean_accuracy": nested, "mean_accuracy_by_share": mean})
 
 
 if __name__ == "__main__":

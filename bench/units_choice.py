@@ -28,15 +28,12 @@ embedding, so the embedding's neighbourhoods are a setting of the unit derivatio
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import CMU, HDM05, figure, need, nested_splits, single_thread
+from bench import harness
+from bench.common import cmu_dir, figure, hdm05_dir, need, nested_splits, single_thread
 
 single_thread()
 
@@ -78,7 +75,7 @@ def score(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = harness.parser(__doc__, mocap=True, data_alias=False)
     parser.add_argument("--data", choices=["cmu", "hdm05"], default="cmu")
     parser.add_argument(
         "--candidates", nargs="+", choices=list(CANDIDATES), default=list(CANDIDATES), help="default: all"
@@ -90,8 +87,7 @@ def main() -> None:
         default=None,
         help="n_neighbors values to cross with (default: the trainer's)",
     )
-    parser.add_argument("--json", action="store_true", help="print one JSON object last")
-    args = parser.parse_args()
+    args = harness.parse(parser)
     candidates = {name: CANDIDATES[name] for name in args.candidates}
     if args.neighbors:
         candidates = {
@@ -101,11 +97,11 @@ def main() -> None:
         }
     stream = args.data == "cmu"
     if stream:
-        data = load_labeled(need(CMU) / "segments.csv")
+        data = load_labeled(need(cmu_dir()) / "segments.csv")
     else:
         from hdm05_actors import all_actors
 
-        need(HDM05)
+        need(hdm05_dir())
         data = load_labeled(all_actors(Path(tempfile.mkdtemp(prefix="units-choice-"))), group_by="actor")
     criterion, keys = ("accuracy_known", STREAM_KEYS) if stream else ("accuracy", SEGMENT_KEYS)
     t0 = time.perf_counter()
@@ -138,8 +134,7 @@ def main() -> None:
             flush=True,
         )
     print(f"{time.perf_counter() - t0:.0f} s")
-    if args.json:
-        print(json.dumps({"folds": report, "seconds": time.perf_counter() - t0}))
+    harness.finish(args, {"folds": report, "seconds": time.perf_counter() - t0})
 
 
 if __name__ == "__main__":
