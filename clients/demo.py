@@ -6,6 +6,11 @@ own Zenoh session on 127.0.0.1. Recognized actions and behaviors are printed as 
 afterwards an image strip of the performer next to the robot (offscreen MuJoCo) and a summary:
 the recognized sequence against the truth, and the robot's tracking error. ``--data`` runs it
 on real motion capture (CMU exercises: trained on three trials, the fourth streamed).
+
+The service, the robot, the trainer and MuJoCo are imported where they are used: ``primitives
+--help`` loads every command's module, and importing ``service.node`` alone takes 2.0 s here,
+the trainer 1.6 s (``python -c "import service.node"``, against 1.4 s for the whole
+``primitives --help`` as it is).
 """
 
 from __future__ import annotations
@@ -122,6 +127,105 @@ def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
     return vocab, motion, truth
 
 
+class _Recorder:
+    """What the demo's watcher sees: events and robot states as they arrive, each event logged."""
+
+    def __init__(self, log: Any) -> None:
+        self.log = log
+        self.events: list[Any] = []
+        self.states: list[tuple[float, list[float], float]] = []
+        self.started = time.perf_counter()
+        self._lock = threading.Lock()
+
+    def on_event(self, sample: Any) -> None:
+        from service.codec import parse
+
+        message: Any = parse(sample.payload.to_bytes())
+        with self._lock:
+            self.events.append(message)
+        now = time.perf_counter() - self.started
+        if message.kind == "action" and message.phase == "start":
+            self.log(f"{now:7.2f}s  action   {message.label:<28} confidence {message.confidence:.2f}")
+        elif message.kind == "behavior" and message.phase in ("start", "end"):
+            self.log(f"{now:7.2f}s  behavior {message.phase:<5} {message.label}")
+
+    def on_state(self, sample: Any) -> None:
+        from service.codec import parse
+
+        message: Any = parse(sample.payload.to_bytes())
+        with self._lock:
+            self.states.append((time.perf_counter() - self.started, message.positions, message.tracking_error_deg))
+
+
+def _logger(quiet: bool) -> Any:
+    printer = threading.Lock()
+
+    def log(text: str) -> None:
+        # Events arrive on Zenoh's threads: one line at a time owns stdout.
+        if not quiet:
+            with printer:
+                print(text, flush=True)
+
+    return log
+
+
+def _performance(data: Path | None, log: Any) -> tuple[Any, Any, np.ndarray]:
+    """The vocabulary, the motion to stream and its true labels per frame."""
+    if data is not None:
+        return _real_data(data, log)
+    from primitives.data.synthetic import perform
+
+    performance = perform(program=DEMO_PROGRAM, seed=101)
+    return _default_vocab(log), performance.motion, performance.frame_labels()
+
+
+def _closed_loop(
+    vocab: Any, motion: Any, speed: float, recorder: _Recorder, endpoint: str
+) -> tuple[dict[str, float], float]:
+    """Service, robot, watcher and streamer on ``endpoint``; the robot's counters and when the stream began."""
+    from clients.stream import stream_motion
+    from models.robot import run_robot
+    from service import keys
+    from service.node import ServiceNode
+    from service.settings import ServiceSettings
+    from service.zconfig import open_session, zenoh_config
+
+    node = ServiceNode(vocab, ServiceSettings(listen=[endpoint], instance="demo"), "demo").start()
+    stop_robot = threading.Event()
+    robot_result: dict[str, float] = {}
+    try:
+        with (
+            open_session(zenoh_config("peer", connect=[endpoint])) as watcher,
+            open_session(zenoh_config("peer", connect=[endpoint])) as robot_session,
+            open_session(zenoh_config("peer", connect=[endpoint])) as streamer,
+        ):
+            subs = [
+                watcher.declare_subscriber(keys.actions(), recorder.on_event),
+                watcher.declare_subscriber(keys.behaviors(), recorder.on_event),
+                watcher.declare_subscriber(keys.robot_state(), recorder.on_state),
+            ]
+            robot = threading.Thread(
+                target=lambda: robot_result.update(run_robot(robot_session, stop=stop_robot)), name="robot", daemon=True
+            )
+            robot.start()
+            time.sleep(0.5)
+            seconds = motion.duration / max(speed, 1e-9)
+            recorder.log(
+                f"streaming {motion.n_frames} frames ({seconds:.0f} s) of a performance the vocabulary has not seen"
+            )
+            t_stream = time.perf_counter() - recorder.started
+            sent = stream_motion(streamer, "performer", motion.values, list(motion.channels), motion.fps, speed=speed)
+            node.wait_idle(30, received=sent["sent"])
+            time.sleep(1.0)
+            stop_robot.set()
+            robot.join(timeout=10)
+            for s in subs:
+                s.undeclare()
+    finally:
+        node.stop()
+    return robot_result, t_stream
+
+
 def run_demo(
     data: Path | None = None,
     speed: float = 1.0,
@@ -138,85 +242,16 @@ def run_demo(
     """
     # Offscreen rendering: MuJoCo picks its GL backend when first imported (by the robot).
     os.environ.setdefault("MUJOCO_GL", "egl")
-
-    from clients.stream import stream_motion
-    from models.robot import run_robot
-    from primitives.data.synthetic import perform
-    from service import keys
-    from service.codec import parse
-    from service.node import ServiceNode
-    from service.settings import ServiceSettings
-    from service.zconfig import open_session, zenoh_config
-
-    printer = threading.Lock()
-
-    def log(text: str) -> None:
-        # Events arrive on Zenoh's threads: one line at a time owns stdout.
-        if not quiet:
-            with printer:
-                print(text, flush=True)
-
-    if data is not None:
-        vocab, motion, truth = _real_data(data, log)
-    else:
-        vocab = _default_vocab(log)
-        performance = perform(program=DEMO_PROGRAM, seed=101)
-        motion, truth = performance.motion, performance.frame_labels()
+    log = _logger(quiet)
+    vocab, motion, truth = _performance(data, log)
     if recognizer is not None:
         vocab = vocab.with_recognizer(recognizer)
     log(f"recognizer: the {vocab.recognizer.decoder} decoder")
-    endpoint = _free_endpoint()
-    node = ServiceNode(vocab, ServiceSettings(listen=[endpoint], instance="demo"), "demo").start()
-    events: list[Any] = []
-    states: list[tuple[float, list[float], float]] = []
-    lock = threading.Lock()
-    t_start = time.perf_counter()
-
-    def on_event(sample: Any) -> None:
-        message: Any = parse(sample.payload.to_bytes())
-        with lock:
-            events.append(message)
-        if message.kind == "action" and message.phase == "start":
-            now = time.perf_counter() - t_start
-            log(f"{now:7.2f}s  action   {message.label:<28} confidence {message.confidence:.2f}")
-        elif message.kind == "behavior" and message.phase in ("start", "end"):
-            log(f"{time.perf_counter() - t_start:7.2f}s  behavior {message.phase:<5} {message.label}")
-
-    def on_state(sample: Any) -> None:
-        message: Any = parse(sample.payload.to_bytes())
-        with lock:
-            states.append((time.perf_counter() - t_start, message.positions, message.tracking_error_deg))
-
-    stop_robot = threading.Event()
-    robot_result: dict[str, float] = {}
-    with (
-        open_session(zenoh_config("peer", connect=[endpoint])) as watcher,
-        open_session(zenoh_config("peer", connect=[endpoint])) as robot_session,
-        open_session(zenoh_config("peer", connect=[endpoint])) as streamer,
-    ):
-        subs = [
-            watcher.declare_subscriber(keys.actions(), on_event),
-            watcher.declare_subscriber(keys.behaviors(), on_event),
-            watcher.declare_subscriber(keys.robot_state(), on_state),
-        ]
-        robot = threading.Thread(
-            target=lambda: robot_result.update(run_robot(robot_session, stop=stop_robot)), name="robot", daemon=True
-        )
-        robot.start()
-        time.sleep(0.5)
-        seconds = motion.duration / max(speed, 1e-9)
-        log(f"streaming {motion.n_frames} frames ({seconds:.0f} s) of a performance the vocabulary has not seen")
-        t_stream = time.perf_counter() - t_start
-        sent = stream_motion(streamer, "performer", motion.values, list(motion.channels), motion.fps, speed=speed)
-        node.wait_idle(30, received=sent["sent"])
-        time.sleep(1.0)
-        stop_robot.set()
-        robot.join(timeout=10)
-        for s in subs:
-            s.undeclare()
-    node.stop()
-    elapsed = time.perf_counter() - t_start
+    recorder = _Recorder(log)
+    robot_result, t_stream = _closed_loop(vocab, motion, speed, recorder, _free_endpoint())
+    elapsed = time.perf_counter() - recorder.started
     frame_times = t_stream + np.arange(motion.n_frames) / (motion.fps * max(speed, 1e-9))
+    events, states = recorder.events, recorder.states
     summary = _summary(vocab, motion, truth, events, states, robot_result, elapsed, frame_times)
     try:
         _image_strip(motion, states, out, speed)

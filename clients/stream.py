@@ -150,51 +150,47 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
-
         from primitives.data.io import read_motion
-        from service import keys
 
         motion = read_motion(args.file, args.topic)
-        prefix = zenoh_settings(args).prefix
         ros2_key = _ros2_key(args.ros2) if args.ros2 else None
-        with open_session(config_from_args(args)) as s:
-            probe = s.declare_publisher(ros2_key or keys.frames(prefix, args.performer))
-            deadline = time.monotonic() + args.wait
-            while not probe.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
-                time.sleep(0.05)
-            probe.undeclare()
-            total = {"sent": 0, "dropped": 0, "unmatched": 0}
-            for k in range(args.loop):
-                if ros2_key is not None:
-                    r = stream_joint_states(
-                        s, ros2_key, motion.values, list(motion.channels), motion.fps, args.speed,
-                        start_seq=1 + k * motion.n_frames,
-                    )  # fmt: skip
-                    total = {key: total[key] + r[key] for key in total}
-                    continue
-                r = stream_motion(
-                    s,
-                    args.performer,
-                    motion.values,
-                    list(motion.channels),
-                    motion.fps,
-                    prefix,
-                    args.speed,
-                    args.drop,
-                    args.jitter_ms,
-                    seed=k,
-                    start_seq=k * motion.n_frames,
-                )
-                total = {key: total[key] + r[key] for key in total}
-            who = f"JointState on {ros2_key}" if ros2_key else args.performer
-            print(
-                f"streamed {args.file} as {who}: {total['sent']} frames sent "
-                f"({total['unmatched']} while no service was subscribed), {total['dropped']} left out by --drop; "
-                "the service's status tells what it processed"
-            )
+        with open_session(config_from_args(args)) as session:
+            total = _stream_file(session, motion, args, ros2_key)
+        who = f"JointState on {ros2_key}" if ros2_key else args.performer
+        print(
+            f"streamed {args.file} as {who}: {total['sent']} frames sent "
+            f"({total['unmatched']} while no service was subscribed), {total['dropped']} left out by --drop; "
+            "the service's status tells what it processed"
+        )
         return 0
 
     return run
+
+
+def _stream_file(session: Any, motion: Any, args: argparse.Namespace, ros2_key: str | None) -> dict[str, int]:
+    """``args.loop`` plays of ``motion``, natively or as JointState on ``ros2_key``, once a
+    subscriber matched (``args.wait`` seconds at most); the counts summed over the plays."""
+    from service import keys
+
+    prefix = zenoh_settings(args).prefix
+    probe = session.declare_publisher(ros2_key or keys.frames(prefix, args.performer))
+    deadline = time.monotonic() + args.wait
+    while not probe.matching_status.matching and time.monotonic() < deadline:
+        time.sleep(0.05)
+    probe.undeclare()
+    total = {"sent": 0, "dropped": 0, "unmatched": 0}
+    channels = list(motion.channels)
+    for k in range(args.loop):
+        if ros2_key is not None:
+            first = 1 + k * motion.n_frames
+            r = stream_joint_states(session, ros2_key, motion.values, channels, motion.fps, args.speed, start_seq=first)
+        else:
+            r = stream_motion(
+                session, args.performer, motion.values, channels, motion.fps, prefix, args.speed, args.drop,
+                args.jitter_ms, seed=k, start_seq=k * motion.n_frames,
+            )  # fmt: skip
+        total = {key: total[key] + r[key] for key in total}
+    return total
 
 
 def _ros2_key(given: str) -> str:

@@ -24,7 +24,13 @@ import numpy as np
 
 from models.adonis import JOINTS
 from models.mapping import ChannelMap
+from models.monitor import ImitationMonitor
+from models.ros2 import Ros2Out
 from models.sim import AdonisSim
+from primitives.errors import PrimitivesError
+from service import keys
+from service.codec import CodecError, encode, parse
+from service.schemas import Frame, ImitationCommand, RobotState
 from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
 __all__ = ["CommandFollower", "robot_command", "run_robot"]
@@ -211,6 +217,81 @@ class CommandFollower:
         self._observed, self._observed_at = velocities, self.sim.time
 
 
+class _Inbox:
+    """The command subscription's callback: the newest command (of ``performer`` only, when
+    given), with the undecodable and the other performers' commands counted."""
+
+    def __init__(self, performer: str | None) -> None:
+        self.performer = performer
+        self.bad = 0
+        self.others = 0
+        self._newest: ImitationCommand | None = None
+        self._lock = threading.Lock()
+
+    def __call__(self, sample: Any) -> None:
+        try:
+            message: Any = parse(sample.payload.to_bytes(), ImitationCommand)
+        except CodecError:
+            self.bad += 1
+            return
+        if self.performer is not None and message.performer != self.performer:
+            self.others += 1
+            return
+        with self._lock:
+            self._newest = message  # only the newest matters
+
+    def take(self) -> ImitationCommand | None:
+        """The newest command not taken yet, or None."""
+        with self._lock:
+            command, self._newest = self._newest, None
+        return command
+
+
+def _watch_performer(session: Any, prefix: str, performer: str, stop: threading.Event) -> tuple[ImitationMonitor, Any]:
+    """The imitation monitor fed with ``performer``'s frames (its subscriber returned), scored
+    once a second off the control loop (a window's figure takes milliseconds)."""
+    monitor = ImitationMonitor()
+
+    def on_frame(sample: Any) -> None:
+        try:
+            frame: Any = parse(sample.payload.to_bytes(), Frame)
+        except CodecError:
+            return  # the service counts bad frames; the monitor only skips them
+        monitor.add_frame(time.perf_counter(), frame.values, frame.layout, frame.channels)
+
+    def score() -> None:
+        while not stop.wait(1.0):
+            monitor.update()
+
+    subscriber = session.declare_subscriber(keys.frames(prefix, performer), on_frame)
+    threading.Thread(target=score, name="imitation-monitor", daemon=True).start()
+    return monitor, subscriber
+
+
+def _state(robot: str, sim: AdonisSim, follower: CommandFollower, tracking: float, monitor: Any) -> RobotState:
+    """The state message of now: posture, tracking error, and the imitation when monitored."""
+    fit = None
+    if monitor is not None:
+        monitor.add_robot(time.perf_counter(), sim.positions)
+        fit = monitor.latest
+    return RobotState(
+        robot=robot, t=sim.time, positions=sim.positions.round(3).tolist(), tracking_error_deg=tracking,
+        command_label=follower.active.label if follower.active else None,
+        imitation_rms_deg=round(fit.rms_deg, 3) if fit else None, imitation_lag_s=fit.lag_s if fit else None,
+        imitation_within_10deg=round(fit.within_share, 3) if fit else None,
+        imitation_seconds=monitor.seconds if fit and monitor else None,
+    )  # fmt: skip
+
+
+def _follow(follower: CommandFollower, command: ImitationCommand | None) -> None:
+    if command is None:
+        return
+    try:
+        follower.accept(command.channels, command.array(), command.dt, command.label, command.max_speed)
+    except ValueError as error:
+        log.warning("command ignored: %s", error)
+
+
 def run_robot(
     session: Any,
     robot: str = "adonis",
@@ -236,105 +317,41 @@ def run_robot(
     the recognized actions are also published as ROS 2 messages in that domain
     (:class:`models.ros2.Ros2Out`, keys of ``ros2_style``), the joint states at ``state_rate``.
     """
-    from models.monitor import ImitationMonitor
-    from service import keys
-    from service.codec import CodecError, encode, parse
-    from service.schemas import Frame, ImitationCommand, RobotState
-
     sim = AdonisSim()
     follower = CommandFollower(sim, hold_after)
-    inbox: list[ImitationCommand] = []
-    lock = threading.Lock()
     stop = stop or threading.Event()
-    bad = 0
-    others = 0
-
-    def on_command(sample: Any) -> None:
-        nonlocal bad, others
-        try:
-            message: Any = parse(sample.payload.to_bytes(), ImitationCommand)
-        except CodecError:
-            bad += 1
-            return
-        if performer is not None and message.performer != performer:
-            others += 1
-            return
-        with lock:
-            inbox[:] = [message]  # only the newest matters
-
-    sub = session.declare_subscriber(keys.commands(prefix, robot), on_command)
+    inbox = _Inbox(performer)
+    declared = [session.declare_subscriber(keys.commands(prefix, robot), inbox)]
     pub = session.declare_publisher(keys.robot_state(prefix, robot))
-    ros2 = None
-    if ros2_domain is not None:
-        from models.ros2 import Ros2Out
-
-        ros2 = Ros2Out(session, robot, prefix, ros2_domain, ros2_style)
-    monitor = ImitationMonitor() if performer is not None else None
-    watchers: list[Any] = []
-    if monitor is not None and performer is not None:
-        watch = monitor
-
-        def on_frame(sample: Any) -> None:
-            try:
-                frame: Any = parse(sample.payload.to_bytes(), Frame)
-            except CodecError:
-                return  # the service counts bad frames; the monitor only skips them
-            watch.add_frame(time.perf_counter(), frame.values, frame.layout, frame.channels)
-
-        watchers.append(session.declare_subscriber(keys.frames(prefix, performer), on_frame))
-
-        def score() -> None:  # off the control loop: a window's figure takes milliseconds
-            while not stop.wait(1.0):
-                watch.update()
-
-        threading.Thread(target=score, name="imitation-monitor", daemon=True).start()
+    ros2 = Ros2Out(session, robot, prefix, ros2_domain, ros2_style) if ros2_domain is not None else None
+    monitor = None
+    if performer is not None:
+        monitor, watcher = _watch_performer(session, prefix, performer, stop)
+        declared.append(watcher)
     errors: list[float] = []
     steps_per_state = max(1, round(1.0 / (state_rate * sim.model.opt.timestep)))
     wall0 = time.perf_counter()
-    step = 0
-    next_frame = 0.0
+    step, next_frame = 0, 0.0
     try:
         while not stop.is_set() and (seconds <= 0 or sim.time < seconds):
-            with lock:
-                command = inbox.pop() if inbox else None
-            if command is not None:
-                try:
-                    follower.accept(command.channels, command.array(), command.dt, command.label, command.max_speed)
-                except ValueError as error:
-                    log.warning("command ignored: %s", error)
+            _follow(follower, inbox.take())
             target = follower.step()
             step += 1
-            tracking = float(np.sqrt(np.mean((sim.positions - target) ** 2)))
-            errors.append(tracking)
+            errors.append(float(np.sqrt(np.mean((sim.positions - target) ** 2))))
             if step % steps_per_state == 0:
-                label = follower.active.label if follower.active else None
-                fit = None
-                if monitor is not None:
-                    monitor.add_robot(time.perf_counter(), sim.positions)
-                    fit = monitor.latest
-                state = RobotState(
-                    robot=robot, t=sim.time, positions=sim.positions.round(3).tolist(),
-                    tracking_error_deg=tracking, command_label=label,
-                    imitation_rms_deg=round(fit.rms_deg, 3) if fit else None,
-                    imitation_lag_s=fit.lag_s if fit else None,
-                    imitation_within_10deg=round(fit.within_share, 3) if fit else None,
-                    imitation_seconds=monitor.seconds if fit and monitor else None,
-                )  # fmt: skip
-                pub.put(encode(state))
+                pub.put(encode(_state(robot, sim, follower, errors[-1], monitor)))
                 if ros2 is not None:
                     ros2.joint_state(sim.positions)
             if frames is not None and frame_every > 0 and sim.time >= next_frame:
                 frames.append(sim.render())
                 next_frame += frame_every
-            if not fast:
-                ahead = sim.time - (time.perf_counter() - wall0)
-                if ahead > 0.002:
-                    time.sleep(ahead)
+            ahead = sim.time - (time.perf_counter() - wall0)
+            if not fast and ahead > 0.002:
+                time.sleep(ahead)
     finally:
         stop.set()
-        for watcher in [sub, *watchers]:
-            watcher.undeclare()
-        pub.undeclare()
+        for declaration in [*declared, pub]:
+            declaration.undeclare()
         if ros2 is not None:
             ros2.close()
         sim.close()
@@ -345,8 +362,8 @@ def run_robot(
         "realtime_factor": sim.time / wall if wall > 0 else 0.0,
         "commands": follower.commands,
         "commands_abandoned": follower.abandoned,
-        "bad_commands": bad,
-        "commands_of_others": others,
+        "bad_commands": inbox.bad,
+        "commands_of_others": inbox.others,
         "tracking_rms_deg": float(np.sqrt(np.mean(np.square(errors)))) if errors else 0.0,
         "peak_speed_ratio": float(follower.peak_speed_ratio.max()),
         "peak_acceleration_ratio": float(follower.peak_acceleration_ratio.max()),
@@ -392,12 +409,8 @@ def robot_command(parser: argparse.ArgumentParser) -> Any:
 
     def run(args: argparse.Namespace) -> int:
         if not 0 <= args.ros2_domain <= 232:
-            from primitives.errors import PrimitivesError
-
             raise PrimitivesError(f"--ros2-domain must be 0..232, got {args.ros2_domain}")
         if args.hold_after < 0:
-            from primitives.errors import PrimitivesError
-
             raise PrimitivesError(f"--hold-after must be >= 0 seconds, got {args.hold_after}")
         stop = threading.Event()
         for sig in (signal.SIGINT, signal.SIGTERM):

@@ -2,12 +2,15 @@
 
 The public API: read motion, train a vocabulary, save and load it, recognize with it.
 
->>> from primitives import OnlineRecognizer, Vocabulary, read_motion, train  # doctest: +SKIP
+>>> from primitives import Vocabulary, read_motion, recognize, train          # doctest: +SKIP
 >>> motion = read_motion("13_29.amc")                                          # doctest: +SKIP
 >>> vocab = train([motion])                                                    # doctest: +SKIP
 >>> vocab.save("exercises.vocab")                                              # doctest: +SKIP
->>> recognizer = OnlineRecognizer(Vocabulary.load("exercises.vocab"))          # doctest: +SKIP
->>> decision = recognizer.push(motion.values[0])                               # doctest: +SKIP
+>>> result = recognize(Vocabulary.load("exercises.vocab"), motion)             # doctest: +SKIP
+>>> result.runs()[:2]                                                      # doctest: +SKIP
+
+``recognize`` feeds a whole motion through the online recognizer (``OnlineRecognizer``, frame
+by frame, as the service does) and returns every frame's label and the decisions.
 
 The packages follow the data flow: ``data`` (read) -> ``represent`` (features, substructures,
 descriptors) -> ``segment`` -> ``isomap`` (embed) -> ``units`` (cluster) -> ``synthesis``
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from primitives import recognize
 from primitives.data.io import read_motion
 from primitives.lazy import lazy_names
 
@@ -29,6 +33,7 @@ if TYPE_CHECKING:
     from primitives.evaluation.contract import cross_validate, evaluate, evaluate_vocabulary
     from primitives.recognize.decision import Decision
     from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
+    from primitives.recognize.whole import Recognition
     from primitives.segment.spans import Segment, TrainingRange
     from primitives.synthesis.action import ActionPrimitive
     from primitives.synthesis.behavior import BehaviorPrimitive, link
@@ -54,6 +59,7 @@ _PUBLIC = {
     "Decision": "primitives.recognize.decision",
     "OnlineRecognizer": "primitives.recognize.recognizer",
     "classify_segment": "primitives.recognize.recognizer",
+    "Recognition": "primitives.recognize.whole",
     "Segment": "primitives.segment.spans",
     "TrainingRange": "primitives.segment.spans",
     "ActionPrimitive": "primitives.synthesis.action",
@@ -80,6 +86,7 @@ __all__ = [
     "MotionFormatError",
     "OnlineRecognizer",
     "PrimitivesError",
+    "Recognition",
     "RecognizerSettings",
     "Segment",
     "TrainerConfig",
@@ -94,5 +101,6 @@ __all__ = [
     "load_labeled",
     "load_motions",
     "read_motion",
+    "recognize",
     "train",
 ]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["MotionFormatError", "PrimitivesError", "VocabularyError"]
+__all__ = ["MotionFormatError", "PrimitivesError", "SettingsError", "TrainingDataError", "VocabularyError"]
 
 
 class PrimitivesError(ValueError):
@@ -37,3 +37,13 @@ class VocabularyError(PrimitivesError):
     def __init__(self, path: str | Path, message: str) -> None:
         self.path = str(path)
         super().__init__(f"{self.path}: {message}")
+
+
+class TrainingDataError(PrimitivesError):
+    """The training data cannot give a vocabulary: nothing to train on, too few segments, motions
+    of different frame rates or channels, a label missing where the settings need one, too few
+    groups to hold one out."""
+
+
+class SettingsError(PrimitivesError):
+    """A setting given by a flag, the environment or a configuration file is invalid."""

@@ -36,6 +36,7 @@ import zenoh
 from pydantic import BaseModel
 
 from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positions, read_joint_map
+from primitives.errors import SettingsError
 from primitives.vocab.vocabulary import Vocabulary
 from service import keys
 from service.codec import MAX_BATCH_PAYLOAD, MAX_PAYLOAD, CodecError, encode, parse, split_batch
@@ -129,7 +130,7 @@ class ServiceNode:
         try:
             self._imitate = zenoh.KeyExpr(settings.imitate)
         except zenoh.ZError as error:
-            raise ValueError(f"imitate must be a key-expression chunk, got {settings.imitate!r} ({error})") from None
+            raise SettingsError(f"imitate must be a key-expression chunk, got {settings.imitate!r} ({error})") from None
         self._imitated: dict[str, bool] = {}
         self._robot_listening = False
         # When live decision frames are due, for the rehearsals of an idle worker (service.rehearsal).

@@ -108,6 +108,8 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
                 f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB): {vocab.n_units} action units from "
                 f"{vocab.manifest.n_points} segments of {len(motions)} motions in {time.perf_counter() - t0:.1f} s"
             )
+            reason = vocab.manifest.segmentation_reason
+            print(f"segments: {vocab.manifest.segmentation}" + (f", chosen by auto ({reason})" if reason else ""))
             print(_clustering_summary(vocab))
         return 0
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import traceback
 from collections.abc import Callable, Sequence
 from importlib.metadata import entry_points
 
@@ -78,12 +79,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return handlers[args.command](args)
-    except (PrimitivesError, ValueError) as error:
-        # Input errors: one clear line, no traceback.
+    except PrimitivesError as error:
+        # The project's own errors are the input's (a file, a setting, the data): one clear
+        # line, no traceback. Anything else is a bug and says so, with its traceback.
         print(f"primitives {args.command}: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
+    except Exception:
+        traceback.print_exc()
+        print(
+            f"primitives {args.command}: internal error (a bug, not your input): the traceback above says where",
+            file=sys.stderr,
+        )
+        return 1
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ from typing import Any, Literal, TypeVar, Union, get_args, get_origin
 
 from pydantic import BaseModel
 
-from primitives.errors import PrimitivesError
+from primitives.errors import SettingsError
 
 __all__ = ["add_model_options", "given_options", "model_from_args"]
 
@@ -112,10 +112,10 @@ def model_from_args(args: argparse.Namespace, model: type[M], what: str, **fixed
 
     Raises
     ------
-    PrimitivesError
+    SettingsError
         ``invalid <what> settings: ...``, naming the field.
     """
     try:
         return model(**(given_options(args, model) | fixed))
     except ValueError as error:
-        raise PrimitivesError(f"invalid {what} settings: {error}") from None
+        raise SettingsError(f"invalid {what} settings: {error}") from None

@@ -9,7 +9,7 @@ from pathlib import Path
 from primitives.data.io import read_motion
 from primitives.data.labels import LabelRow, read_labels
 from primitives.data.motion import Motion
-from primitives.errors import MotionFormatError
+from primitives.errors import MotionFormatError, TrainingDataError
 from primitives.segment.spans import TrainingRange
 
 __all__ = ["LabeledData", "load_labeled", "load_motions", "select_ranges"]
@@ -48,10 +48,10 @@ class LabeledData:
         """(every other group, ``group``): a leave-one-group-out fold."""
         inside = [i for i, r in enumerate(self.rows) if r.group == group]
         if not inside:
-            raise ValueError(f"no rows of group {group!r} (groups: {self.groups})")
+            raise TrainingDataError(f"no rows of group {group!r} (groups: {self.groups})")
         outside = [i for i, r in enumerate(self.rows) if r.group != group]
         if not outside:
-            raise ValueError(f"group {group!r} holds every row: nothing left to train on")
+            raise TrainingDataError(f"group {group!r} holds every row: nothing left to train on")
         return self.subset(outside), self.subset(inside)
 
 

@@ -15,32 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from primitives.data.loading import LabeledData, load_labeled
-from primitives.data.motion import Motion
-from primitives.evaluation.metrics import (
-    adjusted_rand_index,
-    auroc,
-    hungarian_accuracy,
-    macro_f1,
-    normalized_mutual_information,
-)
-from primitives.evaluation.report import (
-    CrossValidation,
-    Evaluation,
-    Fold,
-    OpenSetScores,
-    RangeScores,
-    Selection,
-    UnitAgreement,
-    VocabularyScores,
-)
-from primitives.evaluation.segmental import labelled_spans, segmentation_scores
-from primitives.recognize.recognizer import OnlineRecognizer, classify_segment
-from primitives.segment.spans import TrainingRange
+from primitives.errors import TrainingDataError
+from primitives.evaluation.metrics import adjusted_rand_index, hungarian_accuracy, normalized_mutual_information
+from primitives.evaluation.report import CrossValidation, Evaluation, Fold, Selection, UnitAgreement, VocabularyScores
+from primitives.evaluation.scoring import score_ranges
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
 from primitives.training.trainer import train
 from primitives.vocab.manifest import RecognizerSettings
-from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
+from primitives.vocab.vocabulary import Vocabulary
 
 __all__ = ["cross_validate", "evaluate", "evaluate_vocabulary", "score_ranges", "unit_agreement"]
 
@@ -108,105 +91,6 @@ def evaluate_vocabulary(
     }
 
 
-def score_ranges(
-    vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange], stream: bool = False
-) -> RangeScores:
-    """Score a trained vocabulary on labelled ranges of motions (the scores of :func:`evaluate_vocabulary`).
-
-    Segment mode classifies each range; stream mode feeds each motion frame by frame and scores
-    its labelled frames.
-    """
-    return _score_stream(vocab, motions, ranges) if stream else _score_segments(vocab, motions, ranges)
-
-
-def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, known: np.ndarray) -> OpenSetScores:
-    """Unknown detection: recall on unseen labels, false unknowns on known ones, AUROC of the distance."""
-    return {
-        "unknown_recall": float(np.mean(predicted[~known] == UNKNOWN)) if (~known).any() else None,
-        "false_unknown_rate": float(np.mean(predicted[known] == UNKNOWN)) if known.any() else None,
-        "unknown_auroc": auroc(distance, ~known),
-    }
-
-
-def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
-    truth, predicted, distance, seconds = [], [], [], []
-    for r in ranges:
-        m = motions[r.motion]
-        start, stop = r.start or 0, r.stop if r.stop is not None else m.n_frames
-        t0 = time.perf_counter()
-        decision = classify_segment(vocab, m.values[start:stop])
-        seconds.append(time.perf_counter() - t0)
-        truth.append(str(r.label))
-        predicted.append(base_label(decision.label))
-        distance.append(decision.distance)
-    truth_a, pred_a = np.array(truth), np.array(predicted)
-    known = np.isin(truth_a, vocab.manifest.labels)
-    return {
-        "n_test": len(ranges),
-        "units": vocab.manifest.training.units,
-        "accuracy": float(np.mean(truth_a == pred_a)),
-        "macro_f1": macro_f1(truth, predicted),
-        "predict_ms_per_segment": 1000.0 * float(np.mean(seconds)),
-        **_open_set(truth_a, pred_a, np.array(distance), known),
-    }
-
-
-def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
-    labels_per_motion: dict[int, np.ndarray] = {}
-    for r in ranges:
-        m = motions[r.motion]
-        lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
-        lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
-    truth, predicted, by_onset, distance, latencies, spans = [], [], [], [], [], []
-    for index, lab in labels_per_motion.items():
-        recognizer = OnlineRecognizer(vocab)
-        pred = np.empty(len(lab), dtype=object)
-        # The same labels with every reported change moved back to the decoder's onset, as
-        # the service's action events place it.
-        onset = np.empty(len(lab), dtype=object)
-        dist = np.empty(len(lab))
-        reported, begun = None, 0
-        for t, frame in enumerate(motions[index].values):
-            t0 = time.perf_counter()
-            decision = recognizer.push(frame)
-            latencies.append(time.perf_counter() - t0)
-            pred[t], dist[t] = base_label(decision.label), decision.distance
-            if decision.label != reported:
-                # Never before the start of the action it replaces (the service clips the same).
-                begun = max(t - recognizer.onset_frames_ago, begun)
-                onset[begun : t + 1] = pred[t]
-                reported = decision.label
-            else:
-                onset[t] = pred[t]
-        lag = recognizer.max_lag_seconds
-        labelled = lab != ""
-        truth.append(lab[labelled])
-        predicted.append(pred[labelled])
-        by_onset.append(onset[labelled])
-        distance.append(dist[labelled])
-        spans += [(lab[a:b], pred[a:b]) for a, b in labelled_spans(labelled)]
-    truth_a, pred_a = np.concatenate(truth).astype(str), np.concatenate(predicted).astype(str)
-    onset_a = np.concatenate(by_onset).astype(str)
-    known = np.isin(truth_a, vocab.manifest.labels)
-    lat = np.array(latencies) * 1000.0
-    return {
-        "n_test": len(ranges),
-        "units": vocab.manifest.training.units,
-        "accuracy": float(np.mean(truth_a == pred_a)),
-        "accuracy_known": float(np.mean(truth_a[known] == pred_a[known])) if known.any() else None,
-        "accuracy_known_by_onset": float(np.mean(truth_a[known] == onset_a[known])) if known.any() else None,
-        **_open_set(truth_a, pred_a, np.concatenate(distance), known),
-        "macro_f1": macro_f1(list(truth_a), list(pred_a)),
-        **segmentation_scores(spans, set(vocab.manifest.labels)),
-        "n_test_frames": int(truth_a.size),
-        "n_unknown_frames": int((~known).sum()),
-        "latency_ms_p50": float(np.percentile(lat, 50)),
-        "latency_ms_p99": float(np.percentile(lat, 99)),
-        "decoder": vocab.recognizer.decoder,
-        "decoder_lag_s": lag,
-    }
-
-
 def evaluate(
     train_csv: str | Path | LabeledData,
     test_csv: str | Path | LabeledData,
@@ -268,7 +152,7 @@ def cross_validate(
     data = load_labeled(csv_path, group_by)
     groups = data.groups
     if len(groups) < 2:
-        raise ValueError(f"{csv_path}: cross-validation needs at least 2 groups, found {len(groups)}")
+        raise TrainingDataError(f"{csv_path}: cross-validation needs at least 2 groups, found {len(groups)}")
     folds: list[Fold] = []
     for group in groups:
         train_part, test_part = data.split(group)

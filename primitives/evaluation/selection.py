@@ -16,7 +16,7 @@ of a few folds.
 ``auto`` is the default, so it must train on any data: where there is nothing to choose on
 (no labels, one group, no held-out label the others know), :func:`resolve_clustering` takes
 sweep-and-prune and records why (:class:`NoChoice`). The candidates share the stages before the units
-(:func:`~primitives.training.trainer.train_candidates`) and train without behaviors, which
+(:func:`~primitives.training.stages.train_candidates`) and train without behaviors, which
 take no part in recognition.
 
 The labels score the candidates; they do not take part in deriving the units of either. This
@@ -33,12 +33,12 @@ import numpy as np
 
 from primitives.data.loading import select_ranges
 from primitives.data.motion import Motion
-from primitives.evaluation.contract import score_ranges
+from primitives.evaluation.scoring import score_ranges
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
 from primitives.training.segmentation import motion_groups
-from primitives.training.trainer import iter_candidates
+from primitives.training.stages import iter_candidates
 from primitives.vocab.manifest import RecognizerSettings, SelectionEntry
 
 __all__ = [

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from primitives.data.motion import Motion
+from primitives.errors import TrainingDataError
 from primitives.represent.features import FeatureLayout
 from primitives.represent.substructures import Substructure, default_substructures, parse_substructures, resolve
 from primitives.training.config import TrainerConfig
@@ -40,18 +41,18 @@ class Representation:
 def check_motions(motions: Sequence[Motion]) -> None:
     """Refuse an empty set or motions of different layouts, frame rates or Euler conventions."""
     if not motions:
-        raise ValueError("motions is empty: nothing to train on")
+        raise TrainingDataError("motions is empty: nothing to train on")
     first = motions[0]
     for m in motions[1:]:
         if m.channels != first.channels:
-            raise ValueError(
+            raise TrainingDataError(
                 f"motion {m.name!r} has another channel layout than {first.name!r} "
                 f"({len(m.channels)} vs {len(first.channels)} channels)"
             )
         if not math.isclose(m.fps, first.fps, rel_tol=1e-6):
-            raise ValueError(f"motion {m.name!r} has {m.fps} fps, {first.name!r} has {first.fps}")
+            raise TrainingDataError(f"motion {m.name!r} has {m.fps} fps, {first.name!r} has {first.fps}")
         if m.euler != first.euler:
-            raise ValueError(f"motion {m.name!r} uses {m.euler} Euler angles, {first.name!r} {first.euler}")
+            raise TrainingDataError(f"motion {m.name!r} uses {m.euler} Euler angles, {first.name!r} {first.euler}")
 
 
 def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress) -> Representation:

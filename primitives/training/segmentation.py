@@ -10,12 +10,13 @@ from typing import Literal
 import numpy as np
 
 from primitives.data.motion import Motion
+from primitives.errors import TrainingDataError
 from primitives.segment.segmentation import fixed_windows, velocity_segments
 from primitives.segment.spans import Segment, TrainingRange
 from primitives.training.config import ATOMIC_SECONDS, SEGMENTS_C_ATN, WINDOWS_C_ATN, TrainerConfig
 from primitives.training.representation import Representation
 
-__all__ = ["Segmentation", "motion_groups", "segment"]
+__all__ = ["Segmentation", "auto_mode", "motion_groups", "segment"]
 
 Mode = Literal["labels", "windows", "velocity"]
 
@@ -41,6 +42,8 @@ class Segmentation:
         The adjacent-temporal-neighbour division, resolved for the mode.
     motion_groups : ndarray of shape (n_motions,) of int
         The group of each motion (a motion without one is its own group).
+    reason : str
+        Why ``auto`` took this mode ("" when the mode was given).
     """
 
     mode: Mode
@@ -51,6 +54,7 @@ class Segmentation:
     nontrivial_window: int
     c_atn: float
     motion_groups: np.ndarray
+    reason: str = ""
 
 
 def segment(
@@ -58,24 +62,49 @@ def segment(
 ) -> Segmentation:
     """Cut the ranges into training points as ``config.segmentation`` says (``auto`` resolved)."""
     if not ranges:
-        raise ValueError("ranges is empty: nothing to train on")
+        raise TrainingDataError("ranges is empty: nothing to train on")
+    need = max(3, config.n_components + 2)
     mode: Mode
+    reason = ""
     if config.segmentation == "auto":
-        whole = all(r.start is None and r.stop is None for r in ranges)
-        lengths = [((r.stop or motions[r.motion].n_frames) - (r.start or 0)) / rep.fps for r in ranges]
-        mode = "labels" if whole or float(np.median(lengths)) <= ATOMIC_SECONDS else "windows"
+        mode, reason = auto_mode(motions, ranges, rep.fps)
     else:
         mode = config.segmentation
     segments, length, hop = _segments(motions, ranges, config, mode, rep.features)
-    need = max(3, config.n_components + 2)
+    if config.segmentation == "auto" and mode == "velocity" and len(segments) < need:
+        reason = f"{reason}; its velocity minima gave {len(segments)} segments, so windows instead"
+        mode = "windows"
+        segments, length, hop = _segments(motions, ranges, config, mode, rep.features)
     if len(segments) < need:
-        raise ValueError(f"only {len(segments)} training segments; need at least {need}")
+        raise TrainingDataError(f"only {len(segments)} training segments; need at least {need}")
     window = config.nontrivial_window
     if window is None:
         window = math.ceil(length / hop) if mode == "windows" else 0
     c_atn = config.c_atn if config.c_atn is not None else (WINDOWS_C_ATN if mode == "windows" else SEGMENTS_C_ATN)
     groups = motion_groups(ranges, len(motions))
-    return Segmentation(mode, segments, _sequences(segments), length, hop, window, c_atn, groups)
+    return Segmentation(mode, segments, _sequences(segments), length, hop, window, c_atn, groups, reason)
+
+
+def auto_mode(motions: Sequence[Motion], ranges: Sequence[TrainingRange], fps: float) -> tuple[Mode, str]:
+    """What ``segmentation="auto"`` takes for these ranges, and why.
+
+    - Whole files without a label (recordings straight from a capture system): ``velocity``,
+      cut at minima of the summed joint velocity (the trainer falls back to ``windows`` where
+      those give too few segments).
+    - Whole labelled files, or labelled ranges of at most ``ATOMIC_SECONDS`` (median): ``labels``,
+      one segment per range (cut clips, one action each).
+    - Longer ranges inside recordings: ``windows``, overlapping windows over them.
+    """
+    whole = all(r.start is None and r.stop is None for r in ranges)
+    if whole and all(r.label is None for r in ranges):
+        return "velocity", "whole recordings without labels: cut at minima of the joint velocity"
+    if whole:
+        return "labels", "whole labelled files: one segment per file"
+    lengths = [((r.stop or motions[r.motion].n_frames) - (r.start or 0)) / fps for r in ranges]
+    median = float(np.median(lengths))
+    if median <= ATOMIC_SECONDS:
+        return "labels", f"labelled ranges of {median:.1f} s (median): one segment per range"
+    return "windows", f"labelled ranges of {median:.1f} s (median) inside recordings: overlapping windows"
 
 
 def motion_groups(ranges: Sequence[TrainingRange], n_motions: int) -> np.ndarray:
@@ -88,7 +117,9 @@ def motion_groups(ranges: Sequence[TrainingRange], n_motions: int) -> np.ndarray
         if r.group is None:
             continue
         if names[r.motion] not in (None, r.group):
-            raise ValueError(f"motion {r.motion} is in groups {names[r.motion]!r} and {r.group!r}: a motion has one")
+            raise TrainingDataError(
+                f"motion {r.motion} is in groups {names[r.motion]!r} and {r.group!r}: a motion has one"
+            )
         names[r.motion] = r.group
     keys = [name if name is not None else ("", i) for i, name in enumerate(names)]
     ids: dict[object, int] = {}
@@ -113,7 +144,7 @@ def _segments(
         start = r.start or 0
         stop = r.stop if r.stop is not None else motions[r.motion].n_frames
         if not 0 <= start < stop <= motions[r.motion].n_frames:
-            raise ValueError(
+            raise TrainingDataError(
                 f"range [{start}, {stop}) is outside motion {motions[r.motion].name!r} "
                 f"({motions[r.motion].n_frames} frames)"
             )

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from primitives.errors import TrainingDataError
 from primitives.segment.spans import Segment
 from primitives.training.config import TrainerConfig
 from primitives.training.embedding import Embedding
@@ -77,7 +78,7 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
     if config.units == "labels":
         unlabelled = int(np.sum(point_labels < 0))
         if unlabelled or not labels:
-            raise ValueError(
+            raise TrainingDataError(
                 f"units 'labels' needs a label on every training point: {unlabelled} of {n} have none "
                 "(train on a labels CSV, or use units 'derived')"
             )

@@ -188,6 +188,7 @@ class Manifest(_Model):
     descriptor_samples: int = Field(ge=2, le=1000)
     descriptor_spread: float = Field(ge=0)
     segmentation: Literal["labels", "windows", "velocity"]
+    segmentation_reason: str = Field(default="", max_length=500, description="why segmentation 'auto' took it")
     window_frames: int = Field(ge=1, le=MAX_WINDOW)
     hop_frames: int = Field(ge=1, le=MAX_FRAMES)
     motions: list[MotionEntry]

@@ -248,3 +248,62 @@ def test_bad_vocabulary_files_of_every_kind_are_one_line_exit_2_for_every_comman
             assert main(argv) == 2, argv
             err = capsys.readouterr().err
             assert err.count("\n") == 1 and str(path.name) in err and "Traceback" not in err, (argv, err)
+
+
+def _recording_bvh(path: Path, seconds: float = 12.0, fps: float = 30.0) -> Path:
+    """An unlabelled BVH as a capture system writes one: arm raises and reaches, with pauses between."""
+    joints = ("LeftArm", "LeftForeArm", "RightArm", "RightForeArm", "Spine", "Neck")
+    lines = ["HIERARCHY", "ROOT Hips", "{", "  OFFSET 0 0 0", "  CHANNELS 6 Xposition Yposition Zposition "
+             "Zrotation Xrotation Yrotation"]  # fmt: skip
+    for joint in joints:
+        lines += [f"  JOINT {joint}", "  {", "    OFFSET 0 10 0", "    CHANNELS 3 Zrotation Xrotation Yrotation",
+                  "    End Site", "    {", "      OFFSET 0 10 0", "    }", "  }"]  # fmt: skip
+    n = int(seconds * fps)
+    t = np.arange(n) / fps
+    rng = np.random.default_rng(0)
+    values = np.zeros((n, 6 + 3 * len(joints)))
+    values[:, 1] = 90.0
+    for k, start in enumerate(np.arange(0.0, seconds - 1.5, 1.5)):
+        inside = (t >= start) & (t < start + 1.0)
+        bump = np.sin(np.pi * (t[inside] - start)) ** 2  # moves, then rests: a velocity minimum
+        joint = k % len(joints)
+        values[inside, 6 + 3 * joint + k % 3] += (40 + 20 * rng.random()) * bump
+    lines += ["}", "MOTION", f"Frames: {n}", f"Frame Time: {1 / fps:.7f}"]
+    lines += [" ".join(f"{v:.4f}" for v in row) for row in values]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_one_unlabelled_recording_trains_with_no_other_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``primitives train walk.bvh --out v.vocab``: ``auto`` cuts a recording without labels at
+    velocity minima and says so."""
+    recording = _recording_bvh(tmp_path / "walk.bvh")
+    assert main(["train", str(recording), "--out", str(tmp_path / "v.vocab")]) == 0
+    out = capsys.readouterr().out
+    assert "segments: velocity, chosen by auto (whole recordings without labels" in out
+    assert main(["inspect", str(tmp_path / "v.vocab"), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["segmentation"] == "velocity" and len(info["units"]) >= 2
+
+
+@pytest.mark.parametrize("error", [KeyError("units"), ValueError("an internal check failed")])
+def test_a_bug_is_reported_as_one_with_its_traceback_not_as_bad_input(
+    error: Exception, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Only the project's own errors are the input's (one line, exit 2); anything else is a bug."""
+    from primitives.cli import commands
+    from primitives.data.synthetic import default_training_set
+    from primitives.training.trainer import train
+
+    motions, ranges = default_training_set()
+    path = train(motions, ranges).save(tmp_path / "v.vocab")
+
+    def broken(vocab: object) -> None:
+        raise error
+
+    monkeypatch.setattr(commands, "describe", broken)
+    assert main(["inspect", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "internal error (a bug, not your input)" in err
+    assert main(["inspect", str(tmp_path / "missing.vocab")]) == 2  # input errors stay one line
+    assert "Traceback" not in capsys.readouterr().err

@@ -1,0 +1,108 @@
+"""Scoring a trained vocabulary on labelled ranges of motions, as ``primitives evaluate`` reports it.
+
+Segment mode classifies each range (:func:`~primitives.recognize.recognizer.classify_segment`);
+stream mode feeds each motion frame by frame (:func:`~primitives.recognize.whole.recognize`)
+and scores every labelled frame. Nothing here trains, so the evaluation contract and the
+trainer's model selection (:mod:`primitives.evaluation.selection`) both use it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from primitives.data.motion import Motion
+from primitives.evaluation.metrics import auroc, macro_f1
+from primitives.evaluation.report import OpenSetScores, RangeScores
+from primitives.evaluation.segmental import labelled_spans, segmentation_scores
+from primitives.recognize.recognizer import classify_segment
+from primitives.recognize.whole import recognize
+from primitives.segment.spans import TrainingRange
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
+
+__all__ = ["score_ranges"]
+
+
+def score_ranges(
+    vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange], stream: bool = False
+) -> RangeScores:
+    """Score a trained vocabulary on labelled ranges of motions (the scores of :func:`evaluate_vocabulary`).
+
+    Segment mode classifies each range; stream mode feeds each motion frame by frame and scores
+    its labelled frames.
+    """
+    return _score_stream(vocab, motions, ranges) if stream else _score_segments(vocab, motions, ranges)
+
+
+def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, known: np.ndarray) -> OpenSetScores:
+    """Unknown detection: recall on unseen labels, false unknowns on known ones, AUROC of the distance."""
+    return {
+        "unknown_recall": float(np.mean(predicted[~known] == UNKNOWN)) if (~known).any() else None,
+        "false_unknown_rate": float(np.mean(predicted[known] == UNKNOWN)) if known.any() else None,
+        "unknown_auroc": auroc(distance, ~known),
+    }
+
+
+def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
+    truth, predicted, distance, seconds = [], [], [], []
+    for r in ranges:
+        m = motions[r.motion]
+        start, stop = r.start or 0, r.stop if r.stop is not None else m.n_frames
+        t0 = time.perf_counter()
+        decision = classify_segment(vocab, m.values[start:stop])
+        seconds.append(time.perf_counter() - t0)
+        truth.append(str(r.label))
+        predicted.append(base_label(decision.label))
+        distance.append(decision.distance)
+    truth_a, pred_a = np.array(truth), np.array(predicted)
+    known = np.isin(truth_a, vocab.manifest.labels)
+    return {
+        "n_test": len(ranges),
+        "units": vocab.manifest.training.units,
+        "accuracy": float(np.mean(truth_a == pred_a)),
+        "macro_f1": macro_f1(truth, predicted),
+        "predict_ms_per_segment": 1000.0 * float(np.mean(seconds)),
+        **_open_set(truth_a, pred_a, np.array(distance), known),
+    }
+
+
+def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
+    labels_per_motion: dict[int, np.ndarray] = {}
+    for r in ranges:
+        m = motions[r.motion]
+        lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
+        lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
+    truth, predicted, by_onset, distance, latencies, spans = [], [], [], [], [], []
+    lag = 0.0
+    for index, lab in labels_per_motion.items():
+        seen = recognize(vocab, motions[index].values)
+        lag = seen.lag_seconds
+        latencies.append(seen.seconds)
+        labelled = lab != ""
+        truth.append(lab[labelled])
+        predicted.append(seen.labels[labelled])
+        by_onset.append(seen.by_onset[labelled])
+        distance.append(seen.distances[labelled])
+        spans += [(lab[a:b], seen.labels[a:b]) for a, b in labelled_spans(labelled)]
+    truth_a, pred_a = np.concatenate(truth).astype(str), np.concatenate(predicted).astype(str)
+    onset_a = np.concatenate(by_onset).astype(str)
+    known = np.isin(truth_a, vocab.manifest.labels)
+    lat = np.concatenate(latencies) * 1000.0
+    return {
+        "n_test": len(ranges),
+        "units": vocab.manifest.training.units,
+        "accuracy": float(np.mean(truth_a == pred_a)),
+        "accuracy_known": float(np.mean(truth_a[known] == pred_a[known])) if known.any() else None,
+        "accuracy_known_by_onset": float(np.mean(truth_a[known] == onset_a[known])) if known.any() else None,
+        **_open_set(truth_a, pred_a, np.concatenate(distance), known),
+        "macro_f1": macro_f1(list(truth_a), list(pred_a)),
+        **segmentation_scores(spans, set(vocab.manifest.labels)),
+        "n_test_frames": int(truth_a.size),
+        "n_unknown_frames": int((~known).sum()),
+        "latency_ms_p50": float(np.percentile(lat, 50)),
+        "latency_ms_p99": float(np.percentile(lat, 99)),
+        "decoder": vocab.recognizer.decoder,
+        "decoder_lag_s": lag,
+    }

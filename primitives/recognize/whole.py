@@ -1,0 +1,148 @@
+"""A whole motion through the online recognizer, as the service feeds it: :func:`recognize`.
+
+Every caller that wants the recognizer's view of a recording (``primitives evaluate
+--stream``, the demo's summary, the benchmarks) pushes its frames one by one through
+:class:`~primitives.recognize.recognizer.OnlineRecognizer` and keeps, per frame, the reported
+label, the same labels with each change moved back to the decoder's onset (where the
+service's action events place the start), and the distance behind ``unknown``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from primitives.data.motion import Motion
+from primitives.recognize.decision import Decision
+from primitives.recognize.recognizer import OnlineRecognizer
+from primitives.vocab.vocabulary import Vocabulary, base_label
+
+__all__ = ["Recognition", "Run", "recognize"]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a label: frames ``start`` (inclusive) to ``stop`` (exclusive)."""
+
+    label: str
+    start: int
+    stop: int
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """The recognizer's view of every frame of one motion.
+
+    Attributes
+    ----------
+    labels : ndarray of str, shape (n_frames,)
+        The action each frame was reported as when it arrived (its unit's label; ``unknown``).
+    by_onset : ndarray of str, shape (n_frames,)
+        The same, each reported change moved back to the decoder's onset (never before the
+        start of the action it replaces), as the service's action events place it.
+    distances : ndarray of shape (n_frames,)
+        Distance to the nearest training point, in units of the unknown threshold.
+    decisions : list of Decision
+        The current decision after each frame (one object for all the frames it covers).
+    seconds : ndarray of shape (n_frames,)
+        Time each frame's push took.
+    lag_seconds : float
+        The decoder's largest lag after a clean change of motion.
+    fps : float
+    """
+
+    labels: np.ndarray
+    by_onset: np.ndarray
+    distances: np.ndarray
+    decisions: list[Decision] = field(repr=False)
+    seconds: np.ndarray = field(repr=False)
+    lag_seconds: float
+    fps: float
+
+    def runs(self, onset: bool = True) -> list[Run]:
+        """The runs of one label, by onset (``onset``) or as reported."""
+        labels = self.by_onset if onset else self.labels
+        if labels.size == 0:
+            return []
+        cuts = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+        starts = np.concatenate([[0], cuts])
+        stops = np.concatenate([cuts, [labels.size]])
+        return [Run(str(labels[a]), int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
+
+
+def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognition:
+    """Every frame of ``motion`` through a new :class:`OnlineRecognizer` of ``vocabulary``.
+
+    Parameters
+    ----------
+    vocabulary : Vocabulary
+        With the recognizer settings (the decoder) it carries.
+    motion : Motion or ndarray of shape (n_frames, n_channels)
+        In the vocabulary's channels (a :class:`Motion` is reordered to them by name).
+
+    Returns
+    -------
+    Recognition
+
+    Raises
+    ------
+    ValueError
+        The frames do not have the vocabulary's channels, or hold NaN or infinity.
+
+    Examples
+    --------
+    >>> result = recognize(vocab, motion)               # doctest: +SKIP
+    >>> [(s.label, s.start) for s in result.runs()]  # doctest: +SKIP
+    """
+    values = _frames(vocabulary, motion)
+    recognizer = OnlineRecognizer(vocabulary)
+    n = len(values)
+    labels = np.empty(n, dtype=object)
+    onset = np.empty(n, dtype=object)
+    distances = np.empty(n)
+    seconds = np.empty(n)
+    decisions: list[Decision] = []
+    reported, begun = None, 0
+    for t, frame in enumerate(values):
+        began = time.perf_counter()
+        decision = recognizer.push(frame)
+        seconds[t] = time.perf_counter() - began
+        decisions.append(decision)
+        labels[t], distances[t] = base_label(decision.label), decision.distance
+        if decision.label != reported:
+            # Never before the start of the action it replaces (the service clips the same).
+            begun = max(t - recognizer.onset_frames_ago, begun)
+            onset[begun : t + 1] = labels[t]
+            reported = decision.label
+        else:
+            onset[t] = labels[t]
+    return Recognition(
+        labels=labels.astype(str),
+        by_onset=onset.astype(str),
+        distances=distances,
+        decisions=decisions,
+        seconds=seconds,
+        lag_seconds=recognizer.max_lag_seconds,
+        fps=vocabulary.manifest.fps,
+    )
+
+
+def _frames(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> np.ndarray:
+    if isinstance(motion, Motion):
+        channels = tuple(vocabulary.channels)
+        if tuple(motion.channels) != channels:
+            index = {c: i for i, c in enumerate(motion.channels)}
+            missing = [c for c in channels if c not in index]
+            if missing:
+                raise ValueError(f"motion lacks {len(missing)} of the vocabulary's channels, e.g. {missing[:3]}")
+            return np.asarray(motion.values, dtype=np.float64)[:, [index[c] for c in channels]]
+        return np.asarray(motion.values, dtype=np.float64)
+    values = np.asarray(motion, dtype=np.float64)
+    if values.ndim != 2 or values.shape[1] != len(vocabulary.channels):
+        raise ValueError(
+            f"motion must be (n_frames, {len(vocabulary.channels)}) for the vocabulary's channels, "
+            f"got shape {values.shape}"
+        )
+    return values
