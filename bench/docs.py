@@ -125,7 +125,7 @@ def render(results: Sequence[Mapping[str, object]]) -> str:
         settings = record.get("settings", {})
         if isinstance(settings, Mapping) and settings:
             lines += ["Settings: " + ", ".join(f"`{k}` {_cell(v)}" for k, v in settings.items()), ""]
-        lines += _block("", record["report"], 3)
+        lines += _block("", record["report"], 2)
     return "\n".join(lines).rstrip() + "\n"
 
 

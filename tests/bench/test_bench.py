@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from bench import benchmarks
-from bench.docs import render
+from bench.docs import load, render
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -74,3 +74,10 @@ def test_a_tiny_run_prints_one_json_object_last_and_saves_it(argv: list[str], tm
         assert report["forge"]["forged_delivered"] == 0 and report["forge"]["own_delivered"] > 0
         assert report["types"]["all_schema"] and report["sigterm"]["uncounted"] == 0
         assert report["layouts"]["newcomer_accepted_after_s"] is not None
+
+
+def test_the_benchmark_page_is_what_the_results_give() -> None:
+    page = ROOT / "docs" / "benchmarks.md"
+    assert load(), "no results in bench/results"
+    assert page.read_text() == render(load()), "docs/benchmarks.md is stale: run python -m bench.docs"
+    assert "python -m bench.docs" in page.read_text()
