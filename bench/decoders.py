@@ -34,6 +34,7 @@ from bench.common import add_clustering_option, cmu_dir, need, nested_splits, si
 single_thread()
 
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
+from primitives.evaluation.choice import choose  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
@@ -103,8 +104,8 @@ def main() -> None:
         outer = scores(outer_train, outer_test, config)
         fold: dict[str, object] = {"held_out": Path(held_out).stem, "outer": outer}
         for key in CRITERIA:
-            means = {name: sum(v) / len(v) for name, v in inner[key].items()}
-            chosen = max(means, key=lambda name: means[name])
+            choice = choose(inner[key])  # the best inner mean, ties to the first listed
+            means, chosen = choice.means, choice.chosen
             fold[key] = chosen
             fold["inner" if key == "chosen" else f"inner_{key.removeprefix('chosen_')}"] = means
             print(

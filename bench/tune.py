@@ -24,6 +24,9 @@ from bench.common import add_clustering_option, cmu_folds, cmu_rows, figure, sin
 
 single_thread()
 
+import numpy as np  # noqa: E402
+
+from primitives.evaluation.choice import choose  # noqa: E402
 from primitives.evaluation.contract import evaluate  # noqa: E402
 from primitives.training.trainer import TrainerConfig  # noqa: E402
 
@@ -59,15 +62,15 @@ def main() -> None:
     t0 = time.perf_counter()
     for held_out in trials:
         inner_trials = [t for t in trials if t != held_out]
-        scores = []
-        for cand in candidates:
-            inner = [
+        per_fold: dict[str, list[float]] = {}
+        for i, cand in enumerate(candidates):
+            per_fold[str(i)] = [
                 figure(evaluate(tr, te, True, TrainerConfig.model_validate(base | cand)), "accuracy_known")
                 for _, tr, te in cmu_folds(inner_trials)
             ]
-            scores.append((float(sum(inner) / len(inner)), cand))
-            print(f"  {Path(held_out).stem} inner {cand} -> {scores[-1][0]:.3f}", flush=True)
-        best_score, best = max(scores, key=lambda s: s[0])
+            print(f"  {Path(held_out).stem} inner {cand} -> {np.mean(per_fold[str(i)]):.3f}", flush=True)
+        choice = choose(per_fold)  # the best inner mean, ties to the first listed
+        best_score, best = choice.means[choice.chosen], candidates[int(choice.chosen)]
         ((_, tr, te),) = [f for f in cmu_folds(trials) if f[0] == Path(held_out).stem]
         outer = evaluate(tr, te, True, TrainerConfig.model_validate(base | best))
         report.append(

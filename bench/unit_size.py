@@ -25,6 +25,7 @@ single_thread()
 import numpy as np  # noqa: E402
 
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
+from primitives.evaluation.choice import choose  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
@@ -38,14 +39,15 @@ def fit_and_score(train_data: LabeledData, test_data: LabeledData, share: float)
     return {"accuracy": scored["accuracy"], "n_units": vocab.n_units, "ari": unit_agreement(vocab)["ari"]}
 
 
-def choose(train_data: LabeledData) -> tuple[float, dict[float, float]]:
-    """The share with the best mean accuracy over leave-one-actor-out folds of ``train_data``."""
-    inner = {
-        share: float(np.mean([fit_and_score(*train_data.split(g), share)["accuracy"] for g in train_data.groups]))
+def choose_share(train_data: LabeledData) -> tuple[float, dict[float, float]]:
+    """The share with the best mean accuracy over leave-one-actor-out folds of ``train_data``; ties
+    to the smaller share, by the one rule of :func:`~primitives.evaluation.choice.choose`."""
+    per_fold = {
+        str(share): [fit_and_score(*train_data.split(g), share)["accuracy"] for g in train_data.groups]
         for share in SHARES
     }
-    best = max(SHARES, key=lambda s: (inner[s], -s))
-    return best, inner
+    choice = choose(per_fold, {str(share): share for share in SHARES})
+    return float(choice.chosen), {share: choice.means[str(share)] for share in SHARES}
 
 
 def main() -> None:
@@ -65,7 +67,7 @@ def main() -> None:
     outer_scores: list[dict[float, dict[str, float]]] = []
     chosen_shares: list[float] = []
     for name, train_data, test_data in outer:
-        chosen, inner = choose(train_data)
+        chosen, inner = choose_share(train_data)
         every = {share: fit_and_score(train_data, test_data, share) for share in SHARES}
         folds.append({"fold": name, "inner": inner, "chosen": chosen, "outer": every})
         outer_scores.append(every)

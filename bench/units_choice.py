@@ -38,8 +38,8 @@ from bench.common import cmu_dir, figure, hdm05_dir, need, nested_splits, single
 single_thread()
 
 from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
+from primitives.evaluation.choice import choose  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
-from primitives.evaluation.selection import take  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 
@@ -114,9 +114,9 @@ def main() -> None:
                 scored = score(inner_train, inner_test, config, stream)
                 inner[name].append(scored[criterion])
                 inner_units[name].append(int(scored["n_units"]))
-        means = {name: sum(v) / len(v) for name, v in inner.items()}
         # auto's rule: the best inner mean, among equal means the fewest units, then the first listed.
-        chosen = take(means, {name: sum(n) / len(n) for name, n in inner_units.items()})
+        choice = choose(inner, {name: [float(n) for n in units] for name, units in inner_units.items()})
+        means, chosen = choice.means, choice.chosen
         outer = {name: score(outer_train, outer_test, config, stream) for name, config in candidates.items()}
         report.append(
             {

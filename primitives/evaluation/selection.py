@@ -33,6 +33,7 @@ import numpy as np
 
 from primitives.data.loading import select_ranges
 from primitives.data.motion import Motion
+from primitives.evaluation.choice import choose, take
 from primitives.evaluation.scoring import score_ranges
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
@@ -60,35 +61,6 @@ def candidates(config: TrainerConfig) -> dict[str, TrainerConfig]:
     (the earlier wins a full tie), with ``config``'s other settings (``group_merge`` included)
     and no behaviors."""
     return {method: config.model_copy(update={"clustering": method, "behavior_iterations": 0}) for method in CANDIDATES}
-
-
-def take(scores: dict[str, float], units: dict[str, float]) -> str:
-    """The candidate of the best mean score; among equal means the fewest units, then the first.
-
-    Parameters
-    ----------
-    scores : dict of str to float
-        Each candidate's mean criterion, in the candidates' order.
-    units : dict of str to float
-        Each candidate's mean unit count (the same keys).
-
-    Returns
-    -------
-    str
-        Equal means are the same held-out recognition, to the frame; the smaller vocabulary is
-        taken there, as it says no more than the data showed.
-
-    Raises
-    ------
-    ValueError
-        ``scores`` is empty or ``units`` does not name the same candidates.
-    """
-    if not scores or set(units) != set(scores):
-        raise ValueError(f"scores and units must name the same candidates, got {list(scores)} and {list(units)}")
-    order = list(scores)
-    top = max(scores.values())
-    tied = [name for name in order if scores[name] >= top - 1e-12]
-    return min(tied, key=lambda name: (units[name], order.index(name)))
 
 
 class NoChoice(ValueError):
@@ -225,6 +197,5 @@ def choose_clustering(
             "clustering 'auto' found no group whose labelled ranges share a label with the other groups: "
             "nothing to score the candidates on"
         )
-    scores = {name: float(np.mean(values)) for name, values in per_fold.items()}
-    units = {name: float(np.mean(n)) for name, n in sizes.items()}
-    return ClusteringChoice(take(scores, units), scores, criterion, folds, units=units)
+    choice = choose(per_fold, {name: [float(n) for n in counts] for name, counts in sizes.items()})
+    return ClusteringChoice(choice.chosen, choice.means, criterion, folds, units=choice.sizes)

@@ -28,7 +28,14 @@ from primitives.training.representation import Representation, check_motions, re
 from primitives.training.segmentation import Segmentation, segment
 from primitives.training.units import UNIT_SETTINGS, Units, cluster
 from primitives.vocab.arrays import Parts, behavior_entry
-from primitives.vocab.manifest import FORMAT_VERSION, Manifest, MotionEntry, RecognizerSettings, SelectionEntry
+from primitives.vocab.manifest import (
+    FORMAT_VERSION,
+    TRAINING_VERSION,
+    Manifest,
+    MotionEntry,
+    RecognizerSettings,
+    SelectionEntry,
+)
 from primitives.vocab.parts import BehaviorModel, TrainingPoints
 from primitives.vocab.vocabulary import Vocabulary
 
@@ -160,6 +167,7 @@ def assemble(
         created=datetime.now(UTC).isoformat(timespec="seconds"),
         # The settings as used: defaults that depend on the segmentation resolved.
         training=config.model_copy(update={"c_atn": seg.c_atn, "nontrivial_window": seg.nontrivial_window}),
+        training_version=TRAINING_VERSION,
         recognizer=recognizer,
         fps=first.fps,
         channels=list(first.channels),

@@ -20,7 +20,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from primitives.errors import VocabularyError
-from primitives.vocab.manifest import FORMAT_NAME, FORMAT_VERSION, Manifest
+from primitives.vocab.manifest import FORMAT_NAME, FORMAT_VERSION, TRAINING_VERSION, Manifest
 
 __all__ = ["checksum", "load_arrays", "save_arrays"]
 
@@ -143,6 +143,11 @@ def load_arrays(path: str | Path) -> tuple[Manifest, dict[str, np.ndarray]]:
     if version < FORMAT_VERSION:
         raise VocabularyError(
             path, f"format version {version} is older than this program reads ({FORMAT_VERSION}): train it again"
+        )
+    training = header.get("training_version", 1)
+    if not isinstance(training, int) or training > TRAINING_VERSION:
+        raise VocabularyError(
+            path, f"training settings version {training} is newer than this program reads ({TRAINING_VERSION})"
         )
     if checksum(manifest_bytes, arrays) != stored:
         raise VocabularyError(path, "checksum mismatch: the file was changed or damaged")

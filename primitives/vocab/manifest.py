@@ -8,13 +8,14 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from primitives.training.config import TrainerConfig
 
 __all__ = [
     "FORMAT_NAME",
     "FORMAT_VERSION",
+    "TRAINING_VERSION",
     "BehaviorEntry",
     "BehaviorStage",
     "ClusteringEntry",
@@ -30,6 +31,12 @@ FORMAT_NAME = "motion-primitives-vocabulary"
 #: 2: typed manifest (training settings, recognizer settings, behaviors, stream reference as
 #: fields of their own). Version 1 files are refused with a request to train again.
 FORMAT_VERSION = 2
+#: The version of the recorded training settings (``Manifest.training``). Within one version a
+#: trainer setting may be added (with a default that reproduces what files without it did) or
+#: removed (a file that still names it loads, the name ignored) without a new file format; a
+#: setting whose meaning changes needs a new version, and files of a newer version are refused
+#: with one clear line (:func:`~primitives.vocab.file.load_arrays`).
+TRAINING_VERSION = 1
 
 #: Upper bounds on sizes in a manifest: a file that claims more is refused before any array is
 #: allocated from its numbers.
@@ -180,6 +187,7 @@ class Manifest(_Model):
     format_version: int = Field(ge=FORMAT_VERSION, le=FORMAT_VERSION)
     created: str
     training: TrainerConfig = Field(description="the settings as used, segmentation-dependent defaults resolved")
+    training_version: int = Field(default=1, ge=1, le=TRAINING_VERSION, description="of the training settings")
     recognizer: RecognizerSettings = RecognizerSettings()
     fps: float = Field(gt=0, le=100_000)
     channels: list[str] = Field(min_length=1, max_length=4096)
@@ -208,6 +216,15 @@ class Manifest(_Model):
     )
     behaviors: list[BehaviorEntry] = Field(default_factory=list)
     behavior_history: list[BehaviorStage] = Field(default_factory=list)
+
+    @field_validator("training", mode="before")
+    @classmethod
+    def _known_settings(cls, value: object) -> object:
+        # Recorded settings of this version: a setting the trainer no longer has is ignored
+        # (the training settings' own model refuses unknown names, for users' input).
+        if isinstance(value, dict):
+            return {k: v for k, v in value.items() if k in TrainerConfig.model_fields}
+        return value
 
     @model_validator(mode="after")
     def _per_channel(self) -> Manifest:

@@ -13,6 +13,7 @@ from primitives.data.synthetic import perform
 from primitives.errors import VocabularyError
 from primitives.recognize.recognizer import classify_segment
 from primitives.training.trainer import TrainerConfig, train
+from primitives.vocab.manifest import TRAINING_VERSION
 from primitives.vocab.vocabulary import Vocabulary
 
 
@@ -192,3 +193,18 @@ def test_the_manifest_is_typed_throughout(vocab: Vocabulary) -> None:
     assert "extra" not in Manifest.model_fields and "trainer" not in Manifest.model_fields
     with pytest.raises(ValueError):
         Manifest.model_validate(json.loads(m.model_dump_json()) | {"extra": {}})
+
+
+def test_the_training_settings_of_a_file_written_today_keep_loading(vocab: Vocabulary, tmp_path: Path) -> None:
+    """Within one training settings version a trainer setting may come or go: today's recorded
+    settings (a fixture) load with a setting the trainer no longer knows and one it gained since."""
+    today = json.loads((Path(__file__).parent / "data" / "training-settings-2026-12-23.json").read_text())
+    gone = sorted(today)[0]
+    written = {k: v for k, v in today.items() if k != gone} | {"a_setting_removed_since": 3}
+    loaded = Vocabulary.load(_with_manifest(vocab, tmp_path / "today.vocab", {"training": written}))
+    recorded = json.loads(loaded.manifest.training.model_dump_json())
+    assert {k: v for k, v in recorded.items() if k != gone} == {k: v for k, v in today.items() if k != gone}
+    assert loaded.manifest.training_version == 1
+    newer = _with_manifest(vocab, tmp_path / "newer.vocab", {"training_version": TRAINING_VERSION + 1})
+    with pytest.raises(VocabularyError, match=rf"training settings version {TRAINING_VERSION + 1} is newer"):
+        Vocabulary.load(newer)
