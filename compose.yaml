@@ -57,6 +57,15 @@ services:
       service: {condition: service_started}
       vocabulary: {condition: service_completed_successfully}
 
+  dashboard:
+    # The live browser view (README, "The dashboard"), logged in as a reader: it writes nothing.
+    build: .
+    command: ["dashboard", "--connect", "tcp/router:7447", "--http", "0.0.0.0:8050"]
+    environment: {ZENOH_CONFIG: /zenoh/dashboard.json5}
+    volumes: ["./deploy/zenoh:/zenoh:ro"]
+    ports: ["127.0.0.1:8050:8050"]
+    depends_on: [router]
+
   watcher:
     build: .
     command: ["watch", "--connect", "tcp/router:7447"]

@@ -16,6 +16,7 @@ the trainer 1.6 s (``python -c "import service.node"``, against 1.4 s for the wh
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import socket
 import threading
@@ -180,9 +181,10 @@ def _performance(data: Path | None, log: Any) -> tuple[Any, Any, np.ndarray]:
 
 
 def _closed_loop(
-    vocab: Any, motion: Any, speed: float, recorder: _Recorder, endpoint: str
+    vocab: Any, motion: Any, speed: float, recorder: _Recorder, endpoint: str, dashboard: str | None = None
 ) -> tuple[dict[str, float], float]:
-    """Service, robot, watcher and streamer on ``endpoint``; the robot's counters and when the stream began."""
+    """Service, robot, watcher and streamer on ``endpoint`` (and the dashboard on ``dashboard``,
+    ``HOST:PORT``, when given); the robot's counters and when the stream began."""
     from clients.stream import stream_motion
     from models.robot import run_robot
     from service import keys
@@ -198,6 +200,7 @@ def _closed_loop(
             open_session(zenoh_config("peer", connect=[endpoint])) as watcher,
             open_session(zenoh_config("peer", connect=[endpoint])) as robot_session,
             open_session(zenoh_config("peer", connect=[endpoint])) as streamer,
+            _dashboard(watcher, dashboard, recorder),
         ):
             subs = [
                 watcher.declare_subscriber(keys.actions(), recorder.on_event),
@@ -226,6 +229,18 @@ def _closed_loop(
     return robot_result, t_stream
 
 
+def _dashboard(session: Any, http: str | None, recorder: _Recorder) -> Any:
+    """The dashboard on the demo's network (a context manager), or nothing without ``http``."""
+    if http is None:
+        return contextlib.nullcontext()
+    from clients.dashboard import DashboardServer, parse_http
+
+    host, port = parse_http(http)
+    server = DashboardServer(session, host, port).start()
+    recorder.log(f"dashboard: {server.url}")
+    return server  # started: the with statement's start finds it so
+
+
 def run_demo(
     data: Path | None = None,
     speed: float = 1.0,
@@ -234,11 +249,12 @@ def run_demo(
     quiet: bool = False,
     summary_json: bool = False,
     recognizer: RecognizerSettings | None = None,
+    dashboard: str | None = None,
 ) -> dict[str, Any]:
     """Run the closed loop once; returns the summary (printed unless ``quiet`` or ``summary_json``).
 
     ``recognizer``: run-time settings to serve the vocabulary with (its decoder, say) instead
-    of those stored in it.
+    of those stored in it. ``dashboard``: ``HOST:PORT`` to serve the live view on while it runs.
     """
     # Offscreen rendering: MuJoCo picks its GL backend when first imported (by the robot).
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -248,7 +264,7 @@ def run_demo(
         vocab = vocab.with_recognizer(recognizer)
     log(f"recognizer: the {vocab.recognizer.decoder} decoder")
     recorder = _Recorder(log)
-    robot_result, t_stream = _closed_loop(vocab, motion, speed, recorder, _free_endpoint())
+    robot_result, t_stream = _closed_loop(vocab, motion, speed, recorder, _free_endpoint(), dashboard)
     elapsed = time.perf_counter() - recorder.started
     frame_times = t_stream + np.arange(motion.n_frames) / (motion.fps * max(speed, 1e-9))
     events, states = recorder.events, recorder.states
@@ -421,6 +437,13 @@ def demo_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument("--out", type=Path, default=Path("demo.png"), help="image strip to write (default %(default)s)")
     parser.add_argument("--viewer", action="store_true", help="replay in the MuJoCo viewer (needs a display)")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object, last")
+    parser.add_argument(
+        "--dashboard",
+        nargs="?",
+        const="127.0.0.1:8050",
+        metavar="HOST:PORT",
+        help="serve the live browser view while the demo runs (the flag alone: 127.0.0.1:8050) and print its URL",
+    )
     add_model_options(parser, RecognizerSettings, "recognizer settings (default: the vocabulary's)")
 
     def run(args: argparse.Namespace) -> int:
@@ -428,7 +451,10 @@ def demo_command(parser: argparse.ArgumentParser) -> Any:
 
         given = given_options(args, RecognizerSettings)
         settings = model_from_args(args, RecognizerSettings, "recognizer") if given else None
-        summary = run_demo(args.data, args.speed, args.out, args.viewer, summary_json=args.json, recognizer=settings)
+        summary = run_demo(
+            args.data, args.speed, args.out, args.viewer, summary_json=args.json, recognizer=settings,
+            dashboard=args.dashboard,
+        )  # fmt: skip
         if args.json:
             print(json.dumps(summary), flush=True)
         return 0

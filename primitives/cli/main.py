@@ -22,7 +22,10 @@ __all__ = ["main"]
 Handler = Callable[[argparse.Namespace], int]
 
 # Order of the sub-commands in --help; others follow alphabetically.
-_ORDER = ("demo", "train", "inspect", "plot", "convert", "evaluate", "serve", "router", "robot", "stream", "watch")
+_ORDER = (
+    "demo", "train", "inspect", "plot", "convert", "evaluate", "serve", "router", "robot", "stream", "watch",
+    "dashboard",
+)  # fmt: skip
 
 
 def _commands() -> dict[str, object]:

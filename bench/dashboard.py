@@ -1,0 +1,165 @@
+"""The dashboard under load: 50 performers at 120 Hz through one service, a browser's stream of updates.
+
+``primitives serve`` and ``primitives dashboard`` run as processes of their own on loopback
+with the embedded default vocabulary; ``--performers`` performers stream at 120 Hz from load
+generator processes (:mod:`bench.loadgen`). Two phases of ``--seconds`` each, side by side in
+one run: first without the dashboard, then with it and one reader of its server-sent events
+(what a browser receives). Reported:
+
+- the service's latency inside itself (frame arrival to action event, p50 and p99 of its status)
+  in each phase, and their ratio: the dashboard's subscriptions must cost the service nothing
+  beyond noise;
+- the updates the reader received per second, and per visible performer (each update carries
+  every visible performer): at least 5 per second is the target;
+- the dashboard's resident memory over the phase (start, peak, end): under 300 MB is the target.
+
+    python bench/dashboard.py [--seconds 600] [--performers 50] [--json]
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+from bench import harness
+from bench.common import single_thread
+
+single_thread()
+
+import numpy as np  # noqa: E402
+import zenoh  # noqa: E402
+
+from bench.loadgen import run_load  # noqa: E402
+from bench.soak import Service, free_port, rss_mb, status  # noqa: E402
+from primitives.data.synthetic import default_training_set, perform  # noqa: E402
+from primitives.segment.resampling import resample  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
+from service.schemas import layout_id  # noqa: E402
+from service.zconfig import zenoh_config  # noqa: E402
+
+
+class Reader:
+    """A browser's side of ``/api/events``: counts the updates and the performers in each."""
+
+    def __init__(self, url: str) -> None:
+        self.url = url
+        self.updates = 0
+        self.performers: list[int] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+
+    def start(self) -> Reader:
+        self._thread.start()
+        return self
+
+    def _read(self) -> None:
+        with urllib.request.urlopen(self.url, timeout=30) as stream:
+            for line in stream:
+                if self._stop.is_set():
+                    return
+                if line.startswith(b"data: "):
+                    self.updates += 1
+                    self.performers.append(len(json.loads(line[6:])["performers"]))
+
+    def stop(self) -> None:
+        self._stop.set()
+
+
+def _phase(endpoint: str, values: np.ndarray, lid: str, names: list[str], seconds: float) -> dict[str, object]:
+    load = run_load(endpoint, values, lid, names, seconds)
+    with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
+        s, _ = status(session)
+    return {"latency_ms": s.latency_ms.get("action"), "generator_lag_p99_ms": round(1000 * load.lag_p99, 2)}
+
+
+def _dashboard(endpoint: str, port: int) -> subprocess.Popen[bytes]:
+    command = [
+        sys.executable,
+        "-m",
+        "primitives.cli",
+        "dashboard",
+        "--connect",
+        endpoint,
+        "--http",
+        f"127.0.0.1:{port}",
+    ]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+
+
+def _sample_rss(pid: int, stop: threading.Event, out: list[float]) -> None:
+    while not stop.wait(1.0):
+        try:
+            out.append(rss_mb(pid))
+        except (OSError, RuntimeError):
+            return
+
+
+def main() -> None:
+    parser = harness.parser(__doc__)
+    parser.add_argument("--seconds", type=float, default=600.0, help="length of each phase (default 600)")
+    parser.add_argument("--performers", type=int, default=50, help="performers streaming at 120 Hz (default 50)")
+    args = harness.parse(parser)
+    motions, ranges = default_training_set()
+    vocab = train(motions, ranges)
+    path = vocab.save(Path(tempfile.mkdtemp(prefix="dashboard-bench-")) / "v.vocab")
+    test = perform(seed=70).motion
+    values = resample(test.values, test.n_frames * 2)
+    lid, names = layout_id(list(vocab.channels)), [f"p{i}" for i in range(args.performers)]
+    endpoint, port = f"tcp/127.0.0.1:{free_port()}", free_port()
+    service = Service(path, endpoint, "--max-performers", str(args.performers + 10))
+    report: dict[str, object] = {"performers": args.performers, "seconds": args.seconds}
+    try:
+        with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
+            status(session)
+        report["without_dashboard"] = _phase(endpoint, values, lid, names, args.seconds)
+        dashboard = _dashboard(endpoint, port)
+        try:
+            url = f"http://127.0.0.1:{port}/"
+            for _ in range(100):
+                try:
+                    urllib.request.urlopen(url + "api/state", timeout=2).read()
+                    break
+                except OSError:
+                    time.sleep(0.2)
+            rss: list[float] = [rss_mb(dashboard.pid)]
+            stop = threading.Event()
+            sampler = threading.Thread(target=_sample_rss, args=(dashboard.pid, stop, rss), daemon=True)
+            sampler.start()
+            reader = Reader(url + "api/events").start()
+            began = time.monotonic()
+            report["with_dashboard"] = _phase(endpoint, values, lid, names, args.seconds)
+            elapsed = time.monotonic() - began
+            reader.stop()
+            stop.set()
+            sampler.join(5)
+            shown = float(np.median(reader.performers)) if reader.performers else 0.0
+            report["dashboard"] = {
+                "updates_per_s": round(reader.updates / elapsed, 2),
+                "performers_shown_median": shown,
+                "updates_per_s_per_visible_performer": round(reader.updates / elapsed, 2) if shown else 0.0,
+                "rss_mb": {"start": round(rss[0], 1), "peak": round(max(rss), 1), "end": round(rss[-1], 1)},
+            }
+        finally:
+            dashboard.terminate()
+            dashboard.wait(30)
+    finally:
+        service.stop()
+    without, with_ = report["without_dashboard"], report["with_dashboard"]
+    assert isinstance(without, dict) and isinstance(with_, dict)
+    a, b = without.get("latency_ms") or {}, with_.get("latency_ms") or {}
+    if a and b:
+        report["latency_ratio_with_to_without"] = {k: round(b[k] / a[k], 3) for k in ("p50", "p99") if a.get(k)}
+    print(f"without dashboard: {without}")
+    print(f"with dashboard:    {with_}")
+    print(f"dashboard: {report.get('dashboard')}; latency ratio {report.get('latency_ratio_with_to_without')}")
+    harness.finish(args, report)
+
+
+if __name__ == "__main__":
+    main()
