@@ -100,6 +100,47 @@ def _sample_rss(pid: int, stop: threading.Event, out: list[float]) -> None:
             return
 
 
+def _with_dashboard(
+    endpoint: str, port: int, values: np.ndarray, lid: str, names: list[str], seconds: float
+) -> dict[str, object]:
+    """The phase with the dashboard process subscribed and one reader of its event stream."""
+    dashboard = _dashboard(endpoint, port)
+    try:
+        url = f"http://127.0.0.1:{port}/"
+        for _ in range(100):
+            try:
+                urllib.request.urlopen(url + "api/state", timeout=2).read()
+                break
+            except OSError:
+                time.sleep(0.2)
+        rss: list[float] = [rss_mb(dashboard.pid)]
+        stop = threading.Event()
+        sampler = threading.Thread(target=_sample_rss, args=(dashboard.pid, stop, rss), daemon=True)
+        sampler.start()
+        reader = Reader(url + "api/events").start()
+        began = time.monotonic()
+        phase = _phase(endpoint, values, lid, names, seconds)
+        elapsed = time.monotonic() - began
+        reader.stop()
+        stop.set()
+        sampler.join(5)
+    finally:
+        dashboard.terminate()
+        dashboard.wait(30)
+    shown = float(np.median(reader.performers)) if reader.performers else 0.0
+    rate = round(reader.updates / elapsed, 2)
+    return {
+        "with_dashboard": phase,
+        "dashboard": {
+            "updates_per_s": rate,
+            "performers_shown_median": shown,
+            # Every update carries every visible performer.
+            "updates_per_s_per_visible_performer": rate if shown else 0.0,
+            "rss_mb": {"start": round(rss[0], 1), "peak": round(max(rss), 1), "end": round(rss[-1], 1)},
+        },
+    }
+
+
 def main() -> None:
     parser = harness.parser(__doc__)
     parser.add_argument("--seconds", type=float, default=600.0, help="length of each phase (default 600)")
@@ -111,43 +152,23 @@ def main() -> None:
     test = perform(seed=70).motion
     values = resample(test.values, test.n_frames * 2)
     lid, names = layout_id(list(vocab.channels)), [f"p{i}" for i in range(args.performers)]
-    endpoint, port = f"tcp/127.0.0.1:{free_port()}", free_port()
-    service = Service(path, endpoint, "--max-performers", str(args.performers + 10))
     report: dict[str, object] = {"performers": args.performers, "seconds": args.seconds}
+    flags = ("--max-performers", str(args.performers + 10))
+    # Each phase its own fresh service, so that its status latency is that phase's alone.
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    service = Service(path, endpoint, *flags)
     try:
         with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
             status(session)
         report["without_dashboard"] = _phase(endpoint, values, lid, names, args.seconds)
-        dashboard = _dashboard(endpoint, port)
-        try:
-            url = f"http://127.0.0.1:{port}/"
-            for _ in range(100):
-                try:
-                    urllib.request.urlopen(url + "api/state", timeout=2).read()
-                    break
-                except OSError:
-                    time.sleep(0.2)
-            rss: list[float] = [rss_mb(dashboard.pid)]
-            stop = threading.Event()
-            sampler = threading.Thread(target=_sample_rss, args=(dashboard.pid, stop, rss), daemon=True)
-            sampler.start()
-            reader = Reader(url + "api/events").start()
-            began = time.monotonic()
-            report["with_dashboard"] = _phase(endpoint, values, lid, names, args.seconds)
-            elapsed = time.monotonic() - began
-            reader.stop()
-            stop.set()
-            sampler.join(5)
-            shown = float(np.median(reader.performers)) if reader.performers else 0.0
-            report["dashboard"] = {
-                "updates_per_s": round(reader.updates / elapsed, 2),
-                "performers_shown_median": shown,
-                "updates_per_s_per_visible_performer": round(reader.updates / elapsed, 2) if shown else 0.0,
-                "rss_mb": {"start": round(rss[0], 1), "peak": round(max(rss), 1), "end": round(rss[-1], 1)},
-            }
-        finally:
-            dashboard.terminate()
-            dashboard.wait(30)
+    finally:
+        service.stop()
+    endpoint, port = f"tcp/127.0.0.1:{free_port()}", free_port()
+    service = Service(path, endpoint, *flags)
+    try:
+        with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
+            status(session)
+        report |= _with_dashboard(endpoint, port, values, lid, names, args.seconds)
     finally:
         service.stop()
     without, with_ = report["without_dashboard"], report["with_dashboard"]
