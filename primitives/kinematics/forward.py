@@ -1,0 +1,128 @@
+"""Forward kinematics of an ASF skeleton: joint angles to the end point of every bone.
+
+For every bone in order (parents first) the world rotation is its parent's times ``C M C^T``
+(``C`` the bone's axis, ``M`` the rotation of its AMC angles, both composed as Acclaim does:
+the first listed angle applied first), and its end point is its start (its parent's end, or the
+root's position) plus its length times the rotated rest direction; the root's rotation is its
+own ``C M C^T``. :func:`bone_ends` does it for all frames at once, one bone at a time;
+:func:`frame_bone_ends` for one frame, as a live service would, and gives the same numbers.
+
+:func:`body_frame` expresses the points in a frame that moves with the body but does not turn
+with it: the root's position subtracted and its heading (rotation about the vertical) undone,
+its tilt kept, lengths in leg lengths (femur + tibia). Where a performer stands and which way
+they face then say nothing; what they do remains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from primitives.data.motion import Motion
+from primitives.kinematics.skeleton import BoneTree
+from primitives.represent.features import UP_AXIS, euler_matrices
+
+__all__ = ["body_frame", "bone_ends", "frame_bone_ends"]
+
+_AXES = {"rx": 0, "ry": 1, "rz": 2}
+
+
+def _rotations(tree: BoneTree, channels: tuple[str, ...], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each bone's ``C M C^T`` (n_frames, n_bones, 3, 3), and the root's (n_frames, 3, 3)."""
+    index = {c: i for i, c in enumerate(channels)}
+    n = values.shape[0]
+    local = np.empty((n, len(tree.bones), 3, 3))
+    for b, bone in enumerate(tree.bones):
+        axis = euler_matrices(np.array([bone.axis]), (0, 1, 2), "acclaim")[0]
+        cols = [index[f"{bone.name} {d}"] for d in bone.dofs if f"{bone.name} {d}" in index]
+        axes = tuple(_AXES[d] for d in bone.dofs if f"{bone.name} {d}" in index)
+        motion = euler_matrices(values[:, cols], axes, "acclaim") if cols else np.broadcast_to(np.eye(3), (n, 3, 3))
+        local[:, b] = axis @ motion @ axis.T
+    root_cols = [index[f"root {d}"] for d in tree.root_dofs if d in _AXES and f"root {d}" in index]
+    root_axes = tuple(_AXES[d] for d in tree.root_dofs if d in _AXES and f"root {d}" in index)
+    root = euler_matrices(values[:, root_cols], root_axes, "acclaim") if root_cols else np.tile(np.eye(3), (n, 1, 1))
+    return local, root
+
+
+def _root_position(channels: tuple[str, ...], values: np.ndarray) -> np.ndarray:
+    index = {c: i for i, c in enumerate(channels)}
+    out = np.zeros((values.shape[0], 3))
+    for k, dof in enumerate(("tx", "ty", "tz")):
+        if f"root {dof}" in index:
+            out[:, k] = values[:, index[f"root {dof}"]]
+    return out
+
+
+def bone_ends(tree: BoneTree, motion: Motion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The end point of every bone in every frame, in the world frame.
+
+    Parameters
+    ----------
+    tree : BoneTree
+    motion : Motion
+        Acclaim angles in degrees; channels ``"<bone> <dof>"`` (a bone's missing dofs are 0).
+
+    Returns
+    -------
+    ends : ndarray of shape (n_frames, n_bones, 3)
+    root_position : ndarray of shape (n_frames, 3)
+    root_rotation : ndarray of shape (n_frames, 3, 3)
+
+    Raises
+    ------
+    ValueError
+        The motion has channels of bones the skeleton lacks, or is not in Acclaim's convention.
+    """
+    if motion.euler != "acclaim":
+        raise ValueError(f"bone_ends takes Acclaim (ASF/AMC) angles, got a motion in the {motion.euler!r} convention")
+    tree.check_channels(motion.channels)
+    values = np.asarray(motion.values, dtype=np.float64)
+    local, root = _rotations(tree, motion.channels, values)
+    position = _root_position(motion.channels, values)
+    names = {"root": -1} | {bone.name: b for b, bone in enumerate(tree.bones)}
+    world = np.empty_like(local)
+    ends = np.empty((values.shape[0], len(tree.bones), 3))
+    for b, bone in enumerate(tree.bones):
+        p = names[bone.parent]
+        parent_rotation, start = (root, position) if p < 0 else (world[:, p], ends[:, p])
+        world[:, b] = parent_rotation @ local[:, b]
+        ends[:, b] = start + bone.length * (world[:, b] @ np.asarray(bone.direction))
+    return ends, position, root
+
+
+def frame_bone_ends(tree: BoneTree, channels: tuple[str, ...], frame: np.ndarray) -> np.ndarray:
+    """:func:`bone_ends` of one frame (n_channels,), as a live service computes it: (n_bones, 3)."""
+    values = np.asarray(frame, dtype=np.float64)[None, :]
+    local, root = _rotations(tree, channels, values)
+    position = _root_position(channels, values)[0]
+    names = {"root": -1} | {bone.name: b for b, bone in enumerate(tree.bones)}
+    world: list[np.ndarray] = []
+    ends = np.empty((len(tree.bones), 3))
+    for b, bone in enumerate(tree.bones):
+        p = names[bone.parent]
+        rotation = (root[0] if p < 0 else world[p]) @ local[0, b]
+        world.append(rotation)
+        ends[b] = (position if p < 0 else ends[p]) + bone.length * (rotation @ np.asarray(bone.direction))
+    return ends
+
+
+def heading(root_rotation: np.ndarray) -> np.ndarray:
+    """The root's rotation about the vertical axis, (n_frames,) radians: where its forward (z) axis points."""
+    forward = root_rotation[..., :, 2]
+    return np.arctan2(forward[..., 0], forward[..., 2])
+
+
+def body_frame(ends: np.ndarray, root_position: np.ndarray, root_rotation: np.ndarray, unit: float = 1.0) -> np.ndarray:
+    """Points (n_frames, n_points, 3) relative to the root, its heading undone, in units of ``unit``.
+
+    The heading is undone by the rotation about the vertical (y, ``UP_AXIS``) by minus the
+    root's heading, so a performer turned about the vertical gives the same points; the root's
+    tilt stays in them.
+    """
+    if UP_AXIS != 1:
+        raise NotImplementedError("body_frame assumes y up (ASF/AMC and BVH)")
+    angle = -heading(root_rotation)
+    c, s = np.cos(angle), np.sin(angle)
+    undo = np.zeros((len(angle), 3, 3))
+    undo[:, 0, 0], undo[:, 0, 2], undo[:, 1, 1], undo[:, 2, 0], undo[:, 2, 2] = c, s, 1.0, -s, c
+    relative = ends - root_position[:, None, :]
+    return np.einsum("nij,npj->npi", undo, relative) / unit
