@@ -72,10 +72,19 @@ class Reader:
 
 
 def _phase(endpoint: str, values: np.ndarray, lid: str, names: list[str], seconds: float) -> dict[str, object]:
+    began = time.monotonic()
     load = run_load(endpoint, values, lid, names, seconds)
     with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
         s, _ = status(session)
-    return {"latency_ms": s.latency_ms.get("action"), "generator_lag_p99_ms": round(1000 * load.lag_p99, 2)}
+    return {
+        "seconds": round(time.monotonic() - began, 1),
+        "latency_ms": s.latency_ms.get("action"),
+        "frames_sent": load.frames,
+        "frames_accepted": s.frames,
+        "rejected": dict(s.rejected),
+        "generator_lag_p99_ms": round(1000 * load.lag_p99, 2),
+        "generators_fell_behind": load.fell_behind,
+    }
 
 
 def _dashboard(endpoint: str, port: int) -> subprocess.Popen[bytes]:
@@ -145,6 +154,12 @@ def main() -> None:
     parser = harness.parser(__doc__)
     parser.add_argument("--seconds", type=float, default=600.0, help="length of each phase (default 600)")
     parser.add_argument("--performers", type=int, default=50, help="performers streaming at 120 Hz (default 50)")
+    parser.add_argument(
+        "--baseline-seconds",
+        type=float,
+        default=None,
+        help="length of the phase without the dashboard (default: --seconds)",
+    )
     args = harness.parse(parser)
     motions, ranges = default_training_set()
     vocab = train(motions, ranges)
@@ -160,7 +175,8 @@ def main() -> None:
     try:
         with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
             status(session)
-        report["without_dashboard"] = _phase(endpoint, values, lid, names, args.seconds)
+        baseline = args.baseline_seconds if args.baseline_seconds is not None else args.seconds
+        report["without_dashboard"] = _phase(endpoint, values, lid, names, baseline)
     finally:
         service.stop()
     endpoint, port = f"tcp/127.0.0.1:{free_port()}", free_port()

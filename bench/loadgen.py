@@ -192,7 +192,8 @@ def run_load(
         start = time.monotonic() + 0.2
         for _ in procs:
             start_at.put(start)
-        reports = [results.get(timeout=seconds + 120) for _ in procs]
+        # A generator held back by a service that does not keep up takes longer than its schedule.
+        reports = [results.get(timeout=3 * seconds + 120) for _ in procs]
     finally:
         for proc in procs:
             proc.join(timeout=10)
