@@ -147,6 +147,11 @@ class Ingest:
         Channel layouts remembered at most (:class:`LayoutMap`), and JointState name lists.
     layouts_per_performer : int, optional
         Of those, held by one performer at most.
+    idle_seconds : float, optional
+        With the layout table full, the layouts of performers silent this long are let go at
+        once (a tenth of a second apart at most), before those performers are evicted: a sender
+        that filled the table frees it within ``idle_seconds`` of going silent, however many
+        ids it used (0: only eviction frees them).
     max_tracked : int, optional
         Performers whose rejections are counted one by one at most; beyond them, rejections
         count in the totals only.
@@ -165,10 +170,13 @@ class Ingest:
         joints: JointMap | None = None,
         ros2_seq: str = "auto",
         layouts_per_performer: int = 4,
+        idle_seconds: float = 0.0,
     ) -> None:
         self.vocab = vocab
         self.settings = settings
         self.layouts = LayoutMap(vocab.channels, max_layouts, layouts_per_performer)
+        self.idle_seconds = idle_seconds
+        self._reclaimed = 0.0
         self.joints = (
             joints
             if joints is not None
@@ -271,9 +279,22 @@ class Ingest:
             detail = f"frame names performer {frame.performer!r} on key of {performer!r}"
             return Accepted(None, errors=[self.count(_report(None, "schema", detail, performer))])
         values = self.layouts.values(frame)
+        if isinstance(values, ErrorReport) and values.reason == "layout" and self._reclaim_layouts():
+            values = self.layouts.values(frame)
         if isinstance(values, ErrorReport):
             return Accepted(None, errors=[self.count(values)])
         return self._accept(performer, frame.seq, frame.t, values, defer)
+
+    def _reclaim_layouts(self) -> bool:
+        """Let go of the layouts of performers silent for ``idle_seconds``; whether it looked."""
+        now = time.monotonic()
+        if self.idle_seconds <= 0 or now - self._reclaimed < 0.1:
+            return False
+        self._reclaimed = now
+        for name, seen in self.last_seen.items():
+            if now - seen > self.idle_seconds:
+                self.layouts.release(name)
+        return True
 
     def _push_joint_state(self, performer: str, payload: bytes, attachment: bytes | None, defer: bool) -> Accepted:
         self.last_seen[performer] = time.monotonic()

@@ -96,6 +96,7 @@ class ServiceNode:
             joints,
             settings.ros2_seq,
             layouts_per_performer=per_performer,
+            idle_seconds=settings.idle_seconds,
         )
         self.published = Counter[str]()
         self._queue = FairQueue(

@@ -160,6 +160,30 @@ def test_a_sender_that_filled_the_layout_table_frees_it_when_evicted(synthetic_v
     assert not shuffled("newcomer", 0).errors and len(ingest.layouts) == 2
 
 
+def test_a_full_layout_table_lets_go_of_silent_performers_layouts_before_their_eviction(
+    synthetic_vocab: Vocabulary,
+) -> None:
+    """However many ids a sender used to fill the table, a newcomer is taken once they have been
+    silent ``idle_seconds``, without waiting for their eviction (which goes a few per round)."""
+    import time
+
+    vocab = synthetic_vocab
+    ingest = Ingest(vocab, PipelineSettings(), max_layouts=6, layouts_per_performer=1, idle_seconds=0.2)
+    row = np.zeros(len(vocab.channels))
+    rng = np.random.default_rng(3)
+
+    def shuffled(performer: str) -> Accepted:
+        order = rng.permutation(len(vocab.channels))
+        channels = [vocab.channels[i] for i in order]
+        return ingest.push(performer, _frame(vocab, 0, row[order], performer=performer, channels=channels))
+
+    for i in range(12):
+        shuffled(f"flood{i}")
+    assert len(ingest.layouts) == 6 and [e.reason for e in shuffled("newcomer").errors] == ["layout"]
+    time.sleep(0.35)
+    assert not shuffled("newcomer").errors and "flood0" in ingest.last_seen  # not evicted, yet freed
+
+
 def test_a_layout_two_performers_use_stays_until_both_are_gone(synthetic_vocab: Vocabulary) -> None:
     vocab = synthetic_vocab
     ingest = Ingest(vocab, PipelineSettings())
