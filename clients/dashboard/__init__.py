@@ -64,8 +64,8 @@ class DashboardServer:
         max_performers: int = 50,
     ) -> None:
         self.state = DashboardState(history_seconds, max_performers)
-        self.app = DashboardApp(self.state, rate)
         self.watcher = Watcher(session, self.state, prefix)
+        self.app = DashboardApp(self.state, rate, self.watcher)
         self.host, self.port = host, port
         self.url = ""
         self._loop: asyncio.AbstractEventLoop | None = None

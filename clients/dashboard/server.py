@@ -38,6 +38,8 @@ log = logging.getLogger("primitives.dashboard")
 _PENDING = 4
 #: Bytes a stream may hold unsent in the transport, and in the kernel's send buffer.
 _STREAM_BUFFER = 256 * 1024
+#: Frames held in Zenoh between two snapshots at most (the newest; a performer's newest is enough).
+_FRAME_RING = 256
 #: Seconds between status queries.
 _STATUS_EVERY = 1.0
 
@@ -51,6 +53,7 @@ class Watcher:
         self.prefix = prefix
         self._stop = threading.Event()
         self._declared: list[Any] = []
+        self._frames: Any = None
         self._poller: threading.Thread | None = None
 
     def start(self) -> Watcher:
@@ -65,8 +68,10 @@ class Watcher:
         ]
         for key, kind, model, take in routes:
             self._declared.append(self.session.declare_subscriber(key, self._handler(kind, model, take)))
-        # Frames come at 120 Hz per performer: kept as bytes, decoded only when drawn.
-        self._declared.append(self.session.declare_subscriber(keys.frames(p), self._on_frame))
+        # Frames come at 120 Hz per performer: they wait in a ring inside Zenoh (no Python per
+        # frame), and each snapshot takes the newest few (:meth:`drain_frames`).
+        self._frames = self.session.declare_subscriber(keys.frames(p), zenoh.handlers.RingChannel(_FRAME_RING))
+        self._declared.append(self._frames)
         self._poller = threading.Thread(target=self._poll, name="dashboard-status", daemon=True)
         self._poller.start()
         return self
@@ -82,12 +87,17 @@ class Watcher:
 
         return on_sample
 
-    def _on_frame(self, sample: zenoh.Sample) -> None:
-        performer = keys.performer_of(str(sample.key_expr), self.prefix)
-        if performer is None or len(sample.payload) > MAX_PAYLOAD:
-            self.state.bad_message("frame")
+    def drain_frames(self) -> None:
+        """The frames waiting in the ring into the state (the newest of each performer kept)."""
+        if self._frames is None:
             return
-        self.state.raw_frame(performer, sample.payload.to_bytes(), time.monotonic())
+        now = time.monotonic()
+        while (sample := self._frames.try_recv()) is not None:
+            performer = keys.performer_of(str(sample.key_expr), self.prefix)
+            if performer is None or len(sample.payload) > MAX_PAYLOAD:
+                self.state.bad_message("frame")
+                continue
+            self.state.raw_frame(performer, sample.payload.to_bytes(), now)
 
     def _poll(self) -> None:
         while not self._stop.is_set():
@@ -132,10 +142,11 @@ class DashboardApp:
         States pushed per second to each browser.
     """
 
-    def __init__(self, state: DashboardState, rate: float = 10.0) -> None:
+    def __init__(self, state: DashboardState, rate: float = 10.0, watcher: Watcher | None = None) -> None:
         if rate <= 0:
             raise ValueError(f"rate must be > 0, got {rate}")
         self.state = state
+        self.watcher = watcher
         self.rate = rate
         self.figures = StickFigures()
         self.streams = 0
@@ -156,6 +167,8 @@ class DashboardApp:
 
     def view(self) -> dict[str, Any]:
         """The page's state: the snapshot with each performer's and robot's stick figure."""
+        if self.watcher is not None:
+            self.watcher.drain_frames()
         now = time.monotonic()
         snapshot = self.state.snapshot(now)
         for entry in snapshot["performers"]:

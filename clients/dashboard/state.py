@@ -146,8 +146,8 @@ class DashboardState:
             view.frames += 1
 
     def raw_frame(self, performer: str, payload: bytes, now: float) -> None:
-        """A frame as it came on ``performer``'s key: kept undecoded (at 120 Hz per performer only
-        the newest is drawn), but decoded at once when it names its channels (a layout to learn)."""
+        """A frame as it came on ``performer``'s key: kept undecoded (only the newest is drawn),
+        but decoded at once when it names its channels (a layout to learn)."""
         if _NAMES_CHANNELS in payload:
             try:
                 decoded = parse(payload, Frame)
