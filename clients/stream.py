@@ -12,7 +12,15 @@ import time
 from typing import Any
 
 import numpy as np
+import zenoh
 
+from primitives.data.io import read_motion
+from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state, joint_name, joint_positions
+from primitives.errors import PrimitivesError
+from service import keys
+from service.codec import encode
+from service.ros2 import JOINT_STATE_KEY, Attachment, rmw_key
+from service.schemas import Frame, layout_id
 from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
 __all__ = ["stream_command", "stream_joint_states", "stream_motion"]
@@ -39,12 +47,6 @@ def stream_motion(
     subscriber (no service) was matched, which reached nobody. Whether the others were processed
     only the service's status can tell.
     """
-    import zenoh
-
-    from service import keys
-    from service.codec import encode
-    from service.schemas import Frame, layout_id
-
     rng = np.random.default_rng(seed)
     lid = layout_id(channels)
     pub = session.declare_publisher(
@@ -98,11 +100,6 @@ def stream_joint_states(
     attachment (sequence number from ``start_seq``, source time, a gid). Returns ``sent`` and
     ``unmatched`` as :func:`stream_motion` does.
     """
-    import zenoh
-
-    from primitives.data.io.ros2 import encode_joint_state, joint_name, joint_positions
-    from service.ros2 import Attachment
-
     names = [joint_name(c) for c in channels]
     stamp0 = time.time() if start is None else start
     gid = Attachment.new_gid()
@@ -129,8 +126,6 @@ def stream_joint_states(
 
 def stream_command(parser: argparse.ArgumentParser) -> Any:
     """Stream a recorded motion (ASF/AMC, BVH, CSV, MCAP, rosbag2) as live frames of one performer."""
-    from service.ros2 import JOINT_STATE_KEY
-
     parser.add_argument("file", help="motion file or rosbag2 folder")
     parser.add_argument("--topic", help="JointState topic of a ROS 2 recording (default: its only one)")
     parser.add_argument(
@@ -150,8 +145,6 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
-        from primitives.data.io import read_motion
-
         motion = read_motion(args.file, args.topic)
         ros2_key = _ros2_key(args.ros2) if args.ros2 else None
         with open_session(config_from_args(args)) as session:
@@ -170,8 +163,6 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
 def _stream_file(session: Any, motion: Any, args: argparse.Namespace, ros2_key: str | None) -> dict[str, int]:
     """``args.loop`` plays of ``motion``, natively or as JointState on ``ros2_key``, once a
     subscriber matched (``args.wait`` seconds at most); the counts summed over the plays."""
-    from service import keys
-
     prefix = zenoh_settings(args).prefix
     probe = session.declare_publisher(ros2_key or keys.frames(prefix, args.performer))
     deadline = time.monotonic() + args.wait
@@ -195,10 +186,6 @@ def _stream_file(session: Any, motion: Any, args: argparse.Namespace, ros2_key: 
 
 def _ros2_key(given: str) -> str:
     """The rmw_zenoh key of ``<domain>/<topic>`` (``0/joint_states``) for JointState."""
-    from primitives.data.io.ros2 import JOINT_STATE
-    from primitives.errors import PrimitivesError
-    from service.ros2 import rmw_key
-
     domain, _, topic = given.partition("/")
     try:
         return rmw_key(topic, JOINT_STATE, int(domain))

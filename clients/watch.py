@@ -9,6 +9,10 @@ import threading
 import time
 from typing import Any
 
+import zenoh
+
+from service import keys
+from service.codec import CodecError, parse
 from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
 __all__ = ["event_record", "watch_command"]
@@ -41,11 +45,6 @@ def watch_command(parser: argparse.ArgumentParser) -> Any:
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
-        import zenoh
-
-        from service import keys
-        from service.codec import CodecError, parse
-
         prefix = zenoh_settings(args).prefix
         lock = threading.Lock()
 

@@ -24,8 +24,14 @@ import time
 from typing import Any
 
 import numpy as np
+import zenoh
 
 from models.adonis import JOINTS
+from primitives.data.io.ros2 import JOINT_STATE, encode_joint_state
+from service import keys
+from service.codec import CodecError, parse
+from service.ros2 import STRING, Attachment, encode_string, rmw_key
+from service.schemas import ActionEvent
 
 __all__ = ["Ros2Out"]
 
@@ -49,12 +55,6 @@ class Ros2Out:
     def __init__(
         self, session: Any, robot: str = "adonis", prefix: str = "primitives", domain: int = 0, style: str = "rmw_zenoh"
     ) -> None:
-        import zenoh
-
-        from primitives.data.io.ros2 import JOINT_STATE
-        from service import keys
-        from service.ros2 import STRING, Attachment, rmw_key
-
         if style not in ("rmw_zenoh", "bridge"):
             raise ValueError(f"style must be 'rmw_zenoh' or 'bridge', got {style!r}")
         if style == "rmw_zenoh":
@@ -73,25 +73,17 @@ class Ros2Out:
         self.published = {"joints": 0, "actions": 0}
 
     def _attachment(self, which: str) -> bytes:
-        from service.ros2 import Attachment
-
         with self._lock:
             self._sequence[which] += 1
             return Attachment(self._sequence[which], time.time_ns(), self._gids[which]).encode()
 
     def joint_state(self, positions_deg: np.ndarray, stamp: float | None = None) -> None:
         """Publish Adonis' posture (degrees, in :data:`~models.adonis.JOINTS` order) as a JointState."""
-        from primitives.data.io.ros2 import encode_joint_state
-
         payload = encode_joint_state(self.names, np.radians(positions_deg), time.time() if stamp is None else stamp)
         self._joints.put(payload, attachment=self._attachment("joints"))
         self.published["joints"] += 1
 
     def _on_action(self, sample: Any) -> None:
-        from service.codec import CodecError, parse
-        from service.ros2 import encode_string
-        from service.schemas import ActionEvent
-
         try:
             event = parse(sample.payload.to_bytes(), ActionEvent)
         except CodecError:

@@ -27,6 +27,8 @@ class AdonisSim:
     """
 
     def __init__(self, timestep: float = TIMESTEP, gravity_compensation: bool = True) -> None:
+        # Imported here: MuJoCo picks its GL backend ($MUJOCO_GL) when first imported, which the
+        # demo sets before it makes a simulation.
         import mujoco
 
         self.mujoco = mujoco

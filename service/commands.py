@@ -1,4 +1,8 @@
-"""``primitives serve`` and ``primitives router``."""
+"""``primitives serve`` and ``primitives router``.
+
+The node is imported when ``serve`` runs: ``primitives --help`` imports this module, and
+``service.node`` takes 2.0 s to import here (its compiled kernels and the vocabulary code).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,10 @@
-"""The offline sub-commands: ``train``, ``inspect``, ``plot``, ``convert``, ``evaluate``."""
+"""The offline sub-commands: ``train``, ``inspect``, ``plot``, ``convert``, ``evaluate``.
+
+The trainer, the evaluation, the plotting and the ROS 2 writers are imported inside the command
+that uses them: ``primitives --help`` imports every command's module, and importing the trainer
+alone takes 1.6 s here (``python -c "import primitives.training.trainer"``), against 1.4 s for
+the whole ``primitives --help`` as it is.
+"""
 
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from primitives.data.io import read_motion
+from primitives.data.io import is_motion_path, is_rosbag, read_motion
 from primitives.data.labels import LabelRow, read_labels
 from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError, TrainingDataError
@@ -83,8 +83,6 @@ def load_labeled(csv_path: str | Path, group_by: str | None = None) -> LabeledDa
 
 def load_motions(paths: list[str | Path]) -> list[Motion]:
     """Read motion files; a folder contributes every motion file inside it (sorted)."""
-    from primitives.data.io import is_motion_path, is_rosbag
-
     files: list[Path] = []
     for p in map(Path, paths):
         if p.is_dir() and not is_rosbag(p):

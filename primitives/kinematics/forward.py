@@ -21,7 +21,7 @@ from primitives.data.motion import Motion
 from primitives.kinematics.skeleton import BoneTree
 from primitives.represent.features import UP_AXIS, euler_matrices
 
-__all__ = ["body_frame", "bone_ends", "frame_bone_ends"]
+__all__ = ["body_frame", "bone_ends", "frame_bone_ends", "heading", "posed"]
 
 _AXES = {"rx": 0, "ry": 1, "rz": 2}
 
@@ -52,6 +52,21 @@ def _root_position(channels: tuple[str, ...], values: np.ndarray) -> np.ndarray:
     return out
 
 
+def posed(tree: BoneTree, channels: tuple[str, ...], values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`bone_ends` of frames (n_frames, n_channels) already checked against ``tree``."""
+    local, root = _rotations(tree, channels, values)
+    position = _root_position(channels, values)
+    names = {"root": -1} | {bone.name: b for b, bone in enumerate(tree.bones)}
+    world = np.empty_like(local)
+    ends = np.empty((values.shape[0], len(tree.bones), 3))
+    for b, bone in enumerate(tree.bones):
+        p = names[bone.parent]
+        parent_rotation, start = (root, position) if p < 0 else (world[:, p], ends[:, p])
+        world[:, b] = parent_rotation @ local[:, b]
+        ends[:, b] = start + bone.length * (world[:, b] @ np.asarray(bone.direction))
+    return ends, position, root
+
+
 def bone_ends(tree: BoneTree, motion: Motion) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The end point of every bone in every frame, in the world frame.
 
@@ -75,18 +90,7 @@ def bone_ends(tree: BoneTree, motion: Motion) -> tuple[np.ndarray, np.ndarray, n
     if motion.euler != "acclaim":
         raise ValueError(f"bone_ends takes Acclaim (ASF/AMC) angles, got a motion in the {motion.euler!r} convention")
     tree.check_channels(motion.channels)
-    values = np.asarray(motion.values, dtype=np.float64)
-    local, root = _rotations(tree, motion.channels, values)
-    position = _root_position(motion.channels, values)
-    names = {"root": -1} | {bone.name: b for b, bone in enumerate(tree.bones)}
-    world = np.empty_like(local)
-    ends = np.empty((values.shape[0], len(tree.bones), 3))
-    for b, bone in enumerate(tree.bones):
-        p = names[bone.parent]
-        parent_rotation, start = (root, position) if p < 0 else (world[:, p], ends[:, p])
-        world[:, b] = parent_rotation @ local[:, b]
-        ends[:, b] = start + bone.length * (world[:, b] @ np.asarray(bone.direction))
-    return ends, position, root
+    return posed(tree, motion.channels, np.asarray(motion.values, dtype=np.float64))
 
 
 def frame_bone_ends(tree: BoneTree, channels: tuple[str, ...], frame: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from primitives.recognize.kernels import describe, store_features
+from primitives.represent.pose import PoseLayout
 from primitives.represent.window_plan import resample_matrix
 from primitives.vocab.vocabulary import Vocabulary
 
@@ -88,7 +89,10 @@ class WindowEncoder:
         """Features of the pending frames, all at once, into the buffer (one compiled call)."""
         frames = self._take_pending()
         if frames is not None:
-            store_features(self.layout, frames, self._buffer, self._count - len(frames))
+            if isinstance(self.layout, PoseLayout):
+                self.layout.store(frames, self._buffer, self._count - len(frames))
+            else:
+                store_features(self.layout, frames, self._buffer, self._count - len(frames))
 
     def window(self) -> np.ndarray:
         """Features of the current window (min(frames, length), n_features), oldest first."""

@@ -26,6 +26,7 @@ import numpy as np
 
 from primitives.represent.descriptors import DescriptorSpec
 from primitives.represent.features import FeatureLayout
+from primitives.represent.pose import FrameLayout, PoseLayout
 from primitives.segment.resampling import resample
 
 __all__ = ["EncoderPlan", "resample_matrix"]
@@ -54,7 +55,7 @@ class EncoderPlan:
     performer's encoder shares it.
     """
 
-    layout: FeatureLayout
+    layout: FrameLayout
     feature_slices: list[slice]
     point_slices: list[slice]
     resampling: np.ndarray
@@ -65,7 +66,7 @@ class EncoderPlan:
     @classmethod
     def build(
         cls,
-        layouts: Sequence[FeatureLayout],
+        layouts: Sequence[FrameLayout],
         reductions: Sequence[tuple[np.ndarray, np.ndarray]],
         spec: DescriptorSpec,
         length: int,
@@ -88,7 +89,12 @@ class EncoderPlan:
             raise ValueError(f"{len(layouts)} layouts but {len(reductions)} reductions")
         # One layout over the bones of every substructure: their features side by side.
         first = layouts[0]
-        layout = FeatureLayout(first.channels, first.convention, tuple(b for lay in layouts for b in lay.bones))
+        layout: FrameLayout
+        if isinstance(first, PoseLayout):
+            layout = PoseLayout.combine([lay for lay in layouts if isinstance(lay, PoseLayout)])
+        else:
+            rotations = [lay for lay in layouts if isinstance(lay, FeatureLayout)]
+            layout = FeatureLayout(first.channels, first.convention, tuple(b for lay in rotations for b in lay.bones))
         sizes = [lay.size for lay in layouts]
         dims = [c.shape[1] for _, c in reductions]
         feature_slices, point_slices = _slices(sizes), _slices(dims)

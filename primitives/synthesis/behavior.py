@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from primitives.evaluation.metrics import adjusted_rand_index
 from primitives.isomap import STIsomap
 from primitives.isomap.graph import DisconnectedGraphWarning
 from primitives.synthesis.action import ActionPrimitive
@@ -304,8 +305,6 @@ def behavior_units_of(
     history : list of dict
         Per iteration: ``iteration``, ``n_groups`` (and ``ari`` against ``truth`` if given).
     """
-    from primitives.evaluation.metrics import adjusted_rand_index
-
     history = []
     embeddings = behavior_embeddings(embedding, sequence, n_iterations)
     labels = np.zeros(len(embedding), dtype=np.int64)

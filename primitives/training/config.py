@@ -35,6 +35,11 @@ class TrainerConfig(BaseModel):
     substructures: str | None = Field(
         default=None, description="preset name or 'name=bone,...;name=...'; default: by skeleton"
     )
+    features: Literal["rotations", "positions"] = Field(
+        default="rotations",
+        description="what motions are compared by: per-bone rotations, or joint positions in the heading-free body "
+        "frame on the canonical skeleton (ASF/AMC skeletons only)",
+    )
     segmentation: Literal["auto", "labels", "windows", "velocity"] = Field(
         default="auto",
         description="auto: the given segments when they are whole files or atomic (median <= 2.5 s), else windows",

@@ -1,4 +1,4 @@
-"""Training stage 1: the motions as per-frame rotation features of each kinematic substructure."""
+"""Training stage 1: the motions as per-frame features (rotations or positions) of each kinematic substructure."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 
 from primitives.data.motion import Motion
 from primitives.errors import TrainingDataError
-from primitives.represent.features import FeatureLayout
+from primitives.represent.pose import FrameLayout, frame_layouts
 from primitives.represent.substructures import Substructure, default_substructures, parse_substructures, resolve
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
@@ -25,7 +25,7 @@ class Representation:
     Attributes
     ----------
     substructures : tuple of Substructure
-    layouts : list of FeatureLayout
+    layouts : list of FeatureLayout or PoseLayout
         One per substructure.
     features : list of list of ndarray
         ``features[motion][substructure]``: (n_frames, n_features) per-frame features.
@@ -33,7 +33,7 @@ class Representation:
     """
 
     substructures: tuple[Substructure, ...]
-    layouts: list[FeatureLayout]
+    layouts: list[FrameLayout]
     features: list[list[np.ndarray]]
     fps: float
 
@@ -60,7 +60,7 @@ def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress
     first = motions[0]
     named = parse_substructures(config.substructures) if config.substructures else default_substructures(first.bones)
     substructures = resolve(named, first.bones)
-    layouts = [FeatureLayout.from_channels(first.channels, s.bones, first.euler) for s in substructures]
+    layouts = frame_layouts(first.channels, [s.bones for s in substructures], first.euler, config.features)
     report("features", 0.0)
     features = []
     for i, m in enumerate(motions):

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from primitives.isomap.projection import Projector
-from primitives.represent.features import FeatureLayout
+from primitives.represent.pose import frame_layouts
 from primitives.synthesis.action import ActionPrimitive
 from primitives.synthesis.behavior import BehaviorPrimitive
 from primitives.vocab.manifest import BehaviorEntry, Manifest
@@ -119,7 +119,7 @@ def _substructure(manifest: Manifest, index: int, arrays: dict[str, np.ndarray])
         centre=a["centre"],
         n_neighbors=entry.n_neighbors,
     )
-    layout = FeatureLayout.from_channels(tuple(manifest.channels), tuple(entry.bones), manifest.euler)
+    (layout,) = frame_layouts(tuple(manifest.channels), [entry.bones], manifest.euler, manifest.training.features)
     if a["pca_components"].shape != (layout.size * (manifest.descriptor_samples + 1), entry.pca_components):
         raise ValueError(f"{entry.name}/pca_components has shape {a['pca_components'].shape}")
     n = manifest.n_points

@@ -8,7 +8,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from primitives.isomap.projection import Projector, StackedProjector
-from primitives.represent.features import FeatureLayout
+from primitives.represent.pose import FrameLayout
 from primitives.synthesis.behavior import BehaviorPrimitive
 from primitives.vocab.manifest import BehaviorStage
 
@@ -22,7 +22,7 @@ class SubstructureModel:
     Attributes
     ----------
     name : str
-    layout : FeatureLayout
+    layout : FeatureLayout or PoseLayout
         Joint angles to per-frame features.
     pca_mean, pca_components : ndarray
         Descriptor reduction ``(d - mean) @ components``.
@@ -37,7 +37,7 @@ class SubstructureModel:
     """
 
     name: str
-    layout: FeatureLayout
+    layout: FrameLayout
     pca_mean: np.ndarray
     pca_components: np.ndarray
     projector: Projector

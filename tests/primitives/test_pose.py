@@ -1,0 +1,70 @@
+"""Pose features (``features="positions"``): the same numbers offline and live, a vocabulary that keeps them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from primitives.data.io.asf_amc import read_amc
+from primitives.data.loading import load_labeled
+from primitives.data.synthetic import perform
+from primitives.errors import TrainingDataError
+from primitives.kinematics import CANONICAL, body_frame, bone_ends
+from primitives.recognize.streaming import WindowEncoder
+from primitives.represent.pose import PoseLayout
+from primitives.represent.substructures import PRESETS
+from primitives.training.trainer import TrainerConfig, train
+from primitives.vocab.vocabulary import Vocabulary
+from tests.conftest import CMU, need
+
+ARMS_AND_LEGS = [s.bones for s in PRESETS["cmu"]]
+
+
+@pytest.fixture(scope="module")
+def trial() -> object:
+    return read_amc(need(CMU) / "amc" / "13_30.amc")
+
+
+@pytest.mark.mocap
+def test_pose_features_are_each_substructures_joints_from_its_base(trial) -> None:  # type: ignore[no-untyped-def]
+    motion = trial.slice(0, 300)
+    layouts = PoseLayout.for_substructures(motion.channels, ARMS_AND_LEGS)
+    ends, root, rotation = bone_ends(CANONICAL, motion)
+    body = body_frame(ends, root, rotation, CANONICAL.leg_length())
+    names = CANONICAL.names
+    arm = layouts[1].transform(motion.values)  # left arm: clavicle ... hand from the thorax's end
+    want = body[:, [names.index(b) for b in ARMS_AND_LEGS[1]]] - body[:, [names.index("thorax")]]
+    np.testing.assert_allclose(arm, want.reshape(len(arm), -1), atol=1e-12)
+    torso = layouts[0].transform(motion.values)
+    assert torso.shape[1] == 3 + 3 * (len(ARMS_AND_LEGS[0]) - 1)  # the root's tilt, then its bones
+    together = PoseLayout.combine(layouts).transform(motion.values)
+    np.testing.assert_allclose(together, np.hstack([lay.transform(motion.values) for lay in layouts]), atol=1e-12)
+
+
+@pytest.mark.mocap
+def test_a_positions_vocabulary_streams_exactly_its_offline_features(trial, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """A CMU trial through the live window encoder (what the service runs) gives the offline
+    descriptors to 1e-9, also after the vocabulary went through its file."""
+    data = load_labeled(need(CMU) / "segments.csv")
+    first = [r for r in data.ranges if r.motion == 0][:4]
+    vocab = train(data.motions, first, TrainerConfig(features="positions", clustering="ward"))
+    vocab = Vocabulary.load(vocab.save(tmp_path / "positions.vocab"))
+    assert vocab.manifest.training.features == "positions"
+    values = trial.values[:400]
+    feats = vocab.frame_features(values)
+    length = vocab.manifest.window_frames
+    encoder = WindowEncoder(vocab)
+    for t, row in enumerate(values):
+        encoder.push(row)
+        if t % 12 == 11 or t < 3:
+            got = np.hstack(encoder.points())
+            want = np.hstack(vocab.window_points(feats, np.array([t]), length))
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+def test_positions_need_an_asf_skeleton() -> None:
+    p = perform(seed=1)  # the synthetic performer: Adonis' joints, no ASF bones
+    with pytest.raises(TrainingDataError, match=r"features 'positions': .*has no bone\(s\) \['lelbow'"):
+        train([p.motion], p.ranges(), TrainerConfig(features="positions", segmentation="labels"))
