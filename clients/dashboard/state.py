@@ -23,6 +23,8 @@ from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, Robo
 __all__ = ["DashboardState", "PerformerView", "RobotView", "Span"]
 
 UNKNOWN = "unknown"
+#: Spans of a timeline sent at most (the newest): a page of 640 pixels for 60 s shows no more.
+_MAX_SPANS = 120
 #: The msgpack key ``channels`` (a fixstr of 8): a frame that names its channels holds these bytes.
 _NAMES_CHANNELS = b"\xa8channels"
 
@@ -264,7 +266,7 @@ class DashboardState:
                                 "from_s": round(max(s.start, now - self.history_seconds) - now, 2),
                                 "to_s": round((s.end if s.end is not None else now) - now, 2),
                             }
-                            for s in view.spans
+                            for s in list(view.spans)[-_MAX_SPANS:]
                         ],
                         "behavior": view.behavior,
                         "frames": view.frames,

@@ -203,7 +203,10 @@ def test_the_training_settings_of_a_file_written_today_keep_loading(vocab: Vocab
     written = {k: v for k, v in today.items() if k != gone} | {"a_setting_removed_since": 3}
     loaded = Vocabulary.load(_with_manifest(vocab, tmp_path / "today.vocab", {"training": written}))
     recorded = json.loads(loaded.manifest.training.model_dump_json())
-    assert {k: v for k, v in recorded.items() if k != gone} == {k: v for k, v in today.items() if k != gone}
+    assert {k: recorded[k] for k in today if k != gone} == {k: v for k, v in today.items() if k != gone}
+    defaults = json.loads(TrainerConfig().model_dump_json())
+    gained = set(recorded) - set(today) | {gone}  # settings the trainer gained since: their defaults
+    assert {k: recorded[k] for k in gained} == {k: defaults[k] for k in gained}
     assert loaded.manifest.training_version == 1
     newer = _with_manifest(vocab, tmp_path / "newer.vocab", {"training_version": TRAINING_VERSION + 1})
     with pytest.raises(VocabularyError, match=rf"training settings version {TRAINING_VERSION + 1} is newer"):
