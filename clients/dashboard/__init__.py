@@ -20,9 +20,7 @@ import threading
 from typing import Any
 
 import zenoh
-from aiohttp import web
 
-from clients.dashboard.server import DashboardApp, Watcher
 from clients.dashboard.state import DashboardState
 from primitives.errors import PrimitivesError
 from service.zconfig import add_zenoh_arguments, config_from_args, insert_setting, open_session, zenoh_settings
@@ -63,6 +61,11 @@ class DashboardServer:
         history_seconds: float = 60.0,
         max_performers: int = 50,
     ) -> None:
+        # The HTTP side (aiohttp) and the stick figures (MuJoCo) are imported here, not with the
+        # module: ``primitives --help`` imports every command's module, and with them at the top
+        # it took 2.6 s against 1.9 s (three runs each here).
+        from clients.dashboard.server import DashboardApp, Watcher
+
         self.state = DashboardState(history_seconds, max_performers)
         self.watcher = Watcher(session, self.state, prefix)
         self.app = DashboardApp(self.state, rate, self.watcher)
@@ -98,6 +101,8 @@ class DashboardServer:
             self._loop.close()
 
     async def _main(self) -> None:
+        from aiohttp import web
+
         self._stop = asyncio.Event()
         runner = web.AppRunner(self.app.app, handle_signals=False)
         await runner.setup()
