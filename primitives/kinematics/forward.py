@@ -4,8 +4,9 @@ For every bone in order (parents first) the world rotation is its parent's times
 (``C`` the bone's axis, ``M`` the rotation of its AMC angles, both composed as Acclaim does:
 the first listed angle applied first), and its end point is its start (its parent's end, or the
 root's position) plus its length times the rotated rest direction; the root's rotation is its
-own ``C M C^T``. :func:`bone_ends` does it for all frames at once, one bone at a time;
-:func:`frame_bone_ends` for one frame, as a live service would, and gives the same numbers.
+own ``C M C^T``. :func:`bone_ends` does it for all frames at once, one bone at a time
+(:func:`posed` without the checks: the live path of the pose features calls it on each
+decision's frames), :func:`frame_bone_ends` for one frame.
 
 :func:`body_frame` expresses the points in a frame that moves with the body but does not turn
 with it: the root's position subtracted and its heading (rotation about the vertical) undone,
@@ -14,6 +15,8 @@ they face then say nothing; what they do remains.
 """
 
 from __future__ import annotations
+
+from functools import cache
 
 import numpy as np
 
@@ -26,13 +29,18 @@ __all__ = ["body_frame", "bone_ends", "frame_bone_ends", "heading", "posed"]
 _AXES = {"rx": 0, "ry": 1, "rz": 2}
 
 
+@cache
+def _axis_matrices(tree: BoneTree) -> tuple[np.ndarray, ...]:
+    """Each bone's joint frame ``C`` (3, 3): constant per skeleton, built once (not per decision)."""
+    return tuple(euler_matrices(np.array([bone.axis]), (0, 1, 2), "acclaim")[0] for bone in tree.bones)
+
+
 def _rotations(tree: BoneTree, channels: tuple[str, ...], values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each bone's ``C M C^T`` (n_frames, n_bones, 3, 3), and the root's (n_frames, 3, 3)."""
     index = {c: i for i, c in enumerate(channels)}
     n = values.shape[0]
     local = np.empty((n, len(tree.bones), 3, 3))
-    for b, bone in enumerate(tree.bones):
-        axis = euler_matrices(np.array([bone.axis]), (0, 1, 2), "acclaim")[0]
+    for b, (bone, axis) in enumerate(zip(tree.bones, _axis_matrices(tree), strict=True)):
         cols = [index[f"{bone.name} {d}"] for d in bone.dofs if f"{bone.name} {d}" in index]
         axes = tuple(_AXES[d] for d in bone.dofs if f"{bone.name} {d}" in index)
         motion = euler_matrices(values[:, cols], axes, "acclaim") if cols else np.broadcast_to(np.eye(3), (n, 3, 3))
@@ -94,19 +102,9 @@ def bone_ends(tree: BoneTree, motion: Motion) -> tuple[np.ndarray, np.ndarray, n
 
 
 def frame_bone_ends(tree: BoneTree, channels: tuple[str, ...], frame: np.ndarray) -> np.ndarray:
-    """:func:`bone_ends` of one frame (n_channels,), as a live service computes it: (n_bones, 3)."""
-    values = np.asarray(frame, dtype=np.float64)[None, :]
-    local, root = _rotations(tree, channels, values)
-    position = _root_position(channels, values)[0]
-    names = {"root": -1} | {bone.name: b for b, bone in enumerate(tree.bones)}
-    world: list[np.ndarray] = []
-    ends = np.empty((len(tree.bones), 3))
-    for b, bone in enumerate(tree.bones):
-        p = names[bone.parent]
-        rotation = (root[0] if p < 0 else world[p]) @ local[0, b]
-        world.append(rotation)
-        ends[b] = (position if p < 0 else ends[p]) + bone.length * (rotation @ np.asarray(bone.direction))
-    return ends
+    """:func:`bone_ends` of one frame (n_channels,), checked against ``tree``: (n_bones, 3)."""
+    tree.check_channels(channels)
+    return posed(tree, channels, np.asarray(frame, dtype=np.float64)[None, :])[0][0]
 
 
 def heading(root_rotation: np.ndarray) -> np.ndarray:
