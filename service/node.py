@@ -628,6 +628,7 @@ class ServiceNode:
             page=page,
             pages=pages,
             rehearsals=self._rehearsal.count if self._rehearsal is not None else 0,
+            channels=list(self.vocab.channels),
         )
 
     def _on_status(self, query: zenoh.Query) -> None:

@@ -240,3 +240,8 @@ class Status(_Message):
     rehearsals: int = Field(
         default=0, ge=0, description="decisions rehearsed on a throwaway performer while the worker was idle"
     )
+    channels: list[str] | None = Field(
+        default=None,
+        max_length=MAX_CHANNELS,
+        description="the vocabulary's channels, in order: the layout of frames sent by its layout id",
+    )

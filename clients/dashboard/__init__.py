@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import signal
 import threading
 from typing import Any
@@ -139,10 +140,21 @@ def dashboard_command(parser: argparse.ArgumentParser) -> Any:
     parser.add_argument("--rate", type=float, default=10.0, help="page updates per second (default %(default)s)")
     parser.add_argument("--history-seconds", type=float, default=60.0, help="timeline length (default %(default)s)")
     parser.add_argument("--max-performers", type=int, default=50, help="performers shown at most (default %(default)s)")
+    parser.add_argument(
+        "--nice",
+        type=int,
+        default=10,
+        help="lower the process's CPU priority by this much (default %(default)s; 0 keeps it): on a "
+        "machine shared with the service, the service comes first",
+    )
     add_zenoh_arguments(parser)
 
     def run(args: argparse.Namespace) -> int:
         host, port = parse_http(args.http)
+        if not 0 <= args.nice <= 19:
+            raise PrimitivesError(f"--nice must be 0 to 19, got {args.nice}")
+        if args.nice:
+            os.nice(args.nice)
         if args.rate <= 0 or args.history_seconds <= 0 or args.max_performers < 1:
             raise PrimitivesError("--rate and --history-seconds must be > 0, --max-performers >= 1")
         config = config_from_args(args)

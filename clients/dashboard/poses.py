@@ -88,4 +88,5 @@ class StickFigures:
             mujoco.mj_kinematics(self._model, self._data)
             rotation = self._data.xmat[self._bodies].reshape(-1, 3, 3)
             points = self._data.xpos[self._bodies] + np.einsum("bij,bj->bi", rotation, self._offsets)
-        return {name: [round(float(p[1]), 3), round(float(p[2]), 3)] for name, p in zip(_POINTS, points, strict=True)}
+        front = np.round(points[:, 1:], 3).tolist()
+        return dict(zip(_POINTS, front, strict=True))

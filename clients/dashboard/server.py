@@ -1,7 +1,8 @@
 """The dashboard's process: Zenoh subscriptions in, a page and server-sent events out (aiohttp).
 
-:class:`Watcher` subscribes to the service's keys (actions, behaviors, frames, robot states,
-errors, commands) and asks for its status once a second; every message is decoded on Zenoh's
+:class:`Watcher` subscribes to the service's keys (actions, behaviors, frames and frame batches,
+robot states, errors) and asks for its status once a second (which names the vocabulary's
+channels); every message is decoded on Zenoh's
 thread and handed to :class:`~clients.dashboard.state.DashboardState`, a message that does not
 decode counted by its key. The HTTP side serves the page and its assets (shipped in the
 package), ``GET /api/state`` (the page's state as JSON) and ``GET /api/events`` (the same
@@ -14,7 +15,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import logging
 import socket
 import threading
@@ -22,6 +22,7 @@ import time
 from importlib.resources import files
 from typing import Any
 
+import orjson
 import zenoh
 from aiohttp import web
 
@@ -29,7 +30,7 @@ from clients.dashboard.poses import BONES, StickFigures
 from clients.dashboard.state import DashboardState
 from service import keys
 from service.codec import MAX_PAYLOAD, CodecError, parse
-from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, ImitationCommand, RobotState, Status
+from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, FrameBatch, RobotState, Status
 
 __all__ = ["DashboardApp", "Watcher"]
 
@@ -40,6 +41,8 @@ _PENDING = 4
 _STREAM_BUFFER = 256 * 1024
 #: Frames held in Zenoh between two snapshots at most (the newest; a performer's newest is enough).
 _FRAME_RING = 256
+#: Frame batches held likewise (only the newest is read).
+_BATCH_RING = 4
 #: Seconds between status queries.
 _STATUS_EVERY = 1.0
 
@@ -54,6 +57,7 @@ class Watcher:
         self._stop = threading.Event()
         self._declared: list[Any] = []
         self._frames: Any = None
+        self._batches: Any = None
         self._poller: threading.Thread | None = None
 
     def start(self) -> Watcher:
@@ -64,14 +68,20 @@ class Watcher:
             (keys.behaviors(p), "behavior", BehaviorEvent, lambda m, t: self.state.behavior(m, t)),
             (keys.robot_state(p), "robot_state", RobotState, lambda m, t: self.state.robot(m, t)),
             (keys.errors(p), "error", ErrorReport, lambda m, t: self.state.error(m)),
-            (keys.commands(p), "command", ImitationCommand, lambda m, t: self.state.channels_of_command(m.channels)),
         ]
         for key, kind, model, take in routes:
             self._declared.append(self.session.declare_subscriber(key, self._handler(kind, model, take)))
+        # Not the robots' commands: a subscriber there makes the service build imitation
+        # commands for every performer, as for a robot (at 50 performers in batches it took the
+        # service from 0.54-0.64 of a core to 0.86, its p99 latency from 20 ms to 1.5 s). The
+        # vocabulary's channels, the layout of frames sent by id, come with the status.
         # Frames come at 120 Hz per performer: they wait in a ring inside Zenoh (no Python per
         # frame), and each snapshot takes the newest few (:meth:`drain_frames`).
         self._frames = self.session.declare_subscriber(keys.frames(p), zenoh.handlers.RingChannel(_FRAME_RING))
         self._declared.append(self._frames)
+        # A capture stage's batches likewise: the newest holds every performer it streams.
+        self._batches = self.session.declare_subscriber(keys.frame_batches(p), zenoh.handlers.RingChannel(_BATCH_RING))
+        self._declared.append(self._batches)
         self._poller = threading.Thread(target=self._poll, name="dashboard-status", daemon=True)
         self._poller.start()
         return self
@@ -89,7 +99,7 @@ class Watcher:
 
     def drain_frames(self) -> None:
         """The frames waiting in the ring into the state (the newest of each performer kept)."""
-        if self._frames is None:
+        if self._frames is None or self._batches is None:
             return
         now = time.monotonic()
         while (sample := self._frames.try_recv()) is not None:
@@ -98,6 +108,20 @@ class Watcher:
                 self.state.bad_message("frame")
                 continue
             self.state.raw_frame(performer, sample.payload.to_bytes(), now)
+        newest = None
+        while (sample := self._batches.try_recv()) is not None:
+            newest = sample
+        if newest is not None:
+            # Only the newest batch is decoded: one per tick (about 1 ms for fifty frames).
+            try:
+                batch = parse(newest.payload.to_bytes(), FrameBatch) if len(newest.payload) <= MAX_PAYLOAD else None
+            except CodecError:
+                batch = None
+            if not isinstance(batch, FrameBatch):
+                self.state.bad_message("frame_batch")
+                return
+            for frame in batch.frames:
+                self.state.frame(frame, now)
 
     def _poll(self) -> None:
         while not self._stop.is_set():
@@ -198,7 +222,7 @@ class DashboardApp:
         return web.Response(body=body, content_type=kind)
 
     async def _api_state(self, request: web.Request) -> web.Response:
-        return web.json_response(self.view())
+        return web.Response(body=orjson.dumps(self.view()), content_type="application/json")
 
     async def _events(self, request: web.Request) -> web.StreamResponse:
         response = web.StreamResponse(headers={"Content-Type": "text/event-stream", "Cache-Control": "no-cache"})
@@ -228,9 +252,12 @@ class DashboardApp:
 
     async def _broadcast(self) -> None:
         """One state per tick, computed once, queued to every stream; a full queue drops its stream."""
+        loop = asyncio.get_running_loop()
+        due = loop.time()
         while True:
             if self._clients:
-                payload = f"data: {json.dumps(self.view(), separators=(',', ':'))}\n\n".encode()
+                # orjson: 1.4 ms for fifty performers' state against json's 9.7 ms (here).
+                payload = b"data: " + orjson.dumps(self.view()) + b"\n\n"
                 for queue in list(self._clients):
                     try:
                         queue.put_nowait(payload)
@@ -239,7 +266,9 @@ class DashboardApp:
                         self._clients.discard(queue)
                         queue.get_nowait()
                         queue.put_nowait(None)
-            await asyncio.sleep(1.0 / self.rate)
+            # On a fixed cadence: the time a state takes to make is not added to each period.
+            due = max(due + 1.0 / self.rate, loop.time())
+            await asyncio.sleep(due - loop.time())
 
     async def _start_broadcast(self, app: web.Application) -> None:
         self._task = asyncio.create_task(self._broadcast())

@@ -17,6 +17,8 @@ from collections import Counter, OrderedDict, deque
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from service.codec import CodecError, parse
 from service.schemas import ActionEvent, BehaviorEvent, ErrorReport, Frame, RobotState, Status, layout_id
 
@@ -91,7 +93,7 @@ class DashboardState:
         self.max_robots = max_robots
         self._performers: OrderedDict[str, PerformerView] = OrderedDict()
         self._robots: OrderedDict[str, RobotView] = OrderedDict()
-        #: Channel lists by layout id, learnt from frames that name their channels and from commands.
+        #: Channel lists by layout id, learnt from frames that name their channels and from the status.
         self._layouts: OrderedDict[str, list[str]] = OrderedDict()
         self.status: Status | None = None
         self.status_at: float | None = None
@@ -192,11 +194,6 @@ class DashboardState:
             while len(self._robots) > self.max_robots:
                 self._robots.popitem(last=False)
 
-    def channels_of_command(self, channels: list[str]) -> None:
-        """An imitation command's channels: the vocabulary's, so its frames' layout id is known."""
-        with self._lock:
-            self._learn(channels)
-
     def error(self, report: ErrorReport) -> None:
         """A rejection the service reported (summed by reason)."""
         with self._lock:
@@ -211,6 +208,8 @@ class DashboardState:
         """A status reply, or why there was none (``error``)."""
         with self._lock:
             if status is not None:
+                if status.channels:
+                    self._learn(list(status.channels))
                 before, at = self.status, self.status_at
                 if before is not None and at is not None and now > at and status.instance == before.instance:
                     self.frames_per_s = max(0.0, (status.frames - before.frames) / (now - at))
@@ -260,14 +259,7 @@ class DashboardState:
                         "unknown": current is not None and current.label == UNKNOWN,
                         "confidence": round(current.confidence, 3) if current is not None else None,
                         "since_s": round(now - current.start, 2) if current is not None else None,
-                        "timeline": [
-                            {
-                                "label": s.label,
-                                "from_s": round(max(s.start, now - self.history_seconds) - now, 2),
-                                "to_s": round((s.end if s.end is not None else now) - now, 2),
-                            }
-                            for s in list(view.spans)[-_MAX_SPANS:]
-                        ],
+                        "timeline": self._timeline(view, now),
                         "behavior": view.behavior,
                         "frames": view.frames,
                         "heard_s_ago": round(now - view.heard, 2),
@@ -291,6 +283,20 @@ class DashboardState:
                 "malformed": dict(self.malformed),
                 "rejected_reported": dict(self.errors),
             }
+
+    def _timeline(self, view: PerformerView, now: float) -> list[dict[str, Any]]:
+        """The newest spans relative to ``now`` (seconds, <= 0), rounded in one array operation.
+
+        Fifty performers' timelines are built ten times a second: rounding 6,000 numbers one by
+        one took most of a snapshot (15 of 34 ms here), numpy's one call per performer does not.
+        """
+        spans = list(view.spans)[-_MAX_SPANS:]
+        if not spans:
+            return []
+        bounds = np.array([(s.start, now if s.end is None else s.end) for s in spans], dtype=np.float64)
+        bounds[:, 0] = np.maximum(bounds[:, 0], now - self.history_seconds)
+        rows = np.round(bounds - now, 2).tolist()
+        return [{"label": s.label, "from_s": a, "to_s": b} for s, (a, b) in zip(spans, rows, strict=True)]
 
     def _service(self, now: float) -> dict[str, Any]:
         s = self.status

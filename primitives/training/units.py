@@ -60,8 +60,9 @@ class Units:
 def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Progress) -> Units:
     """Sweep-and-prune clustering of the body-level embedding (k-means or Ward when configured).
 
-    Labels play no part in it: they only name the units afterwards. With ``units="labels"``
-    the units are the labels.
+    Labels do not place the units: they name them afterwards, and their count is k-means' k
+    and the fewest units Ward's silhouette may choose (left to itself it kept 2 units for 6
+    exercises on a CMU fold). With ``units="labels"`` the units are the labels.
 
     Raises
     ------
@@ -89,7 +90,12 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         of_point = relabel_by_size(kmeans(emb.body, min(k, n), seed=config.seed))
         info = ClusteringEntry(method="kmeans", k=int(k))
     elif config.clustering == "ward":
-        ward = ward_clusters(emb.body, k=config.n_clusters and min(config.n_clusters, n), min_size=_min_size(n, config))
+        ward = ward_clusters(
+            emb.body,
+            k=config.n_clusters and min(config.n_clusters, n),
+            min_size=_min_size(n, config),
+            min_units=max(2, len(labels)),
+        )
         of_point = ward.labels
         info = ClusteringEntry(method="ward", k=ward.k)
     else:

@@ -47,7 +47,12 @@ class WardResult:
 
 
 def ward_clusters(
-    y: np.ndarray, k: int | None = None, min_size: int = 2, max_units: int = 40, seed: int = 0
+    y: np.ndarray,
+    k: int | None = None,
+    min_size: int = 2,
+    max_units: int = 40,
+    seed: int = 0,
+    min_units: int = 2,
 ) -> WardResult:
     """Ward agglomeration of ``y`` into ``k`` units, or into the count of best silhouette.
 
@@ -56,13 +61,17 @@ def ward_clusters(
     y : ndarray of shape (n, d)
         Body-level embedding, finite.
     k : int, optional
-        Units wanted, 1 to n (the tree's partition as it is). When ``None``: the count of 2
-        to ``max_units`` whose partition has the best silhouette once its groups of fewer
-        than ``min_size`` points joined the nearest unit; ties go to the fewer units.
+        Units wanted, 1 to n (the tree's partition as it is). When ``None``: the count of
+        ``min_units`` to ``max_units`` whose partition has the best silhouette once its groups
+        of fewer than ``min_size`` points joined the nearest unit; ties go to the fewer units.
     min_size : int, default=2
     max_units : int, default=40
     seed : int, default=0
         Sample of the silhouette above 2,000 points.
+    min_units : int, default=2
+        Fewest units the silhouette may choose (the trainer passes the training labels'
+        count: a silhouette that prefers two broad units over six exercises is not a
+        vocabulary of them). Above ``max_units`` or ``n`` it is capped there.
 
     Returns
     -------
@@ -82,8 +91,10 @@ def ward_clusters(
         raise ValueError(f"y has {n} points; Ward agglomeration takes at most {MAX_POINTS} (use sweep-prune or kmeans)")
     if k is not None and not 1 <= k <= n:
         raise ValueError(f"k must be in [1, {n}], got {k}")
-    if min_size < 1 or max_units < 2:
-        raise ValueError(f"need min_size >= 1 and max_units >= 2, got {min_size} and {max_units}")
+    if min_size < 1 or max_units < 2 or min_units < 2:
+        raise ValueError(
+            f"need min_size >= 1, max_units >= 2 and min_units >= 2, got {min_size}, {max_units} and {min_units}"
+        )
     silhouettes = Silhouettes(y, 2000, seed)
     if n == 1 or k == 1:
         return WardResult(np.zeros(n, dtype=np.int64), 1, -1.0)
@@ -92,7 +103,8 @@ def ward_clusters(
         labels = relabel_by_size(fcluster(tree, k, criterion="maxclust") - 1)
         return WardResult(labels, int(labels.max()) + 1, silhouettes(labels))
     best: tuple[float, int, np.ndarray] | None = None
-    for count in range(2, min(max_units, n) + 1):
+    top = min(max_units, n)
+    for count in range(min(min_units, top), top + 1):
         labels = relabel_by_size(_absorb(y, fcluster(tree, count, criterion="maxclust") - 1, min_size))
         units = int(labels.max()) + 1
         score = silhouettes(labels)

@@ -147,9 +147,37 @@ def test_the_api_shows_a_streamed_performer_and_what_is_wrong(  # type: ignore[n
     assert performer["performer"] == "p1" and base_label(performer["action"]) == expected and performer["pose"]
     assert state["robots"][0]["pose"] and state["malformed"] == {"action": 1}  # type: ignore[index]
     assert state["service"]["reachable"] and state["service"]["frames_per_s"] is not None  # type: ignore[index]
+    # The dashboard listens to no robot's commands, so the service builds none for it.
+    counts = node.status().performers["p1"]
+    assert counts["commands"] == 0 and counts["commands_unheard"] > 0
     page = urllib.request.urlopen(server.url, timeout=5).read().decode()
     assert "static/app.js" in page and "cdn" not in page.lower()
     assert urllib.request.urlopen(server.url + "static/app.js", timeout=5).status == 200
+
+
+def test_performers_streamed_in_batches_get_their_poses(live, synthetic_vocab: Vocabulary) -> None:  # type: ignore[no-untyped-def]
+    node, server, client, _ = live
+    from service.codec import encode
+    from service.schemas import FrameBatch
+
+    channels = list(synthetic_vocab.channels)
+    lid = layout_id(channels)
+    motion = perform(seed=31).motion
+    # The frames name only their layout id: the vocabulary's, which the status names.
+    assert _wait(lambda: server.state.status is not None and server.state.status.channels == channels)
+    time.sleep(0.5)
+    for i in range(30):
+        frames = [
+            Frame(performer=name, seq=i, t=i / motion.fps, values=list(motion.values[i + k]), layout=lid)
+            for k, name in enumerate(("b1", "b2"))
+        ]
+        client.put(keys.frame_batches(), encode(FrameBatch(frames=frames)))
+        time.sleep(1 / motion.fps)
+    assert node.wait_idle(30, received=60)
+    url = server.url + "api/state"
+    assert _wait(lambda: {p["performer"] for p in _get_json(url)["performers"] if p["pose"]} >= {"b1", "b2"})  # type: ignore[index]
+    client.put(keys.frame_batches(), b"\xc1 not msgpack")
+    assert _wait(lambda: _get_json(url)["malformed"].get("frame_batch") == 1)  # type: ignore[union-attr]
 
 
 def test_the_dashboard_says_when_the_service_is_gone_and_recovers(synthetic_vocab: Vocabulary) -> None:

@@ -45,6 +45,19 @@ def test_a_group_below_min_size_joins_the_nearest_unit() -> None:
     assert adjusted_rand_index(np.append(truth, 0), held.labels) == 1.0
 
 
+def test_the_silhouette_cannot_choose_fewer_units_than_min_units() -> None:
+    # Two far clusters of three close ones each: the silhouette alone keeps the two.
+    y, truth = blobs((40, 40, 40, 40, 40, 40), seed=1)
+    pair = np.where(truth < 3, 0, 1)
+    y = y * 0.1 + 20.0 * pair[:, None]
+    assert ward_clusters(y).k == 2
+    bounded = ward_clusters(y, min_units=6)
+    assert bounded.k == 6 and adjusted_rand_index(truth, bounded.labels) == 1.0
+    assert ward_clusters(y[:4], min_units=6).k <= 4  # capped at the points there are
+    with pytest.raises(ValueError, match="min_units"):
+        ward_clusters(y, min_units=1)
+
+
 def test_bad_input_is_refused_by_name() -> None:
     with pytest.raises(ValueError, match="finite"):
         ward_clusters(np.array([[0.0, np.nan], [1.0, 1.0]]))
