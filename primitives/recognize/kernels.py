@@ -6,7 +6,8 @@ README's "latency floor"). These kernels do one decision's arithmetic in three c
 
 - :func:`store_features`: the rotation features of new frames (:class:`FeatureLayout`'s
   27 products of ``(1, cos, sin)`` per bone times its coefficient matrix), written into the
-  window's ring buffer (each row twice, ``length`` rows apart);
+  window's ring buffer (each row twice, ``length`` rows apart); :func:`store_pose_features`
+  the same for joint positions (forward kinematics on the canonical skeleton);
 - :func:`describe`: the window's reduced descriptor ``vec(R @ X) @ T + std(X) @ S - b``
   (:class:`~primitives.represent.window_plan.EncoderPlan`);
 - :func:`nearest`: its ``k`` nearest reference points by the same expansion of the squared
@@ -29,8 +30,9 @@ import numpy as np
 
 from primitives.compiled import compile_kernel
 from primitives.represent.features import FeatureLayout
+from primitives.represent.pose import PoseLayout
 
-__all__ = ["describe", "nearest", "store_features"]
+__all__ = ["describe", "nearest", "store_features", "store_pose_features"]
 
 _kernels: dict[str, Any] = {}
 
@@ -57,6 +59,24 @@ def store_features(layout: FeatureLayout, frames: np.ndarray, buffer: np.ndarray
     if first < 0:
         raise ValueError(f"first must be >= 0, got {first}")
     _kernel("store")(frames, cols, used, monomials, gather, scale, buffer, first)
+
+
+def store_pose_features(layout: PoseLayout, frames: np.ndarray, buffer: np.ndarray, first: int) -> None:
+    """:meth:`PoseLayout.store` compiled: the pose features of ``frames`` into the ring ``buffer``.
+
+    The forward kinematics of :func:`~primitives.kinematics.forward.posed` and the body frame of
+    :func:`~primitives.kinematics.forward.body_frame` for each frame, in one call (tested equal).
+    """
+    frames = np.ascontiguousarray(frames, dtype=np.float64)
+    if frames.ndim != 2 or frames.shape[1] != len(layout.channels):
+        raise ValueError(f"frames has shape {frames.shape}, the layout expects (n_frames, {len(layout.channels)})")
+    if buffer.ndim != 2 or buffer.shape[0] % 2 or buffer.shape[1] != layout.size or buffer.dtype != np.float64:
+        raise ValueError(f"buffer must be a float64 (2 L, {layout.size}) array, got {buffer.dtype} {buffer.shape}")
+    if first < 0:
+        raise ValueError(f"first must be >= 0, got {first}")
+    length = buffer.shape[0] // 2
+    start = first + max(0, len(frames) - length)
+    _kernel("pose_store")(frames[-length:], *layout.kernel_arrays(), buffer, start)
 
 
 def describe(
@@ -206,3 +226,85 @@ def _nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, index: np.n
                 j -= 1
             d2[j] = value
             index[j] = i
+
+
+def _pose_store(
+    frames: np.ndarray,
+    cols: np.ndarray,
+    axes: np.ndarray,
+    joint: np.ndarray,
+    parent: np.ndarray,
+    length: np.ndarray,
+    direction: np.ndarray,
+    rcols: np.ndarray,
+    raxes: np.ndarray,
+    pcols: np.ndarray,
+    unit: np.ndarray,
+    spec: np.ndarray,
+    buffer: np.ndarray,
+    first: int,
+) -> None:
+    ring = buffer.shape[0] // 2
+    n_bones = cols.shape[0]
+    world = np.empty((n_bones, 3, 3))
+    ends = np.empty((n_bones, 3))
+    body = np.empty((n_bones, 3))
+    motion, local, root = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    position = np.empty(3)
+    for f in range(frames.shape[0]):
+        frame = frames[f]
+        for b in range(-1, n_bones):
+            # Acclaim's R_last ... R_first of the bone's angles (b = -1: the root's), each
+            # rotation about axis a applied from the left: it mixes rows (a + 1) % 3 and (a + 2) % 3.
+            motion[:, :] = 0.0
+            motion[0, 0] = motion[1, 1] = motion[2, 2] = 1.0
+            for k in range(3):
+                col, axis = (rcols[k], raxes[k]) if b < 0 else (cols[b, k], axes[b, k])
+                if col < 0:
+                    break
+                angle = np.deg2rad(frame[col])
+                c, s = np.cos(angle), np.sin(angle)
+                i, j = (axis + 1) % 3, (axis + 2) % 3
+                for m in range(3):
+                    mi, mj = motion[i, m], motion[j, m]
+                    motion[i, m] = c * mi - s * mj
+                    motion[j, m] = s * mi + c * mj
+            if b < 0:
+                root[:, :] = motion
+                for k in range(3):
+                    position[k] = frame[pcols[k]] if pcols[k] >= 0 else 0.0
+                continue
+            # local = C M C^T; world = the parent's world @ local; the end = the start + length * world @ direction.
+            p = parent[b]
+            for r in range(3):
+                for q in range(3):
+                    acc = 0.0
+                    for m in range(3):
+                        for n in range(3):
+                            acc += joint[b, r, m] * motion[m, n] * joint[b, q, n]
+                    local[r, q] = acc
+            for r in range(3):
+                along = 0.0
+                for q in range(3):
+                    acc = 0.0
+                    for m in range(3):
+                        acc += (root[r, m] if p < 0 else world[p, r, m]) * local[m, q]
+                    world[b, r, q] = acc
+                    along += acc * direction[b, q]
+                ends[b, r] = (position[r] if p < 0 else ends[p, r]) + length[b] * along
+        # The heading undone: the rotation about the vertical (y) by minus the root's heading.
+        angle = -np.arctan2(root[0, 2], root[2, 2])
+        c, s = np.cos(angle), np.sin(angle)
+        for b in range(n_bones):
+            x, y, z = ends[b, 0] - position[0], ends[b, 1] - position[1], ends[b, 2] - position[2]
+            body[b, 0], body[b, 1], body[b, 2] = (c * x + s * z) / unit[0], y / unit[0], (-s * x + c * z) / unit[0]
+        row = (first + f) % ring
+        for t in range(spec.shape[0]):
+            kind, bone, base = spec[t, 0], spec[t, 1], spec[t, 2]
+            for k in range(3):
+                if kind == 0:
+                    value = np.sqrt(2.0) * root[1, k]
+                else:
+                    value = body[bone, k] - (body[base, k] if base >= 0 else 0.0)
+                buffer[row, 3 * t + k] = value
+                buffer[row + ring, 3 * t + k] = value

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from primitives.recognize.kernels import describe, store_features
+from primitives.recognize.kernels import describe, store_features, store_pose_features
 from primitives.represent.pose import PoseLayout
 from primitives.represent.window_plan import resample_matrix
 from primitives.vocab.vocabulary import Vocabulary
@@ -90,7 +90,7 @@ class WindowEncoder:
         frames = self._take_pending()
         if frames is not None:
             if isinstance(self.layout, PoseLayout):
-                self.layout.store(frames, self._buffer, self._count - len(frames))
+                store_pose_features(self.layout, frames, self._buffer, self._count - len(frames))
             else:
                 store_features(self.layout, frames, self._buffer, self._count - len(frames))
 

@@ -21,9 +21,11 @@ from primitives.errors import TrainingDataError
 from primitives.kinematics.canonical import CANONICAL
 from primitives.kinematics.forward import body_frame, posed
 from primitives.kinematics.skeleton import BoneTree
-from primitives.represent.features import UP_AXIS, FeatureLayout
+from primitives.represent.features import UP_AXIS, FeatureLayout, euler_matrices
 
 __all__ = ["FrameLayout", "PoseLayout", "frame_layouts"]
+
+_AXES = {"rx": 0, "ry": 1, "rz": 2}
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,49 @@ class PoseLayout:
                 start = body[:, base] if base >= 0 else np.zeros((n, 3))
                 parts.append((body[:, bones] - start[:, None, :]).reshape(n, -1))
         return np.hstack(parts)
+
+    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """The layout as the arrays of :func:`~primitives.recognize.kernels.store_pose_features`
+        (built once per layout): per bone its angle columns and axes (``-1`` unused), joint frame,
+        parent (``-1`` the root), length and rest direction; the root's angle and position
+        columns; the leg length; and per feature triple ``(kind, bone, base)`` (kind 0 the
+        root's up row, 1 a bone's end relative to its base's, base ``-1`` the root)."""
+        cached = self.__dict__.get("_kernel_arrays")
+        if cached is not None:
+            return cached
+        tree, index = self.tree, {c: i for i, c in enumerate(self.channels)}
+        names = {"root": -1} | {b.name: i for i, b in enumerate(tree.bones)}
+        n = len(tree.bones)
+        cols, axes = np.full((n, 3), -1, dtype=np.int64), np.full((n, 3), -1, dtype=np.int64)
+        for b, bone in enumerate(tree.bones):
+            present = [d for d in bone.dofs if f"{bone.name} {d}" in index]
+            for k, d in enumerate(present):
+                cols[b, k], axes[b, k] = index[f"{bone.name} {d}"], _AXES[d]
+        rcols, raxes = np.full(3, -1, dtype=np.int64), np.full(3, -1, dtype=np.int64)
+        rotations = [d for d in tree.root_dofs if d in _AXES and f"root {d}" in index]
+        for k, d in enumerate(rotations):
+            rcols[k], raxes[k] = index[f"root {d}"], _AXES[d]
+        pcols = np.array([index.get(f"root {d}", -1) for d in ("tx", "ty", "tz")], dtype=np.int64)
+        spec = []
+        for bones, base, has_root in self._index:
+            if has_root:
+                spec.append((0, -1, -1))
+            spec += [(1, int(b), base) for b in bones]
+        arrays = (
+            cols,
+            axes,
+            np.stack([euler_matrices(np.array([bone.axis]), (0, 1, 2), "acclaim")[0] for bone in tree.bones]),
+            np.array([names[bone.parent] for bone in tree.bones], dtype=np.int64),
+            np.array([bone.length for bone in tree.bones], dtype=np.float64),
+            np.array([bone.direction for bone in tree.bones], dtype=np.float64),
+            rcols,
+            raxes,
+            pcols,
+            np.array([tree.leg_length()], dtype=np.float64),
+            np.array(spec, dtype=np.int64).reshape(-1, 3),
+        )
+        object.__setattr__(self, "_kernel_arrays", arrays)
+        return arrays
 
     def store(self, frames: np.ndarray, buffer: np.ndarray, first: int) -> None:
         """The features of ``frames`` into the ring ``buffer`` (2 L, size), as

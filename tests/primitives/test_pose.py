@@ -12,6 +12,7 @@ from primitives.data.loading import load_labeled
 from primitives.data.synthetic import perform
 from primitives.errors import TrainingDataError
 from primitives.kinematics import CANONICAL, body_frame, bone_ends
+from primitives.recognize.kernels import store_pose_features
 from primitives.recognize.streaming import WindowEncoder
 from primitives.represent.pose import PoseLayout
 from primitives.represent.substructures import PRESETS
@@ -68,3 +69,25 @@ def test_positions_need_an_asf_skeleton() -> None:
     p = perform(seed=1)  # the synthetic performer: Adonis' joints, no ASF bones
     with pytest.raises(TrainingDataError, match=r"features 'positions': .*has no bone\(s\) \['lelbow'"):
         train([p.motion], p.ranges(), TrainerConfig(features="positions", segmentation="labels"))
+
+
+def test_the_compiled_pose_features_equal_the_numpy_ones() -> None:
+    # Every dof of the canonical skeleton at random angles, a root that moves and turns.
+    channels = tuple(
+        [f"root {d}" for d in CANONICAL.root_dofs] + [f"{b.name} {d}" for b in CANONICAL.bones for d in b.dofs]
+    )
+    rng = np.random.default_rng(3)
+    values = rng.uniform(-90.0, 90.0, size=(150, len(channels)))
+    groups = [["root", "lowerback", "upperback"], ["lclavicle", "lhumerus", "lradius"], ["rfemur", "rtibia", "rfoot"]]
+    layout = PoseLayout.combine(PoseLayout.for_substructures(channels, groups))
+    length = 20
+    numpy_ring, compiled_ring = np.zeros((2 * length, layout.size)), np.zeros((2 * length, layout.size))
+    first = 0
+    for size in (1, 12, 7, 45, 12, 3, 70):  # blocks shorter and longer than the ring
+        block = values[first : first + size]
+        layout.store(block, numpy_ring, first)
+        store_pose_features(layout, block, compiled_ring, first)
+        np.testing.assert_allclose(compiled_ring, numpy_ring, rtol=0, atol=1e-12)
+        first += size
+    with pytest.raises(ValueError, match="frames has shape"):
+        store_pose_features(layout, values[:, :5], compiled_ring, 0)
