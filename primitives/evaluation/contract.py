@@ -79,16 +79,22 @@ def evaluate_vocabulary(
 ) -> VocabularyScores:
     """Score a trained vocabulary on a labels CSV (or labelled data already loaded).
 
-    Besides :func:`score_ranges`' keys: ``clustering``, how the vocabulary's units were derived,
-    and for ``auto`` either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
+    Besides :func:`score_ranges`' keys: ``features`` (what motions are compared by) and, where
+    ``features: auto`` chose them, ``features_reason`` (the candidates' inner means, or why no
+    choice was made); ``clustering``, how the vocabulary's units were derived, and for ``auto``
+    either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
     (each candidate's mean unit count), or ``clustering_fallback``.
     """
     test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
-    return {
+    out: VocabularyScores = {
         "clustering": vocab.manifest.clustering.method,
+        "features": vocab.manifest.training.features,
         **_selection(vocab),
         **score_ranges(vocab, test.motions, test.ranges, stream),
     }
+    if vocab.manifest.features_reason:
+        out["features_reason"] = vocab.manifest.features_reason
+    return out
 
 
 def evaluate(

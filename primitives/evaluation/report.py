@@ -90,6 +90,8 @@ class VocabularyScores(RangeScores):
     """``primitives evaluate --vocab FILE --test B.csv``: the scores and how the units were derived."""
 
     clustering: str
+    features: NotRequired[str]
+    features_reason: NotRequired[str]
     clustering_scores: NotRequired[dict[str, float]]
     clustering_criterion: NotRequired[str | None]
     clustering_units: NotRequired[dict[str, float]]

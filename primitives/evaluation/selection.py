@@ -26,7 +26,7 @@ is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward``, so
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,6 +41,7 @@ from primitives.training.progress import Progress, silent
 from primitives.training.segmentation import motion_groups
 from primitives.training.stages import iter_candidates
 from primitives.vocab.manifest import RecognizerSettings, SelectionEntry
+from primitives.vocab.vocabulary import Vocabulary
 
 __all__ = [
     "CANDIDATES",
@@ -49,6 +50,7 @@ __all__ = [
     "candidates",
     "choose_clustering",
     "resolve_clustering",
+    "score_folds",
     "take",
 ]
 
@@ -106,6 +108,75 @@ class ClusteringChoice:
         )
 
 
+def score_folds(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    max_folds: int,
+    trained: Callable[[list[Motion], list[TrainingRange]], Iterable[tuple[str, Vocabulary]]],
+    names: list[str],
+    what: str,
+    progress: Progress | None = None,
+    instead: str = "name the setting",
+) -> tuple[dict[str, list[float]], dict[str, list[int]], str]:
+    """Each candidate's held-out score per fold, its unit count per fold, and the criterion.
+
+    The folds hold out one group at a time (at most ``max_folds``: every k-th group together);
+    ``trained(train_motions, train_ranges)`` gives the candidates' vocabularies of a fold's
+    training part (one at a time), each scored on the held-out group's labelled ranges:
+    ``accuracy_known`` streamed where its training points are windows, else ``accuracy``.
+
+    Raises
+    ------
+    NoChoice
+        No labels, fewer than 2 groups, or no held-out group with a label the others know;
+        the message begins with ``what`` (the setting being chosen) and, for too few groups,
+        ends with what to do ``instead``.
+    """
+    report = progress or silent
+    ranges = list(ranges)
+    if not any(r.label is not None for r in ranges):
+        raise NoChoice(f"{what} scores the candidates on the training labels: no training range has one")
+    of_motion = motion_groups(ranges, len(motions))
+    group_of = np.array([of_motion[r.motion] for r in ranges])
+    groups = list(dict.fromkeys(group_of.tolist()))
+    if len(groups) < 2:
+        raise NoChoice(
+            f"{what} holds out one group at a time and needs at least 2, found {len(groups)} "
+            f"(name groups with a 'group' column or --group-by, or {instead})"
+        )
+    per_fold: dict[str, list[float]] = {name: [] for name in names}
+    sizes: dict[str, list[int]] = {name: [] for name in names}
+    criterion = "accuracy"
+    n_folds = min(len(groups), max_folds)
+    fold_of_group = {group: i % n_folds for i, group in enumerate(groups)}
+    fold_of = np.array([fold_of_group[g] for g in group_of.tolist()])
+    for fold in range(n_folds):
+        report("select", fold / n_folds)
+        train_motions, train_ranges = select_ranges(motions, ranges, np.flatnonzero(fold_of != fold).tolist())
+        held = (fold_of == fold) & np.array([r.label is not None for r in ranges])
+        test_motions, test_ranges = select_ranges(motions, ranges, np.flatnonzero(held).tolist())
+        known = {r.label for r in train_ranges if r.label is not None}
+        if not test_ranges or not known & {r.label for r in test_ranges}:
+            continue
+        # One vocabulary at a time, each dropped once it is scored.
+        for name, vocab in trained(train_motions, train_ranges):
+            stream = vocab.manifest.segmentation == "windows"
+            criterion = "accuracy_known" if stream else "accuracy"
+            scored = score_ranges(vocab, test_motions, test_ranges, stream)
+            value = scored.get("accuracy_known") if stream else scored["accuracy"]
+            # None: no held-out frame of a label the training part knows (the same for every candidate).
+            if value is not None:
+                per_fold[name].append(value)
+                sizes[name].append(vocab.n_units)
+    report("select", 1.0)
+    if not per_fold[names[0]]:
+        raise NoChoice(
+            f"{what} found no group whose labelled ranges share a label with the other groups: "
+            "nothing to score the candidates on"
+        )
+    return per_fold, sizes, criterion
+
+
 def resolve_clustering(
     motions: Sequence[Motion],
     ranges: Sequence[TrainingRange],
@@ -152,50 +223,17 @@ def choose_clustering(
         No training range has a label, the ranges form fewer than 2 groups, or no held-out
         group has a labelled range of a label the others have.
     """
-    report = progress or silent
-    ranges = list(ranges)
-    if not any(r.label is not None for r in ranges):
-        raise NoChoice("clustering 'auto' scores the candidates on the training labels: no training range has one")
-    of_motion = motion_groups(ranges, len(motions))
-    group_of = np.array([of_motion[r.motion] for r in ranges])
-    groups = list(dict.fromkeys(group_of.tolist()))
-    if len(groups) < 2:
-        raise NoChoice(
-            f"clustering 'auto' holds out one group at a time and needs at least 2, found {len(groups)} "
-            "(name groups with a 'group' column or --group-by, or choose sweep-prune or ward)"
-        )
     configs = candidates(config)
-    per_fold: dict[str, list[float]] = {name: [] for name in configs}
-    sizes: dict[str, list[int]] = {name: [] for name in configs}
-    criterion = "accuracy"
-    n_folds = min(len(groups), config.selection_folds)
-    fold_of_group = {group: i % n_folds for i, group in enumerate(groups)}
-    fold_of = np.array([fold_of_group[g] for g in group_of.tolist()])
-    for fold in range(n_folds):
-        report("select", fold / n_folds)
-        train_motions, train_ranges = select_ranges(motions, ranges, np.flatnonzero(fold_of != fold).tolist())
-        held = (fold_of == fold) & np.array([r.label is not None for r in ranges])
-        test_motions, test_ranges = select_ranges(motions, ranges, np.flatnonzero(held).tolist())
-        known = {r.label for r in train_ranges if r.label is not None}
-        if not test_ranges or not known & {r.label for r in test_ranges}:
-            continue
-        # One vocabulary at a time, each dropped once it is scored.
-        for name, vocab in iter_candidates(train_motions, train_ranges, config, configs, recognizer):
-            stream = vocab.manifest.segmentation == "windows"
-            criterion = "accuracy_known" if stream else "accuracy"
-            scored = score_ranges(vocab, test_motions, test_ranges, stream)
-            value = scored.get("accuracy_known") if stream else scored["accuracy"]
-            # None: no held-out frame of a label the training part knows (the same for every candidate).
-            if value is not None:
-                per_fold[name].append(value)
-                sizes[name].append(vocab.n_units)
-    report("select", 1.0)
-    first = next(iter(configs))
-    folds = len(per_fold[first])
-    if folds == 0:
-        raise NoChoice(
-            "clustering 'auto' found no group whose labelled ranges share a label with the other groups: "
-            "nothing to score the candidates on"
-        )
+    per_fold, sizes, criterion = score_folds(
+        motions,
+        ranges,
+        config.selection_folds,
+        lambda train_motions, train_ranges: iter_candidates(train_motions, train_ranges, config, configs, recognizer),
+        list(configs),
+        "clustering 'auto'",
+        progress,
+        "choose sweep-prune or ward",
+    )
+    folds = len(per_fold[next(iter(configs))])
     choice = choose(per_fold, {name: [float(n) for n in counts] for name, counts in sizes.items()})
     return ClusteringChoice(choice.chosen, choice.means, criterion, folds, units=choice.sizes)

@@ -35,10 +35,11 @@ class TrainerConfig(BaseModel):
     substructures: str | None = Field(
         default=None, description="preset name or 'name=bone,...;name=...'; default: by skeleton"
     )
-    features: Literal["rotations", "positions"] = Field(
+    features: Literal["rotations", "positions", "auto"] = Field(
         default="rotations",
         description="what motions are compared by: per-bone rotations, or joint positions in the heading-free body "
-        "frame on the canonical skeleton (ASF/AMC skeletons only)",
+        "frame on the canonical skeleton (ASF/AMC skeletons only); auto: the one that recognizes held-out groups "
+        "of the training data best",
     )
     segmentation: Literal["auto", "labels", "windows", "velocity"] = Field(
         default="auto",

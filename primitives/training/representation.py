@@ -15,7 +15,7 @@ from primitives.represent.substructures import Substructure, default_substructur
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
 
-__all__ = ["Representation", "check_motions", "represent"]
+__all__ = ["Representation", "check_motions", "represent", "substructures_of"]
 
 
 @dataclass(frozen=True)
@@ -55,11 +55,18 @@ def check_motions(motions: Sequence[Motion]) -> None:
             raise TrainingDataError(f"motion {m.name!r} uses {m.euler} Euler angles, {first.name!r} {first.euler}")
 
 
+def substructures_of(first: Motion, config: TrainerConfig) -> tuple[Substructure, ...]:
+    """The kinematic substructures of ``first``'s skeleton: ``config``'s, else the skeleton's preset."""
+    named = parse_substructures(config.substructures) if config.substructures else default_substructures(first.bones)
+    return tuple(resolve(named, first.bones))
+
+
 def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress) -> Representation:
     """Per-frame features of every motion, per substructure (the skeleton's preset unless configured)."""
+    if config.features == "auto":
+        raise ValueError("features 'auto' is resolved by train() before the motions are represented")
     first = motions[0]
-    named = parse_substructures(config.substructures) if config.substructures else default_substructures(first.bones)
-    substructures = resolve(named, first.bones)
+    substructures = substructures_of(first, config)
     layouts = frame_layouts(first.channels, [s.bones for s in substructures], first.euler, config.features)
     report("features", 0.0)
     features = []

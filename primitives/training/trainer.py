@@ -10,7 +10,9 @@
 | generalize | :func:`~primitives.training.generalization.primitives`, ``behaviors`` | action and behavior primitives |
 | assemble | :func:`assemble` | the :class:`~primitives.vocab.vocabulary.Vocabulary` |
 
-With ``clustering="auto"`` (the default) a stage comes first:
+With ``features="auto"`` the representation is chosen first, the same way
+(:func:`~primitives.evaluation.features_choice.resolve_features`: rotations or positions, each
+trained on all but one group and scored on it). With ``clustering="auto"`` (the default) a stage comes first:
 :func:`~primitives.evaluation.selection.resolve_clustering` picks the unit derivation by
 leave-one-group-out over the labelled training data, training each candidate with
 :func:`~primitives.training.stages.iter_candidates`; without labels or groups to hold out it
@@ -23,14 +25,15 @@ no part in deriving them (with ``clustering="auto"`` they score the candidate de
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 from primitives.data.motion import Motion
-from primitives.evaluation.selection import resolve_clustering
+from primitives.evaluation.features_choice import resolve_features, train_resolved
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
 from primitives.training.representation import check_motions
-from primitives.training.stages import assemble, iter_candidates, train_candidates, train_fixed
+from primitives.training.stages import assemble, iter_candidates, train_candidates
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
 
@@ -66,9 +69,11 @@ def train(
     report = progress or silent
     check_motions(motions)
     ranges = list(ranges) if ranges is not None else [TrainingRange(i) for i in range(len(motions))]
-    selection = None
-    if config.clustering == "auto" and config.units == "derived":
-        choice = resolve_clustering(motions, ranges, config, recognizer, report)
-        config = config.model_copy(update={"clustering": choice.method})
-        selection = choice.entry()
-    return train_fixed(motions, ranges, config, recognizer or RecognizerSettings(), report, selection)
+    reason = ""
+    if config.features == "auto":
+        chosen, reason = resolve_features(motions, ranges, config, recognizer, report)
+        config = config.model_copy(update={"features": chosen})
+    vocab = train_resolved(motions, ranges, config, recognizer or RecognizerSettings(), report)
+    if reason:
+        vocab = replace(vocab, manifest=vocab.manifest.model_copy(update={"features_reason": reason[:1000]}))
+    return vocab

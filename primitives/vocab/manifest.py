@@ -197,6 +197,9 @@ class Manifest(_Model):
     descriptor_spread: float = Field(ge=0)
     segmentation: Literal["labels", "windows", "velocity"]
     segmentation_reason: str = Field(default="", max_length=500, description="why segmentation 'auto' took it")
+    features_reason: str = Field(
+        default="", max_length=1000, description="how features 'auto' chose the features, or why it could not"
+    )
     window_frames: int = Field(ge=1, le=MAX_WINDOW)
     hop_frames: int = Field(ge=1, le=MAX_FRAMES)
     motions: list[MotionEntry]

@@ -91,3 +91,27 @@ def test_the_compiled_pose_features_equal_the_numpy_ones() -> None:
         first += size
     with pytest.raises(ValueError, match="frames has shape"):
         store_pose_features(layout, values[:, :5], compiled_ring, 0)
+
+
+def test_features_auto_takes_rotations_and_says_why_where_positions_cannot_describe_the_data(tmp_path: Path) -> None:
+    p = perform(seed=1)  # the synthetic performer: no ASF bones to pose
+    vocab = train([p.motion], p.ranges(), TrainerConfig(features="auto", segmentation="labels", behavior_iterations=0))
+    assert vocab.manifest.training.features == "rotations"
+    assert (
+        "auto could not choose" in vocab.manifest.features_reason and "has no bone(s)" in vocab.manifest.features_reason
+    )
+    loaded = Vocabulary.load(vocab.save(tmp_path / "auto.vocab"))
+    assert loaded.manifest.features_reason == vocab.manifest.features_reason
+
+
+@pytest.mark.mocap
+def test_features_auto_scores_both_representations_on_held_out_trials() -> None:
+    data = load_labeled(need(CMU) / "segments.csv")
+    keep = [i for i, r in enumerate(data.rows) if not r.group.endswith("14_14.amc")]
+    training = data.subset(keep)  # three trials of one subject: three groups
+    config = TrainerConfig(features="auto", units="labels", behavior_iterations=0)
+    vocab = train(training.motions, training.ranges, config)
+    reason = vocab.manifest.features_reason
+    assert vocab.manifest.training.features in ("rotations", "positions")
+    assert reason.startswith(f"{vocab.manifest.training.features} (auto: mean accuracy_known over 3 held-out folds")
+    assert "rotations 0." in reason and "positions 0." in reason
