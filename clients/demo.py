@@ -444,7 +444,9 @@ def demo_command(parser: argparse.ArgumentParser) -> Any:
         metavar="HOST:PORT",
         help="serve the live browser view while the demo runs (the flag alone: 127.0.0.1:8050) and print its URL",
     )
-    add_model_options(parser, RecognizerSettings, "recognizer settings (default: the vocabulary's)")
+    add_model_options(
+        parser, RecognizerSettings, "recognizer settings (default: the vocabulary's)", skip={"decoder_reason"}
+    )
 
     def run(args: argparse.Namespace) -> int:
         import json

@@ -31,7 +31,9 @@ __all__ = ["evaluate_command", "inspect_command", "plot_command", "train_command
 def add_trainer_options(parser: argparse.ArgumentParser) -> None:
     """The trainer's and the recognizer's settings as options."""
     add_model_options(parser, TrainerConfig, "method settings (defaults are the documented choices)")
-    add_model_options(parser, RecognizerSettings, "recognizer settings (stored in the vocabulary)")
+    add_model_options(
+        parser, RecognizerSettings, "recognizer settings (stored in the vocabulary)", skip={"decoder_reason"}
+    )
 
 
 def trainer_config(args: argparse.Namespace) -> TrainerConfig:
@@ -117,6 +119,10 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
             reason = vocab.manifest.segmentation_reason
             print(f"segments: {vocab.manifest.segmentation}" + (f", chosen by auto ({reason})" if reason else ""))
             print(_clustering_summary(vocab))
+            features, decoder = vocab.manifest.features_reason, vocab.recognizer.decoder_reason
+            # A reason begins with what was chosen: "ward (auto: ...)".
+            print(f"features: {features or vocab.manifest.training.features}")
+            print(f"decoder: {decoder or vocab.recognizer.decoder}")
         return 0
 
     return run

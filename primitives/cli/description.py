@@ -52,6 +52,8 @@ class Description(TypedDict):
     fps: float
     channels: int
     segmentation: str
+    features: str
+    features_reason: str
     window_frames: int | None
     points: int
     motions: list[str]
@@ -72,6 +74,8 @@ def describe(vocab: Vocabulary) -> Description:
         "fps": m.fps,
         "channels": len(m.channels),
         "segmentation": m.segmentation,
+        "features": m.training.features,
+        "features_reason": m.features_reason,
         "window_frames": m.window_frames,
         "points": m.n_points,
         "motions": [e.name for e in m.motions],

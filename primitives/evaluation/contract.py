@@ -81,7 +81,8 @@ def evaluate_vocabulary(
 
     Besides :func:`score_ranges`' keys: ``features`` (what motions are compared by) and, where
     ``features: auto`` chose them, ``features_reason`` (the candidates' inner means, or why no
-    choice was made); ``clustering``, how the vocabulary's units were derived, and for ``auto``
+    choice was made); with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
+    ``clustering``, how the vocabulary's units were derived, and for ``auto``
     either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
     (each candidate's mean unit count), or ``clustering_fallback``.
     """
@@ -94,6 +95,8 @@ def evaluate_vocabulary(
     }
     if vocab.manifest.features_reason:
         out["features_reason"] = vocab.manifest.features_reason
+    if stream and vocab.recognizer.decoder_reason:
+        out["decoder_reason"] = vocab.recognizer.decoder_reason
     return out
 
 

@@ -92,6 +92,7 @@ class VocabularyScores(RangeScores):
     clustering: str
     features: NotRequired[str]
     features_reason: NotRequired[str]
+    decoder_reason: NotRequired[str]
     clustering_scores: NotRequired[dict[str, float]]
     clustering_criterion: NotRequired[str | None]
     clustering_units: NotRequired[dict[str, float]]

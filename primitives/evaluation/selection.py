@@ -34,6 +34,7 @@ import numpy as np
 from primitives.data.loading import select_ranges
 from primitives.data.motion import Motion
 from primitives.evaluation.choice import choose, take
+from primitives.evaluation.report import RangeScores
 from primitives.evaluation.scoring import score_ranges
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
@@ -49,6 +50,7 @@ __all__ = [
     "NoChoice",
     "candidates",
     "choose_clustering",
+    "recognition",
     "resolve_clustering",
     "score_folds",
     "take",
@@ -108,6 +110,11 @@ class ClusteringChoice:
         )
 
 
+def recognition(scored: RangeScores, stream: bool) -> tuple[str, float | None]:
+    """The criterion of the unit and feature choices: ``accuracy_known`` streamed, else ``accuracy``."""
+    return ("accuracy_known", scored.get("accuracy_known")) if stream else ("accuracy", scored["accuracy"])
+
+
 def score_folds(
     motions: Sequence[Motion],
     ranges: Sequence[TrainingRange],
@@ -117,13 +124,15 @@ def score_folds(
     what: str,
     progress: Progress | None = None,
     instead: str = "name the setting",
+    criterion_of: Callable[[RangeScores, bool], tuple[str, float | None]] | None = None,
 ) -> tuple[dict[str, list[float]], dict[str, list[int]], str]:
     """Each candidate's held-out score per fold, its unit count per fold, and the criterion.
 
     The folds hold out one group at a time (at most ``max_folds``: every k-th group together);
     ``trained(train_motions, train_ranges)`` gives the candidates' vocabularies of a fold's
     training part (one at a time), each scored on the held-out group's labelled ranges:
-    ``accuracy_known`` streamed where its training points are windows, else ``accuracy``.
+    ``accuracy_known`` streamed where its training points are windows, else ``accuracy``
+    (:func:`recognition`), or ``criterion_of(scores, streamed)``'s name and value.
 
     Raises
     ------
@@ -161,9 +170,8 @@ def score_folds(
         # One vocabulary at a time, each dropped once it is scored.
         for name, vocab in trained(train_motions, train_ranges):
             stream = vocab.manifest.segmentation == "windows"
-            criterion = "accuracy_known" if stream else "accuracy"
             scored = score_ranges(vocab, test_motions, test_ranges, stream)
-            value = scored.get("accuracy_known") if stream else scored["accuracy"]
+            criterion, value = (criterion_of or recognition)(scored, stream)
             # None: no held-out frame of a label the training part knows (the same for every candidate).
             if value is not None:
                 per_fold[name].append(value)

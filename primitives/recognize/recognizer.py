@@ -20,6 +20,7 @@ from functools import partial
 
 import numpy as np
 
+from primitives.errors import SettingsError
 from primitives.isomap.neighbors import pairwise_sq_distances
 from primitives.recognize.decision import Decision
 from primitives.recognize.decoding import (
@@ -208,6 +209,11 @@ class OnlineRecognizer:
             raise ValueError(f"every must be >= 1, got {every}")
         settings = vocab.recognizer
         self.decoder: Decoder
+        if settings.decoder == "auto":
+            raise SettingsError(
+                "decoder 'auto' is chosen when training (primitives train --decoder auto); "
+                "to serve a vocabulary, name a decoder: majority, hysteresis, duration or evidence"
+            )
         if settings.decoder == "hysteresis":
             self.decoder = HysteresisDecoder(settings.min_decisions)
         elif settings.decoder == "evidence":

@@ -18,6 +18,9 @@ leave-one-group-out over the labelled training data, training each candidate wit
 :func:`~primitives.training.stages.iter_candidates`; without labels or groups to hold out it
 takes sweep-and-prune. The stages themselves are :mod:`primitives.training.stages`.
 
+With ``RecognizerSettings(decoder="auto")`` the stream decoder is chosen last, on the same
+kind of folds (:func:`~primitives.evaluation.decoder_choice.resolve_decoder`).
+
 Labels, when given, only name the units (the majority label of each unit's members); they play
 no part in deriving them (with ``clustering="auto"`` they score the candidate derivations).
 """
@@ -28,6 +31,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from primitives.data.motion import Motion
+from primitives.evaluation.decoder_choice import resolve_decoder
 from primitives.evaluation.features_choice import resolve_features, train_resolved
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
@@ -73,7 +77,13 @@ def train(
     if config.features == "auto":
         chosen, reason = resolve_features(motions, ranges, config, recognizer, report)
         config = config.model_copy(update={"features": chosen})
-    vocab = train_resolved(motions, ranges, config, recognizer or RecognizerSettings(), report)
+    given = recognizer or RecognizerSettings()
+    auto = given.decoder == "auto"
+    # The decoder takes no part in training: trained with the default, chosen afterwards.
+    stored = given.model_copy(update={"decoder": "majority"}) if auto else given
+    vocab = train_resolved(motions, ranges, config, stored, report)
     if reason:
         vocab = replace(vocab, manifest=vocab.manifest.model_copy(update={"features_reason": reason[:1000]}))
+    if auto:
+        vocab = vocab.with_recognizer(resolve_decoder(motions, ranges, vocab, given, report))
     return vocab

@@ -151,11 +151,15 @@ class RecognizerSettings(_Model):
     recognize_neighbors: int = Field(
         default=1, ge=1, le=1000, description="nearest reference points that vote for a unit"
     )
-    decoder: Literal["majority", "hysteresis", "duration", "evidence"] = Field(
+    decoder: Literal["majority", "hysteresis", "duration", "evidence", "auto"] = Field(
         default="majority",
         description="streams: majority of the last 0.3 s of decisions; hysteresis (min_decisions in a row); "
         "duration (a unit's share of its median training duration in a row); evidence (online Viterbi over "
-        "the distances to every unit, switch_cost per change)",
+        "the distances to every unit, switch_cost per change); auto (training only): the decoder and setting "
+        "that recognize held-out groups of the training data best (mean of accuracy_known and edit_score)",
+    )
+    decoder_reason: str = Field(
+        default="", max_length=1000, description="how decoder 'auto' chose the decoder, or why it could not"
     )
     min_decisions: int = Field(
         default=3, ge=1, le=100, description="hysteresis decoder: decisions in a row to change; duration: to unknown"

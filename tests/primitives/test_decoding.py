@@ -220,3 +220,48 @@ def test_the_evidence_decoder_changes_only_on_evidence_or_at_its_bound(
         states = {state(w) for w in windows[i - most + 1 : i + 1]}
         if len(states) == 1:
             assert state(reported[i]) == states.pop()
+
+
+def test_decoder_auto_falls_back_on_the_durations_and_is_not_served(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from primitives.data.synthetic import default_training_set
+    from primitives.errors import SettingsError
+    from primitives.recognize.recognizer import OnlineRecognizer
+    from primitives.training.trainer import TrainerConfig, train
+    from primitives.vocab.manifest import RecognizerSettings
+    from primitives.vocab.vocabulary import Vocabulary
+
+    motions, ranges = default_training_set()
+    vocab = train(motions, ranges, TrainerConfig(behavior_iterations=0), recognizer=RecognizerSettings(decoder="auto"))
+    # The synthetic actions last under a second: too short for a hysteresis lag.
+    assert vocab.recognizer.decoder == "majority"
+    assert vocab.recognizer.decoder_reason.startswith("majority: the units' median")
+    assert "auto could not choose" in vocab.recognizer.decoder_reason
+    assert Vocabulary.load(vocab.save(tmp_path / "v.vocab")).recognizer == vocab.recognizer
+    with pytest.raises(SettingsError, match="decoder 'auto' is chosen when training"):
+        OnlineRecognizer(vocab.with_recognizer(RecognizerSettings(decoder="auto")))
+
+
+@pytest.mark.mocap
+def test_decoder_auto_takes_the_best_held_out_candidate() -> None:
+    from primitives.data.loading import load_labeled
+    from primitives.evaluation.decoder_choice import CANDIDATES
+    from primitives.training.trainer import TrainerConfig, train
+    from primitives.vocab.manifest import RecognizerSettings
+    from tests.conftest import CMU, need
+
+    data = load_labeled(need(CMU) / "segments.csv")
+    keep = [i for i, r in enumerate(data.rows) if not r.group.endswith("14_14.amc")]
+    training = data.subset(keep)
+    vocab = train(
+        training.motions,
+        training.ranges,
+        TrainerConfig(units="labels", behavior_iterations=0),
+        recognizer=RecognizerSettings(decoder="auto", recognize_neighbors=2),
+    )
+    reason = vocab.recognizer.decoder_reason
+    assert "over 3 held-out folds" in reason and vocab.recognizer.recognize_neighbors == 2  # other fields kept
+    scores = {name: float(reason.split(f"{name} ")[-1].split(",")[0].rstrip(")")) for name in CANDIDATES}
+    chosen = reason.split(" (auto")[0]
+    assert scores[chosen] == max(scores.values())
+    settings = CANDIDATES[chosen]
+    assert (vocab.recognizer.decoder, vocab.recognizer.min_decisions) == (settings.decoder, settings.min_decisions)
