@@ -109,15 +109,15 @@ def split_trials(data: Path) -> tuple[Path, Path, str]:
     return tmp / "train.csv", tmp / "test.csv", held
 
 
-def _real_data(data: Path, log: Any) -> tuple[Any, Any, np.ndarray]:
-    """Train on all CMU trials but the last; stream the last."""
+def _real_data(data: Path, log: Any, recognizer: Any = None) -> tuple[Any, Any, np.ndarray]:
+    """Train on all CMU trials but the last (with ``recognizer``'s settings); stream the last."""
     from primitives.data.loading import load_labeled
     from primitives.training.trainer import train
 
     train_csv, test_csv, held = split_trials(data)
     t0 = time.perf_counter()
     data_train = load_labeled(train_csv)
-    vocab = train(data_train.motions, data_train.ranges)
+    vocab = train(data_train.motions, data_train.ranges, recognizer=recognizer)
     seconds = time.perf_counter() - t0
     log(f"vocabulary: trained on {len(data_train.motions)} CMU trials in {seconds:.1f} s; streaming {held}")
     test = load_labeled(test_csv)
@@ -170,14 +170,26 @@ def _logger(quiet: bool) -> Any:
     return log
 
 
-def _performance(data: Path | None, log: Any) -> tuple[Any, Any, np.ndarray]:
-    """The vocabulary, the motion to stream and its true labels per frame."""
+def _performance(data: Path | None, log: Any, recognizer: Any = None) -> tuple[Any, Any, np.ndarray]:
+    """The vocabulary, the motion to stream and its true labels per frame.
+
+    With ``recognizer`` of decoder ``auto`` the decoder is chosen on the vocabulary's training
+    data (:func:`~primitives.evaluation.decoder_choice.resolve_decoder`); other settings are
+    the caller's to apply.
+    """
+    auto = recognizer is not None and recognizer.decoder == "auto"
     if data is not None:
-        return _real_data(data, log)
-    from primitives.data.synthetic import perform
+        return _real_data(data, log, recognizer if auto else None)
+    from primitives.data.synthetic import default_training_set, perform
 
     performance = perform(program=DEMO_PROGRAM, seed=101)
-    return _default_vocab(log), performance.motion, performance.frame_labels()
+    vocab = _default_vocab(log)
+    if auto:
+        from primitives.evaluation.decoder_choice import resolve_decoder
+
+        motions, ranges = default_training_set()
+        vocab = vocab.with_recognizer(resolve_decoder(motions, ranges, vocab, recognizer))
+    return vocab, performance.motion, performance.frame_labels()
 
 
 def _closed_loop(
@@ -259,10 +271,11 @@ def run_demo(
     # Offscreen rendering: MuJoCo picks its GL backend when first imported (by the robot).
     os.environ.setdefault("MUJOCO_GL", "egl")
     log = _logger(quiet)
-    vocab, motion, truth = _performance(data, log)
-    if recognizer is not None:
+    vocab, motion, truth = _performance(data, log, recognizer)
+    if recognizer is not None and recognizer.decoder != "auto":
         vocab = vocab.with_recognizer(recognizer)
-    log(f"recognizer: the {vocab.recognizer.decoder} decoder")
+    reason = vocab.recognizer.decoder_reason
+    log(f"recognizer: the {vocab.recognizer.decoder} decoder" + (f" ({reason})" if reason else ""))
     recorder = _Recorder(log)
     robot_result, t_stream = _closed_loop(vocab, motion, speed, recorder, _free_endpoint(), dashboard)
     elapsed = time.perf_counter() - recorder.started

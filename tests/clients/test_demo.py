@@ -87,3 +87,13 @@ def test_the_real_data_split_holds_with_a_relative_data_path(cmu: Path, monkeypa
         assert files and all(Path(f).is_absolute() and Path(f).exists() for f in files), files
     with test_csv.open() as handle:
         assert {Path(r["file"]).name for r in csv.DictReader(handle)} == {Path(held).name}
+
+
+def test_demo_decoder_auto_is_chosen_on_the_training_data_not_served_as_auto() -> None:
+    from clients.demo import _performance
+    from primitives.vocab.manifest import RecognizerSettings
+
+    vocab, motion, truth = _performance(None, lambda *_: None, RecognizerSettings(decoder="auto"))
+    # The synthetic default has no held-out groups to score on: its durations decide.
+    assert vocab.recognizer.decoder == "majority" and "auto could not choose" in vocab.recognizer.decoder_reason
+    assert len(truth) == motion.n_frames
