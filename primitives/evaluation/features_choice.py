@@ -26,6 +26,7 @@ from primitives.represent.pose import frame_layouts
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
+from primitives.training.representation import substructures_of
 from primitives.training.stages import train_fixed
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
@@ -58,8 +59,6 @@ def train_resolved(
 
 def possible(motions: Sequence[Motion], config: TrainerConfig) -> tuple[list[Features], list[str]]:
     """The candidates that can describe ``motions``, and why each other one cannot."""
-    from primitives.training.representation import substructures_of
-
     first = motions[0]
     groups = [s.bones for s in substructures_of(first, config)]
     able: list[Features] = []

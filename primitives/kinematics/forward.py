@@ -24,13 +24,14 @@ from primitives.data.motion import Motion
 from primitives.kinematics.skeleton import BoneTree
 from primitives.represent.features import UP_AXIS, euler_matrices
 
-__all__ = ["body_frame", "bone_ends", "frame_bone_ends", "heading", "posed"]
+__all__ = ["ROTATION_AXES", "body_frame", "bone_ends", "frame_bone_ends", "heading", "joint_frames", "posed"]
 
-_AXES = {"rx": 0, "ry": 1, "rz": 2}
+#: A rotation channel's axis (x, y, z as 0, 1, 2) by its dof name.
+ROTATION_AXES = {"rx": 0, "ry": 1, "rz": 2}
 
 
 @cache
-def _axis_matrices(tree: BoneTree) -> tuple[np.ndarray, ...]:
+def joint_frames(tree: BoneTree) -> tuple[np.ndarray, ...]:
     """Each bone's joint frame ``C`` (3, 3): constant per skeleton, built once (not per decision)."""
     return tuple(euler_matrices(np.array([bone.axis]), (0, 1, 2), "acclaim")[0] for bone in tree.bones)
 
@@ -40,13 +41,13 @@ def _rotations(tree: BoneTree, channels: tuple[str, ...], values: np.ndarray) ->
     index = {c: i for i, c in enumerate(channels)}
     n = values.shape[0]
     local = np.empty((n, len(tree.bones), 3, 3))
-    for b, (bone, axis) in enumerate(zip(tree.bones, _axis_matrices(tree), strict=True)):
+    for b, (bone, axis) in enumerate(zip(tree.bones, joint_frames(tree), strict=True)):
         cols = [index[f"{bone.name} {d}"] for d in bone.dofs if f"{bone.name} {d}" in index]
-        axes = tuple(_AXES[d] for d in bone.dofs if f"{bone.name} {d}" in index)
+        axes = tuple(ROTATION_AXES[d] for d in bone.dofs if f"{bone.name} {d}" in index)
         motion = euler_matrices(values[:, cols], axes, "acclaim") if cols else np.broadcast_to(np.eye(3), (n, 3, 3))
         local[:, b] = axis @ motion @ axis.T
-    root_cols = [index[f"root {d}"] for d in tree.root_dofs if d in _AXES and f"root {d}" in index]
-    root_axes = tuple(_AXES[d] for d in tree.root_dofs if d in _AXES and f"root {d}" in index)
+    root_cols = [index[f"root {d}"] for d in tree.root_dofs if d in ROTATION_AXES and f"root {d}" in index]
+    root_axes = tuple(ROTATION_AXES[d] for d in tree.root_dofs if d in ROTATION_AXES and f"root {d}" in index)
     root = euler_matrices(values[:, root_cols], root_axes, "acclaim") if root_cols else np.tile(np.eye(3), (n, 1, 1))
     return local, root
 

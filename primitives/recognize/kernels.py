@@ -44,13 +44,8 @@ def _kernel(name: str) -> Any:
     return kernel
 
 
-def store_features(layout: FeatureLayout, frames: np.ndarray, buffer: np.ndarray, first: int) -> None:
-    """The features of ``frames`` (n, n_channels) into the ring ``buffer`` (2 L, n_features).
-
-    Frame ``i`` is the stream's frame ``first + i``; it goes to rows ``(first + i) % L`` and
-    ``L`` below. Only the newest ``L`` frames are kept, so pass at most ``L``.
-    """
-    cols, used, monomials, gather, scale = layout.kernel_arrays()
+def _checked_ring(layout: FeatureLayout | PoseLayout, frames: np.ndarray, buffer: np.ndarray, first: int) -> np.ndarray:
+    """``frames`` as a C-ordered float64 array, once they, ``buffer`` and ``first`` fit ``layout``."""
     frames = np.ascontiguousarray(frames, dtype=np.float64)
     if frames.ndim != 2 or frames.shape[1] != len(layout.channels):
         raise ValueError(f"frames has shape {frames.shape}, the layout expects (n_frames, {len(layout.channels)})")
@@ -58,6 +53,17 @@ def store_features(layout: FeatureLayout, frames: np.ndarray, buffer: np.ndarray
         raise ValueError(f"buffer must be a float64 (2 L, {layout.size}) array, got {buffer.dtype} {buffer.shape}")
     if first < 0:
         raise ValueError(f"first must be >= 0, got {first}")
+    return frames
+
+
+def store_features(layout: FeatureLayout, frames: np.ndarray, buffer: np.ndarray, first: int) -> None:
+    """The features of ``frames`` (n, n_channels) into the ring ``buffer`` (2 L, n_features).
+
+    Frame ``i`` is the stream's frame ``first + i``; it goes to rows ``(first + i) % L`` and
+    ``L`` below. Only the newest ``L`` frames are kept, so pass at most ``L``.
+    """
+    cols, used, monomials, gather, scale = layout.kernel_arrays()
+    frames = _checked_ring(layout, frames, buffer, first)
     _kernel("store")(frames, cols, used, monomials, gather, scale, buffer, first)
 
 
@@ -67,13 +73,7 @@ def store_pose_features(layout: PoseLayout, frames: np.ndarray, buffer: np.ndarr
     The forward kinematics of :func:`~primitives.kinematics.forward.posed` and the body frame of
     :func:`~primitives.kinematics.forward.body_frame` for each frame, in one call (tested equal).
     """
-    frames = np.ascontiguousarray(frames, dtype=np.float64)
-    if frames.ndim != 2 or frames.shape[1] != len(layout.channels):
-        raise ValueError(f"frames has shape {frames.shape}, the layout expects (n_frames, {len(layout.channels)})")
-    if buffer.ndim != 2 or buffer.shape[0] % 2 or buffer.shape[1] != layout.size or buffer.dtype != np.float64:
-        raise ValueError(f"buffer must be a float64 (2 L, {layout.size}) array, got {buffer.dtype} {buffer.shape}")
-    if first < 0:
-        raise ValueError(f"first must be >= 0, got {first}")
+    frames = _checked_ring(layout, frames, buffer, first)
     length = buffer.shape[0] // 2
     start = first + max(0, len(frames) - length)
     _kernel("pose_store")(frames[-length:], *layout.kernel_arrays(), buffer, start)

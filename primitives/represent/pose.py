@@ -19,13 +19,11 @@ import numpy as np
 
 from primitives.errors import TrainingDataError
 from primitives.kinematics.canonical import CANONICAL
-from primitives.kinematics.forward import body_frame, posed
+from primitives.kinematics.forward import ROTATION_AXES, body_frame, joint_frames, posed
 from primitives.kinematics.skeleton import BoneTree
-from primitives.represent.features import UP_AXIS, FeatureLayout, euler_matrices
+from primitives.represent.features import UP_AXIS, FeatureLayout
 
 __all__ = ["FrameLayout", "PoseLayout", "frame_layouts"]
-
-_AXES = {"rx": 0, "ry": 1, "rz": 2}
 
 
 @dataclass(frozen=True)
@@ -119,11 +117,11 @@ class PoseLayout:
         for b, bone in enumerate(tree.bones):
             present = [d for d in bone.dofs if f"{bone.name} {d}" in index]
             for k, d in enumerate(present):
-                cols[b, k], axes[b, k] = index[f"{bone.name} {d}"], _AXES[d]
+                cols[b, k], axes[b, k] = index[f"{bone.name} {d}"], ROTATION_AXES[d]
         rcols, raxes = np.full(3, -1, dtype=np.int64), np.full(3, -1, dtype=np.int64)
-        rotations = [d for d in tree.root_dofs if d in _AXES and f"root {d}" in index]
+        rotations = [d for d in tree.root_dofs if d in ROTATION_AXES and f"root {d}" in index]
         for k, d in enumerate(rotations):
-            rcols[k], raxes[k] = index[f"root {d}"], _AXES[d]
+            rcols[k], raxes[k] = index[f"root {d}"], ROTATION_AXES[d]
         pcols = np.array([index.get(f"root {d}", -1) for d in ("tx", "ty", "tz")], dtype=np.int64)
         spec = []
         for bones, base, has_root in self._index:
@@ -133,7 +131,7 @@ class PoseLayout:
         arrays = (
             cols,
             axes,
-            np.stack([euler_matrices(np.array([bone.axis]), (0, 1, 2), "acclaim")[0] for bone in tree.bones]),
+            np.stack(joint_frames(tree)),
             np.array([names[bone.parent] for bone in tree.bones], dtype=np.int64),
             np.array([bone.length for bone in tree.bones], dtype=np.float64),
             np.array([bone.direction for bone in tree.bones], dtype=np.float64),
