@@ -3,7 +3,8 @@
 The candidates (:data:`CANDIDATES`) are the decoders of :mod:`primitives.recognize.decoding`
 with the settings ``bench/decoders.py`` compares: the majority filter (first: it wins a full
 tie), hysteresis with M = 2, 3, 5, 8, 12 decisions, the duration decoder at 0.1, 0.25 and 0.5
-of a unit's median training run, and the evidence decoder with a change costing 1, 2 or 4.
+of a unit's median training run, the evidence decoder with a change costing 1, 2 or 4, and the
+segments decoder (the evidence decoder revising its last 0.7 s) at the same three costs.
 The criterion, fixed before any run: the mean of ``accuracy_known`` and ``edit_score`` of the
 held-out group streamed frame by frame (frame accuracy and the order of the recognized actions
 count alike). The folds are those of ``--clustering auto``
@@ -43,6 +44,7 @@ CANDIDATES: dict[str, RecognizerSettings] = {
     **{f"hysteresis M={m}": RecognizerSettings(decoder="hysteresis", min_decisions=m) for m in (2, 3, 5, 8, 12)},
     **{f"duration {s}": RecognizerSettings(decoder="duration", duration_share=s) for s in (0.1, 0.25, 0.5)},
     **{f"evidence {c:g}": RecognizerSettings(decoder="evidence", switch_cost=c) for c in (1.0, 2.0, 4.0)},
+    **{f"segments {c:g}": RecognizerSettings(decoder="segments", switch_cost=c) for c in (1.0, 2.0, 4.0)},
 }
 CRITERION = "mean of accuracy_known and edit_score"
 
@@ -102,5 +104,5 @@ def resolve_decoder(
 
 def _with(given: RecognizerSettings, candidate: RecognizerSettings) -> RecognizerSettings:
     """``given`` with ``candidate``'s decoder and decoder settings."""
-    fields = ("decoder", "min_decisions", "duration_share", "max_decisions", "switch_cost")
+    fields = ("decoder", "min_decisions", "duration_share", "max_decisions", "switch_cost", "revision_seconds")
     return given.model_copy(update={f: getattr(candidate, f) for f in fields})

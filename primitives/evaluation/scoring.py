@@ -74,7 +74,7 @@ def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence
         m = motions[r.motion]
         lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
         lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
-    truth, predicted, by_onset, distance, latencies, spans = [], [], [], [], [], []
+    truth, predicted, by_onset, distance, latencies, spans, onset_spans = [], [], [], [], [], [], []
     lag = 0.0
     for index, lab in labels_per_motion.items():
         seen = recognize(vocab, motions[index].values)
@@ -86,10 +86,12 @@ def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence
         by_onset.append(seen.by_onset[labelled])
         distance.append(seen.distances[labelled])
         spans += [(lab[a:b], seen.labels[a:b]) for a, b in labelled_spans(labelled)]
+        onset_spans += [(lab[a:b], seen.by_onset[a:b]) for a, b in labelled_spans(labelled)]
     truth_a, pred_a = np.concatenate(truth).astype(str), np.concatenate(predicted).astype(str)
     onset_a = np.concatenate(by_onset).astype(str)
     known = np.isin(truth_a, vocab.manifest.labels)
     lat = np.concatenate(latencies) * 1000.0
+    placed = segmentation_scores(onset_spans, set(vocab.manifest.labels))
     return {
         "n_test": len(ranges),
         "units": vocab.manifest.training.units,
@@ -99,6 +101,10 @@ def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence
         **_open_set(truth_a, pred_a, np.concatenate(distance), known),
         "macro_f1": macro_f1(list(truth_a), list(pred_a)),
         **segmentation_scores(spans, set(vocab.manifest.labels)),
+        # The frames as the action events place them (with a revising decoder: as revised).
+        "edit_score_by_onset": placed["edit_score"],
+        "f1_at_50_by_onset": placed["f1_at_50"],
+        "n_runs_by_onset": placed["n_runs"],
         "n_test_frames": int(truth_a.size),
         "n_unknown_frames": int((~known).sum()),
         "latency_ms_p50": float(np.percentile(lat, 50)),

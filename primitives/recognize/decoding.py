@@ -18,6 +18,11 @@ Each decoder takes the newest window decision and returns the decision to report
   once the evidence for the new state, summed over its decisions, outweighs the cost: a clear
   change after a decision or two, a window that is nearly as close to the current unit never.
   Its lag is bounded by ``max_decisions``.
+- The segments decoder: the evidence decoder with ``lag`` > 0. It keeps the Viterbi
+  backpointers of its last ``lag`` decisions, so that :meth:`EvidenceDecoder.tail` gives the
+  states of those decisions on today's best path: a segment reported live that later evidence
+  outweighs (a flicker, or a change reported a few decisions early or late) is revised within
+  the lag, and a decision older than the lag is final (fixed-lag decoding).
 
 Every decoder also says where the reported action began: :attr:`Decoder.onset`, the decisions
 before the newest at which the evidence for it started (for the streak decoders the streak's
@@ -242,18 +247,24 @@ class EvidenceDecoder:
         The vocabulary's unit names, by id.
     switch_cost : float
         The cost of a change, in squared distances over ``unknown_distance``.
-    max_decisions : int
-        Window decisions in a row that force a change.
+    max_decisions : int or None
+        Window decisions in a row that force a change (``None``: none does; a decoder with a
+        ``lag`` revises within it instead).
+    lag : int, default=0
+        Decisions whose states the best path may still revise (:meth:`tail`); 0 keeps none.
     """
 
-    def __init__(self, unit_names: Sequence[str], switch_cost: float, max_decisions: int) -> None:
+    def __init__(self, unit_names: Sequence[str], switch_cost: float, max_decisions: int | None, lag: int = 0) -> None:
         if not switch_cost > 0 or not math.isfinite(switch_cost):
             raise ValueError(f"switch_cost must be a positive number, got {switch_cost}")
-        if max_decisions < 1:
+        if max_decisions is not None and max_decisions < 1:
             raise ValueError(f"max_decisions must be >= 1, got {max_decisions}")
+        if lag < 0:
+            raise ValueError(f"lag must be >= 0, got {lag}")
         self.unit_names = list(unit_names)
         self.switch_cost = float(switch_cost)
         self.max_decisions = max_decisions
+        self.lag = lag
         # The states are the labels (units "Jog" and "Jog#2" are one state), then unknown.
         labels = list(dict.fromkeys(base_label(n) for n in self.unit_names))
         self._labels = labels
@@ -262,8 +273,9 @@ class EvidenceDecoder:
 
     @property
     def max_lag_decisions(self) -> int:
-        """The most decisions a change is reported after the window decisions changed."""
-        return self.max_decisions - 1
+        """The most decisions a change is reported after the window decisions changed (without
+        ``max_decisions``, after which it is final: the ``lag``)."""
+        return self.max_decisions - 1 if self.max_decisions is not None else self.lag
 
     @property
     def onset(self) -> int:
@@ -280,6 +292,21 @@ class EvidenceDecoder:
         self._count = 0
         self._streak_state = -1
         self._streak = 0
+        # Per decision after the first, each state's predecessor on its best path (the newest last).
+        self._back: deque[np.ndarray] = deque(maxlen=self.lag)
+
+    def tail(self) -> list[str]:
+        """The labels of the newest decisions (at most ``lag + 1``, oldest first) on the best path
+        ending in the reported state: what the reported segments are, revised by the evidence since."""
+        if self._state < 0:
+            return []
+        state = self._state
+        states = [state]
+        for back in reversed(self._back):
+            state = int(back[state])
+            states.append(state)
+        names = [*self._labels, UNKNOWN]
+        return [names[s] for s in reversed(states)]
 
     def _state_of(self, decision: Decision) -> int:
         return int(self._label_of[decision.unit]) if decision.unit >= 0 else len(self._labels)
@@ -302,7 +329,10 @@ class EvidenceDecoder:
             return newest
         previous = self._state
         entering = self._scores.max() - self.switch_cost
-        self._entered = np.where(self._scores >= entering, self._entered, t)
+        stays = self._scores >= entering
+        if self.lag:
+            self._back.append(np.where(stays, np.arange(stays.size), int(np.argmax(self._scores))))
+        self._entered = np.where(stays, self._entered, t)
         scores = evidence + np.maximum(self._scores, entering)
         scores -= scores.max()
         if mine == self._state:
@@ -310,7 +340,7 @@ class EvidenceDecoder:
         else:
             self._streak = self._streak + 1 if mine == self._streak_state else 1
         self._streak_state = mine
-        if self._streak >= self.max_decisions:
+        if self.max_decisions is not None and self._streak >= self.max_decisions:
             # The bound on the lag: the window decisions have named this state long enough.
             self._state, scores[mine] = mine, 0.0
             self._entered[mine] = t - self._streak + 1

@@ -212,12 +212,16 @@ class OnlineRecognizer:
         if settings.decoder == "auto":
             raise SettingsError(
                 "decoder 'auto' is chosen when training (primitives train --decoder auto); "
-                "to serve a vocabulary, name a decoder: majority, hysteresis, duration or evidence"
+                "to serve a vocabulary, name a decoder: majority, hysteresis, duration, evidence or segments"
             )
         if settings.decoder == "hysteresis":
             self.decoder = HysteresisDecoder(settings.min_decisions)
         elif settings.decoder == "evidence":
             self.decoder = EvidenceDecoder(vocab.unit_names, settings.switch_cost, settings.max_decisions)
+        elif settings.decoder == "segments":
+            # No forced change: a decision is final once older than the lag.
+            lag = max(1, round(settings.revision_seconds * vocab.manifest.fps / self.every))
+            self.decoder = EvidenceDecoder(vocab.unit_names, settings.switch_cost, None, lag)
         elif settings.decoder == "duration":
             durations = [u.median_frames for u in vocab.manifest.units]
             counts = decisions_to_change(
@@ -232,13 +236,16 @@ class OnlineRecognizer:
         self._count = 0
         self._current: Decision | None = None
         # Frame counts of the recent decisions, to place the decoder's onsets in frames.
-        self._decided: deque[int] = deque(maxlen=max(64, 2 * self.decoder.max_lag_decisions + 2))
+        revisable = self.decoder.lag + 1 if isinstance(self.decoder, EvidenceDecoder) else 0
+        self._decided: deque[int] = deque(maxlen=max(64, 2 * self.decoder.max_lag_decisions + 2, revisable))
         self._onset_frame = 0
+        self._decisions = 0
 
     def reset(self) -> None:
         """Forget the stream so far."""
         self._window.reset()
         self.decoder.reset()
+        self._decisions = 0
         self._count = 0
         self._current = None
         self._decided.clear()
@@ -257,6 +264,24 @@ class OnlineRecognizer:
         window ending at that frame. Right after a change this is at most the decoder's lag.
         """
         return self._count - self._onset_frame
+
+    def revised(self) -> list[tuple[int, str]]:
+        """The newest decisions the decoder may still revise, as (frames before the newest at which
+        its window ended, label on the decoder's best path), oldest first.
+
+        Empty for a decoder that revises nothing (all but ``segments``). A frame from one of
+        these decisions to the next is the decision's; the newest's label is the reported one.
+        """
+        if not isinstance(self.decoder, EvidenceDecoder) or not self.decoder.lag:
+            return []
+        labels = self.decoder.tail()
+        decided = list(self._decided)[-len(labels) :] if labels else []
+        return [(self._count - frame, label) for frame, label in zip(decided, labels, strict=True)]
+
+    @property
+    def decisions(self) -> int:
+        """Window decisions made since the last reset."""
+        return self._decisions
 
     @property
     def frames_seen(self) -> int:
@@ -350,6 +375,7 @@ class OnlineRecognizer:
         """The decoder takes the newest window's decision."""
         self._current = self.decoder.push(newest)
         self._decided.append(self._count)
+        self._decisions += 1
         back = self.decoder.onset
         if back < len(self._decided):
             self._onset_frame = self._decided[-1 - back]

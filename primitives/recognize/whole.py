@@ -17,6 +17,7 @@ import numpy as np
 from primitives.data.motion import Motion
 from primitives.recognize.decision import Decision
 from primitives.recognize.recognizer import OnlineRecognizer
+from primitives.recognize.timeline import Timeline, revised_segments
 from primitives.vocab.vocabulary import Vocabulary, base_label
 
 __all__ = ["Recognition", "Run", "recognize"]
@@ -41,7 +42,9 @@ class Recognition:
         The action each frame was reported as when it arrived (its unit's label; ``unknown``).
     by_onset : ndarray of str, shape (n_frames,)
         The same, each reported change moved back to the decoder's onset (never before the
-        start of the action it replaces), as the service's action events place it.
+        start of the action it replaces), as the service's action events place it; with a
+        decoder that revises (``segments``), the frames of its last decisions as revised by the
+        evidence since (:meth:`OnlineRecognizer.revised`), so each frame's final label.
     distances : ndarray of shape (n_frames,)
         Distance to the nearest training point, in units of the unknown threshold.
     decisions : list of Decision
@@ -100,11 +103,10 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
     recognizer = OnlineRecognizer(vocabulary)
     n = len(values)
     labels = np.empty(n, dtype=object)
-    onset = np.empty(n, dtype=object)
     distances = np.empty(n)
     seconds = np.empty(n)
     decisions: list[Decision] = []
-    reported, begun = None, 0
+    timeline, reported = Timeline(), None
     for t, frame in enumerate(values):
         began = time.perf_counter()
         decision = recognizer.push(frame)
@@ -112,15 +114,15 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
         decisions.append(decision)
         labels[t], distances[t] = base_label(decision.label), decision.distance
         if decision.label != reported:
-            # Never before the start of the action it replaces (the service clips the same).
-            begun = max(t - recognizer.onset_frames_ago, begun)
-            onset[begun : t + 1] = labels[t]
+            # Never before the start of the action it replaces (the service places it the same).
+            timeline.start(t - recognizer.onset_frames_ago, decision.label)
             reported = decision.label
-        else:
-            onset[t] = labels[t]
+        revised = recognizer.revised()
+        if revised:
+            timeline.revise(revised_segments(revised, t), t)
     return Recognition(
         labels=labels.astype(str),
-        by_onset=onset.astype(str),
+        by_onset=timeline.labels(n).astype(str),
         distances=distances,
         decisions=decisions,
         seconds=seconds,

@@ -151,11 +151,12 @@ class RecognizerSettings(_Model):
     recognize_neighbors: int = Field(
         default=1, ge=1, le=1000, description="nearest reference points that vote for a unit"
     )
-    decoder: Literal["majority", "hysteresis", "duration", "evidence", "auto"] = Field(
+    decoder: Literal["majority", "hysteresis", "duration", "evidence", "segments", "auto"] = Field(
         default="majority",
         description="streams: majority of the last 0.3 s of decisions; hysteresis (min_decisions in a row); "
         "duration (a unit's share of its median training duration in a row); evidence (online Viterbi over "
-        "the distances to every unit, switch_cost per change); auto (training only): the decoder and setting "
+        "the distances to every unit, switch_cost per change); segments (evidence, and the best path of the "
+        "last revision_seconds revises the segments reported); auto (training only): the decoder and setting "
         "that recognize held-out groups of the training data best (mean of accuracy_known and edit_score)",
     )
     decoder_reason: str = Field(
@@ -180,7 +181,14 @@ class RecognizerSettings(_Model):
         default=1.0,
         gt=0,
         le=100,
-        description="evidence decoder: the cost of a change of action, in squared distances over unknown_distance",
+        description="evidence and segments decoders: the cost of a change of action, in squared distances over "
+        "unknown_distance",
+    )
+    revision_seconds: float = Field(
+        default=0.7,
+        gt=0,
+        le=5,
+        description="segments decoder: how far back the best path may still revise the reported segments",
     )
 
 

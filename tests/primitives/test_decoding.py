@@ -265,3 +265,75 @@ def test_decoder_auto_takes_the_best_held_out_candidate() -> None:
     assert scores[chosen] == max(scores.values())
     settings = CANDIDATES[chosen]
     assert (vocab.recognizer.decoder, vocab.recognizer.min_decisions) == (settings.decoder, settings.min_decisions)
+
+
+def test_the_segments_decoder_revises_a_flicker_that_later_evidence_outweighs() -> None:
+    # One window of b gains 0.75 > 0.5 on a: reported at once; the three windows of a after it
+    # outweigh it, so the best path never left a and the tail revises the b decision.
+    decoder = EvidenceDecoder(_NAMES, switch_cost=0.5, max_decisions=None, lag=5)
+    out = [decoder.push(_window(u)).label for u in [0] * 5 + [1] + [0] * 3]
+    assert out == ["a"] * 5 + ["b"] + ["a"] * 3
+    assert decoder.tail() == ["a"] * 6  # the lag's 5 decisions and the newest
+    assert decoder.max_lag_decisions == 5
+    # A change that holds is kept, and placed where its evidence began.
+    out = [decoder.push(_window(3)).label for _ in range(3)]
+    assert out == ["c"] * 3 and decoder.tail() == ["a"] * 3 + ["c"] * 3
+    decoder.reset()
+    assert decoder.tail() == []
+    with pytest.raises(ValueError, match="lag must be >= 0"):
+        EvidenceDecoder(_NAMES, 1.0, None, -1)
+
+
+def _viterbi_paths(windows: list[Decision], cost: float) -> list[list[int]]:
+    """After each window, the best path (states by decision) ending in the highest-scored state,
+    by plain Viterbi over the whole history; ties to staying."""
+    labels = ["a", "b", "c"]
+    of_unit = [labels.index(n.split("#")[0]) for n in _NAMES]
+    paths: list[list[int]] = []
+    scores: np.ndarray | None = None
+    history: list[list[int]] = []
+    for w in windows:
+        by_unit = state_scores(w.unit_distances)
+        e = np.full(4, -np.inf)
+        for u, s in enumerate(of_unit):
+            e[s] = max(e[s], by_unit[u])
+        e[3] = by_unit[-1]
+        if scores is None:
+            history, scores = [[s] for s in range(4)], e - e.max()
+        else:
+            best = int(np.argmax(scores))
+            enter = scores[best] - cost
+            history = [history[s] + [s] if scores[s] >= enter else history[best] + [s] for s in range(4)]
+            scores = np.maximum(scores, enter) + e
+            scores -= scores.max()
+        paths.append(history[int(np.argmax(scores))])
+    return paths
+
+
+@given(
+    st.lists(
+        st.lists(st.floats(0.0, 2.5, allow_nan=False), min_size=len(_NAMES), max_size=len(_NAMES)),
+        min_size=1,
+        max_size=80,
+    ),
+    st.floats(0.05, 5.0),
+    st.integers(1, 8),
+)
+def test_the_segments_decoders_tail_is_the_newest_part_of_the_best_path(
+    rows: list[list[float]], cost: float, lag: int
+) -> None:
+    decoder = EvidenceDecoder(_NAMES, cost, None, lag)
+    windows = []
+    for row in rows:
+        d = np.array(row)
+        unit = int(d.argmin()) if d.min() <= 1.0 else -1
+        windows.append(Decision(_NAMES[unit] if unit >= 0 else "unknown", unit, 1.0, float(d.min()), np.zeros(2), d))
+    names = ["a", "b", "c", "unknown"]
+    for window, path in zip(windows, _viterbi_paths(windows, cost), strict=True):
+        reported = decoder.push(window)
+        tail = decoder.tail()
+        assert len(tail) == min(lag + 1, len(path))
+        assert tail[-1] == reported.label.split("#")[0]
+        # Where the reported state is the best one, the tail is the best path's end.
+        if tail[-1] == names[path[-1]]:
+            assert tail == [names[s] for s in path[-len(tail) :]]
