@@ -304,19 +304,21 @@ def _summary(
     elapsed: float,
     frame_times: np.ndarray,
 ) -> dict[str, Any]:
-    from primitives.vocab.vocabulary import base_label
+    from primitives.recognize.timeline import Timeline
 
     def frame_labels(onsets: bool) -> np.ndarray:
-        """Each frame's label from the start events: from the frame reported, or the decoder's onset."""
-        starts = sorted(
-            (e.start_seq if onsets and e.start_seq is not None else e.seq, base_label(e.label))
-            for e in events
-            if e.kind == "action" and e.phase == "start"
-        )
-        out = np.full(motion.n_frames, "", dtype=object)
-        for (seq, label), nxt in zip(starts, [*starts[1:], (motion.n_frames, "")], strict=True):
-            out[seq : nxt[0]] = label
-        return out
+        """Each frame's label from the action events: from the frame a start was reported at, or
+        from the decoder's onset with the decoder's revisions."""
+        timeline = Timeline()
+        for e in events:
+            if e.kind != "action" or e.phase == "end" or (e.phase == "revise" and not onsets):
+                continue
+            start = e.start_seq if onsets and e.start_seq is not None else e.seq
+            if e.phase == "revise":
+                timeline.restate(start, e.label)
+            else:
+                timeline.start(start, e.label)
+        return timeline.labels(motion.n_frames)
 
     predicted = frame_labels(onsets=False)
     labelled = truth != ""

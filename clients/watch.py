@@ -19,7 +19,7 @@ __all__ = ["event_record", "watch_command"]
 
 
 def event_record(message: Any) -> dict[str, Any] | None:
-    """The ``--json`` record of an action (start) or behavior event."""
+    """The ``--json`` record of an action (start, end, revision) or behavior event."""
     kind = getattr(message, "kind", None)
     if kind == "action" and message.phase == "start":
         return {"kind": "action", "performer": message.performer, "label": message.label,
@@ -29,6 +29,10 @@ def event_record(message: Any) -> dict[str, Any] | None:
     if kind == "action" and message.phase == "end":
         return {"kind": "action_end", "performer": message.performer, "label": message.label,
                 "confidence": round(message.confidence, 3), "start": message.start, "end": message.end}  # fmt: skip
+    if kind == "action" and message.phase == "revise":
+        return {"kind": "action_revised", "performer": message.performer, "label": message.label,
+                "confidence": round(message.confidence, 3), "start": message.start, "unit": message.unit,
+                "seq": message.seq, "start_seq": message.start_seq}  # fmt: skip
     if kind == "behavior":
         return {"kind": "behavior", "performer": message.performer, "label": message.label, "phase": message.phase,
                 "confidence": round(message.confidence, 3), "progress": round(message.progress, 3),
@@ -59,7 +63,7 @@ def watch_command(parser: argparse.ArgumentParser) -> Any:
                 if args.json:
                     print(json.dumps(record), flush=True)
                 elif record["kind"].startswith("action"):
-                    mark = "end  " if record["kind"] == "action_end" else "start"
+                    mark = {"action_end": "end  ", "action_revised": "revis"}.get(record["kind"], "start")
                     print(f"{record['start']:9.2f}s {record['performer']:<14} action   {mark} {record['label']:<28} "
                           f"conf {record['confidence']:.2f}", flush=True)  # fmt: skip
                 else:

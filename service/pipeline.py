@@ -19,7 +19,8 @@ import numpy as np
 from pydantic import BaseModel
 
 from primitives.recognize.recognizer import Decision, OnlineRecognizer, extend_together
-from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
+from primitives.recognize.timeline import Timeline, revised_segments
+from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
 from service.filtering import JointKalman
 from service.imitation import command_for, mirror_command
 from service.matching import BehaviorMatcher, Match
@@ -52,12 +53,16 @@ class PerformerPipeline:
         self.matcher = BehaviorMatcher(self.vocab.behaviors)
         self.counts = {
             "frames": 0, "bridged": 0, "resets": 0, "actions": 0, "behaviors": 0, "commands": 0, "commands_unheard": 0,
+            "revisions": 0,
         }  # fmt: skip
         self._current: Decision | None = None
         # The parameters of the current action, as its start event gave them.
         self._current_params: list[float] = []
         self._started_at = 0.0
         self._started_seq = 0
+        # The actions as published, by sequence number: what a revision is compared with.
+        self._timeline = Timeline()
+        self._revised_at = 0  # the recognizer's decisions when the decoder's revisions were last taken
         self._behavior_start = 0.0
         self.last_t = 0.0
         self._pending_command: tuple[Decision, float] | None = None
@@ -194,6 +199,14 @@ class PerformerPipeline:
         return self.recognizer.extend(observed, checked=True)  # validated on intake, filtered here
 
     def _decide(self, decision: Decision, t: float, seq: int) -> list[BaseModel]:
+        out = self._change(decision, t, seq)
+        if self.recognizer.decisions != self._revised_at:
+            self._revised_at = self.recognizer.decisions
+            out.extend(self._revise(t, seq))
+        return out
+
+    def _change(self, decision: Decision, t: float, seq: int) -> list[BaseModel]:
+        """The events of ``decision`` at frame ``seq``: none while the action goes on."""
         if self._current is not None and decision.label == self._current.label:
             # The action goes on: a fresh command now and then keeps the robot in phase with it.
             resync = self.settings.resync_seconds
@@ -211,6 +224,7 @@ class PerformerPipeline:
             out.append(self._action_event("end", self._current, t, seq, end=onset))
         self._current = decision
         self._started_at, self._started_seq = onset, onset_seq
+        self._timeline.start(onset_seq, decision.label)
         out.append(self._action_event("start", decision, t, seq))
         self.counts["actions"] += 1
         for match in self.matcher.push(decision.unit if decision.label != UNKNOWN else -1):
@@ -219,6 +233,36 @@ class PerformerPipeline:
             self._pending_command = (decision, t)
             self._commanded_at = t
         return out
+
+    def _revise(self, t: float, seq: int) -> list[BaseModel]:
+        """Revise events where the decoder's best path now places the newest actions differently."""
+        revised = self.recognizer.revised()
+        if not revised or self._current is None:
+            return []
+        fps = self.vocab.manifest.fps
+        changed = self._timeline.revise(revised_segments(revised, seq), seq)
+        self._timeline.forget_before(seq - revised[0][0] - 1)
+        out: list[BaseModel] = []
+        for segment in changed:
+            current = segment.label == base_label(self._current.label)
+            event = ActionEvent(
+                performer=self.performer, phase="revise", label=segment.label,
+                unit=self._current.unit if current else self._unit_of(segment.label),
+                confidence=float(np.clip(self._current.confidence, 0.0, 1.0)) if current else 1.0,
+                start=t - (seq - segment.start) / fps, seq=seq, start_seq=segment.start,
+                params=self._current_params if current else [],
+            )  # fmt: skip
+            out.append(event)
+        if changed:
+            self.counts["revisions"] += len(changed)
+            # The action in progress now starts where the revision places it.
+            self._started_seq = self._timeline.current_start
+            self._started_at = t - (seq - self._started_seq) / fps
+        return out
+
+    def _unit_of(self, label: str) -> int:
+        """One of ``label``'s units (the first), -1 for unknown."""
+        return next((i for i, name in enumerate(self.vocab.unit_names) if base_label(name) == label), -1)
 
     def _imitates(self, decision: Decision) -> bool:
         """Whether ``decision`` gets imitation commands: a unit's, or unknown motion when it is mirrored."""

@@ -104,11 +104,19 @@ class ActionEvent(_Message):
     ``seq`` is the frame at which the change was reported; ``start`` (and ``end`` of an end
     event) are the decoder's boundaries, up to its lag earlier, and ``start_seq`` is the frame
     of the start.
+
+    ``revise`` (only from a vocabulary whose decoder is ``segments``): the decoder's best path
+    now places the performer's actions differently within its revision lag. From ``start_seq``
+    on, the action is ``label`` (a unit's label without its ``#n``; ``unit`` one of its units,
+    -1 for unknown): whatever was published from that frame on is withdrawn. Several revise
+    events of one frame follow in order, each from its own ``start_seq``; the last is the
+    action in progress. A revision ends nothing: no end event is published for a withdrawn
+    action.
     """
 
     kind: Literal["action"] = "action"
     performer: PerformerId
-    phase: Literal["start", "end"]
+    phase: Literal["start", "end", "revise"]
     label: str = Field(max_length=128)
     unit: int = Field(ge=-1)
     confidence: float = Field(ge=0.0, le=1.0)

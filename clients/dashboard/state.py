@@ -116,16 +116,18 @@ class DashboardState:
         return view
 
     def action(self, event: ActionEvent, now: float) -> None:
-        """An action event: a start opens a span (ending the open one), an end closes it."""
+        """An action event: a start opens a span (ending the open one), an end closes it; a
+        revision of the action in progress to another label opens a span of that label."""
         with self._lock:
             self.received["action"] += 1
             view = self._performer(event.performer, now)
             current = view.current
-            if event.phase == "start":
+            revised = event.phase == "revise" and (current is None or current.label.split("#")[0] != event.label)
+            if event.phase == "start" or revised:
                 if current is not None:
                     current.end = now
                 view.spans.append(Span(event.label, now, None, event.confidence))
-            elif current is not None and current.label == event.label:
+            elif event.phase == "end" and current is not None and current.label == event.label:
                 current.end = now
             self._trim(view, now)
 

@@ -19,6 +19,13 @@ def test_action_records_carry_the_decoders_start_and_the_frame_it_was_reported_a
     assert event_record(end) == {
         "kind": "action_end", "performer": "p", "label": "wave", "confidence": 0.5, "start": 1.5, "end": 3.0,
     }  # fmt: skip
+    revised = ActionEvent(
+        performer="p", phase="revise", label="wave", unit=2, confidence=1.0, start=1.25, seq=200, start_seq=75
+    )
+    assert event_record(revised) == {
+        "kind": "action_revised", "performer": "p", "label": "wave", "confidence": 1.0, "start": 1.25, "unit": 2,
+        "seq": 200, "start_seq": 75,
+    }  # fmt: skip
     behavior = BehaviorEvent(
         performer="p", phase="start", behavior=0, label="wave > punch", progress=0.5, actions_done=1,
         confidence=0.9, start=1.5,

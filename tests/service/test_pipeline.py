@@ -69,3 +69,47 @@ def test_action_events_start_at_the_decoders_onset_not_at_the_report(synthetic_v
     known = np.isin(truth, vocab.manifest.labels)
     assert scored["accuracy_known_by_onset"] == pytest.approx(float(np.mean(by_events[known] == truth[known])))
     assert scored["accuracy_known_by_onset"] != scored["accuracy_known"]
+
+
+def _events_timeline(events: list[ActionEvent], n_frames: int) -> np.ndarray:
+    """Each frame's label as a subscriber rebuilds it: a start from its frame on, a revise
+    withdrawing whatever was published from its frame on."""
+    starts: list[tuple[int, str]] = []
+    for event in events:
+        assert event.start_seq is not None
+        if event.phase == "end":
+            continue
+        if event.phase == "revise":
+            starts = [s for s in starts if s[0] < event.start_seq]
+        starts = [s for s in starts if s[0] != event.start_seq] + [(event.start_seq, base_label(event.label))]
+    out = np.full(n_frames, "", dtype=object)
+    for (start, label), (stop, _) in zip(starts, [*starts[1:], (n_frames, "")], strict=True):
+        out[start:stop] = label
+    return out
+
+
+@pytest.mark.parametrize("cost", [1.0, 4.0])
+def test_revise_events_give_the_segments_as_the_decoder_finally_places_them(
+    synthetic_vocab: Vocabulary, cost: float
+) -> None:
+    from primitives.recognize.whole import recognize
+
+    vocab = synthetic_vocab.with_recognizer(RecognizerSettings(decoder="segments", switch_cost=cost))
+    motion = perform(seed=23).motion
+    pipeline = PerformerPipeline(vocab, "p", PipelineSettings())
+    events: list[ActionEvent] = []
+    for seq, row in enumerate(motion.values):
+        out, errors = pipeline.push(seq, seq / motion.fps, row)
+        assert not errors
+        events += [e for e in out if isinstance(e, ActionEvent)]
+    events += [e for e in pipeline.flush() if isinstance(e, ActionEvent)]
+    revisions = [e for e in events if e.phase == "revise"]
+    assert revisions and pipeline.counts["revisions"] == len(revisions)
+    lag = round(vocab.recognizer.revision_seconds * motion.fps) + 2 * pipeline.recognizer.every
+    assert all(0 <= e.seq - e.start_seq <= lag or e.label == base_label(pipeline.current_label or e.label)
+               for e in revisions if e.start_seq is not None)  # fmt: skip
+    # The subscriber's timeline is the one evaluate --stream scores (by onset), frame for frame.
+    seen = recognize(vocab, motion)
+    np.testing.assert_array_equal(_events_timeline(events, motion.n_frames).astype(str), seen.by_onset)
+    # The revisions change frames: the events' segments are not the reports'.
+    assert (seen.by_onset != seen.labels).any()
