@@ -90,7 +90,12 @@ def main() -> None:
             recognizer[name].append(_recognizer_times(vocab, values))
             times, revisions[name] = _pipeline_times(vocab, values, fps)
             pipeline[name].append(times)
-    report: dict[str, object] = {"trial": args.trial, "frames": len(values), "rounds": args.rounds, "units": base.n_units}
+    report: dict[str, object] = {
+        "trial": args.trial,
+        "frames": len(values),
+        "rounds": args.rounds,
+        "units": base.n_units,
+    }
     for name in DECODERS:
         r = np.concatenate(recognizer[name]) * 1e6
         p = np.concatenate(pipeline[name]) * 1e6

@@ -41,6 +41,7 @@ from typing import Protocol
 import numpy as np
 
 from primitives.recognize.decision import Decision
+from primitives.recognize.kernels import viterbi_step
 from primitives.vocab.vocabulary import UNKNOWN, base_label
 
 __all__ = [
@@ -315,26 +316,24 @@ class EvidenceDecoder:
         """Add the newest decision (with :attr:`Decision.unit_distances`); the decision to report."""
         if newest.unit_distances is None or len(newest.unit_distances) != len(self.unit_names):
             raise ValueError(f"the evidence decoder needs the distances to all {len(self.unit_names)} units")
-        by_unit = state_scores(newest.unit_distances)
-        evidence = np.full(len(self._labels) + 1, -np.inf)
-        np.maximum.at(evidence, self._label_of, by_unit[:-1])
-        evidence[-1] = by_unit[-1]
         mine = self._state_of(newest)
         t = self._count
         self._count += 1
-        if self._state < 0:
-            self._scores, self._state, self._unit = evidence - evidence.max(), mine, newest.unit
-            self._entered[:] = t
+        first = self._state < 0
+        back = np.empty(len(self._labels) + 1, dtype=np.int64)
+        distances = np.ascontiguousarray(newest.unit_distances, dtype=np.float64)
+        viterbi_step(
+            distances, self._label_of, DISTANCE_CAP, self.switch_cost, first, t, self._scores,
+            self._entered, back,
+        )  # fmt: skip
+        if first:
+            self._state, self._unit = mine, newest.unit
             self._streak_state, self._streak = mine, 0
             return newest
-        previous = self._state
-        entering = self._scores.max() - self.switch_cost
-        stays = self._scores >= entering
         if self.lag:
-            self._back.append(np.where(stays, np.arange(stays.size), int(np.argmax(self._scores))))
-        self._entered = np.where(stays, self._entered, t)
-        scores = evidence + np.maximum(self._scores, entering)
-        scores -= scores.max()
+            self._back.append(back)
+        previous = self._state
+        scores = self._scores
         if mine == self._state:
             self._streak = 0
         else:
@@ -348,7 +347,6 @@ class EvidenceDecoder:
             self._state = int(np.argmax(scores))
         if self._state == mine:
             self._streak = 0
-        self._scores = scores
         if self._state != previous:
             # A label's run reports one unit: the window's own, or the label's nearest to it.
             if mine == self._state:

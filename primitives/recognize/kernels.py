@@ -11,7 +11,12 @@ README's "latency floor"). These kernels do one decision's arithmetic in three c
 - :func:`describe`: the window's reduced descriptor ``vec(R @ X) @ T + std(X) @ S - b``
   (:class:`~primitives.represent.window_plan.EncoderPlan`);
 - :func:`nearest`: its ``k`` nearest reference points by the same expansion of the squared
-  distance as :func:`~primitives.isomap.neighbors.pairwise_sq_distances`.
+  distance as :func:`~primitives.isomap.neighbors.pairwise_sq_distances`; with the nearest
+  point of every unit too (what the evidence and segments decoders weigh), in the same pass.
+
+The evidence and segments decoders' Viterbi step over the labels is one compiled call too
+(:func:`viterbi_step`): a dozen numpy calls on arrays of eight states cost more than the
+arithmetic.
 
 When an event or a command reads the window's embedding, its out-of-sample projection of one
 point is compiled too (:meth:`~primitives.isomap.projection.StackedProjector.project`).
@@ -32,7 +37,7 @@ from primitives.compiled import compile_kernel
 from primitives.represent.features import FeatureLayout
 from primitives.represent.pose import PoseLayout
 
-__all__ = ["describe", "nearest", "store_features", "store_pose_features"]
+__all__ = ["describe", "nearest", "nearest_with_units", "store_features", "store_pose_features", "viterbi_step"]
 
 _kernels: dict[str, Any] = {}
 
@@ -112,6 +117,19 @@ def nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, k: int) -> t
     Returns their indices and squared distances (clipped at zero, as the expansion can round
     below it); of equal distances the lower index first.
     """
+    _check_nearest(point, columns, sq, k)
+    k = min(k, columns.shape[1])
+    index, d2 = np.empty(k, np.int64), np.empty(k)
+    _kernel("nearest")(point, columns, sq, index, d2, _NO_UNITS, _NO_DISTANCES)
+    return index, d2
+
+
+#: What :func:`nearest` passes the kernel for the units it does not ask about.
+_NO_UNITS = np.empty(0, np.int64)
+_NO_DISTANCES = np.empty(0)
+
+
+def _check_nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, k: int) -> None:
     if k < 1:
         raise ValueError(f"k must be >= 1, got {k}")
     if columns.ndim != 2 or point.shape != (columns.shape[0],) or sq.shape != (columns.shape[1],) or not sq.size:
@@ -119,10 +137,90 @@ def nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, k: int) -> t
             f"point {point.shape}, columns {columns.shape} and sq {sq.shape} do not fit: "
             "need (d,), (d, m) and (m,) with m >= 1"
         )
+
+
+def nearest_with_units(
+    point: np.ndarray, columns: np.ndarray, sq: np.ndarray, units: np.ndarray, n_units: int, k: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`nearest`, and the squared distance to each unit's nearest point (``units``: each
+    reference point's unit, in ``0 .. n_units - 1``; ``inf`` for a unit without points), in one pass."""
+    if units.shape != sq.shape or units.dtype != np.int64:
+        raise ValueError(f"units must be int64 of shape {sq.shape}, got {units.dtype} {units.shape}")
+    if n_units < 1 or (units.size and (units.min() < 0 or units.max() >= n_units)):
+        raise ValueError(f"units must lie in 0 .. {n_units - 1}")
+    _check_nearest(point, columns, sq, k)
     k = min(k, columns.shape[1])
-    index, d2 = np.empty(k, np.int64), np.empty(k)
-    _kernel("nearest")(point, columns, sq, index, d2)
-    return index, d2
+    index, d2, by_unit = np.empty(k, np.int64), np.empty(k), np.full(n_units, np.inf)
+    _kernel("nearest")(point, columns, sq, index, d2, units, by_unit)
+    return index, d2, by_unit
+
+
+def viterbi_step(
+    distances: np.ndarray,
+    label_of: np.ndarray,
+    cap: float,
+    switch_cost: float,
+    first: bool,
+    t: int,
+    scores: np.ndarray,
+    entered: np.ndarray,
+    back: np.ndarray,
+) -> None:
+    """One decision of the online Viterbi over ``n`` states (the labels, then ``unknown``), in place.
+
+    The decision's evidence for a label is ``-min(d, cap)**2`` of its nearest unit
+    (``distances`` (n_units,), over ``unknown_distance``; ``label_of`` (n_units,) int64, each
+    unit's label), for ``unknown`` -1 (:func:`~primitives.recognize.decoding.state_scores`).
+    ``first``: ``scores`` become the evidence and every state is entered at ``t``. Else each
+    state stays or is entered from the best one at ``switch_cost``: ``back`` (n,) gets each
+    state's predecessor, ``entered`` (n,) ``t`` where it was entered now, and ``scores`` (n,)
+    the new scores; both normalized so that the best is 0. The caller checks the shapes.
+    """
+    _kernel("viterbi_step")(distances, label_of, cap, switch_cost, first, t, scores, entered, back)
+
+
+def _viterbi_step(
+    distances: np.ndarray,
+    label_of: np.ndarray,
+    cap: float,
+    switch_cost: float,
+    first: bool,
+    t: int,
+    scores: np.ndarray,
+    entered: np.ndarray,
+    back: np.ndarray,
+) -> None:
+    n = scores.shape[0]
+    evidence = np.full(n, -np.inf)
+    for u in range(distances.shape[0]):
+        d = min(distances[u], cap)
+        if -(d * d) > evidence[label_of[u]]:
+            evidence[label_of[u]] = -(d * d)
+    evidence[n - 1] = -1.0
+    if first:
+        for s in range(n):
+            scores[s] = evidence[s]
+            entered[s] = t
+            back[s] = s
+    else:
+        best = 0
+        for s in range(1, n):
+            if scores[s] > scores[best]:
+                best = s
+        entering = scores[best] - switch_cost
+        for s in range(n):
+            if scores[s] >= entering:
+                back[s] = s
+                scores[s] = evidence[s] + scores[s]
+            else:
+                back[s] = best
+                entered[s] = t
+                scores[s] = evidence[s] + entering
+    top = scores[0]
+    for s in range(1, n):
+        top = max(top, scores[s])
+    for s in range(n):
+        scores[s] -= top
 
 
 def _store(
@@ -201,8 +299,17 @@ def _describe(
             out[d] += std * spread[f, d]
 
 
-def _nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, index: np.ndarray, d2: np.ndarray) -> None:
-    # ``columns``: the reference points as columns (d, m), so the products run along rows.
+def _nearest(
+    point: np.ndarray,
+    columns: np.ndarray,
+    sq: np.ndarray,
+    index: np.ndarray,
+    d2: np.ndarray,
+    units: np.ndarray,
+    by_unit: np.ndarray,
+) -> None:
+    # ``columns``: the reference points as columns (d, m), so the products run along rows;
+    # ``units`` empty: no unit's nearest is asked for.
     k = index.shape[0]
     n_dims, m = columns.shape
     own = 0.0
@@ -216,8 +323,11 @@ def _nearest(point: np.ndarray, columns: np.ndarray, sq: np.ndarray, index: np.n
     for j in range(k):
         d2[j] = np.inf
         index[j] = -1
+    per_unit = units.shape[0] > 0
     for i in range(m):
         value = max(own - 2.0 * dots[i] + sq[i], 0.0)
+        if per_unit and value < by_unit[units[i]]:
+            by_unit[units[i]] = value
         if value < d2[k - 1]:
             j = k - 1
             while j > 0 and d2[j - 1] > value:

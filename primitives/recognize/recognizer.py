@@ -31,7 +31,7 @@ from primitives.recognize.decoding import (
     MajorityDecoder,
     decisions_to_change,
 )
-from primitives.recognize.kernels import nearest
+from primitives.recognize.kernels import nearest, nearest_with_units
 from primitives.recognize.streaming import WindowEncoder, points_together
 from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.runtime import Reference
@@ -354,22 +354,30 @@ class OnlineRecognizer:
         return self._current
 
     def _decide(self) -> None:
-        if self._per_unit:
-            self._settle(assign(self.vocab, self._window.points(), stream=True, per_unit=True)[0])
-            return
-        # One window: its descriptor and nearest reference points in two compiled calls.
+        # One window: its descriptor and nearest reference points in two compiled calls (with
+        # each unit's nearest too, in the same pass, for the decoders that weigh them).
         vocab = self.vocab
         point = self._window.point()
         reference = vocab.runtime.reference(stream=True)
-        index, d2 = nearest(point, reference.columns, reference.sq, vocab.recognizer.recognize_neighbors)
+        k = vocab.recognizer.recognize_neighbors
+        by_unit: np.ndarray | None = None
+        if self._per_unit:
+            index, d2, by_unit = nearest_with_units(
+                point, reference.columns, reference.sq, reference.units, vocab.n_units, k
+            )
+            by_unit = np.sqrt(by_unit) / reference.unknown_distance
+        else:
+            index, d2 = nearest(point, reference.columns, reference.sq, k)
         reduced = self._window.split(point)
         if index.size > 1:
-            self._settle(_decisions(vocab, reduced, reference, index[None, :], np.sqrt(d2)[None, :], None)[0])
+            by_row = by_unit[None, :] if by_unit is not None else None
+            self._settle(_decisions(vocab, reduced, reference, index[None, :], np.sqrt(d2)[None, :], by_row)[0])
             return
         # The nearest point's unit, in scalars (what ``_decisions`` gives for one point and k = 1).
         source = partial(_Projection(vocab, reduced).row, 0)
         unit = int(reference.units[index[0]])
-        self._settle(_decision(vocab.unit_names, unit, 1.0, math.sqrt(d2[0]) / reference.unknown_distance, source))
+        nearest_distance = math.sqrt(d2[0]) / reference.unknown_distance
+        self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit))
 
     def _settle(self, newest: Decision) -> None:
         """The decoder takes the newest window's decision."""

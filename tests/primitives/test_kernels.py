@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from primitives.data.synthetic import perform
 from primitives.isomap.neighbors import pairwise_sq_distances
-from primitives.recognize.kernels import describe, nearest, store_features
+from primitives.recognize.kernels import describe, nearest, nearest_with_units, store_features
 from primitives.represent.features import FeatureLayout
 from primitives.represent.window_plan import resample_matrix
 
@@ -70,6 +70,27 @@ def test_nearest_points_are_the_smallest_squared_distances(m: int, d: int, k: in
     if ties:
         np.testing.assert_array_equal(index, want)
     assert np.all(np.diff(d2) >= 0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(m=st.integers(1, 40), n_units=st.integers(1, 6), k=st.integers(1, 4), seed=st.integers(0, 2**16))
+def test_each_units_nearest_point_comes_in_the_same_pass(m: int, n_units: int, k: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    points, point = rng.normal(size=(m, 3)), rng.normal(size=3)
+    units = rng.integers(0, n_units, size=m).astype(np.int64)
+    sq = np.einsum("ij,ij->i", points, points)
+    columns = np.ascontiguousarray(points.T)
+    index, d2, by_unit = nearest_with_units(point, columns, sq, units, n_units, k)
+    alone = nearest(point, columns, sq, k)
+    np.testing.assert_array_equal(index, alone[0])
+    np.testing.assert_array_equal(d2, alone[1])
+    full = pairwise_sq_distances(point[None, :], points, sq)[0]
+    want = [full[units == u].min() if (units == u).any() else np.inf for u in range(n_units)]
+    np.testing.assert_allclose(by_unit, want, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="units must lie in"):
+        nearest_with_units(point, columns, sq, units, int(units.max()), k)
+    with pytest.raises(ValueError, match="units must be int64"):
+        nearest_with_units(point, columns, sq, units.astype(np.int32), n_units, k)
 
 
 def test_nearest_of_one_point_is_the_argmin() -> None:

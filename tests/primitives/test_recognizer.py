@@ -132,6 +132,16 @@ def test_the_evidence_decoder_streams_like_the_others(vocab: Vocabulary) -> None
     labelled = truth != ""
     assert np.mean(predicted[labelled] == truth[labelled]) > 0.4
     assert rec.max_lag_seconds == pytest.approx(7 * rec.every / vocab.manifest.fps)
+    # Each unit's distance comes from the compiled pass, equal to the batch path's.
+    from primitives.recognize.recognizer import assign
+
+    rec.reset()
+    for t, frame in enumerate(test.motion.values[:600]):
+        decision = rec.push(frame)
+        if (t + 1) % (5 * rec.every) == 0:  # a decision was made with this frame
+            batch = assign(vocab, rec._window.points(), stream=True, per_unit=True)[0]
+            assert decision.unit_distances is not None and batch.unit_distances is not None
+            np.testing.assert_allclose(decision.unit_distances, batch.unit_distances, rtol=1e-9, atol=1e-9)
 
 
 def test_frames_in_blocks_are_decided_as_one_by_one(vocab: Vocabulary) -> None:
