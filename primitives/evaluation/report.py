@@ -72,6 +72,7 @@ class RangeScores(OpenSetScores):
     edit_score_by_onset: NotRequired[float | None]
     f1_at_50_by_onset: NotRequired[float]
     n_runs_by_onset: NotRequired[int]
+    unknown_auroc_decoder: NotRequired[float | None]
     n_test_frames: NotRequired[int]
     n_unknown_frames: NotRequired[int]
     latency_ms_p50: NotRequired[float]

@@ -75,6 +75,7 @@ def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence
         lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
         lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
     truth, predicted, by_onset, distance, latencies, spans, onset_spans = [], [], [], [], [], [], []
+    novelty: list[np.ndarray] = []
     lag = 0.0
     for index, lab in labels_per_motion.items():
         seen = recognize(vocab, motions[index].values)
@@ -85,6 +86,8 @@ def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence
         predicted.append(seen.labels[labelled])
         by_onset.append(seen.by_onset[labelled])
         distance.append(seen.distances[labelled])
+        if seen.novelty is not None:
+            novelty.append(seen.novelty[labelled])
         spans += [(lab[a:b], seen.labels[a:b]) for a, b in labelled_spans(labelled)]
         onset_spans += [(lab[a:b], seen.by_onset[a:b]) for a, b in labelled_spans(labelled)]
     truth_a, pred_a = np.concatenate(truth).astype(str), np.concatenate(predicted).astype(str)
@@ -105,6 +108,8 @@ def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence
         "edit_score_by_onset": placed["edit_score"],
         "f1_at_50_by_onset": placed["f1_at_50"],
         "n_runs_by_onset": placed["n_runs"],
+        # The evidence and segments decoders' novelty, summed over time, beside the distance's.
+        "unknown_auroc_decoder": auroc(np.concatenate(novelty), ~known) if novelty else None,
         "n_test_frames": int(truth_a.size),
         "n_unknown_frames": int((~known).sum()),
         "latency_ms_p50": float(np.percentile(lat, 50)),

@@ -296,6 +296,15 @@ class EvidenceDecoder:
         # Per decision after the first, each state's predecessor on its best path (the newest last).
         self._back: deque[np.ndarray] = deque(maxlen=self.lag)
 
+    @property
+    def novelty(self) -> float:
+        """How far the best path ending in ``unknown`` leads every label's (negative: trails it),
+        in squared distances over ``unknown_distance``: evidence for unseen motion summed
+        over time rather than one window's distance (``nan`` before the first decision)."""
+        if self._state < 0:
+            return math.nan
+        return float(self._scores[-1] - self._scores[:-1].max())
+
     def tail(self) -> list[str]:
         """The labels of the newest decisions (at most ``lag + 1``, oldest first) on the best path
         ending in the reported state: what the reported segments are, revised by the evidence since."""

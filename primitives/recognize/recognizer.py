@@ -265,6 +265,12 @@ class OnlineRecognizer:
         """
         return self._count - self._onset_frame
 
+    @property
+    def novelty(self) -> float | None:
+        """The decoder's evidence for unseen motion now (:attr:`EvidenceDecoder.novelty`), for
+        the evidence and segments decoders; ``None`` for the others."""
+        return self.decoder.novelty if isinstance(self.decoder, EvidenceDecoder) else None
+
     def revised(self) -> list[tuple[int, str]]:
         """The newest decisions the decoder may still revise, as (frames before the newest at which
         its window ended, label on the decoder's best path), oldest first.

@@ -54,6 +54,9 @@ class Recognition:
     lag_seconds : float
         The decoder's largest lag after a clean change of motion.
     fps : float
+    novelty : ndarray of shape (n_frames,), optional
+        The decoder's evidence for unseen motion after each frame
+        (:attr:`OnlineRecognizer.novelty`), for the evidence and segments decoders.
     """
 
     labels: np.ndarray
@@ -63,6 +66,7 @@ class Recognition:
     seconds: np.ndarray = field(repr=False)
     lag_seconds: float
     fps: float
+    novelty: np.ndarray | None = field(default=None, repr=False)
 
     def runs(self, onset: bool = True) -> list[Run]:
         """The runs of one label, by onset (``onset``) or as reported."""
@@ -107,6 +111,7 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
     seconds = np.empty(n)
     decisions: list[Decision] = []
     timeline, reported = Timeline(), None
+    novelty = np.full(n, np.nan) if recognizer.novelty is not None else None
     for t, frame in enumerate(values):
         began = time.perf_counter()
         decision = recognizer.push(frame)
@@ -117,6 +122,8 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
             # Never before the start of the action it replaces (the service places it the same).
             timeline.start(t - recognizer.onset_frames_ago, decision.label)
             reported = decision.label
+        if novelty is not None:
+            novelty[t] = recognizer.novelty
         revised = recognizer.revised()
         if revised:
             timeline.revise(revised_segments(revised, t), t)
@@ -128,6 +135,7 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
         seconds=seconds,
         lag_seconds=recognizer.max_lag_seconds,
         fps=vocabulary.manifest.fps,
+        novelty=novelty,
     )
 
 

@@ -337,3 +337,16 @@ def test_the_segments_decoders_tail_is_the_newest_part_of_the_best_path(
         # Where the reported state is the best one, the tail is the best path's end.
         if tail[-1] == names[path[-1]]:
             assert tail == [names[s] for s in path[-len(tail) :]]
+
+
+def test_the_decoders_novelty_sums_the_evidence_for_unseen_motion() -> None:
+    decoder = EvidenceDecoder(_NAMES, switch_cost=1.0, max_decisions=None, lag=3)
+    assert np.isnan(decoder.novelty)
+    decoder.push(_window(0))
+    assert decoder.novelty == pytest.approx(-1.0 + 0.25)  # unknown's -1 against a's -0.25
+    # Windows far from every unit: each adds 4 - 1 = 3 for unknown, until the path is there.
+    leads = []
+    for _ in range(3):
+        decoder.push(_window(-1, far=3.0))
+        leads.append(decoder.novelty)
+    assert leads[0] > 0 and leads == sorted(leads) and decoder.tail()[-1] == "unknown"

@@ -1,0 +1,81 @@
+"""Unknown detection by the decoders: the novelty summed over time beside one window's distance.
+
+Table 2b's protocol (``bench/compare.py``): leave one trial *and* one class out of the CMU
+exercises (ArmCircle, Jog, Squat: 9 runs); train on the other trials without the class and
+stream the whole held-out trial, so the class's frames there are unseen motion. For every
+decoder, on the same vocabulary: the AUROC of the nearest distance (``unknown_auroc``, what
+every decoder shares), of the decoder's own novelty where it has one
+(``unknown_auroc_decoder``: the evidence and segments decoders' lead of the best path ending
+in ``unknown`` over every label's), the recall of the unseen frames as ``unknown`` and the
+false unknowns on known ones at the vocabulary's threshold. Each figure is the mean over the
+runs, with the smallest and largest. The issue's targets: AUROC >= 0.92, recall >= 0.70 at
+false unknowns <= 0.05.
+
+    python -m bench decoder_unknown [--json]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from bench import harness
+from bench.common import cmu_class_folds, cmu_dir, need, single_thread
+
+single_thread()
+
+import numpy as np  # noqa: E402
+
+from primitives.data.loading import load_labeled  # noqa: E402
+from primitives.evaluation.contract import evaluate_vocabulary  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
+from primitives.vocab.manifest import RecognizerSettings  # noqa: E402
+
+CLASSES = ["ArmCircle", "Jog", "Squat"]
+DECODERS = {
+    "majority": RecognizerSettings(),
+    "hysteresis M=5": RecognizerSettings(decoder="hysteresis", min_decisions=5),
+    "evidence 2": RecognizerSettings(decoder="evidence", switch_cost=2.0),
+    "segments 1": RecognizerSettings(decoder="segments", switch_cost=1.0),
+    "segments 2": RecognizerSettings(decoder="segments", switch_cost=2.0),
+    "segments 4": RecognizerSettings(decoder="segments", switch_cost=4.0),
+}
+KEYS = ("unknown_auroc", "unknown_auroc_decoder", "unknown_recall", "false_unknown_rate")
+
+
+def main() -> None:
+    parser = harness.parser(__doc__, mocap=True)
+    args = harness.parse(parser)
+    need(cmu_dir())
+    t0 = time.perf_counter()
+    runs: dict[str, dict[str, list[float]]] = {name: {k: [] for k in KEYS} for name in DECODERS}
+    folds = []
+    for held, trial, train_csv, test_csv in cmu_class_folds(CLASSES):
+        training, test = load_labeled(train_csv), load_labeled(test_csv)
+        vocab = train(training.motions, training.ranges)
+        fold: dict[str, object] = {"held_out_class": held, "trial": trial}
+        for name, settings in DECODERS.items():
+            scored = evaluate_vocabulary(vocab.with_recognizer(settings), test, stream=True)
+            figures = {k: scored.get(k) for k in KEYS}
+            fold[name] = figures
+            for k, value in figures.items():
+                if isinstance(value, float):
+                    runs[name][k].append(value)
+        folds.append(fold)
+        print(f"  {held} out, test {trial} done", file=sys.stderr, flush=True)
+    report: dict[str, object] = {"runs": len(folds), "folds": folds, "seconds": round(time.perf_counter() - t0, 1)}
+    for name in DECODERS:
+        summary = {
+            k: {"mean": round(float(np.mean(v)), 3), "min": round(min(v), 3), "max": round(max(v), 3)}
+            for k, v in runs[name].items()
+            if v
+        }
+        report[name] = summary
+        print(
+            f"{name}: " + ", ".join(f"{k} {s['mean']:.3f} ({s['min']:.3f}-{s['max']:.3f})" for k, s in summary.items())
+        )
+    harness.finish(args, report)
+
+
+if __name__ == "__main__":
+    main()
