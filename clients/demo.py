@@ -322,7 +322,8 @@ def _summary(
 
     predicted = frame_labels(onsets=False)
     labelled = truth != ""
-    by_onset = float(np.mean(frame_labels(onsets=True)[labelled] == truth[labelled]))
+    placed = frame_labels(onsets=True)
+    by_onset = float(np.mean(placed[labelled] == truth[labelled]))
     window = vocab.manifest.window_frames
     exact = float(np.mean(predicted[labelled] == truth[labelled]))
     # A causal recognizer lags: right when it names an action performed within the last window.
@@ -347,6 +348,7 @@ def _summary(
         "decoder": vocab.recognizer.decoder,
         "truth_sequence": runs(truth),
         "recognized_sequence": runs(predicted),
+        "recognized_sequence_by_onset": runs(placed),
         "behaviors_started": len(behaviors),
         "commands": int(robot.get("commands", 0)),
         "tracking_error_deg_mean": round(float(np.mean(errors)), 3) if errors else None,
