@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 
 from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary  # noqa: E402
+from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 from primitives.vocab.manifest import RecognizerSettings  # noqa: E402
 
@@ -45,6 +46,9 @@ KEYS = ("unknown_auroc", "unknown_auroc_decoder", "unknown_recall", "false_unkno
 
 def main() -> None:
     parser = harness.parser(__doc__, mocap=True)
+    parser.add_argument(
+        "--novelty", choices=["distance", "relative"], default="distance", help="the unknown rule (default distance)"
+    )
     args = harness.parse(parser)
     need(cmu_dir())
     t0 = time.perf_counter()
@@ -52,7 +56,7 @@ def main() -> None:
     folds = []
     for held, trial, train_csv, test_csv in cmu_class_folds(CLASSES):
         training, test = load_labeled(train_csv), load_labeled(test_csv)
-        vocab = train(training.motions, training.ranges)
+        vocab = train(training.motions, training.ranges, TrainerConfig(novelty=args.novelty))
         fold: dict[str, object] = {"held_out_class": held, "trial": trial}
         for name, settings in DECODERS.items():
             scored = evaluate_vocabulary(vocab.with_recognizer(settings), test, stream=True)
@@ -63,7 +67,8 @@ def main() -> None:
                     runs[name][k].append(value)
         folds.append(fold)
         print(f"  {held} out, test {trial} done", file=sys.stderr, flush=True)
-    report: dict[str, object] = {"runs": len(folds), "folds": folds, "seconds": round(time.perf_counter() - t0, 1)}
+    seconds = round(time.perf_counter() - t0, 1)
+    report: dict[str, object] = {"novelty": args.novelty, "runs": len(folds), "folds": folds, "seconds": seconds}
     for name in DECODERS:
         summary = {
             k: {"mean": round(float(np.mean(v)), 3), "min": round(min(v), 3), "max": round(max(v), 3)}

@@ -32,6 +32,7 @@ from primitives.recognize.decoding import (
     decisions_to_change,
 )
 from primitives.recognize.kernels import nearest, nearest_with_units
+from primitives.recognize.novelty import label_distances, relative_novelty
 from primitives.recognize.streaming import WindowEncoder, points_together
 from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.runtime import Reference
@@ -66,7 +67,8 @@ def assign(
         nn = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.argsort(d2, axis=1)
     nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
     threshold = reference.unknown_distance
-    by_unit = np.sqrt(reference.nearest_by_unit(d2, vocab.n_units)) / threshold if per_unit else None
+    wanted = per_unit or reference.relative_unknown is not None
+    by_unit = np.sqrt(reference.nearest_by_unit(d2, vocab.n_units)) / threshold if wanted else None
     return _decisions(vocab, reduced, reference, nn, nn_d, by_unit)
 
 
@@ -93,6 +95,7 @@ def _decisions(
         winners = votes.argmax(axis=1)
         confidence = votes[rows, winners] / votes.sum(axis=1)
     nearest = nn_d.min(axis=1) / threshold
+    novel = _novel(reference, by_unit)
     projection = _Projection(vocab, reduced)
     names = vocab.unit_names
     return [
@@ -103,9 +106,20 @@ def _decisions(
             float(nearest[row]),
             partial(projection.row, row),
             by_unit[row] if by_unit is not None else None,
+            bool(novel[row]) if novel is not None else None,
         )
         for row in range(m)
     ]
+
+
+def _novel(reference: Reference, by_unit: np.ndarray | None) -> np.ndarray | None:
+    """With the relative novelty (``novelty: relative``), whether each row of ``by_unit`` is
+    unknown by it; ``None`` for the distance rule."""
+    if reference.relative_unknown is None:
+        return None
+    if by_unit is None or reference.label_of is None:
+        raise ValueError("the relative novelty needs the distances to every unit and the units' labels")
+    return relative_novelty(label_distances(by_unit, reference.label_of)) > reference.relative_unknown
 
 
 def _decision(
@@ -115,10 +129,12 @@ def _decision(
     nearest: float,
     source: Callable[[], np.ndarray],
     distances: np.ndarray | None = None,
+    novel: bool | None = None,
 ) -> Decision:
     """The winning ``unit``'s decision, or ``unknown`` when the nearest reference point lies beyond
-    the threshold (``nearest``, in units of it, above 1)."""
-    if nearest > 1.0:
+    the threshold (``nearest``, in units of it, above 1), or with the relative novelty when
+    ``novel`` says so."""
+    if (nearest > 1.0) if novel is None else novel:
         return Decision(UNKNOWN, -1, 0.0, nearest, source, distances)
     return Decision(names[unit], unit, confidence, nearest, source, distances)
 
@@ -230,7 +246,8 @@ class OnlineRecognizer:
             self.decoder = DurationDecoder(counts, min(settings.min_decisions, settings.max_decisions))
         else:
             self.decoder = MajorityDecoder(max(1, round(smooth_seconds * vocab.manifest.fps / self.every)))
-        self._per_unit = isinstance(self.decoder, EvidenceDecoder)
+        relative = vocab.runtime.reference(stream=True).relative_unknown is not None
+        self._per_unit = isinstance(self.decoder, EvidenceDecoder) or relative
         self._window = WindowEncoder(vocab, self.length)
         self._channels = len(vocab.channels)
         self._count = 0
@@ -383,7 +400,9 @@ class OnlineRecognizer:
         source = partial(_Projection(vocab, reduced).row, 0)
         unit = int(reference.units[index[0]])
         nearest_distance = math.sqrt(d2[0]) / reference.unknown_distance
-        self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit))
+        novel = _novel(reference, by_unit[None, :] if by_unit is not None else None)
+        flag = bool(novel[0]) if novel is not None else None
+        self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit, flag))
 
     def _settle(self, newest: Decision) -> None:
         """The decoder takes the newest window's decision."""

@@ -16,8 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from primitives.data.motion import Motion
+from primitives.errors import SettingsError
 from primitives.isomap.graph import positions
-from primitives.isomap.neighbors import nearest_other_group, nontrivial_knn
+from primitives.isomap.neighbors import nearest_other_group, nontrivial_knn, pairwise_sq_distances
+from primitives.recognize.novelty import relative_novelty, unit_labels
 from primitives.represent.descriptors import DescriptorSpec, window_descriptors
 from primitives.segment.spans import Segment
 from primitives.training.config import TrainerConfig
@@ -26,6 +28,7 @@ from primitives.training.representation import Representation
 from primitives.training.segmentation import Segmentation
 from primitives.training.units import Units
 from primitives.vocab.parts import StreamReference, SubstructureModel
+from primitives.vocab.vocabulary import base_label
 
 __all__ = ["Calibration", "calibrate", "conformal_threshold"]
 
@@ -42,11 +45,16 @@ class Calibration:
         Reference windows (vocabularies of whole segments only).
     stream_unknown_distance : float or None
         Threshold for the stream reference windows.
+    relative_unknown, stream_relative_unknown : float or None
+        With ``novelty: relative``: the thresholds of the relative novelty
+        (:func:`~primitives.recognize.novelty.relative_novelty`) for each.
     """
 
     unknown_distance: float
     stream: StreamReference | None
     stream_unknown_distance: float | None
+    relative_unknown: float | None = None
+    stream_relative_unknown: float | None = None
 
 
 def calibrate(
@@ -63,14 +71,19 @@ def calibrate(
     unknown = _unknown_distance(
         body, seg.motion_groups[motions_of], motions_of, seg.sequence, seg.nontrivial_window, config
     )
+    label_of = unit_labels([base_label(e.name) for e in units.entries])
+    groups = seg.motion_groups[motions_of]
+    relative = _relative_unknown(body, units.of_point, label_of, groups, motions_of, config)
     if seg.mode == "windows":
-        return Calibration(unknown, None, None)
+        return Calibration(unknown, None, None, relative)
     hop = max(1, round(config.hop_seconds * rep.fps))
     points, point_units, point_motion = _stream_reference(
         motions, rep.features, seg.segments, units.of_point, emb.models, emb.spec, seg.length, hop
     )
-    stream_unknown = _unknown_distance(points, seg.motion_groups[point_motion], point_motion, point_motion, 0, config)
-    return Calibration(unknown, StreamReference(points, point_units), stream_unknown)
+    stream_groups = seg.motion_groups[point_motion]
+    stream_unknown = _unknown_distance(points, stream_groups, point_motion, point_motion, 0, config)
+    stream_relative = _relative_unknown(points, point_units, label_of, stream_groups, point_motion, config)
+    return Calibration(unknown, StreamReference(points, point_units), stream_unknown, relative, stream_relative)
 
 
 def _stream_reference(
@@ -136,6 +149,52 @@ def _unknown_distance(
     else:
         level = float(np.quantile(finite, config.unknown_quantile))
     return float(max(level * config.unknown_factor, 1e-9))
+
+
+def _relative_unknown(
+    points: np.ndarray,
+    point_units: np.ndarray,
+    label_of: np.ndarray,
+    groups: np.ndarray,
+    motions: np.ndarray,
+    config: TrainerConfig,
+) -> float | None:
+    """With ``novelty: relative``, the threshold of the relative novelty: its ``unknown_quantile``
+    (or split-conformal quantile) over the training points, each scored by its distances to
+    every label's points of *other* groups (other motions, with one group; five stretches of
+    the points in order, with one motion), as a new performer's window would be. ``None`` with
+    ``novelty: distance``."""
+    if config.novelty != "relative":
+        return None
+    apart = groups if len(np.unique(groups)) > 1 else motions
+    if len(np.unique(apart)) < 2:
+        # One motion: five stretches of it, in order, stand in for other takes.
+        apart = np.arange(points.shape[0]) * 5 // max(points.shape[0], 1)
+    scores = relative_novelty(_other_group_label_distances(points, label_of[point_units], apart))
+    scores = scores[scores > 0]  # points with fewer than two labels of other groups say nothing
+    if scores.size == 0:
+        raise SettingsError("novelty 'relative' needs at least two labels (or units) in other groups to compare")
+    if config.false_unknown is not None:
+        level = conformal_threshold(scores, config.false_unknown)
+    else:
+        level = float(np.quantile(scores, config.unknown_quantile))
+    return float(max(level * config.unknown_factor, 1e-9))
+
+
+def _other_group_label_distances(points: np.ndarray, point_labels: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """Each point's distance (m, n_labels) to the nearest point of each label in another group."""
+    n_labels = int(point_labels.max()) + 1
+    sq = np.einsum("ij,ij->i", points, points)
+    out = np.full((points.shape[0], n_labels), np.inf)
+    for start in range(0, points.shape[0], 512):
+        stop = min(points.shape[0], start + 512)
+        d2 = pairwise_sq_distances(points[start:stop], points, sq)
+        d2[groups[start:stop, None] == groups[None, :]] = np.inf
+        for label in range(n_labels):
+            columns = point_labels == label
+            if columns.any():
+                out[start:stop, label] = d2[:, columns].min(axis=1)
+    return np.sqrt(out)
 
 
 def conformal_threshold(scores: np.ndarray, rate: float) -> float:

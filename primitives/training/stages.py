@@ -184,6 +184,8 @@ def assemble(
         units=units.entries,
         unknown_distance=calibration.unknown_distance,
         stream_unknown_distance=calibration.stream_unknown_distance,
+        relative_unknown=calibration.relative_unknown,
+        stream_relative_unknown=calibration.stream_relative_unknown,
         n_points=len(seg.segments),
         clustering=units.clustering,
         max_step_degrees=max(generalization.max_frame_step(motions), 1e-6),

@@ -221,6 +221,12 @@ class Manifest(_Model):
     stream_unknown_distance: float | None = Field(
         default=None, gt=0, description="the unknown threshold of the stream reference windows, when there are some"
     )
+    relative_unknown: float | None = Field(
+        default=None, gt=0, description="novelty 'relative': the training points' threshold of the relative novelty"
+    )
+    stream_relative_unknown: float | None = Field(
+        default=None, gt=0, description="novelty 'relative': the stream reference windows' threshold"
+    )
     n_points: int = Field(ge=2, le=MAX_COUNT)
     clustering: ClusteringEntry
     max_step_degrees: float = Field(gt=0, description="largest frame-to-frame joint change in training")

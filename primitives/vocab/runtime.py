@@ -34,12 +34,19 @@ class Reference:
         Squared norms of ``points``.
     units : ndarray of shape (m,) of int
     unknown_distance : float
+    relative_unknown : float or None
+        With ``novelty: relative``: the threshold of the relative novelty, which then decides
+        ``unknown`` (:mod:`primitives.recognize.novelty`) instead of ``unknown_distance``.
+    label_of : ndarray of shape (n_units,) of int, or None
+        Each unit's label index, for the relative novelty.
     """
 
     points: np.ndarray
     sq: np.ndarray
     units: np.ndarray
     unknown_distance: float
+    relative_unknown: float | None = None
+    label_of: np.ndarray | None = field(default=None, repr=False, compare=False)
     _order: np.ndarray = field(init=False, repr=False, compare=False)
     _starts: np.ndarray = field(init=False, repr=False, compare=False)
     _present: np.ndarray = field(init=False, repr=False, compare=False)
@@ -60,9 +67,19 @@ class Reference:
         return np.ascontiguousarray(self.points.T)
 
     @classmethod
-    def of(cls, points: np.ndarray, units: np.ndarray, unknown_distance: float) -> Reference:
+    def of(
+        cls,
+        points: np.ndarray,
+        units: np.ndarray,
+        unknown_distance: float,
+        relative_unknown: float | None = None,
+        label_of: np.ndarray | None = None,
+    ) -> Reference:
         """A reference with its squared norms computed."""
-        return cls(points, np.einsum("ij,ij->i", points, points), units, unknown_distance)
+        if relative_unknown is not None and label_of is None:
+            raise ValueError("a relative_unknown threshold needs the units' label_of")
+        sq = np.einsum("ij,ij->i", points, points)
+        return cls(points, sq, units, unknown_distance, relative_unknown, label_of)
 
     def nearest_by_unit(self, d2: np.ndarray, n_units: int) -> np.ndarray:
         """Per row of ``d2`` (m, n_points), the smallest squared distance to each unit's points.
@@ -97,6 +114,9 @@ class Runtime:
         The stream reference windows, with ``stream_unknown_distance``.
     stream_unknown_distance : float or None
     primitives : mapping of int to ActionPrimitive
+    relative : tuple of (float or None, float or None, ndarray), optional
+        With ``novelty: relative``: the training points' and the stream windows' thresholds of
+        the relative novelty, and each unit's label index.
     """
 
     def __init__(
@@ -109,16 +129,21 @@ class Runtime:
         stream: StreamReference | None,
         stream_unknown_distance: float | None,
         primitives: Mapping[int, ActionPrimitive],
+        relative: tuple[float | None, float | None, np.ndarray] | None = None,
     ) -> None:
         self._substructures = list(substructures)
+        rel, stream_rel, label_of = relative if relative is not None else (None, None, None)
         self.stacked = stacked
         self.spec = spec
         self.scales = np.array([s.scale for s in substructures])
-        self.training = Reference.of(np.hstack([s.projector.train for s in substructures]), units, unknown_distance)
+        train = np.hstack([s.projector.train for s in substructures])
+        self.training = Reference.of(train, units, unknown_distance, rel, label_of)
         if stream is not None:
             if stream_unknown_distance is None:
                 raise ValueError("a stream reference needs its stream_unknown_distance")
-            self.stream: Reference | None = Reference.of(stream.points, stream.units, stream_unknown_distance)
+            self.stream: Reference | None = Reference.of(
+                stream.points, stream.units, stream_unknown_distance, stream_rel, label_of
+            )
         else:
             self.stream = None
         self._primitives = primitives

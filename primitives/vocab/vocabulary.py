@@ -17,6 +17,7 @@ import numpy as np
 
 from primitives.errors import VocabularyError
 from primitives.isomap.projection import StackedProjector
+from primitives.recognize.novelty import unit_labels
 from primitives.represent.descriptors import DescriptorSpec, window_descriptors
 from primitives.synthesis.action import ActionPrimitive
 from primitives.synthesis.behavior import BehaviorPrimitive
@@ -98,7 +99,16 @@ class Vocabulary:
             self.stream,
             self.manifest.stream_unknown_distance,
             self.primitives,
+            self._relative(),
         )
+
+    def _relative(self) -> tuple[float | None, float | None, np.ndarray] | None:
+        """The relative novelty's thresholds and the units' labels, when the vocabulary has them."""
+        m = self.manifest
+        if m.relative_unknown is None and m.stream_relative_unknown is None:
+            return None
+        label_of = unit_labels([base_label(name) for name in self.unit_names])
+        return m.relative_unknown, m.stream_relative_unknown, label_of
 
     def with_recognizer(self, settings: RecognizerSettings) -> Vocabulary:
         """The same vocabulary with other recognizer settings (a new object with its own runtime)."""
