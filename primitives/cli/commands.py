@@ -122,6 +122,7 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
             features, decoder = vocab.manifest.features_reason, vocab.recognizer.decoder_reason
             # A reason begins with what was chosen: "ward (auto: ...)".
             print(f"features: {features or vocab.manifest.training.features}")
+            print(f"novelty: {vocab.manifest.novelty_reason or vocab.manifest.training.novelty}")
             print(f"decoder: {decoder or vocab.recognizer.decoder}")
         return 0
 

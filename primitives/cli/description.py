@@ -54,6 +54,8 @@ class Description(TypedDict):
     segmentation: str
     features: str
     features_reason: str
+    novelty: str
+    novelty_reason: str
     window_frames: int | None
     points: int
     motions: list[str]
@@ -76,6 +78,8 @@ def describe(vocab: Vocabulary) -> Description:
         "segmentation": m.segmentation,
         "features": m.training.features,
         "features_reason": m.features_reason,
+        "novelty": m.training.novelty,
+        "novelty_reason": m.novelty_reason,
         "window_frames": m.window_frames,
         "points": m.n_points,
         "motions": [e.name for e in m.motions],

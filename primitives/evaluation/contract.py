@@ -81,7 +81,8 @@ def evaluate_vocabulary(
 
     Besides :func:`score_ranges`' keys: ``features`` (what motions are compared by) and, where
     ``features: auto`` chose them, ``features_reason`` (the candidates' inner means, or why no
-    choice was made); with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
+    choice was made); ``novelty`` (the unknown rule) and, where ``novelty: auto`` chose it,
+    ``novelty_reason``; with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
     ``clustering``, how the vocabulary's units were derived, and for ``auto``
     either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
     (each candidate's mean unit count), or ``clustering_fallback``.
@@ -90,11 +91,14 @@ def evaluate_vocabulary(
     out: VocabularyScores = {
         "clustering": vocab.manifest.clustering.method,
         "features": vocab.manifest.training.features,
+        "novelty": vocab.manifest.training.novelty,
         **_selection(vocab),
         **score_ranges(vocab, test.motions, test.ranges, stream),
     }
     if vocab.manifest.features_reason:
         out["features_reason"] = vocab.manifest.features_reason
+    if vocab.manifest.novelty_reason:
+        out["novelty_reason"] = vocab.manifest.novelty_reason
     if stream and vocab.recognizer.decoder_reason:
         out["decoder_reason"] = vocab.recognizer.decoder_reason
     return out

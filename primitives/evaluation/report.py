@@ -96,6 +96,8 @@ class VocabularyScores(RangeScores):
     clustering: str
     features: NotRequired[str]
     features_reason: NotRequired[str]
+    novelty: NotRequired[str]
+    novelty_reason: NotRequired[str]
     decoder_reason: NotRequired[str]
     clustering_scores: NotRequired[dict[str, float]]
     clustering_criterion: NotRequired[str | None]

@@ -109,11 +109,12 @@ class TrainerConfig(BaseModel):
         "split-conformal quantile of the other-group distances (instead of unknown_quantile)",
     )
     unknown_factor: float = Field(default=1.0, gt=0)
-    novelty: Literal["distance", "relative"] = Field(
+    novelty: Literal["distance", "relative", "auto"] = Field(
         default="distance",
         description="what makes a window unknown: distance (farther from every training point than the "
         "threshold); relative (its nearest label hardly nearer than the labels on average, a score "
-        "that a new performer's larger distances leave unchanged)",
+        "that a new performer's larger distances leave unchanged); auto: the one that recognizes "
+        "held-out groups of the training data best",
     )
     primitive_samples: int = Field(default=32, ge=2, description="frames of a time-normalized primitive instance")
     primitive_instances: int = Field(default=24, ge=1, description="instances kept per primitive")

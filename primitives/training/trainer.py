@@ -33,6 +33,7 @@ from dataclasses import replace
 from primitives.data.motion import Motion
 from primitives.evaluation.decoder_choice import resolve_decoder
 from primitives.evaluation.features_choice import resolve_features, train_resolved
+from primitives.evaluation.novelty_choice import resolve_novelty
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
@@ -74,9 +75,15 @@ def train(
     check_motions(motions)
     ranges = list(ranges) if ranges is not None else [TrainingRange(i) for i in range(len(motions))]
     reason = ""
+    novelty_auto = config.novelty == "auto"
     if config.features == "auto":
-        chosen, reason = resolve_features(motions, ranges, config, recognizer, report)
+        # Chosen under the distance rule when the rule is chosen too (afterwards).
+        base = config.model_copy(update={"novelty": "distance"}) if novelty_auto else config
+        chosen, reason = resolve_features(motions, ranges, base, recognizer, report)
         config = config.model_copy(update={"features": chosen})
+    if novelty_auto:
+        # Both rules' thresholds calibrated; the choice drops the other's.
+        config = config.model_copy(update={"novelty": "relative"})
     given = recognizer or RecognizerSettings()
     auto = given.decoder == "auto"
     # The decoder takes no part in training: trained with the default, chosen afterwards.
@@ -84,6 +91,8 @@ def train(
     vocab = train_resolved(motions, ranges, config, stored, report)
     if reason:
         vocab = replace(vocab, manifest=vocab.manifest.model_copy(update={"features_reason": reason[:1000]}))
+    if novelty_auto:
+        vocab = resolve_novelty(motions, ranges, vocab, report)
     if auto:
         vocab = vocab.with_recognizer(resolve_decoder(motions, ranges, vocab, given, report))
     return vocab

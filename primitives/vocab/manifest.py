@@ -212,6 +212,9 @@ class Manifest(_Model):
     features_reason: str = Field(
         default="", max_length=1000, description="how features 'auto' chose the features, or why it could not"
     )
+    novelty_reason: str = Field(
+        default="", max_length=1000, description="how novelty 'auto' chose the unknown rule, or why it could not"
+    )
     window_frames: int = Field(ge=1, le=MAX_WINDOW)
     hop_frames: int = Field(ge=1, le=MAX_FRAMES)
     motions: list[MotionEntry]

@@ -64,3 +64,26 @@ def test_a_relative_vocabulary_decides_unknown_by_the_score_and_keeps_it(tmp_pat
         assert (window.label == "unknown") == (score > threshold) == (decision.label == "unknown")
         decided += 1
     assert decided > 50
+
+
+def test_novelty_auto_takes_the_rule_that_recognizes_the_held_out_group_best(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from primitives.data.synthetic import default_training_set
+    from primitives.evaluation.novelty_choice import with_novelty
+    from primitives.training.trainer import TrainerConfig, train
+    from primitives.vocab.vocabulary import Vocabulary
+
+    motions, ranges = default_training_set()  # two performances, each its own group
+    vocab = train(motions, ranges, TrainerConfig(behavior_iterations=0, novelty="auto"))
+    reason = vocab.manifest.novelty_reason
+    assert "over 2 held-out folds" in reason, reason
+    scores = {name: float(reason.split(f"{name} ")[-1].split(",")[0].rstrip(")")) for name in ("distance", "relative")}
+    chosen = reason.split(" (auto")[0]
+    assert chosen == vocab.manifest.training.novelty and scores[chosen] == max(scores.values())
+    has_thresholds = vocab.manifest.stream_relative_unknown is not None
+    assert has_thresholds == (chosen == "relative")
+    assert Vocabulary.load(vocab.save(tmp_path / "v.vocab")).manifest.novelty_reason == reason
+    # Dropping the relative thresholds gives the distance rule; a distance vocabulary cannot go back.
+    plain = with_novelty(vocab, "distance")
+    assert plain.manifest.relative_unknown is None and plain.runtime.reference(stream=True).relative_unknown is None
+    with pytest.raises(ValueError, match="trained without the relative novelty"):
+        with_novelty(plain, "relative")
