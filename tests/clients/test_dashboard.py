@@ -55,6 +55,20 @@ def test_the_state_keeps_the_current_action_a_bounded_timeline_and_few_performer
     assert [p["performer"] for p in state.snapshot(now=21.0)["performers"]] == ["cy", "bob"]
 
 
+def test_a_revision_of_the_action_in_progress_is_no_end_and_another_label_opens_a_span() -> None:
+    state = DashboardState(history_seconds=10.0, max_performers=2)
+    state.action(_action("ann", "start", "wave"), now=0.0)
+    state.action(_action("ann", "revise", "wave"), now=1.0)  # the same action, placed elsewhere
+    state.action(_action("bob", "start", "wave#2"), now=1.0)
+    state.action(_action("bob", "revise", "wave"), now=1.0)  # a revision names the label, not the unit
+    views = {p["performer"]: p for p in state.snapshot(now=1.5)["performers"]}
+    assert views["ann"]["action"] == "wave" and views["bob"]["action"] == "wave#2"
+    assert len(views["ann"]["timeline"]) == len(views["bob"]["timeline"]) == 1
+    state.action(_action("ann", "revise", "punch"), now=2.0)  # the flicker was another action
+    view = next(p for p in state.snapshot(now=2.5)["performers"] if p["performer"] == "ann")
+    assert view["action"] == "punch" and [s["label"] for s in view["timeline"]] == ["wave", "punch"]
+
+
 def test_frames_teach_their_layout_and_only_the_newest_is_kept() -> None:
     state = DashboardState()
     channels = ["waist rx", "waist ry"]
