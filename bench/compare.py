@@ -2,7 +2,9 @@
 
 1. HDM05 cut clips (train actors bd/bk/dg, test mm/tr): segment accuracy, macro-F1, ARI/NMI of
    the derived units (peers without units: k-means told the true k on their representation),
-   fit time, prediction time per segment.
+   fit time, prediction time per segment; then the project (default settings) and every peer
+   again on joint positions (``--features positions``, one canonical skeleton; rows marked
+   ``[positions]``, ``features`` in the JSON), so that like is compared with like.
 2. CMU exercises, leave one trial out, streamed: every method decides on the same causal
    0.5 s window every 12 frames and holds its label in between; per-frame accuracy on known
    classes (the project's row is ``primitives evaluate --stream``, with its 0.3 s smoothing),
@@ -21,7 +23,7 @@ multivariate DTW on 30 fps frames, Sakoe-Chiba band 25%. HMM: hmmlearn GaussianH
 diagonal covariance, 12 PCA dims, 60 fps frames. Raw 1-NN: the project's own descriptors
 without the embedding. No setting is tuned on test data.
 
-    python bench/compare.py [--full] [--json]
+    python bench/compare.py [--full] [--tables 1 2 2b 3] [--json]
 """
 
 from __future__ import annotations
@@ -87,7 +89,6 @@ def table_hdm05() -> list[dict[str, object]]:
 
     tr, te = segs(train_data), segs(test_data)
     y_tr, y_te = np.array([label for _, label in tr]), np.array([label for _, label in te])
-    k = len(set(y_tr))
     print("Table 1. HDM05 cut clips: train actors bd/bk/dg (57 clips), test mm/tr (38), 11 classes")
     print(f"| {'method':<44} | acc    | mF1    | ARI    | NMI    | fit s   | ms/segment |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
@@ -104,11 +105,42 @@ def table_hdm05() -> list[dict[str, object]]:
         how = f"auto: {method}" if config.clustering == "auto" else method
         name = f"project (ST-Isomap, {how}, {trained.n_units} units)"
         out.append(
-            {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
-            | {"ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
+            {"method": name, "features": "rotations", "accuracy": float(np.mean(pred == y_te))}
+            | {"macro_f1": macro_f1(y_te, pred), "ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
         )
         print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
         vocab = trained  # the peers use its features, which every project row shares
+    out += _hdm05_peers(vocab, tr, te, y_tr, y_te, "rotations")
+    # The same on joint positions (one canonical skeleton for every actor): the project with
+    # its defaults otherwise, and every peer on those features, so like is compared with like.
+    t0 = time.perf_counter()
+    posed = train(train_data.motions, train_data.ranges, TrainerConfig(features="positions"))
+    fit = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pred = np.array([base_label(classify_segment(posed, v).label) for v, _ in te])
+    ms = 1000 * (time.perf_counter() - t0) / len(te)
+    ua = unit_agreement(posed)
+    name = f"project (ST-Isomap, auto: {posed.manifest.clustering.method}, {posed.n_units} units) [positions]"
+    print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
+    out.append(
+        {"method": name, "features": "positions", "accuracy": float(np.mean(pred == y_te))}
+        | {"macro_f1": macro_f1(y_te, pred), "ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
+    )
+    out += _hdm05_peers(posed, tr, te, y_tr, y_te, "positions")
+    print()
+    return out
+
+
+def _hdm05_peers(
+    vocab: Vocabulary,
+    tr: list[tuple[np.ndarray, str]],
+    te: list[tuple[np.ndarray, str]],
+    y_tr: np.ndarray,
+    y_te: np.ndarray,
+    features: str,
+) -> list[dict[str, object]]:
+    """Table 1's peer rows on ``vocab``'s per-frame features (``features`` names them)."""
+    k = len(set(y_tr.tolist()))
     feats_tr = [body_features(vocab, v) for v, _ in tr]
     feats_te = [body_features(vocab, v) for v, _ in te]
     vec_tr, vec_te = time_normalized(feats_tr), time_normalized(feats_te)
@@ -121,6 +153,7 @@ def table_hdm05() -> list[dict[str, object]]:
         (HMMPerClass(), feats_tr, feats_te, None),
         (RawNN(), desc_tr, desc_te, lambda m: desc_tr),
     ]
+    out: list[dict[str, object]] = []
     for model, x_tr, x_te, space in peers:
         t0 = time.perf_counter()
         model.fit(x_tr, y_tr)
@@ -135,12 +168,12 @@ def table_hdm05() -> list[dict[str, object]]:
         name = model.name + (
             " (project descriptors)" if isinstance(model, RawNN) and not isinstance(model, PCANN | IsomapNN) else ""
         )
+        name += " [positions]" if features == "positions" else ""
         print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ari, nmi, fit, ms))
         out.append(
-            {"method": name, "accuracy": float(np.mean(pred == y_te)), "macro_f1": macro_f1(y_te, pred)}
-            | {"ari": ari, "nmi": nmi, "fit_s": fit, "ms_per_segment": ms}
+            {"method": name, "features": features, "accuracy": float(np.mean(pred == y_te))}
+            | {"macro_f1": macro_f1(y_te, pred), "ari": ari, "nmi": nmi, "fit_s": fit, "ms_per_segment": ms}
         )
-    print()
     return out
 
 
@@ -314,17 +347,27 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
 def main() -> None:
     parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--full", action="store_true", help="table 3 with exact MDS and scikit-learn at N = 20,000")
+    parser.add_argument(
+        "--tables",
+        nargs="+",
+        choices=["1", "2", "2b", "3"],
+        default=["1", "2", "2b", "3"],
+        help="the tables to make (default all; the JSON keys of the others are empty)",
+    )
     args = harness.parse(parser)
     t0 = time.perf_counter()
     print(f"bench/compare.py, {time.strftime('%Y-%m-%d')}, one BLAS thread\n")
-    hdm05 = table_hdm05()
-    cmu = table_cmu()
-    cmu_unknown = table_cmu_unknown(["ArmCircle", "Jog", "Squat"])
-    print("Table 3. Speed and scale (fit, peak traced memory, out-of-sample projection of one point)")
-    from bench.isomap_speed import run
+    tables = set(args.tables)
+    hdm05 = table_hdm05() if "1" in tables else []
+    cmu = table_cmu() if "2" in tables else []
+    cmu_unknown = table_cmu_unknown(["ArmCircle", "Jog", "Squat"]) if "2b" in tables else []
+    speed: object = {}
+    if "3" in tables:
+        print("Table 3. Speed and scale (fit, peak traced memory, out-of-sample projection of one point)")
+        from bench.isomap_speed import run
 
-    limit = 20000 if args.full else 5000
-    speed = run([1000, 5000, 20000], sklearn_max=limit, exact_max=limit)
+        limit = 20000 if args.full else 5000
+        speed = run([1000, 5000, 20000], sklearn_max=limit, exact_max=limit)
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
     harness.finish(
         args,

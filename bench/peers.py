@@ -1,8 +1,9 @@
 """Peer methods for the side-by-side comparison (benchmark-only dependencies).
 
-Every peer works on the project's own per-frame features (per-bone rotation matrices), so the
-comparison is of the methods, not of the representation. Segment peers get a whole segment;
-stream peers get the same causal window the project's recognizer sees.
+Every peer works on the project's own per-frame features (per-bone rotation matrices, or joint
+positions on the canonical skeleton where a vocabulary of ``--features positions`` gives them),
+so the comparison is of the methods, not of the representation. Segment peers get a whole
+segment; stream peers get the same causal window the project's recognizer sees.
 """
 
 from __future__ import annotations
