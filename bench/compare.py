@@ -9,7 +9,8 @@
    0.5 s window every 12 frames and holds its label in between; per-frame accuracy on known
    classes (the project's row is ``primitives evaluate --stream``, with its 0.3 s smoothing),
    the recognized sequence as a segmentation (edit score, F1@50, runs per true segment),
-   decision time (all methods timed in batch over the windows).
+   decision time (all methods timed in batch over the windows); then the project with
+   ``--features positions`` and every peer on its features (``[positions]``).
    2b. Leave one trial and one class out: the AUROC of each method's own novelty measure
    (nearest distance, or negative log-likelihood per frame) for the unseen class's frames;
    the project's recall and false unknown rate at its threshold.
@@ -43,7 +44,7 @@ single_thread()
 import numpy as np  # noqa: E402
 
 from bench.peers import DTW1NN, PCANN, HMMPerClass, IsomapNN, Peer, RawNN, time_normalized  # noqa: E402
-from primitives.data.loading import load_labeled  # noqa: E402
+from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
 from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  # noqa: E402
 from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information  # noqa: E402
 from primitives.evaluation.report import VocabularyScores  # noqa: E402
@@ -178,6 +179,8 @@ def _hdm05_peers(
 
 
 PROJECT = "project (ST-Isomap, auto units)"
+#: Table 2's project row with ``--features positions`` (its defaults otherwise).
+PROJECT_POSITIONS = "project (ST-Isomap, auto units) [positions]"
 #: The project's rows: the defaults (``--clustering auto``), then each candidate it chooses among.
 PROJECTS = {
     PROJECT: TrainerConfig(),
@@ -195,11 +198,12 @@ class StreamResult:
 
 
 def stream_fold(
-    tr_csv: Path, te_csv: Path
+    tr_csv: Path, te_csv: Path, positions: bool = False
 ) -> tuple[dict[str, VocabularyScores], dict[str, StreamResult], np.ndarray, set[str]]:
     """The project and every peer on one split, streamed: each project row's evaluate --stream
     figures, every method's results, the test trial's true frame labels and the training labels.
-    The peers work on the default vocabulary's features."""
+    The peers work on the default vocabulary's features; with ``positions``, the project with
+    ``--features positions`` and every peer on its features too (names ending ``[positions]``)."""
     data = load_labeled(tr_csv)
     # One embedding, its units found both ways (the configurations differ only there). The
     # default's units are those of the candidate its inner folds choose: the same vocabulary as
@@ -210,9 +214,30 @@ def stream_fold(
         name: trained[config.clustering] for name, config in PROJECTS.items() if name != PROJECT
     }
     vocab = vocabs[PROJECT]
+    posed = train(data.motions, data.ranges, TrainerConfig(features="positions")) if positions else None
+    if posed is not None:
+        vocabs[PROJECT_POSITIONS] = posed
     # What evaluate --stream scores, for each project row.
     evaluations = {name: evaluate_vocabulary(v, te_csv, stream=True) for name, v in vocabs.items()}
     evaluations[PROJECT] |= {"clustering": choice.method, "clustering_scores": choice.scores}
+    test = load_labeled(te_csv)
+    truth = frame_labels(test)
+    out, y_tr = _stream_peers(vocab, data, test, "")
+    if posed is not None:
+        out |= _stream_peers(posed, data, test, " [positions]")[0]
+    ends = np.arange(0, test.motions[0].n_frames, 12)
+    for name, v in vocabs.items():
+        reduced_te = v.window_points(v.frame_features(test.motions[0].values), ends, v.manifest.window_frames)
+        t0 = time.perf_counter()
+        assign(v, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
+        out[name] = StreamResult(np.array([]), np.array([]), 1000 * (time.perf_counter() - t0) / len(ends))
+    return evaluations, out, truth, set(y_tr.tolist())
+
+
+def _stream_peers(
+    vocab: Vocabulary, data: LabeledData, test: LabeledData, suffix: str
+) -> tuple[dict[str, StreamResult], np.ndarray]:
+    """Every peer on ``vocab``'s features, streamed over the test trial; and the training labels."""
     length, every = vocab.manifest.window_frames, 12
     names = vocab.manifest.labels
     windows_tr, labels_tr = [], []
@@ -221,20 +246,12 @@ def stream_fold(
             windows_tr.append(body_features(vocab, data.motions[m].values[start:stop]))
             labels_tr.append(names[label])
     y_tr = np.array(labels_tr)
-    test = load_labeled(te_csv)
     motion = test.motions[0]
-    truth = frame_labels(test)
     feats = body_features(vocab, motion.values)
     ends = np.arange(0, motion.n_frames, every)
     windows_te = [feats[max(0, e - length + 1) : e + 1] for e in ends]
     desc_tr = vocab.runtime.training.points[vocab.points.labels >= 0]
-    reduced_te = vocab.window_points(vocab.frame_features(motion.values), ends, length)
-    desc_te = np.hstack(reduced_te)
-    out = {}
-    for name, v in vocabs.items():
-        t0 = time.perf_counter()
-        assign(v, reduced_te, stream=True)  # the project's decisions, timed in batch like the peers'
-        out[name] = StreamResult(np.array([]), np.array([]), 1000 * (time.perf_counter() - t0) / len(ends))
+    desc_te = np.hstack(vocab.window_points(vocab.frame_features(motion.values), ends, length))
     peers: list[tuple[Peer, Any, Any]] = [
         (PCANN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
         (IsomapNN(), time_normalized(windows_tr, 8), time_normalized(windows_te, 8)),
@@ -242,18 +259,19 @@ def stream_fold(
         (HMMPerClass(), windows_tr, windows_te),
         (RawNN(), desc_tr, desc_te),
     ]
+    out = {}
     for model, x_tr, x_te in peers:
         model.fit(x_tr, y_tr)
         t0 = time.perf_counter()
         decided, novelty = model.scored(x_te)
         per = 1000 * (time.perf_counter() - t0) / len(ends)
-        name = model.name if type(model) is not RawNN else "raw 1-NN (project descriptors)"
+        name = (model.name if type(model) is not RawNN else "raw 1-NN (project descriptors)") + suffix
         out[name] = StreamResult(
             np.repeat(decided, every)[: motion.n_frames].astype(object),
             np.repeat(novelty, every)[: motion.n_frames],
             per,
         )
-    return evaluations, out, truth, set(y_tr.tolist())
+    return out, y_tr
 
 
 def table_cmu() -> list[dict[str, object]]:
@@ -266,7 +284,7 @@ def table_cmu() -> list[dict[str, object]]:
     segmentation: dict[str, list[Mapping[str, Any]]] = {}
     timing: dict[str, list[float]] = {}
     for trial, tr_csv, te_csv in cmu_folds():
-        evaluations, methods, truth, known_labels = stream_fold(tr_csv, te_csv)
+        evaluations, methods, truth, known_labels = stream_fold(tr_csv, te_csv, positions=True)
         for name, r in evaluations.items():
             results.setdefault(name, []).append(figure(r, "accuracy_known"))
             segmentation.setdefault(name, []).append(r)
@@ -274,7 +292,7 @@ def table_cmu() -> list[dict[str, object]]:
         known = np.isin(truth, list(known_labels))
         spans = labelled_spans(truth != "")
         for name, result in methods.items():
-            if name in PROJECTS:
+            if name in PROJECTS or name == PROJECT_POSITIONS:
                 continue
             pred = result.predicted
             results.setdefault(name, []).append(float(np.mean(pred[known] == truth[known])))
