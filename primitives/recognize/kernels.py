@@ -37,7 +37,16 @@ from primitives.compiled import compile_kernel
 from primitives.represent.features import FeatureLayout
 from primitives.represent.pose import PoseLayout
 
-__all__ = ["describe", "nearest", "nearest_with_units", "store_features", "store_pose_features", "viterbi_step"]
+__all__ = [
+    "describe",
+    "features_of",
+    "nearest",
+    "nearest_with_units",
+    "pose_features",
+    "store_features",
+    "store_pose_features",
+    "viterbi_step",
+]
 
 _kernels: dict[str, Any] = {}
 
@@ -82,6 +91,28 @@ def store_pose_features(layout: PoseLayout, frames: np.ndarray, buffer: np.ndarr
     length = buffer.shape[0] // 2
     start = first + max(0, len(frames) - length)
     _kernel("pose_store")(frames[-length:], *layout.kernel_arrays(), buffer, start)
+
+
+def pose_features(layout: PoseLayout, values: np.ndarray) -> np.ndarray:
+    """:meth:`PoseLayout.transform` compiled, for whole motions: (n_frames, size).
+
+    The ring kernel of :func:`store_pose_features` with a ring as long as the motion, so that
+    every frame lands in its own row once (equal to the numpy path to rounding, tested).
+    """
+    values = np.atleast_2d(np.asarray(values, dtype=np.float64))
+    n = values.shape[0]
+    if n == 0:
+        return np.zeros((0, layout.size))
+    buffer = np.empty((2 * n, layout.size))
+    store_pose_features(layout, values, buffer, 0)
+    return buffer[:n].copy()
+
+
+def features_of(layout: FeatureLayout | PoseLayout, values: np.ndarray) -> np.ndarray:
+    """A substructure's per-frame features of joint-angle frames (n_frames, n_channels): the
+    positions through :func:`pose_features` (their numpy forward kinematics cost 50-100 times
+    more), the rotations through :meth:`FeatureLayout.transform` (numpy, already fast)."""
+    return pose_features(layout, values) if isinstance(layout, PoseLayout) else layout.transform(values)
 
 
 def describe(

@@ -10,6 +10,7 @@ import numpy as np
 
 from primitives.data.motion import Motion
 from primitives.errors import TrainingDataError
+from primitives.recognize.kernels import features_of
 from primitives.represent.pose import FrameLayout, frame_layouts
 from primitives.represent.substructures import Substructure, default_substructures, parse_substructures, resolve
 from primitives.training.config import TrainerConfig
@@ -71,6 +72,6 @@ def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress
     report("features", 0.0)
     features = []
     for i, m in enumerate(motions):
-        features.append([lay.transform(m.values) for lay in layouts])
+        features.append([features_of(lay, m.values) for lay in layouts])
         report("features", (i + 1) / len(motions))
     return Representation(substructures, layouts, features, first.fps)

@@ -17,6 +17,7 @@ import numpy as np
 
 from primitives.errors import VocabularyError
 from primitives.isomap.projection import StackedProjector
+from primitives.recognize.kernels import features_of
 from primitives.recognize.novelty import unit_labels
 from primitives.represent.descriptors import DescriptorSpec, window_descriptors
 from primitives.synthesis.action import ActionPrimitive
@@ -164,7 +165,7 @@ class Vocabulary:
 
     def frame_features(self, values: np.ndarray) -> list[np.ndarray]:
         """Per-substructure features of joint-angle frames (n_frames, n_channels)."""
-        return [s.layout.transform(values) for s in self.substructures]
+        return [features_of(s.layout, values) for s in self.substructures]
 
     def window_points(self, features: list[np.ndarray], ends: np.ndarray, length: int) -> list[np.ndarray]:
         """Reduced descriptors, per substructure, of the windows ending at ``ends``."""

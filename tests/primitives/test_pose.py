@@ -12,7 +12,7 @@ from primitives.data.loading import load_labeled
 from primitives.data.synthetic import perform
 from primitives.errors import TrainingDataError
 from primitives.kinematics import CANONICAL, body_frame, bone_ends
-from primitives.recognize.kernels import store_pose_features
+from primitives.recognize.kernels import features_of, pose_features, store_pose_features
 from primitives.recognize.streaming import WindowEncoder
 from primitives.represent.pose import PoseLayout
 from primitives.represent.substructures import PRESETS
@@ -91,6 +91,10 @@ def test_the_compiled_pose_features_equal_the_numpy_ones() -> None:
         first += size
     with pytest.raises(ValueError, match="frames has shape"):
         store_pose_features(layout, values[:, :5], compiled_ring, 0)
+    # Whole motions (training, segments): the same kernel, every frame in its own row.
+    np.testing.assert_allclose(pose_features(layout, values), layout.transform(values), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(features_of(layout, values), pose_features(layout, values))
+    assert pose_features(layout, values[:0]).shape == (0, layout.size)
 
 
 def test_features_auto_takes_rotations_and_says_why_where_positions_cannot_describe_the_data(tmp_path: Path) -> None:
