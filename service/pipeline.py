@@ -200,7 +200,7 @@ class PerformerPipeline:
 
     def _decide(self, decision: Decision, t: float, seq: int) -> list[BaseModel]:
         out = self._change(decision, t, seq)
-        if self.recognizer.decisions != self._revised_at:
+        if self.recognizer.revises and self.recognizer.decisions != self._revised_at:
             self._revised_at = self.recognizer.decisions
             out.extend(self._revise(t, seq))
         return out
@@ -224,7 +224,8 @@ class PerformerPipeline:
             out.append(self._action_event("end", self._current, t, seq, end=onset))
         self._current = decision
         self._started_at, self._started_seq = onset, onset_seq
-        self._timeline.start(onset_seq, decision.label)
+        if self.recognizer.revises:  # the published actions, for the decoder's revisions
+            self._timeline.start(onset_seq, decision.label)
         out.append(self._action_event("start", decision, t, seq))
         self.counts["actions"] += 1
         for match in self.matcher.push(decision.unit if decision.label != UNKNOWN else -1):

@@ -42,6 +42,7 @@ import numpy as np
 
 from primitives.recognize.decision import Decision
 from primitives.recognize.kernels import viterbi_step
+from primitives.recognize.novelty import unit_labels
 from primitives.vocab.vocabulary import UNKNOWN, base_label
 
 __all__ = [
@@ -267,9 +268,8 @@ class EvidenceDecoder:
         self.max_decisions = max_decisions
         self.lag = lag
         # The states are the labels (units "Jog" and "Jog#2" are one state), then unknown.
-        labels = list(dict.fromkeys(base_label(n) for n in self.unit_names))
-        self._labels = labels
-        self._label_of = np.array([labels.index(base_label(n)) for n in self.unit_names], dtype=np.int64)
+        self._labels = list(dict.fromkeys(base_label(n) for n in self.unit_names))
+        self._label_of = unit_labels([base_label(n) for n in self.unit_names])
         self.reset()
 
     @property

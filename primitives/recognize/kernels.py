@@ -43,6 +43,7 @@ __all__ = [
     "nearest",
     "nearest_with_units",
     "pose_features",
+    "relative_score",
     "store_features",
     "store_pose_features",
     "viterbi_step",
@@ -184,6 +185,35 @@ def nearest_with_units(
     index, d2, by_unit = np.empty(k, np.int64), np.empty(k), np.full(n_units, np.inf)
     _kernel("nearest")(point, columns, sq, index, d2, units, by_unit)
     return index, d2, by_unit
+
+
+def relative_score(by_unit: np.ndarray, label_of: np.ndarray) -> float:
+    """One window's relative novelty, compiled:
+    ``relative_novelty(label_distances(by_unit[None], label_of))[0]``
+    (:mod:`primitives.recognize.novelty`; tested equal). ``by_unit`` (n_units,) float64, each
+    unit's distance; ``label_of`` (n_units,) int64 label indices from 0, as ``unit_labels`` gives."""
+    if by_unit.shape != label_of.shape or label_of.dtype != np.int64 or by_unit.dtype != np.float64:
+        shapes = f"{by_unit.dtype} {by_unit.shape} and {label_of.dtype} {label_of.shape}"
+        raise ValueError(f"by_unit (float64) and label_of (int64) must be (n_units,), got {shapes}")
+    if label_of.size == 0 or label_of.min() < 0:
+        return 0.0
+    return float(_kernel("relative_score")(by_unit, label_of, int(label_of.max()) + 1))
+
+
+def _relative_score(by_unit: np.ndarray, label_of: np.ndarray, n_labels: int) -> float:
+    nearest = np.full(n_labels, np.inf)
+    for u in range(by_unit.shape[0]):
+        if by_unit[u] < nearest[label_of[u]]:
+            nearest[label_of[u]] = by_unit[u]
+    counted, total, least = 0, 0.0, np.inf
+    for label in range(n_labels):
+        if np.isfinite(nearest[label]):
+            counted += 1
+            total += nearest[label]
+            least = min(least, nearest[label])
+    if counted < 2 or total <= 0.0:
+        return 0.0
+    return least * counted / total
 
 
 def viterbi_step(

@@ -36,8 +36,12 @@ def label_distances(by_unit: np.ndarray, label_of: np.ndarray) -> np.ndarray:
         raise ValueError(f"by_unit {by_unit.shape} and label_of {label_of.shape} do not fit: need (m, n) and (n,)")
     n_labels = int(label_of.max()) + 1 if label_of.size else 0
     out = np.full((by_unit.shape[0], n_labels), np.inf)
-    for unit, label in enumerate(label_of):
-        np.minimum(out[:, label], by_unit[:, unit], out=out[:, label])
+    if label_of.size:
+        # The units grouped by label, each label's minimum in one call (on the live path).
+        order = np.argsort(label_of, kind="stable")
+        grouped = label_of[order]
+        starts = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1]])
+        out[:, grouped[starts]] = np.minimum.reduceat(by_unit[:, order], starts, axis=1)
     return out
 
 

@@ -31,7 +31,7 @@ from primitives.recognize.decoding import (
     MajorityDecoder,
     decisions_to_change,
 )
-from primitives.recognize.kernels import nearest, nearest_with_units
+from primitives.recognize.kernels import nearest, nearest_with_units, relative_score
 from primitives.recognize.novelty import label_distances, relative_novelty
 from primitives.recognize.streaming import WindowEncoder, points_together
 from primitives.represent.descriptors import segment_descriptor
@@ -288,6 +288,11 @@ class OnlineRecognizer:
         the evidence and segments decoders; ``None`` for the others."""
         return self.decoder.novelty if isinstance(self.decoder, EvidenceDecoder) else None
 
+    @property
+    def revises(self) -> bool:
+        """Whether the decoder may revise its newest decisions (the ``segments`` decoder)."""
+        return isinstance(self.decoder, EvidenceDecoder) and self.decoder.lag > 0
+
     def revised(self) -> list[tuple[int, str]]:
         """The newest decisions the decoder may still revise, as (frames before the newest at which
         its window ended, label on the decoder's best path), oldest first.
@@ -295,8 +300,9 @@ class OnlineRecognizer:
         Empty for a decoder that revises nothing (all but ``segments``). A frame from one of
         these decisions to the next is the decision's; the newest's label is the reported one.
         """
-        if not isinstance(self.decoder, EvidenceDecoder) or not self.decoder.lag:
+        if not self.revises:
             return []
+        assert isinstance(self.decoder, EvidenceDecoder)
         labels = self.decoder.tail()
         decided = list(self._decided)[-len(labels) :] if labels else []
         return [(self._count - frame, label) for frame, label in zip(decided, labels, strict=True)]
@@ -400,8 +406,10 @@ class OnlineRecognizer:
         source = partial(_Projection(vocab, reduced).row, 0)
         unit = int(reference.units[index[0]])
         nearest_distance = math.sqrt(d2[0]) / reference.unknown_distance
-        novel = _novel(reference, by_unit[None, :] if by_unit is not None else None)
-        flag = bool(novel[0]) if novel is not None else None
+        flag = None
+        if reference.relative_unknown is not None and by_unit is not None and reference.label_of is not None:
+            # One window: the relative novelty in one compiled call (``_novel`` for many).
+            flag = relative_score(by_unit, reference.label_of) > reference.relative_unknown
         self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit, flag))
 
     def _settle(self, newest: Decision) -> None:

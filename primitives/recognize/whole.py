@@ -110,7 +110,7 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
     distances = np.empty(n)
     seconds = np.empty(n)
     decisions: list[Decision] = []
-    timeline, reported = Timeline(), None
+    timeline, reported, taken = Timeline(), None, 0
     novelty = np.full(n, np.nan) if recognizer.novelty is not None else None
     for t, frame in enumerate(values):
         began = time.perf_counter()
@@ -124,9 +124,10 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
             reported = decision.label
         if novelty is not None:
             novelty[t] = recognizer.novelty
-        revised = recognizer.revised()
-        if revised:
-            timeline.revise(revised_segments(revised, t), t)
+        if recognizer.revises and recognizer.decisions != taken:
+            # Only a decision changes the decoder's best path.
+            taken = recognizer.decisions
+            timeline.revise(revised_segments(recognizer.revised(), t), t)
     return Recognition(
         labels=labels.astype(str),
         by_onset=timeline.labels(n).astype(str),

@@ -149,6 +149,16 @@ def _window(unit: int, near: float = 0.5, far: float = 1.0) -> Decision:
     return Decision(label, unit, 1.0, float(distances.min()), np.zeros(2), distances)
 
 
+def _windows_of(rows: list[list[float]]) -> list[Decision]:
+    """Window decisions of rows of distances to every unit (the nearest unit's; unknown beyond 1)."""
+    windows = []
+    for row in rows:
+        d = np.array(row)
+        unit = int(d.argmin()) if d.min() <= 1.0 else -1
+        windows.append(Decision(_NAMES[unit] if unit >= 0 else "unknown", unit, 1.0, float(d.min()), np.zeros(2), d))
+    return windows
+
+
 def test_the_evidence_decoder_weighs_a_change_against_its_cost() -> None:
     # Each window of b gains 1 - 0.25 = 0.75 on a: one is not enough against a cost of 1, two are.
     decoder = EvidenceDecoder(_NAMES, switch_cost=1.0, max_decisions=8)
@@ -196,11 +206,7 @@ def test_the_evidence_decoder_changes_only_on_evidence_or_at_its_bound(
     rows: list[list[float]], cost: float, most: int
 ) -> None:
     decoder = EvidenceDecoder(_NAMES, cost, most)
-    windows = []
-    for row in rows:
-        d = np.array(row)
-        unit = int(d.argmin()) if d.min() <= 1.0 else -1
-        windows.append(Decision(_NAMES[unit] if unit >= 0 else "unknown", unit, 1.0, float(d.min()), np.zeros(2), d))
+    windows = _windows_of(rows)
     reported = [decoder.push(w) for w in windows]
     labels = ["a", "b", "c"]
 
@@ -323,11 +329,7 @@ def test_the_segments_decoders_tail_is_the_newest_part_of_the_best_path(
     rows: list[list[float]], cost: float, lag: int
 ) -> None:
     decoder = EvidenceDecoder(_NAMES, cost, None, lag)
-    windows = []
-    for row in rows:
-        d = np.array(row)
-        unit = int(d.argmin()) if d.min() <= 1.0 else -1
-        windows.append(Decision(_NAMES[unit] if unit >= 0 else "unknown", unit, 1.0, float(d.min()), np.zeros(2), d))
+    windows = _windows_of(rows)
     names = ["a", "b", "c", "unknown"]
     for window, path in zip(windows, _viterbi_paths(windows, cost), strict=True):
         reported = decoder.push(window)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from primitives.recognize.novelty import label_distances, relative_novelty, unit_labels
@@ -87,3 +87,19 @@ def test_novelty_auto_takes_the_rule_that_recognizes_the_held_out_group_best(tmp
     assert plain.manifest.relative_unknown is None and plain.runtime.reference(stream=True).relative_unknown is None
     with pytest.raises(ValueError, match="trained without the relative novelty"):
         with_novelty(plain, "relative")
+
+
+@settings(deadline=None)  # the first call compiles the kernel
+@given(
+    st.lists(st.one_of(st.floats(0.0, 5.0), st.just(float("inf"))), min_size=1, max_size=12),
+    st.integers(0, 2**16),
+)
+def test_one_windows_compiled_score_is_the_batch_one(row: list[float], seed: int) -> None:
+    from primitives.recognize.kernels import relative_score
+
+    by_unit = np.array(row)
+    label_of = np.random.default_rng(seed).integers(0, 4, size=by_unit.size).astype(np.int64)
+    want = relative_novelty(label_distances(by_unit[None, :], label_of))[0]
+    assert relative_score(by_unit, label_of) == pytest.approx(want, rel=1e-12, abs=1e-12)
+    with pytest.raises(ValueError, match="must be"):
+        relative_score(by_unit, label_of.astype(np.int32))

@@ -18,18 +18,23 @@ from service.schemas import ActionEvent
 from service.settings import PipelineSettings
 
 
+def _streamed_events(pipeline: PerformerPipeline, values: np.ndarray, fps: float) -> list[ActionEvent]:
+    """Every action event of ``values`` pushed frame by frame (no frame refused), and of the flush."""
+    events: list[ActionEvent] = []
+    for seq, row in enumerate(values):
+        out, errors = pipeline.push(seq, seq / fps, row)
+        assert not errors
+        events += [e for e in out if isinstance(e, ActionEvent)]
+    return events + [e for e in pipeline.flush() if isinstance(e, ActionEvent)]
+
+
 @pytest.mark.parametrize("decoder", ["majority", "hysteresis", "evidence"])
 def test_action_events_start_at_the_decoders_onset_not_at_the_report(synthetic_vocab: Vocabulary, decoder: str) -> None:
     vocab = synthetic_vocab.with_recognizer(RecognizerSettings(decoder=decoder, min_decisions=3))
     performance = perform(seed=23)
     motion = performance.motion
     pipeline = PerformerPipeline(vocab, "p", PipelineSettings())
-    events: list[ActionEvent] = []
-    for seq, row in enumerate(motion.values):
-        out, errors = pipeline.push(seq, seq / motion.fps, row)
-        assert not errors
-        events += [e for e in out if isinstance(e, ActionEvent)]
-    events += [e for e in pipeline.flush() if isinstance(e, ActionEvent)]
+    events = _streamed_events(pipeline, motion.values, motion.fps)
     starts = [e for e in events if e.phase == "start"]
     ends = [e for e in events if e.phase == "end"]
     assert len(starts) > 5 and len(ends) == len(starts)
@@ -97,17 +102,19 @@ def test_revise_events_give_the_segments_as_the_decoder_finally_places_them(
     vocab = synthetic_vocab.with_recognizer(RecognizerSettings(decoder="segments", switch_cost=cost))
     motion = perform(seed=23).motion
     pipeline = PerformerPipeline(vocab, "p", PipelineSettings())
-    events: list[ActionEvent] = []
-    for seq, row in enumerate(motion.values):
-        out, errors = pipeline.push(seq, seq / motion.fps, row)
-        assert not errors
-        events += [e for e in out if isinstance(e, ActionEvent)]
-    events += [e for e in pipeline.flush() if isinstance(e, ActionEvent)]
+    events = _streamed_events(pipeline, motion.values, motion.fps)
     revisions = [e for e in events if e.phase == "revise"]
     assert revisions and pipeline.counts["revisions"] == len(revisions)
+    # A revision reaches back at most the lag, or (the first of a frame's) to the start of the
+    # action it goes on with, as published before.
     lag = round(vocab.recognizer.revision_seconds * motion.fps) + 2 * pipeline.recognizer.every
-    assert all(0 <= e.seq - e.start_seq <= lag or e.label == base_label(pipeline.current_label or e.label)
-               for e in revisions if e.start_seq is not None)  # fmt: skip
+    published: set[int] = set()
+    for i, event in enumerate(events):
+        assert event.start_seq is not None and event.start_seq <= event.seq
+        if event.phase == "revise" and event.seq - event.start_seq > lag:
+            first_of_frame = i == 0 or events[i - 1].phase != "revise" or events[i - 1].seq != event.seq
+            assert first_of_frame and event.start_seq in published, event
+        published.add(event.start_seq)
     # The subscriber's timeline is the one evaluate --stream scores (by onset), frame for frame.
     seen = recognize(vocab, motion)
     np.testing.assert_array_equal(_events_timeline(events, motion.n_frames).astype(str), seen.by_onset)
