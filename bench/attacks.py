@@ -208,7 +208,11 @@ def sigterm(vocab_path: Path, channels: list[str], batches: int) -> dict[str, ob
     with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
         status(session)
         pub = session.declare_publisher(keys.frame_batches(), congestion_control=zenoh.CongestionControl.BLOCK)
-        time.sleep(0.3)
+        # Frames put before the service's subscriber is matched reach no one and are counted
+        # nowhere: wait for the match (a fixed pause was too short on a loaded machine).
+        deadline = time.monotonic() + 10.0
+        while not pub.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
+            time.sleep(0.02)
         began = time.monotonic()
         for i, payload in enumerate(payloads):
             pub.put(payload)
