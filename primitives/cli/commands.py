@@ -133,12 +133,13 @@ def _clustering_summary(vocab: Vocabulary) -> str:
     """One line: how the action units were derived and, for ``auto``, why that way."""
     entry = vocab.manifest.clustering
     chosen = entry.selection
+    method = entry.method + (f", split by label into {entry.k_split}" if entry.k_split is not None else "")
     if chosen is None:
-        return f"units: {entry.method}"
+        return f"units: {method}"
     if chosen.fallback is not None:
-        return f"units: {entry.method} (auto could not choose: {chosen.fallback})"
+        return f"units: {method} (auto could not choose: {chosen.fallback})"
     scores = ", ".join(f"{name} {score:.3f}" for name, score in chosen.scores.items())
-    return f"units: {entry.method}, chosen by auto over {chosen.folds} held-out folds ({chosen.criterion}: {scores})"
+    return f"units: {method}, chosen by auto over {chosen.folds} held-out folds ({chosen.criterion}: {scores})"
 
 
 def inspect_command(parser: argparse.ArgumentParser) -> Any:

@@ -83,13 +83,15 @@ def evaluate_vocabulary(
     ``features: auto`` chose them, ``features_reason`` (the candidates' inner means, or why no
     choice was made); ``novelty`` (the unknown rule) and, where ``novelty: auto`` chose it,
     ``novelty_reason``; with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
-    ``clustering``, how the vocabulary's units were derived, and for ``auto``
+    ``clustering``, how the vocabulary's units were derived, and ``label_split``, whether
+    they were split by label; for ``auto``
     either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
     (each candidate's mean unit count), or ``clustering_fallback``.
     """
     test = test_csv if isinstance(test_csv, LabeledData) else load_labeled(test_csv)
     out: VocabularyScores = {
         "clustering": vocab.manifest.clustering.method,
+        "label_split": vocab.manifest.training.label_split,
         "features": vocab.manifest.training.features,
         "novelty": vocab.manifest.training.novelty,
         **_selection(vocab),

@@ -52,7 +52,7 @@ def train_resolved(
     selection = None
     if config.clustering == "auto" and config.units == "derived":
         choice: ClusteringChoice = resolve_clustering(motions, ranges, config, recognizer, report)
-        config = config.model_copy(update={"clustering": choice.method})
+        config = config.model_copy(update={"clustering": choice.method, "label_split": choice.label_split})
         selection = choice.entry()
     return train_fixed(motions, ranges, config, recognizer, report, selection)
 

@@ -94,6 +94,7 @@ class VocabularyScores(RangeScores):
     """``primitives evaluate --vocab FILE --test B.csv``: the scores and how the units were derived."""
 
     clustering: str
+    label_split: NotRequired[str]
     features: NotRequired[str]
     features_reason: NotRequired[str]
     novelty: NotRequired[str]

@@ -2,7 +2,9 @@
 
 The candidates (:func:`candidates`) are the two derivations that find their own unit count:
 sweep-and-prune, the paper's method, and Ward agglomeration (each followed by the merge
-across groups when ``group_merge`` is set). For each group of the training ranges (actor,
+across groups when ``group_merge`` is set); with ``label_split: auto`` each of them also split
+by its members' labels (:mod:`primitives.units.splitting`), and a named derivation is then
+chosen with or without the split the same way. For each group of the training ranges (actor,
 subject, session; a motion without one is its own group, as for the unknown threshold), both
 are trained on the other groups and score the held-out group's labelled ranges as
 ``primitives evaluate`` does: ``accuracy_known`` streamed frame by frame when the training
@@ -41,6 +43,7 @@ from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
 from primitives.training.segmentation import motion_groups
 from primitives.training.stages import iter_candidates
+from primitives.training.units import fixed_split
 from primitives.vocab.manifest import RecognizerSettings, SelectionEntry
 from primitives.vocab.vocabulary import Vocabulary
 
@@ -48,6 +51,7 @@ __all__ = [
     "CANDIDATES",
     "ClusteringChoice",
     "NoChoice",
+    "candidate_name",
     "candidates",
     "choose_clustering",
     "recognition",
@@ -61,10 +65,27 @@ CANDIDATES: tuple[str, ...] = ("sweep-prune", "ward")
 
 
 def candidates(config: TrainerConfig) -> dict[str, TrainerConfig]:
-    """The candidates of ``auto`` for ``config``: each of :data:`CANDIDATES` by name, in order
-    (the earlier wins a full tie), with ``config``'s other settings (``group_merge`` included)
-    and no behaviors."""
-    return {method: config.model_copy(update={"clustering": method, "behavior_iterations": 0}) for method in CANDIDATES}
+    """The candidates of ``auto`` for ``config``, by name, in order (the earlier wins a full tie),
+    with ``config``'s other settings (``group_merge`` included) and no behaviors.
+
+    With ``clustering: auto`` each of :data:`CANDIDATES`, else ``config``'s method; with
+    ``label_split: auto`` as well, each of them unsplit first, then split (named
+    ``<method>+split``; a named method is split only with ``label_split: on``).
+    """
+    methods = CANDIDATES if config.clustering == "auto" else (config.clustering,)
+    both = config.label_split == "auto" and config.clustering == "auto"
+    splits = ("off", "on") if both else (fixed_split(config).label_split,)
+    named = [
+        config.model_copy(update={"clustering": method, "label_split": split, "behavior_iterations": 0})
+        for split in splits
+        for method in methods
+    ]
+    return {candidate_name(each): each for each in named}
+
+
+def candidate_name(config: TrainerConfig) -> str:
+    """A candidate's name in the choice's scores: its method, ``+split`` where its units are split by label."""
+    return config.clustering + ("+split" if config.label_split == "on" else "")
 
 
 class NoChoice(ValueError):
@@ -88,6 +109,8 @@ class ClusteringChoice:
         Why nothing was chosen and the first candidate was taken.
     units : dict of str to float
         Each candidate's mean unit count over the folds (empty after a fallback).
+    label_split : {"off", "on"}
+        The chosen value of ``TrainerConfig.label_split``.
     """
 
     method: str
@@ -96,6 +119,7 @@ class ClusteringChoice:
     folds: int
     fallback: str | None = None
     units: dict[str, float] = field(default_factory=dict)
+    label_split: str = "off"
 
     def entry(self) -> SelectionEntry:
         """The choice as the vocabulary records it."""
@@ -196,7 +220,8 @@ def resolve_clustering(
     try:
         return choose_clustering(motions, ranges, config, recognizer, progress)
     except NoChoice as reason:
-        return ClusteringChoice(CANDIDATES[0], {}, None, 0, str(reason))
+        first = next(iter(candidates(config).values()))
+        return ClusteringChoice(first.clustering, {}, None, 0, str(reason), label_split=first.label_split)
 
 
 def choose_clustering(
@@ -244,4 +269,7 @@ def choose_clustering(
     )
     folds = len(per_fold[next(iter(configs))])
     choice = choose(per_fold, {name: [float(n) for n in counts] for name, counts in sizes.items()})
-    return ClusteringChoice(choice.chosen, choice.means, criterion, folds, units=choice.sizes)
+    chosen = configs[choice.chosen]
+    return ClusteringChoice(
+        chosen.clustering, choice.means, criterion, folds, units=choice.sizes, label_split=chosen.label_split
+    )

@@ -71,6 +71,13 @@ class TrainerConfig(BaseModel):
         description="derived: action units found without the labels (the paper's method); "
         "labels: one unit per training label (a supervised vocabulary)",
     )
+    label_split: Literal["off", "on", "auto"] = Field(
+        default="auto",
+        description="on: split each derived unit where its members' labels disagree, one unit per label among "
+        "them (parts smaller than the smallest unit join the nearest unit of their label); auto: with "
+        "clustering auto, each derivation is tried both ways and the same leave-one-group-out chooses "
+        "(off with a named clustering)",
+    )
     clustering: Literal["sweep-prune", "kmeans", "ward", "auto"] = Field(
         default="auto",
         description="sweep-prune: the paper's bounding boxes; kmeans: told a count; ward: Ward agglomeration, "

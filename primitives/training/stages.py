@@ -26,7 +26,7 @@ from primitives.training.embedding import Embedding, embed
 from primitives.training.progress import Progress, silent
 from primitives.training.representation import Representation, check_motions, represent
 from primitives.training.segmentation import Segmentation, segment
-from primitives.training.units import UNIT_SETTINGS, Units, cluster
+from primitives.training.units import UNIT_SETTINGS, Units, cluster, fixed_split
 from primitives.vocab.arrays import Parts, behavior_entry
 from primitives.vocab.manifest import (
     FORMAT_VERSION,
@@ -56,6 +56,7 @@ def train_fixed(
     """
     if config.clustering == "auto" and config.units == "derived":
         raise ValueError("train_fixed needs a unit derivation, not 'auto' (train() chooses one first)")
+    config = fixed_split(config)
     check_motions(motions)
     rep = represent(motions, config, report)
     seg = segment(motions, ranges, config, rep)
@@ -104,11 +105,11 @@ def iter_candidates(
     configs = (
         dict(methods)
         if isinstance(methods, Mapping)
-        else {method: config.model_copy(update={"clustering": method}) for method in methods}
+        else {method: fixed_split(config.model_copy(update={"clustering": method})) for method in methods}
     )
     shared = set(TrainerConfig.model_fields) - UNIT_SETTINGS - {"behavior_iterations"}
     for name, each in configs.items():
-        if each.clustering == "auto":
+        if "auto" in (each.clustering, each.label_split):
             raise ValueError(f"methods must name unit derivations, not 'auto' (candidate {name!r})")
         differ = sorted(key for key in shared if getattr(each, key) != getattr(config, key))
         if differ:

@@ -21,14 +21,23 @@ from primitives.training.segmentation import Segmentation
 from primitives.units.agglomeration import ward_clusters
 from primitives.units.clustering import kmeans, relabel_by_size, sweep_and_prune_clusters
 from primitives.units.merging import merge_across_groups
+from primitives.units.splitting import split_by_label
 from primitives.vocab.manifest import ClusteringEntry, UnitEntry
 
-__all__ = ["UNIT_SETTINGS", "Units", "cluster", "median_run_frames"]
+__all__ = ["UNIT_SETTINGS", "Units", "cluster", "fixed_split", "median_run_frames"]
 
 #: The ``TrainerConfig`` fields that only this stage reads: how the units are derived from the
 #: embedding. Candidates that differ only in these can share the stages before it.
 UNIT_SETTINGS: frozenset[str] = frozenset(
-    {"clustering", "n_clusters", "group_merge", "cluster_radius", "cluster_min_core", "cluster_min_share"}
+    {
+        "clustering",
+        "n_clusters",
+        "group_merge",
+        "label_split",
+        "cluster_radius",
+        "cluster_min_core",
+        "cluster_min_share",
+    }
 )
 
 
@@ -69,8 +78,8 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
     ValueError
         ``units="labels"`` with training points that have no label.
     """
-    if config.clustering == "auto" and config.units == "derived":
-        raise ValueError("clustering 'auto' is resolved by train() before the units are derived")
+    if config.units == "derived" and "auto" in (config.clustering, config.label_split):
+        raise ValueError("clustering and label_split 'auto' are resolved by train() before the units are derived")
     report("cluster", 0.0)
     n = len(seg.segments)
     labels = sorted({s.label for s in seg.segments if s.label is not None})
@@ -109,9 +118,21 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
         groups = seg.motion_groups[[s.motion for s in seg.segments]]
         of_point, merges = merge_across_groups(emb.body, of_point, groups, config.group_merge)
         info = info.model_copy(update={"merges": merges})
+    if config.units == "derived" and config.label_split == "on":
+        of_point = split_by_label(emb.body, of_point, point_labels, _min_size(n, config))
+        info = info.model_copy(update={"k_split": int(of_point.max()) + 1})
     report("cluster", 1.0)
     durations = median_run_frames(of_point, seg.segments, seg.sequence)
     return Units(of_point, _name_units(of_point, seg.segments, durations), info, labels, point_labels)
+
+
+def fixed_split(config: TrainerConfig) -> TrainerConfig:
+    """``config`` with ``label_split: auto`` taken as ``off`` where the unit derivation is named:
+    ``auto`` is chosen together with ``clustering: auto``, and a named derivation is split only
+    when asked (``on``)."""
+    if config.label_split == "auto" and config.clustering != "auto":
+        return config.model_copy(update={"label_split": "off"})
+    return config
 
 
 def _min_size(n: int, config: TrainerConfig) -> int:

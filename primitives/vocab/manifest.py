@@ -121,6 +121,7 @@ class ClusteringEntry(_Model):
     min_core: int | None = Field(default=None, ge=1, description="sweep-and-prune core threshold")
     k: int | None = Field(default=None, ge=1, description="k-means or Ward clusters (before any merge)")
     merges: int | None = Field(default=None, ge=0, description="units merged across groups (group_merge)")
+    k_split: int | None = Field(default=None, ge=1, description="units after splitting them by label (label_split)")
     selection: SelectionEntry | None = Field(default=None, description="set when the method was chosen (auto)")
 
 

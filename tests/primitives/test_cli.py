@@ -54,7 +54,8 @@ def test_train_inspect_plot_on_the_embedded_default(tmp_path: Path, capsys: pyte
     assert all(set(u) == UnitSummary.__required_keys__ for u in info["units"])
     assert info["primitives"] and all(set(p) == PrimitiveSummary.__required_keys__ for p in info["primitives"])
     selection = info["clustering"]["selection"]
-    assert info["clustering"]["method"] == take(selection["scores"], selection["units"])
+    split = "+split" if "k_split" in info["clustering"] else ""
+    assert info["clustering"]["method"] + split == take(selection["scores"], selection["units"])
     assert main(["inspect", str(out)]) == 0
     assert "action units:" in capsys.readouterr().out
     png = tmp_path / "v.png"
@@ -135,9 +136,10 @@ def test_evaluate_cv_leaves_one_group_out(tmp_path: Path, capsys: pytest.Capture
     # The default --clustering auto chooses inside each fold, on its training groups only (nested).
     for fold in result["folds"]:
         scores = fold["clustering_scores"]
-        assert list(scores) == ["sweep-prune", "ward"] and fold["clustering_criterion"] == "accuracy"
-        assert list(fold["clustering_units"]) == list(scores)
-        assert fold["clustering"] == take(scores, fold["clustering_units"])
+        assert list(scores) == ["sweep-prune", "ward", "sweep-prune+split", "ward+split"]
+        assert fold["clustering_criterion"] == "accuracy" and list(fold["clustering_units"]) == list(scores)
+        split = "+split" if fold["label_split"] == "on" else ""
+        assert fold["clustering"] + split == take(scores, fold["clustering_units"])
         assert "clustering_fallback" not in fold
     # One group cannot be held out: the paper's method, and the user is told why.
     train_csv = tmp_path / "alice-labels.csv"

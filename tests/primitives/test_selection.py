@@ -9,7 +9,14 @@ import pytest
 
 from primitives.data.synthetic import default_training_set, perform
 from primitives.evaluation.contract import score_ranges
-from primitives.evaluation.selection import CANDIDATES, NoChoice, candidates, choose_clustering, take
+from primitives.evaluation.selection import (
+    CANDIDATES,
+    NoChoice,
+    candidate_name,
+    candidates,
+    choose_clustering,
+    take,
+)
 from primitives.segment.spans import TrainingRange
 from primitives.training.trainer import TrainerConfig, train, train_candidates
 from primitives.vocab.manifest import SelectionEntry
@@ -51,7 +58,7 @@ def test_candidates_trained_together_equal_each_trained_alone(two_performances) 
     assert vocab.manifest.training.group_merge == 2.0 and vocab.manifest.clustering.merges is not None
     selection = vocab.manifest.clustering.selection
     assert selection is not None and selection.units
-    assert np.array_equal(vocab.units, merged[vocab.manifest.clustering.method].units)
+    assert np.array_equal(vocab.units, merged[candidate_name(vocab.manifest.training)].units)
 
 
 def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type: ignore[no-untyped-def]
@@ -65,7 +72,8 @@ def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type:
     assert list(selection.scores) == list(selection.units) == list(named)
     # The best mean wins; among equal means the fewest units, then the paper's method.
     best = take(selection.scores, selection.units)
-    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == best
+    assert candidate_name(vocab.manifest.training) == best
+    assert vocab.manifest.clustering.method == vocab.manifest.training.clustering == named[best].clustering
     # Each score is the held-out group's accuracy, and each size its unit count, recomputed here
     # by hand for the two folds.
     for name, each in named.items():
@@ -79,7 +87,9 @@ def test_auto_takes_the_candidate_that_recognizes_held_out_groups_best(  # type:
         assert selection.scores[name] == pytest.approx(np.mean(folds))
         assert selection.units[name] == pytest.approx(np.mean(sizes))
     # The choice's units are those of training with the chosen settings directly.
-    direct = train(motions, ranges, TrainerConfig(clustering=best))
+    direct = train(
+        motions, ranges, named[best].model_copy(update={"behavior_iterations": TrainerConfig().behavior_iterations})
+    )
     assert np.array_equal(vocab.units, direct.units)
     loaded = Vocabulary.load(vocab.save(tmp_path / "auto.vocab"))
     assert loaded.manifest.clustering == vocab.manifest.clustering
@@ -166,14 +176,17 @@ def test_equal_scores_go_to_the_fewest_units_then_the_first() -> None:
 
 
 def test_candidates_are_the_two_derivations_with_the_users_other_settings() -> None:
+    # By default each derivation unsplit, then split by label (label_split: auto).
     default = candidates(TrainerConfig())
-    assert list(default) == list(CANDIDATES)
-    assert [(c.clustering, c.group_merge, c.behavior_iterations) for c in default.values()] == [
-        ("sweep-prune", None, 0),
-        ("ward", None, 0),
+    assert list(default) == [*CANDIDATES, *(f"{method}+split" for method in CANDIDATES)]
+    assert [(c.clustering, c.label_split, c.group_merge, c.behavior_iterations) for c in default.values()] == [
+        ("sweep-prune", "off", None, 0),
+        ("ward", "off", None, 0),
+        ("sweep-prune", "on", None, 0),
+        ("ward", "on", None, 0),
     ]
-    # Merging, when asked for, applies to both.
-    asked = candidates(TrainerConfig(group_merge=1.5, n_neighbors=5))
+    # Merging, when asked for, applies to all.
+    asked = candidates(TrainerConfig(group_merge=1.5, n_neighbors=5, label_split="off"))
     assert [(c.clustering, c.group_merge, c.n_neighbors) for c in asked.values()] == [
         ("sweep-prune", 1.5, 5),
         ("ward", 1.5, 5),
@@ -181,3 +194,40 @@ def test_candidates_are_the_two_derivations_with_the_users_other_settings() -> N
     # A record gives sizes only of the scored candidates.
     with pytest.raises(ValueError, match="without a score"):
         SelectionEntry(folds=1, scores={"ward": 1.0}, criterion="accuracy", units={"kmeans": 3.0})
+
+
+def test_label_split_auto_tries_each_derivation_both_ways(two_performances) -> None:  # type: ignore[no-untyped-def]
+    both = candidates(TrainerConfig(label_split="auto"))
+    assert list(both) == ["sweep-prune", "ward", "sweep-prune+split", "ward+split"]
+    assert [(c.clustering, c.label_split) for c in both.values()] == [
+        ("sweep-prune", "off"),
+        ("ward", "off"),
+        ("sweep-prune", "on"),
+        ("ward", "on"),
+    ]
+    # A named derivation is split only when asked.
+    assert [(c.clustering, c.label_split) for c in candidates(TrainerConfig(clustering="ward")).values()] == [
+        ("ward", "off")
+    ]
+    assert list(candidates(TrainerConfig(label_split="on"))) == ["sweep-prune+split", "ward+split"]
+    motions, ranges = two_performances
+    vocab = train(motions, ranges, TrainerConfig(label_split="auto", behavior_iterations=0))
+    selection = vocab.manifest.clustering.selection
+    assert selection is not None and list(selection.scores) == list(both)
+    best = take(selection.scores, selection.units)
+    chosen = both[best]
+    assert (vocab.manifest.training.clustering, vocab.manifest.training.label_split) == (
+        chosen.clustering,
+        chosen.label_split,
+    )
+    assert (vocab.manifest.clustering.k_split is not None) == (chosen.label_split == "on")
+    direct = train(motions, ranges, chosen.model_copy(update={"behavior_iterations": 0}))
+    assert np.array_equal(vocab.units, direct.units)
+    # A named derivation trains as it did: unsplit.
+    ward = train(motions, ranges, TrainerConfig(clustering="ward", behavior_iterations=0))
+    assert ward.manifest.training.label_split == "off" and ward.manifest.clustering.selection is None
+    # Without labels there is nothing to split by or choose on: unsplit, and the reason kept.
+    blank = [TrainingRange(r.motion, r.start, r.stop, None) for r in ranges]
+    plain = train(motions, blank, TrainerConfig(label_split="auto", behavior_iterations=0))
+    assert plain.manifest.training.label_split == "off" and plain.manifest.clustering.selection is not None
+    assert plain.manifest.clustering.selection.fallback is not None
