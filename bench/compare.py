@@ -49,12 +49,13 @@ from primitives.evaluation.contract import evaluate_vocabulary, unit_agreement  
 from primitives.evaluation.metrics import adjusted_rand_index, auroc, macro_f1, normalized_mutual_information  # noqa: E402
 from primitives.evaluation.report import VocabularyScores  # noqa: E402
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores  # noqa: E402
-from primitives.evaluation.selection import CANDIDATES, resolve_clustering  # noqa: E402
+from primitives.evaluation.selection import CANDIDATES, candidate_name, candidates, resolve_clustering  # noqa: E402
 from primitives.recognize.recognizer import assign, classify_segment  # noqa: E402
 from primitives.represent.descriptors import segment_descriptor  # noqa: E402
 from primitives.training.config import TrainerConfig  # noqa: E402
 from primitives.training.trainer import train, train_candidates  # noqa: E402
 from primitives.units.clustering import kmeans  # noqa: E402
+from primitives.vocab.manifest import RecognizerSettings  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary, base_label  # noqa: E402
 
 
@@ -102,7 +103,7 @@ def table_hdm05() -> list[dict[str, object]]:
         pred = np.array([base_label(classify_segment(trained, v).label) for v, _ in te])
         ms = 1000 * (time.perf_counter() - t0) / len(te)
         ua = unit_agreement(trained)
-        method = trained.manifest.clustering.method
+        method = candidate_name(trained.manifest.training)
         how = f"auto: {method}" if config.clustering == "auto" else method
         name = f"project (ST-Isomap, {how}, {trained.n_units} units)"
         out.append(
@@ -121,7 +122,7 @@ def table_hdm05() -> list[dict[str, object]]:
     pred = np.array([base_label(classify_segment(posed, v).label) for v, _ in te])
     ms = 1000 * (time.perf_counter() - t0) / len(te)
     ua = unit_agreement(posed)
-    name = f"project (ST-Isomap, auto: {posed.manifest.clustering.method}, {posed.n_units} units) [positions]"
+    name = f"project (ST-Isomap, auto: {candidate_name(posed.manifest.training)}, {posed.n_units} units) [positions]"
     print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
     out.append(
         {"method": name, "features": "positions", "accuracy": float(np.mean(pred == y_te))}
@@ -181,6 +182,8 @@ def _hdm05_peers(
 PROJECT = "project (ST-Isomap, auto units)"
 #: Table 2's project row with ``--features positions`` (its defaults otherwise).
 PROJECT_POSITIONS = "project (ST-Isomap, auto units) [positions]"
+#: Table 2b's row of the default vocabulary with ``--decoder segments``: its novelty over time.
+PROJECT_SEGMENTS = "project (ST-Isomap, auto units), segments decoder"
 #: The project's rows: the defaults (``--clustering auto``), then each candidate it chooses among.
 PROJECTS = {
     PROJECT: TrainerConfig(),
@@ -198,19 +201,28 @@ class StreamResult:
 
 
 def stream_fold(
-    tr_csv: Path, te_csv: Path, positions: bool = False
+    tr_csv: Path, te_csv: Path, positions: bool = False, decoder: bool = False
 ) -> tuple[dict[str, VocabularyScores], dict[str, StreamResult], np.ndarray, set[str]]:
     """The project and every peer on one split, streamed: each project row's evaluate --stream
     figures, every method's results, the test trial's true frame labels and the training labels.
     The peers work on the default vocabulary's features; with ``positions``, the project with
-    ``--features positions`` and every peer on its features too (names ending ``[positions]``)."""
+    ``--features positions`` and every peer on its features too (names ending ``[positions]``);
+    with ``decoder``, the default vocabulary also with the segments decoder
+    (:data:`PROJECT_SEGMENTS`, evaluate --stream figures only)."""
     data = load_labeled(tr_csv)
     # One embedding, its units found both ways (the configurations differ only there). The
     # default's units are those of the candidate its inner folds choose: the same vocabulary as
     # training with auto (tests/primitives/test_selection.py), trained once.
+    # With label_split auto the candidates include each derivation split by label: the default's
+    # row is the one chosen, the other rows each derivation as named (unsplit).
     choice = resolve_clustering(data.motions, data.ranges, TrainerConfig())
-    trained = train_candidates(data.motions, data.ranges, TrainerConfig(), CANDIDATES)
-    vocabs = {PROJECT: trained[choice.method]} | {
+    behaviors = TrainerConfig().behavior_iterations
+    named = {
+        name: each.model_copy(update={"behavior_iterations": behaviors})
+        for name, each in candidates(TrainerConfig()).items()
+    }
+    trained = train_candidates(data.motions, data.ranges, TrainerConfig(), named)
+    vocabs = {PROJECT: trained[choice.name]} | {
         name: trained[config.clustering] for name, config in PROJECTS.items() if name != PROJECT
     }
     vocab = vocabs[PROJECT]
@@ -220,6 +232,9 @@ def stream_fold(
     # What evaluate --stream scores, for each project row.
     evaluations = {name: evaluate_vocabulary(v, te_csv, stream=True) for name, v in vocabs.items()}
     evaluations[PROJECT] |= {"clustering": choice.method, "clustering_scores": choice.scores}
+    if decoder:
+        segments = vocabs[PROJECT].with_recognizer(RecognizerSettings(decoder="segments"))
+        evaluations[PROJECT_SEGMENTS] = evaluate_vocabulary(segments, te_csv, stream=True)
     test = load_labeled(te_csv)
     truth = frame_labels(test)
     out, y_tr = _stream_peers(vocab, data, test, "")
@@ -335,9 +350,12 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
     recall: dict[str, list[float]] = {}
     false_unknown: dict[str, list[float]] = {}
     for held, trial, tr, te in cmu_class_folds(classes):
-        evaluations, methods, truth, _ = stream_fold(tr, te)
+        evaluations, methods, truth, _ = stream_fold(tr, te, decoder=True)
         for name, r in evaluations.items():
-            aurocs.setdefault(name, []).append(figure(r, "unknown_auroc"))
+            # The segments decoder's row: the AUROC of its own novelty, not of the distance
+            # (which is the default row's).
+            key = "unknown_auroc_decoder" if name == PROJECT_SEGMENTS else "unknown_auroc"
+            aurocs.setdefault(name, []).append(figure(r, key))
             recall.setdefault(name, []).append(figure(r, "unknown_recall"))
             false_unknown.setdefault(name, []).append(figure(r, "false_unknown_rate"))
         labelled = truth != ""
@@ -351,13 +369,16 @@ def table_cmu_unknown(classes: list[str]) -> list[dict[str, object]]:
     for name, values in aurocs.items():
         row: dict[str, object] = {"method": name, "unknown_auroc": values, "mean_unknown_auroc": float(np.mean(values))}
         extra = "- | -"
-        if name in PROJECTS:
+        if name in PROJECTS or name == PROJECT_SEGMENTS:
             rate, fu = float(np.mean(recall[name])), float(np.mean(false_unknown[name]))
             row |= {"unknown_recall": rate, "false_unknown_rate": fu}
             extra = f"{rate:.3f} | {fu:.3f}"
         rows.append(row)
         print(f"| {name} | {np.mean(values):.3f} ({min(values):.3f}-{max(values):.3f}) | {extra} |")
-    print("Only the project decides `unknown`; the peers' AUROC is from their own distance or likelihood.")
+    print(
+        "Only the project decides `unknown`; the peers' AUROC is from their own distance or likelihood, "
+        "the segments decoder's from its novelty over time (the best unknown path's lead)."
+    )
     print()
     return rows
 

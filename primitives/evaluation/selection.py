@@ -121,6 +121,11 @@ class ClusteringChoice:
     units: dict[str, float] = field(default_factory=dict)
     label_split: str = "off"
 
+    @property
+    def name(self) -> str:
+        """The chosen candidate's name in ``scores`` (:func:`candidate_name`)."""
+        return self.method + ("+split" if self.label_split == "on" else "")
+
     def entry(self) -> SelectionEntry:
         """The choice as the vocabulary records it."""
         return SelectionEntry.model_validate(

@@ -215,6 +215,7 @@ def test_label_split_auto_tries_each_derivation_both_ways(two_performances) -> N
     selection = vocab.manifest.clustering.selection
     assert selection is not None and list(selection.scores) == list(both)
     best = take(selection.scores, selection.units)
+    assert choose_clustering(motions, ranges, TrainerConfig(label_split="auto", behavior_iterations=0)).name == best
     chosen = both[best]
     assert (vocab.manifest.training.clustering, vocab.manifest.training.label_split) == (
         chosen.clustering,
