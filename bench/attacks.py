@@ -36,7 +36,7 @@ single_thread()
 import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
 
-from bench.soak import Service, free_port, status  # noqa: E402
+from bench.soak import Service, free_port, status, wait_matched  # noqa: E402
 from clients.fuzz import hostile_messages  # noqa: E402
 from primitives.data.synthetic import default_training_set  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
@@ -208,11 +208,7 @@ def sigterm(vocab_path: Path, channels: list[str], batches: int) -> dict[str, ob
     with zenoh.open(zenoh_config("peer", connect=[endpoint])) as session:
         status(session)
         pub = session.declare_publisher(keys.frame_batches(), congestion_control=zenoh.CongestionControl.BLOCK)
-        # Frames put before the service's subscriber is matched reach no one and are counted
-        # nowhere: wait for the match (a fixed pause was too short on a loaded machine).
-        deadline = time.monotonic() + 10.0
-        while not pub.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
-            time.sleep(0.02)
+        wait_matched(pub)
         began = time.monotonic()
         for i, payload in enumerate(payloads):
             pub.put(payload)

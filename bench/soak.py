@@ -92,6 +92,17 @@ class Service:
         return Path(self.log.name).read_text(errors="replace")
 
 
+def wait_matched(publisher: zenoh.Publisher, seconds: float = 10.0) -> None:
+    """Wait until ``publisher`` has a matching subscriber (the service's), at most ``seconds``.
+
+    Frames put before the match reach no one and are counted nowhere; a fixed pause is too
+    short on a loaded machine.
+    """
+    deadline = time.monotonic() + seconds
+    while not publisher.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
+        time.sleep(0.02)
+
+
 def status(session: zenoh.Session, query: str = "", tries: int = 100) -> tuple[Status, int]:
     for _ in range(tries):
         for reply in session.get(keys.status(instance="soak") + query, timeout=2.0):
@@ -141,7 +152,8 @@ def malformed(
 
     sub = session.declare_subscriber(keys.actions(performer="good"), on_action)
     good = session.declare_publisher(keys.frames(performer="good"), congestion_control=BLOCK)
-    time.sleep(0.5)
+    wait_matched(good)
+    time.sleep(0.5)  # and the service's route back to the action subscriber
     hostile = hostile_messages(channels, n, seed=11)
     per_frame = n // len(values) + 1
     expected: Counter[str] = Counter()
@@ -217,7 +229,8 @@ def flood(session: zenoh.Session, endpoint: str, pid: int, channels: list[str], 
 
     sub = session.declare_subscriber(keys.actions(performer="legit"), on_action)
     pub = session.declare_publisher(keys.frames(performer="legit"), congestion_control=BLOCK)
-    time.sleep(0.5)
+    wait_matched(pub)
+    time.sleep(0.5)  # and the service's route back to the action subscriber
     context = multiprocessing.get_context("spawn")
     done = context.Event()
     flooder = context.Process(target=_flood, args=(endpoint, n, lid, len(channels), done))
