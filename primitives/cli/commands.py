@@ -122,7 +122,9 @@ def train_command(parser: argparse.ArgumentParser) -> Any:
             features, decoder = vocab.manifest.features_reason, vocab.recognizer.decoder_reason
             # A reason begins with what was chosen: "ward (auto: ...)".
             print(f"features: {features or vocab.manifest.training.features}")
-            print(f"novelty: {vocab.manifest.novelty_reason or vocab.manifest.training.novelty}")
+            source = vocab.manifest.novelty_source
+            by = f", decided on {source.training.features}" if source is not None else ""
+            print(f"novelty: {vocab.manifest.novelty_reason or vocab.manifest.training.novelty}{by}")
             print(f"decoder: {decoder or vocab.recognizer.decoder}")
         return 0
 

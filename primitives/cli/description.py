@@ -56,6 +56,7 @@ class Description(TypedDict):
     features_reason: str
     novelty: str
     novelty_reason: str
+    novelty_features: str
     window_frames: int | None
     points: int
     motions: list[str]
@@ -80,6 +81,7 @@ def describe(vocab: Vocabulary) -> Description:
         "features_reason": m.features_reason,
         "novelty": m.training.novelty,
         "novelty_reason": m.novelty_reason,
+        "novelty_features": m.novelty_source.training.features if m.novelty_source is not None else m.training.features,
         "window_frames": m.window_frames,
         "points": m.n_points,
         "motions": [e.name for e in m.motions],

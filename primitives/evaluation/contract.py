@@ -82,7 +82,8 @@ def evaluate_vocabulary(
     Besides :func:`score_ranges`' keys: ``features`` (what motions are compared by) and, where
     ``features: auto`` chose them, ``features_reason`` (the candidates' inner means, or why no
     choice was made); ``novelty`` (the unknown rule) and, where ``novelty: auto`` chose it,
-    ``novelty_reason``; with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
+    ``novelty_reason``; ``novelty_features`` (the features of the novelty source that decides
+    ``unknown``, or ``same``); with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
     ``clustering``, how the vocabulary's units were derived, and ``label_split``, whether
     they were split by label; for ``auto``
     either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
@@ -94,6 +95,7 @@ def evaluate_vocabulary(
         "label_split": vocab.manifest.training.label_split,
         "features": vocab.manifest.training.features,
         "novelty": vocab.manifest.training.novelty,
+        "novelty_features": source.training.features if (source := vocab.manifest.novelty_source) else "same",
         **_selection(vocab),
         **score_ranges(vocab, test.motions, test.ranges, stream),
     }

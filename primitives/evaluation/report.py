@@ -99,6 +99,7 @@ class VocabularyScores(RangeScores):
     features_reason: NotRequired[str]
     novelty: NotRequired[str]
     novelty_reason: NotRequired[str]
+    novelty_features: NotRequired[str]
     decoder_reason: NotRequired[str]
     clustering_scores: NotRequired[dict[str, float]]
     clustering_criterion: NotRequired[str | None]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
@@ -38,7 +39,16 @@ from primitives.represent.descriptors import segment_descriptor
 from primitives.vocab.runtime import Reference
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary
 
-__all__ = ["TOGETHER_FROM", "Decision", "OnlineRecognizer", "assign", "classify_segment", "extend_together"]
+__all__ = [
+    "TOGETHER_FROM",
+    "Decision",
+    "OnlineRecognizer",
+    "SourceNovelty",
+    "assign",
+    "classify_segment",
+    "extend_together",
+    "source_novel",
+]
 
 #: Decisions of one vocabulary due at once from which :func:`extend_together` makes them in one
 #: stack of products: below it, one by one through the compiled kernels is faster (per
@@ -48,7 +58,11 @@ TOGETHER_FROM = 8
 
 
 def assign(
-    vocab: Vocabulary, reduced: list[np.ndarray], stream: bool = False, per_unit: bool = False
+    vocab: Vocabulary,
+    reduced: list[np.ndarray],
+    stream: bool = False,
+    per_unit: bool = False,
+    novel: SourceNovelty | None = None,
 ) -> list[Decision]:
     """Decide for points given as reduced descriptors, one (m, p_s) array per substructure.
 
@@ -56,6 +70,8 @@ def assign(
     instead of its training segments; a sliding window is then compared with windows cut
     the same way, not with segments aligned to action boundaries. ``per_unit``: every
     decision also carries the distance to each unit (:attr:`Decision.unit_distances`).
+    ``novel``: which points are ``unknown`` and at what distance, decided by the vocabulary's
+    novelty source (:func:`source_novel`) instead of by its own rule.
     """
     body = np.hstack(reduced)
     reference = vocab.runtime.reference(stream)
@@ -69,7 +85,7 @@ def assign(
     threshold = reference.unknown_distance
     wanted = per_unit or reference.relative_unknown is not None
     by_unit = np.sqrt(reference.nearest_by_unit(d2, vocab.n_units)) / threshold if wanted else None
-    return _decisions(vocab, reduced, reference, nn, nn_d, by_unit)
+    return _decisions(vocab, reduced, reference, nn, nn_d, by_unit, novel)
 
 
 def _decisions(
@@ -79,8 +95,10 @@ def _decisions(
     nn: np.ndarray,
     nn_d: np.ndarray,
     by_unit: np.ndarray | None,
+    given: SourceNovelty | None = None,
 ) -> list[Decision]:
-    """The decisions of points whose nearest reference points are ``nn`` (m, k) at distances ``nn_d``."""
+    """The decisions of points whose nearest reference points are ``nn`` (m, k) at distances ``nn_d``
+    (``given``: which are ``unknown``, and their distances, by the novelty source instead)."""
     threshold = reference.unknown_distance
     voters = reference.units[nn]
     m = nn.shape[0]
@@ -94,8 +112,8 @@ def _decisions(
         np.add.at(votes, (rows[:, None], voters), 1.0 / (nn_d + 1e-9 * threshold))
         winners = votes.argmax(axis=1)
         confidence = votes[rows, winners] / votes.sum(axis=1)
-    nearest = nn_d.min(axis=1) / threshold
-    novel = _novel(reference, by_unit)
+    nearest = nn_d.min(axis=1) / threshold if given is None else given.distance
+    novel = given.novel if given is not None else _novel(reference, by_unit)
     projection = _Projection(vocab, reduced)
     names = vocab.unit_names
     return [
@@ -120,6 +138,55 @@ def _novel(reference: Reference, by_unit: np.ndarray | None) -> np.ndarray | Non
     if by_unit is None or reference.label_of is None:
         raise ValueError("the relative novelty needs the distances to every unit and the units' labels")
     return relative_novelty(label_distances(by_unit, reference.label_of)) > reference.relative_unknown
+
+
+@dataclass(frozen=True)
+class SourceNovelty:
+    """What a novelty source (``Vocabulary.novelty_source``) says of some points.
+
+    Attributes
+    ----------
+    novel : ndarray of shape (m,) of bool
+        Which are ``unknown`` by the source's rule.
+    distance : ndarray of shape (m,)
+        Each one's distance to the source's nearest reference point, in units of its threshold
+        (what the decisions then report as :attr:`Decision.distance`).
+    """
+
+    novel: np.ndarray
+    distance: np.ndarray
+
+
+def source_novel(vocab: Vocabulary, values: np.ndarray, ends: np.ndarray | None = None) -> SourceNovelty | None:
+    """What the vocabulary's novelty source says of the windows (or, with ``ends`` None, the
+    whole segment) of frames ``values``; ``None`` without a novelty source.
+
+    ``ends``: the last frame of each window of ``vocab.manifest.window_frames`` frames.
+    """
+    source = vocab.novelty_source
+    if source is None:
+        return None
+    if ends is None:
+        decisions = [classify_segment(source, values)]
+    else:
+        points = source.window_points(source.frame_features(values), ends, vocab.manifest.window_frames)
+        decisions = assign(source, points, stream=True)
+    return SourceNovelty(
+        np.array([d.label == UNKNOWN for d in decisions]), np.array([d.distance for d in decisions], dtype=np.float64)
+    )
+
+
+def _window_novel(vocab: Vocabulary, point: np.ndarray) -> tuple[bool, float]:
+    """Whether ``vocab``'s own rule calls one window's point (its encoder's) ``unknown``, and
+    its nearest distance in units of the threshold, through the compiled kernels."""
+    reference = vocab.runtime.reference(stream=True)
+    if reference.relative_unknown is not None and reference.label_of is not None:
+        _, d2, by_unit = nearest_with_units(point, reference.columns, reference.sq, reference.units, vocab.n_units, 1)
+        score = relative_score(np.sqrt(by_unit) / reference.unknown_distance, reference.label_of)
+        return bool(score > reference.relative_unknown), math.sqrt(d2[0]) / reference.unknown_distance
+    _, d2 = nearest(point, reference.columns, reference.sq, 1)
+    distance = math.sqrt(d2[0]) / reference.unknown_distance
+    return distance > 1.0, distance
 
 
 def _decision(
@@ -168,11 +235,11 @@ def classify_segment(vocab: Vocabulary, values: np.ndarray) -> Decision:
         reduced = [
             s.reduce(segment_descriptor(f, spec)[None, :]) for s, f in zip(vocab.substructures, feats, strict=True)
         ]
-        return assign(vocab, reduced)[0]
+        return assign(vocab, reduced, novel=source_novel(vocab, values))[0]
     length, hop = vocab.manifest.window_frames, vocab.manifest.hop_frames
     n = values.shape[0]
     ends = np.arange(min(length, n) - 1, n, hop)
-    decisions = assign(vocab, vocab.window_points(feats, ends, length))
+    decisions = assign(vocab, vocab.window_points(feats, ends, length), novel=source_novel(vocab, values, ends))
     counts = Counter(d.label for d in decisions)
     label, count = counts.most_common(1)[0]
     chosen = [d for d in decisions if d.label == label]
@@ -249,6 +316,9 @@ class OnlineRecognizer:
         relative = vocab.runtime.reference(stream=True).relative_unknown is not None
         self._per_unit = isinstance(self.decoder, EvidenceDecoder) or relative
         self._window = WindowEncoder(vocab, self.length)
+        # The novelty source's own window over the same frames, when it decides unknown.
+        source = vocab.novelty_source
+        self._novelty_window = WindowEncoder(source, self.length) if source is not None else None
         self._channels = len(vocab.channels)
         self._count = 0
         self._current: Decision | None = None
@@ -261,6 +331,8 @@ class OnlineRecognizer:
     def reset(self) -> None:
         """Forget the stream so far."""
         self._window.reset()
+        if self._novelty_window is not None:
+            self._novelty_window.reset()
         self.decoder.reset()
         self._decisions = 0
         self._count = 0
@@ -376,6 +448,8 @@ class OnlineRecognizer:
             due = self.frames_to_decision
             block, frames = frames[:due], frames[due:]
             self._window.extend(block)
+            if self._novelty_window is not None:
+                self._novelty_window.extend(block)
             self._count += block.shape[0]
             if block.shape[0] == due:
                 self._decide()
@@ -398,9 +472,15 @@ class OnlineRecognizer:
         else:
             index, d2 = nearest(point, reference.columns, reference.sq, k)
         reduced = self._window.split(point)
+        given = None
+        if self._novelty_window is not None:
+            assert vocab.novelty_source is not None
+            given = _window_novel(vocab.novelty_source, self._novelty_window.point())
         if index.size > 1:
             by_row = by_unit[None, :] if by_unit is not None else None
-            self._settle(_decisions(vocab, reduced, reference, index[None, :], np.sqrt(d2)[None, :], by_row)[0])
+            novel = SourceNovelty(np.array([given[0]]), np.array([given[1]])) if given is not None else None
+            decided = _decisions(vocab, reduced, reference, index[None, :], np.sqrt(d2)[None, :], by_row, novel)
+            self._settle(decided[0])
             return
         # The nearest point's unit, in scalars (what ``_decisions`` gives for one point and k = 1).
         source = partial(_Projection(vocab, reduced).row, 0)
@@ -410,6 +490,8 @@ class OnlineRecognizer:
         if reference.relative_unknown is not None and by_unit is not None and reference.label_of is not None:
             # One window: the relative novelty in one compiled call (``_novel`` for many).
             flag = relative_score(by_unit, reference.label_of) > reference.relative_unknown
+        if given is not None:
+            flag, nearest_distance = given
         self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit, flag))
 
     def _settle(self, newest: Decision) -> None:
@@ -449,7 +531,8 @@ def extend_together(
     together: dict[tuple[int, int], list[int]] = {}
     out: list[Decision | None] = [None] * len(recognizers)
     for i, (r, b) in enumerate(zip(recognizers, taken, strict=True)):
-        if b.shape[0] == r.frames_to_decision:
+        # A vocabulary whose novelty source decides unknown is decided one window at a time.
+        if b.shape[0] == r.frames_to_decision and r.vocab.novelty_source is None:
             together.setdefault((id(r.vocab), r.length), []).append(i)
         else:
             out[i] = r._extend(b)

@@ -123,6 +123,12 @@ class TrainerConfig(BaseModel):
         "that a new performer's larger distances leave unchanged); auto: the one that recognizes "
         "held-out groups of the training data best",
     )
+    novelty_features: Literal["same", "rotations", "positions"] = Field(
+        default="same",
+        description="the representation whose novelty decides unknown: same (the recognition features'); "
+        "rotations or positions: a second reference of those features, trained on the same data, decides "
+        "it (with the novelty rule), while the recognition features name the action",
+    )
     primitive_samples: int = Field(default=32, ge=2, description="frames of a time-normalized primitive instance")
     primitive_instances: int = Field(default=24, ge=1, description="instances kept per primitive")
     behavior_iterations: int = Field(default=4, ge=0, description="further embeddings for behaviors; 0: none")

@@ -31,6 +31,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from primitives.data.motion import Motion
+from primitives.errors import SettingsError
 from primitives.evaluation.decoder_choice import resolve_decoder
 from primitives.evaluation.features_choice import resolve_features, train_resolved
 from primitives.evaluation.novelty_choice import resolve_novelty
@@ -73,6 +74,12 @@ def train(
     config = config or TrainerConfig()
     report = progress or silent
     check_motions(motions)
+    chosen_later = config.novelty == "auto" or (recognizer is not None and recognizer.decoder == "auto")
+    if config.novelty_features != "same" and chosen_later:
+        raise SettingsError(
+            f"novelty_features {config.novelty_features!r} needs a named novelty rule and decoder "
+            "(novelty and decoder 'auto' choose on folds without the novelty source)"
+        )
     ranges = list(ranges) if ranges is not None else [TrainingRange(i) for i in range(len(motions))]
     reason = ""
     novelty_auto = config.novelty == "auto"
@@ -93,6 +100,21 @@ def train(
         vocab = replace(vocab, manifest=vocab.manifest.model_copy(update={"features_reason": reason[:1000]}))
     if novelty_auto:
         vocab = resolve_novelty(motions, ranges, vocab, report)
+    if config.novelty_features not in ("same", config.features):
+        vocab = vocab.with_novelty_source(_novelty_source(motions, ranges, config, stored, report))
     if auto:
         vocab = vocab.with_recognizer(resolve_decoder(motions, ranges, vocab, given, report))
     return vocab
+
+
+def _novelty_source(
+    motions: Sequence[Motion],
+    ranges: Sequence[TrainingRange],
+    config: TrainerConfig,
+    recognizer: RecognizerSettings,
+    report: Progress,
+) -> Vocabulary:
+    """The vocabulary of ``config.novelty_features`` on the same data whose novelty decides
+    ``unknown`` (no behaviors: it only tells known motion from unseen)."""
+    update = {"features": config.novelty_features, "novelty_features": "same", "behavior_iterations": 0}
+    return train_resolved(motions, ranges, config.model_copy(update=update), recognizer, report)

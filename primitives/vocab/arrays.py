@@ -9,6 +9,7 @@ Every array name of the file format is spelled here and nowhere else:
 | ``primitive/<unit>/instances``, ``durations``, ``params``, ``param_mean``, ``param_axes`` | :class:`ActionPrimitive` |
 | ``behaviors/units``, ``behaviors/embedding`` | :class:`BehaviorModel` (its primitives are in the manifest) |
 | ``stream/points``, ``stream/units`` | :class:`StreamReference` |
+| ``novelty/`` + any of the above | the novelty source's parts (``Manifest.novelty_source``) |
 """
 
 from __future__ import annotations
@@ -25,7 +26,10 @@ from primitives.synthesis.behavior import BehaviorPrimitive
 from primitives.vocab.manifest import BehaviorEntry, Manifest
 from primitives.vocab.parts import BehaviorModel, StreamReference, SubstructureModel, TrainingPoints
 
-__all__ = ["Parts", "behavior_entry", "flatten", "unflatten"]
+__all__ = ["NOVELTY_PREFIX", "Parts", "behavior_entry", "flatten", "unflatten"]
+
+#: The prefix of a novelty source's arrays (the vocabulary whose novelty decides ``unknown``).
+NOVELTY_PREFIX = "novelty/"
 
 
 @dataclass(frozen=True)

@@ -241,6 +241,11 @@ class Manifest(_Model):
     )
     behaviors: list[BehaviorEntry] = Field(default_factory=list)
     behavior_history: list[BehaviorStage] = Field(default_factory=list)
+    novelty_source: Manifest | None = Field(
+        default=None,
+        description="novelty_features: the manifest of the second reference whose novelty decides unknown "
+        "(its arrays are those of this file under 'novelty/')",
+    )
 
     @field_validator("training", mode="before")
     @classmethod
@@ -263,4 +268,16 @@ class Manifest(_Model):
                 f"max_speed_degrees must hold one non-negative speed per channel ({len(self.channels)}), "
                 f"got {len(speeds)}"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _novelty_source_fits(self) -> Manifest:
+        source = self.novelty_source
+        if source is None:
+            return self
+        if source.novelty_source is not None:
+            raise ValueError("novelty_source may not have a novelty_source of its own")
+        same = (source.channels, source.fps, source.window_frames) == (self.channels, self.fps, self.window_frames)
+        if not same:
+            raise ValueError("novelty_source must have this vocabulary's channels, fps and window_frames")
         return self

@@ -22,7 +22,7 @@ from primitives.recognize.novelty import unit_labels
 from primitives.represent.descriptors import DescriptorSpec, window_descriptors
 from primitives.synthesis.action import ActionPrimitive
 from primitives.synthesis.behavior import BehaviorPrimitive
-from primitives.vocab.arrays import Parts, flatten, unflatten
+from primitives.vocab.arrays import NOVELTY_PREFIX, Parts, flatten, unflatten
 from primitives.vocab.file import load_arrays, save_arrays
 from primitives.vocab.manifest import Manifest, RecognizerSettings
 from primitives.vocab.parts import (
@@ -75,10 +75,19 @@ class Vocabulary:
     behavior: BehaviorModel | None = None
     stream: StreamReference | None = None
     stacked: StackedProjector | None = None
+    novelty_source: Vocabulary | None = None
 
     @classmethod
-    def assemble(cls, manifest: Manifest, parts: Parts) -> Vocabulary:
-        """A vocabulary of a manifest and its parts, the substructures' geodesics held once."""
+    def assemble(cls, manifest: Manifest, parts: Parts, novelty_source: Vocabulary | None = None) -> Vocabulary:
+        """A vocabulary of a manifest and its parts, the substructures' geodesics held once.
+
+        ``novelty_source``: the second reference whose novelty decides ``unknown``
+        (``novelty_features``); its manifest must be ``manifest.novelty_source``.
+        """
+        if (novelty_source is None) != (manifest.novelty_source is None) or (
+            novelty_source is not None and novelty_source.manifest != manifest.novelty_source
+        ):
+            raise ValueError("the novelty source and the manifest's novelty_source must agree")
         if len(parts.substructures) != len(manifest.substructures):
             raise ValueError(
                 f"{len(parts.substructures)} substructure models for {len(manifest.substructures)} manifest entries"
@@ -86,7 +95,28 @@ class Vocabulary:
         if parts.stream is not None and manifest.stream_unknown_distance is None:
             raise ValueError("a stream reference needs the manifest's stream_unknown_distance")
         substructures, stacked = share_geodesics(parts.substructures)
-        return cls(manifest, substructures, parts.points, parts.primitives, parts.behavior, parts.stream, stacked)
+        return cls(
+            manifest,
+            substructures,
+            parts.points,
+            parts.primitives,
+            parts.behavior,
+            parts.stream,
+            stacked,
+            novelty_source,
+        )
+
+    def with_novelty_source(self, source: Vocabulary) -> Vocabulary:
+        """This vocabulary with ``source``'s novelty deciding ``unknown`` (a new object).
+
+        Raises
+        ------
+        ValueError
+            ``source`` has other channels, frame rate or window than this vocabulary, or a source
+            of its own.
+        """
+        manifest = self.manifest.model_copy(update={"novelty_source": source.manifest})
+        return replace(self, manifest=Manifest.model_validate(manifest.model_dump()), novelty_source=source)
 
     @cached_property
     def runtime(self) -> Runtime:
@@ -181,14 +211,21 @@ class Vocabulary:
         return Parts(self.substructures, self.points, self.primitives, self.behavior, self.stream)
 
     def save(self, path: str | Path) -> Path:
-        """Write the vocabulary file."""
-        return save_arrays(path, self.manifest, flatten(self.parts()))
+        """Write the vocabulary file (a novelty source's arrays under ``novelty/``)."""
+        arrays = flatten(self.parts())
+        if self.novelty_source is not None:
+            arrays |= {NOVELTY_PREFIX + name: a for name, a in flatten(self.novelty_source.parts()).items()}
+        return save_arrays(path, self.manifest, arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> Vocabulary:
         """Read and verify a vocabulary file (see :mod:`primitives.vocab.file`)."""
         manifest, arrays = load_arrays(path)
         try:
-            return cls.assemble(manifest, unflatten(manifest, arrays))
+            source = None
+            if manifest.novelty_source is not None:
+                own = {name[len(NOVELTY_PREFIX) :]: a for name, a in arrays.items() if name.startswith(NOVELTY_PREFIX)}
+                source = cls.assemble(manifest.novelty_source, unflatten(manifest.novelty_source, own))
+            return cls.assemble(manifest, unflatten(manifest, arrays), source)
         except (KeyError, ValueError) as error:
             raise VocabularyError(path, f"inconsistent vocabulary file ({error})") from None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -119,3 +120,60 @@ def test_features_auto_scores_both_representations_on_held_out_trials() -> None:
     assert vocab.manifest.training.features in ("rotations", "positions")
     assert reason.startswith(f"{vocab.manifest.training.features} (auto: mean accuracy_known over 3 held-out folds")
     assert "rotations 0." in reason and "positions 0." in reason
+
+
+@pytest.fixture(scope="module")
+def positions_with_rotations_novelty() -> tuple[Vocabulary, object]:
+    """Positions recognize; rotations' novelty decides unknown (trained on two trials' first ranges)."""
+    data = load_labeled(need(CMU) / "segments.csv")
+    some = [r for r in data.ranges if r.motion in (0, 1)][:8]
+    config = TrainerConfig(features="positions", clustering="ward", novelty_features="rotations", behavior_iterations=0)
+    return train(data.motions, some, config), data
+
+
+@pytest.mark.mocap
+def test_a_novelty_source_decides_unknown_live_and_in_batch(positions_with_rotations_novelty, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    from primitives.recognize.recognizer import OnlineRecognizer, classify_segment, source_novel
+    from primitives.vocab.vocabulary import UNKNOWN
+
+    vocab, data = positions_with_rotations_novelty
+    source = vocab.novelty_source
+    assert source is not None and source.manifest.training.features == "rotations"
+    assert vocab.manifest.novelty_source == source.manifest and source.manifest.novelty_source is None
+    loaded = Vocabulary.load(vocab.save(tmp_path / "sourced.vocab"))
+    assert loaded.novelty_source is not None and loaded.manifest == vocab.manifest
+    values = data.motions[3].values[:3000]  # a trial neither was trained on, with actions they never saw
+    live, again, alone, own = (
+        OnlineRecognizer(v, smooth_seconds=0.0) for v in (vocab, loaded, source, replace(vocab, novelty_source=None))
+    )
+    ends, flags, by_own = [], [], []
+    for t, row in enumerate(values):
+        decided, reloaded, by_source, unsourced = live.push(row), again.push(row), alone.push(row), own.push(row)
+        if live.frames_to_decision == live.every:  # this push decided
+            assert decided.label == reloaded.label
+            assert (decided.label == UNKNOWN) == (by_source.label == UNKNOWN)
+            assert decided.distance == pytest.approx(by_source.distance)
+            if decided.label != UNKNOWN:
+                assert decided.label == unsourced.label or unsourced.label == UNKNOWN
+            ends.append(t)
+            flags.append(decided.label == UNKNOWN)
+            by_own.append(unsourced.label == UNKNOWN)
+    # The source's rule, not the vocabulary's own, decided: they differ on this trial.
+    assert flags != by_own and any(flags)
+    # The batch path asks the source the same, window by window.
+    ends_a = np.array(ends[3:])
+    batch = source_novel(vocab, values, ends_a)
+    assert batch is not None and batch.novel.tolist() == flags[3:]
+    # The decisions report the source's distance, the one behind their unknown.
+    assert np.all(batch.distance[batch.novel] > 1.0) or source.manifest.relative_unknown is not None
+    assert source_novel(replace(vocab, novelty_source=None), values, ends_a) is None
+    whole = classify_segment(vocab, values)
+    assert whole.label == UNKNOWN or whole.label in {u.name for u in vocab.manifest.units}
+
+
+def test_a_novelty_source_refuses_rules_chosen_without_it() -> None:
+    from primitives.errors import SettingsError
+
+    p = perform(seed=1)
+    with pytest.raises(SettingsError, match="novelty_features 'rotations' needs a named novelty rule"):
+        train([p.motion], p.ranges(), TrainerConfig(novelty="auto", novelty_features="rotations"))
