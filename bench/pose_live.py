@@ -1,12 +1,14 @@
 """The live recognizer's cost with pose features against rotation features, side by side.
 
 A vocabulary of each representation (``--features rotations`` and ``positions``, every other
-setting the default) is trained on three CMU trials, and the fourth (``--trial``, default 14_14)
-is pushed frame by frame through an :class:`~primitives.recognize.recognizer.OnlineRecognizer`
-of each, the two alternating ``--rounds`` times in one process. Reported per representation:
-the median time of a push that makes a decision (the window's features, descriptor, nearest
-points and decoder: a decision's cost), its p99, and of a push that only stores the frame; and
-the ratio positions / rotations of the decision cost, which is to be at most 1.2.
+setting the default), and one of positions whose novelty is decided by rotations
+(``--features positions --novelty relative --novelty-features rotations``), is trained on three
+CMU trials, and the fourth (``--trial``, default 14_14) is pushed frame by frame through an
+:class:`~primitives.recognize.recognizer.OnlineRecognizer` of each, alternating ``--rounds``
+times in one process. Reported per vocabulary: the median time of a push that makes a decision
+(the window's features, descriptor, nearest points and decoder: a decision's cost), its p99,
+and of a push that only stores the frame; and the ratios of the decision cost to rotations'
+(positions' is to be at most 1.2).
 
     python -m bench pose_live [--trial 14_14] [--rounds 3] [--json]
 """
@@ -31,6 +33,11 @@ from primitives.training.trainer import train  # noqa: E402
 from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
 
 FEATURES: tuple[Literal["rotations", "positions"], ...] = ("rotations", "positions")
+#: The vocabulary of positions whose unknown is decided by a rotations novelty source.
+SOURCED = "positions, rotations novelty"
+CONFIGS: dict[str, TrainerConfig] = {name: TrainerConfig(features=name) for name in FEATURES} | {
+    SOURCED: TrainerConfig(features="positions", novelty="relative", novelty_features="rotations")
+}
 
 
 def _push_times(vocab: Vocabulary, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -57,15 +64,15 @@ def main() -> None:
         raise SystemExit(f"--trial {args.trial!r} is not one of the trials {sorted(trials)}")
     training, held = data.split(trials[args.trial])
     values = np.asarray(held.motions[0].values, dtype=np.float64)
-    vocabs = {name: train(training.motions, training.ranges, TrainerConfig(features=name)) for name in FEATURES}
-    times: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {name: [] for name in FEATURES}
-    for name in FEATURES:  # the compiled kernels loaded, not counted
+    vocabs = {name: train(training.motions, training.ranges, config) for name, config in CONFIGS.items()}
+    times: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {name: [] for name in CONFIGS}
+    for name in CONFIGS:  # the compiled kernels loaded, not counted
         _push_times(vocabs[name], values[:240])
     for _ in range(args.rounds):
-        for name in FEATURES:
+        for name in CONFIGS:
             times[name].append(_push_times(vocabs[name], values))
     report: dict[str, object] = {"trial": args.trial, "frames": len(values), "rounds": args.rounds}
-    for name in FEATURES:
+    for name in CONFIGS:
         deciding = np.concatenate([d for d, _ in times[name]]) * 1e6
         storing = np.concatenate([s for _, s in times[name]]) * 1e6
         report[name] = {
@@ -76,12 +83,13 @@ def main() -> None:
             "units": vocabs[name].n_units,
         }
         print(f"{name}: {report[name]}")
-    rot, pos = report["rotations"], report["positions"]
-    assert isinstance(rot, dict) and isinstance(pos, dict)
-    report["decision_ratio_positions_to_rotations"] = {
-        k: round(pos[k] / rot[k], 3) for k in ("decision_us_p50", "decision_us_p99")
-    }
+    rot, pos, sourced = report["rotations"], report["positions"], report[SOURCED]
+    assert isinstance(rot, dict) and isinstance(pos, dict) and isinstance(sourced, dict)
+    keys = ("decision_us_p50", "decision_us_p99")
+    report["decision_ratio_positions_to_rotations"] = {k: round(pos[k] / rot[k], 3) for k in keys}
+    report["decision_ratio_sourced_to_rotations"] = {k: round(sourced[k] / rot[k], 3) for k in keys}
     print(f"positions / rotations: {report['decision_ratio_positions_to_rotations']}")
+    print(f"{SOURCED} / rotations: {report['decision_ratio_sourced_to_rotations']}")
     harness.finish(args, report)
 
 
