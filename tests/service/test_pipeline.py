@@ -120,3 +120,30 @@ def test_revise_events_give_the_segments_as_the_decoder_finally_places_them(
     np.testing.assert_array_equal(_events_timeline(events, motion.n_frames).astype(str), seen.by_onset)
     # The revisions change frames: the events' segments are not the reports'.
     assert (seen.by_onset != seen.labels).any()
+
+
+@pytest.mark.mocap
+def test_a_vocabulary_whose_novelty_source_decides_unknown_streams_as_evaluate_scores_it() -> None:
+    """Positions name the action, rotations decide unknown: the pipeline's start events give the
+    frames that evaluate --stream scores by onset (the service runs what was measured)."""
+    from primitives.data.loading import load_labeled
+    from primitives.recognize.whole import recognize
+    from primitives.training.trainer import TrainerConfig, train
+    from tests.conftest import CMU, need
+
+    data = load_labeled(need(CMU) / "segments.csv")
+    some = [r for r in data.ranges if r.motion in (0, 1)][:8]
+    config = TrainerConfig(features="positions", clustering="ward", novelty_features="rotations", behavior_iterations=0)
+    vocab = train(data.motions, some, config)
+    assert vocab.novelty_source is not None
+    motion = data.motions[3]
+    values = motion.values[:3000]
+    pipeline = PerformerPipeline(vocab, "p", PipelineSettings())
+    events = _streamed_events(pipeline, values, motion.fps)
+    starts = [e for e in events if e.phase == "start"]
+    assert len(starts) > 3 and any(base_label(e.label) == "unknown" for e in starts)
+    timeline = _events_timeline(events, len(values))
+    first = starts[0].start_seq
+    assert first is not None
+    by_onset = recognize(vocab, values).by_onset
+    assert list(timeline[first:]) == [base_label(str(label)) for label in by_onset[first:]]
