@@ -4,7 +4,9 @@ Assignment follows the paper's section 7: a new window or segment is described l
 training segments, its neighbourhood among the training points is found as in spatio-temporal
 Isomap, and those distances pick the closest action unit (a distance-weighted vote of the
 ``recognize_neighbors`` nearest training points). Motion farther from every training point than
-the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.vocab.vocabulary.UNKNOWN`. Each
+the vocabulary's ``unknown_distance`` is reported as :data:`~primitives.vocab.vocabulary.UNKNOWN`
+(or as its novelty rule says; a vocabulary with a ``novelty_source`` asks that second reference,
+of other features, instead: :func:`source_novel`). Each
 decision also carries the point's out-of-sample projection into every substructure's embedding:
 the action's coordinates, which parameterize its primitive. It is computed when first read (an
 action event's parameters, an imitation command), for all the points of one call at once: most
