@@ -96,41 +96,37 @@ def table_hdm05() -> list[dict[str, object]]:
     print("| --- | --- | --- | --- | --- | --- | --- |")
     out: list[dict[str, object]] = []
     for config in PROJECTS.values():
-        t0 = time.perf_counter()
-        trained = train(train_data.motions, train_data.ranges, config)
-        fit = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        pred = np.array([base_label(classify_segment(trained, v).label) for v, _ in te])
-        ms = 1000 * (time.perf_counter() - t0) / len(te)
-        ua = unit_agreement(trained)
-        method = candidate_name(trained.manifest.training)
-        how = f"auto: {method}" if config.clustering == "auto" else method
-        name = f"project (ST-Isomap, {how}, {trained.n_units} units)"
-        out.append(
-            {"method": name, "features": "rotations", "accuracy": float(np.mean(pred == y_te))}
-            | {"macro_f1": macro_f1(y_te, pred), "ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
-        )
-        print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
-        vocab = trained  # the peers use its features, which every project row shares
+        vocab, entry = _hdm05_project(train_data, te, y_te, config)
+        out.append(entry)  # the peers use the last one's features, which every project row shares
     out += _hdm05_peers(vocab, tr, te, y_tr, y_te, "rotations")
     # The same on joint positions (one canonical skeleton for every actor): the project with
     # its defaults otherwise, and every peer on those features, so like is compared with like.
-    t0 = time.perf_counter()
-    posed = train(train_data.motions, train_data.ranges, TrainerConfig(features="positions"))
-    fit = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    pred = np.array([base_label(classify_segment(posed, v).label) for v, _ in te])
-    ms = 1000 * (time.perf_counter() - t0) / len(te)
-    ua = unit_agreement(posed)
-    name = f"project (ST-Isomap, auto: {candidate_name(posed.manifest.training)}, {posed.n_units} units) [positions]"
-    print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
-    out.append(
-        {"method": name, "features": "positions", "accuracy": float(np.mean(pred == y_te))}
-        | {"macro_f1": macro_f1(y_te, pred), "ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
-    )
+    posed, entry = _hdm05_project(train_data, te, y_te, TrainerConfig(features="positions"))
+    out.append(entry)
     out += _hdm05_peers(posed, tr, te, y_tr, y_te, "positions")
     print()
     return out
+
+
+def _hdm05_project(
+    train_data: LabeledData, te: list[tuple[np.ndarray, str]], y_te: np.ndarray, config: TrainerConfig
+) -> tuple[Vocabulary, dict[str, object]]:
+    """A project row of Table 1: ``config`` trained on ``train_data``, each test clip classified."""
+    t0 = time.perf_counter()
+    trained = train(train_data.motions, train_data.ranges, config)
+    fit = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pred = np.array([base_label(classify_segment(trained, v).label) for v, _ in te])
+    ms = 1000 * (time.perf_counter() - t0) / len(te)
+    ua = unit_agreement(trained)
+    method = candidate_name(trained.manifest.training)
+    how = f"auto: {method}" if config.clustering == "auto" else method
+    features = trained.manifest.training.features
+    name = f"project (ST-Isomap, {how}, {trained.n_units} units)" + (" [positions]" if features == "positions" else "")
+    print(row(name, float(np.mean(pred == y_te)), macro_f1(y_te, pred), ua["ari"], ua["nmi"], fit, ms))
+    entry: dict[str, object] = {"method": name, "features": features, "accuracy": float(np.mean(pred == y_te))}
+    entry |= {"macro_f1": macro_f1(y_te, pred), "ari": ua["ari"], "nmi": ua["nmi"], "fit_s": fit, "ms_per_segment": ms}
+    return trained, entry
 
 
 def _hdm05_peers(

@@ -85,7 +85,11 @@ def candidates(config: TrainerConfig) -> dict[str, TrainerConfig]:
 
 def candidate_name(config: TrainerConfig) -> str:
     """A candidate's name in the choice's scores: its method, ``+split`` where its units are split by label."""
-    return config.clustering + ("+split" if config.label_split == "on" else "")
+    return _named(config.clustering, config.label_split)
+
+
+def _named(method: str, label_split: str) -> str:
+    return method + ("+split" if label_split == "on" else "")
 
 
 class NoChoice(ValueError):
@@ -124,7 +128,7 @@ class ClusteringChoice:
     @property
     def name(self) -> str:
         """The chosen candidate's name in ``scores`` (:func:`candidate_name`)."""
-        return self.method + ("+split" if self.label_split == "on" else "")
+        return _named(self.method, self.label_split)
 
     def entry(self) -> SelectionEntry:
         """The choice as the vocabulary records it."""

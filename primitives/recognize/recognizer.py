@@ -489,11 +489,11 @@ class OnlineRecognizer:
         unit = int(reference.units[index[0]])
         nearest_distance = math.sqrt(d2[0]) / reference.unknown_distance
         flag = None
-        if reference.relative_unknown is not None and by_unit is not None and reference.label_of is not None:
-            # One window: the relative novelty in one compiled call (``_novel`` for many).
-            flag = relative_score(by_unit, reference.label_of) > reference.relative_unknown
         if given is not None:
             flag, nearest_distance = given
+        elif reference.relative_unknown is not None and by_unit is not None and reference.label_of is not None:
+            # One window: the relative novelty in one compiled call (``_novel`` for many).
+            flag = relative_score(by_unit, reference.label_of) > reference.relative_unknown
         self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit, flag))
 
     def _settle(self, newest: Decision) -> None:

@@ -144,11 +144,7 @@ def _unknown_distance(
     finite = dist[np.isfinite(dist)]
     if finite.size == 0:
         return 1.0
-    if config.false_unknown is not None:
-        level = conformal_threshold(finite, config.false_unknown)
-    else:
-        level = float(np.quantile(finite, config.unknown_quantile))
-    return float(max(level * config.unknown_factor, 1e-9))
+    return _threshold(finite, config)
 
 
 def _relative_unknown(
@@ -174,11 +170,7 @@ def _relative_unknown(
     scores = scores[scores > 0]  # points with fewer than two labels of other groups say nothing
     if scores.size == 0:
         raise SettingsError("novelty 'relative' needs at least two labels (or units) in other groups to compare")
-    if config.false_unknown is not None:
-        level = conformal_threshold(scores, config.false_unknown)
-    else:
-        level = float(np.quantile(scores, config.unknown_quantile))
-    return float(max(level * config.unknown_factor, 1e-9))
+    return _threshold(scores, config)
 
 
 def _other_group_label_distances(points: np.ndarray, point_labels: np.ndarray, groups: np.ndarray) -> np.ndarray:
@@ -195,6 +187,16 @@ def _other_group_label_distances(points: np.ndarray, point_labels: np.ndarray, g
             if columns.any():
                 out[start:stop, label] = d2[:, columns].min(axis=1)
     return np.sqrt(out)
+
+
+def _threshold(scores: np.ndarray, config: TrainerConfig) -> float:
+    """``unknown_factor`` times the ``unknown_quantile`` of ``scores``, or with ``false_unknown``
+    set their split-conformal quantile (:func:`conformal_threshold`)."""
+    if config.false_unknown is not None:
+        level = conformal_threshold(scores, config.false_unknown)
+    else:
+        level = float(np.quantile(scores, config.unknown_quantile))
+    return float(max(level * config.unknown_factor, 1e-9))
 
 
 def conformal_threshold(scores: np.ndarray, rate: float) -> float:

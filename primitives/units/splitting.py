@@ -57,11 +57,11 @@ def split_by_label(points: np.ndarray, units: np.ndarray, labels: np.ndarray, mi
         raise ValueError("units must be non-negative")
     if min_size < 1:
         raise ValueError(f"min_size must be at least 1, got {min_size}")
-    parts = _parts(units, labels)
-    kept = _kept_parts(parts, labels, min_size)
+    parts, part_label = _parts(units, labels)
+    kept = _kept_parts(parts, part_label, min_size)
     out = parts.copy()
     for label in np.unique(labels[labels >= 0]):
-        targets = [p for p in kept if _part_label(parts, labels, p) == label]
+        targets = [p for p in kept if part_label[p] == label]
         centroids = np.stack([points[parts == p].mean(axis=0) for p in targets])
         moving = np.flatnonzero((labels == label) & ~np.isin(parts, targets))
         if moving.size:
@@ -70,32 +70,25 @@ def split_by_label(points: np.ndarray, units: np.ndarray, labels: np.ndarray, mi
     return relabel_by_size(out)
 
 
-def _parts(units: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """A part id for each point: its unit and label; unlabelled points take their unit's majority label."""
+def _parts(units: np.ndarray, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A part id for each point (its unit and label; unlabelled points take their unit's majority
+    label), and each part's label (-1 for a unit without labelled members)."""
     effective = labels.copy()
     for unit in np.unique(units):
         members = units == unit
         known = labels[members & (labels >= 0)]
         if known.size:
             effective[members & (labels < 0)] = np.bincount(known).argmax()
-    _, parts = np.unique(np.stack([units, effective], axis=1), axis=0, return_inverse=True)
-    return parts.reshape(-1)
+    rows, parts = np.unique(np.stack([units, effective], axis=1), axis=0, return_inverse=True)
+    return parts.reshape(-1), rows[:, 1]
 
 
-def _part_label(parts: np.ndarray, labels: np.ndarray, part: int) -> int:
-    """The label of a part's labelled members (-1 when it has none)."""
-    known = labels[(parts == part) & (labels >= 0)]
-    return int(known[0]) if known.size else -1
-
-
-def _kept_parts(parts: np.ndarray, labels: np.ndarray, min_size: int) -> list[int]:
+def _kept_parts(parts: np.ndarray, part_label: np.ndarray, min_size: int) -> list[int]:
     """Parts that stay units: those of ``min_size`` points, and each label's largest where it has none."""
     sizes = np.bincount(parts)
     kept: list[int] = []
-    by_label: dict[int, list[int]] = {}
-    for part in range(sizes.size):
-        by_label.setdefault(_part_label(parts, labels, part), []).append(part)
-    for label, members in by_label.items():
+    for label in np.unique(part_label):
+        members = np.flatnonzero(part_label == label).tolist()
         big = [p for p in members if sizes[p] >= min_size]
         # Units without any label are not split, so their parts all stay.
         kept.extend(members if label < 0 else big or [max(members, key=lambda p: sizes[p])])
