@@ -7,8 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from primitives.data.synthetic import default_training_set
+from primitives.kinematics.forward import ROTATION_AXES, joint_frames
+from primitives.kinematics.skeleton import BoneTree
+from primitives.represent.features import euler_matrices
 from primitives.training.trainer import train
 from primitives.vocab.vocabulary import Vocabulary
 
@@ -67,3 +71,55 @@ def cmu_vocab():  # type: ignore[no-untyped-def]
 
     data = load_labeled(need(CMU) / "segments.csv")
     return data, train(data.motions, data.ranges)
+
+
+def write_bvh(path: Path, tree: BoneTree, channels: tuple[str, ...], values: np.ndarray, root: str = "Hips") -> Path:
+    """Write Acclaim angles ``values`` (n, channels) on the ASF skeleton ``tree`` as the BVH file
+    of the same poses, at 120 fps: a joint per bone at the bone's start, turned by the bone's
+    ``C M C^T`` as Z X Y angles, offset by its parent bone's vector; an end site per leaf."""
+    index = {c: i for i, c in enumerate(channels)}
+
+    def turn(dofs: tuple[str, ...], name: str, axis: np.ndarray) -> np.ndarray:
+        present = [d for d in dofs if d.startswith("r") and f"{name} {d}" in index]
+        if not present:
+            return np.zeros((len(values), 3))
+        motion = euler_matrices(
+            values[:, [index[f"{name} {d}"] for d in present]], tuple(ROTATION_AXES[d] for d in present), "acclaim"
+        )
+        return Rotation.from_matrix(axis @ motion @ axis.T).as_euler("ZXY", degrees=True)
+
+    frames = [values[:, [index[f"root {d}"] for d in ("tx", "ty", "tz")]], turn(tree.root_dofs, "root", np.eye(3))]
+    lines = [
+        "HIERARCHY",
+        f"ROOT {root}",
+        "{",
+        "OFFSET 0 0 0",
+        "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    ]
+    frames_of = dict(zip(tree.names, joint_frames(tree), strict=True))
+
+    def emit(parent: str) -> None:
+        for bone in (b for b in tree.bones if b.parent == parent):
+            start = (
+                np.zeros(3) if parent == "root" else tree.bone(parent).length * np.asarray(tree.bone(parent).direction)
+            )
+            lines.extend(
+                [
+                    f"JOINT {bone.name}",
+                    "{",
+                    "OFFSET " + " ".join(map(repr, start.tolist())),
+                    "CHANNELS 3 Zrotation Xrotation Yrotation",
+                ]
+            )
+            frames.append(turn(bone.dofs, bone.name, frames_of[bone.name]))
+            if not any(b.parent == bone.name for b in tree.bones):
+                end = bone.length * np.asarray(bone.direction)
+                lines.extend(["End Site", "{", "OFFSET " + " ".join(map(repr, end.tolist())), "}"])
+            emit(bone.name)
+            lines.append("}")
+
+    emit("root")
+    lines.extend(["}", "MOTION", f"Frames: {len(values)}", f"Frame Time: {1 / 120.0!r}"])
+    lines.extend(" ".join(map(repr, row.tolist())) for row in np.hstack(frames))
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -160,6 +160,8 @@ def inspect_command(parser: argparse.ArgumentParser) -> Any:
             f"  {info['points']} training points ({info['segmentation']}, window {info['window_frames']} frames "
             f"at {info['fps']:g} fps) from {len(info['motions'])} motions, {info['channels']} channels"
         )
+        posed = f", posed on the {info['skeleton']} skeleton" if info["skeleton"] else ""
+        print(f"  features: {info['features']}, novelty decided on {info['novelty_features']}{posed}")
         for s in info["substructures"]:
             print(f"  substructure {s['name']:<10} {len(s['bones'])} bones, PCA {s['pca']}, graph {s['graph']}")
         print(f"  clustering: {info['clustering']}")

@@ -8,6 +8,7 @@ their pydantic models dump them.
 from typing import Any, TypedDict
 
 from primitives.synthesis.action import ActionPrimitive
+from primitives.vocab.manifest import Manifest
 from primitives.vocab.vocabulary import Vocabulary
 
 __all__ = ["Description", "PrimitiveSummary", "SubstructureSummary", "UnitSummary", "describe"]
@@ -57,6 +58,7 @@ class Description(TypedDict):
     novelty: str
     novelty_reason: str
     novelty_features: str
+    skeleton: str
     window_frames: int | None
     points: int
     motions: list[str]
@@ -82,6 +84,7 @@ def describe(vocab: Vocabulary) -> Description:
         "novelty": m.training.novelty,
         "novelty_reason": m.novelty_reason,
         "novelty_features": m.novelty_source.training.features if m.novelty_source is not None else m.training.features,
+        "skeleton": _skeleton(m),
         "window_frames": m.window_frames,
         "points": m.n_points,
         "motions": [e.name for e in m.motions],
@@ -115,3 +118,11 @@ def _primitive_summary(primitive: ActionPrimitive) -> PrimitiveSummary:
         "pre_radius_deg": round(pre_radius, 2),
         "post_radius_deg": round(post_radius, 2),
     }
+
+
+def _skeleton(m: Manifest) -> str:
+    """The skeleton positions are posed on: ``"canonical"``, a BVH file's name, or ``""`` (rotations)."""
+    posed = [x for x in (m, m.novelty_source) if x is not None and x.training.features == "positions"]
+    if not posed:
+        return ""
+    return posed[0].skeleton.name if posed[0].skeleton is not None else "canonical"

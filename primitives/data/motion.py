@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from primitives.kinematics.skeleton import BoneTree
 
 __all__ = ["DOF_NAMES", "Motion", "split_channel"]
 
@@ -52,6 +55,9 @@ class Motion:
         How a bone's listed rotation channels compose. ``"acclaim"``: the first listed
         rotation is applied first (``R = R_last ... R_first``, ASF/AMC). ``"bvh"``: the
         listed order is the matrix product order (``R = R_first ... R_last``).
+    skeleton : BoneTree, optional
+        The skeleton the file declares, where a format carries one with the motion (BVH's
+        ``HIERARCHY``): what features ``"positions"`` pose a BVH motion on.
     """
 
     values: np.ndarray
@@ -59,6 +65,7 @@ class Motion:
     fps: float
     name: str = ""
     euler: EulerConvention = "acclaim"
+    skeleton: BoneTree | None = field(default=None, repr=False)
     bones: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -99,7 +106,7 @@ class Motion:
         """Frames ``start`` (inclusive) to ``stop`` (exclusive), 0-based."""
         if not 0 <= start < stop <= self.n_frames:
             raise ValueError(f"slice [{start}, {stop}) is outside the motion's {self.n_frames} frames")
-        return Motion(self.values[start:stop], self.channels, self.fps, self.name, self.euler)
+        return Motion(self.values[start:stop], self.channels, self.fps, self.name, self.euler, self.skeleton)
 
     def select(self, channels: tuple[str, ...] | list[str]) -> Motion:
         """Only the named channels, in the order given."""
@@ -108,4 +115,4 @@ class Motion:
         if missing:
             raise ValueError(f"motion {self.name!r} has no channel(s) {missing}")
         columns = [index[c] for c in channels]
-        return Motion(self.values[:, columns], tuple(channels), self.fps, self.name, self.euler)
+        return Motion(self.values[:, columns], tuple(channels), self.fps, self.name, self.euler, self.skeleton)

@@ -22,7 +22,7 @@ from primitives.data.motion import Motion
 from primitives.errors import TrainingDataError
 from primitives.evaluation.choice import choose
 from primitives.evaluation.selection import ClusteringChoice, NoChoice, resolve_clustering, score_folds
-from primitives.represent.pose import frame_layouts
+from primitives.represent.pose import motion_layouts
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
@@ -65,7 +65,7 @@ def possible(motions: Sequence[Motion], config: TrainerConfig) -> tuple[list[Fea
     why: list[str] = []
     for name in CANDIDATES:
         try:
-            frame_layouts(first.channels, groups, first.euler, name)
+            motion_layouts(first, groups, name)
         except TrainingDataError as error:
             why.append(str(error))
             continue

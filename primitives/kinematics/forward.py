@@ -46,25 +46,26 @@ def _rotations(tree: BoneTree, channels: tuple[str, ...], values: np.ndarray) ->
         axes = tuple(ROTATION_AXES[d] for d in bone.dofs if f"{bone.name} {d}" in index)
         motion = euler_matrices(values[:, cols], axes, "acclaim") if cols else np.broadcast_to(np.eye(3), (n, 3, 3))
         local[:, b] = axis @ motion @ axis.T
-    root_cols = [index[f"root {d}"] for d in tree.root_dofs if d in ROTATION_AXES and f"root {d}" in index]
-    root_axes = tuple(ROTATION_AXES[d] for d in tree.root_dofs if d in ROTATION_AXES and f"root {d}" in index)
+    present = [d for d in tree.root_dofs if d in ROTATION_AXES and f"{tree.root} {d}" in index]
+    root_cols = [index[f"{tree.root} {d}"] for d in present]
+    root_axes = tuple(ROTATION_AXES[d] for d in present)
     root = euler_matrices(values[:, root_cols], root_axes, "acclaim") if root_cols else np.tile(np.eye(3), (n, 1, 1))
     return local, root
 
 
-def _root_position(channels: tuple[str, ...], values: np.ndarray) -> np.ndarray:
+def _root_position(root: str, channels: tuple[str, ...], values: np.ndarray) -> np.ndarray:
     index = {c: i for i, c in enumerate(channels)}
     out = np.zeros((values.shape[0], 3))
     for k, dof in enumerate(("tx", "ty", "tz")):
-        if f"root {dof}" in index:
-            out[:, k] = values[:, index[f"root {dof}"]]
+        if f"{root} {dof}" in index:
+            out[:, k] = values[:, index[f"{root} {dof}"]]
     return out
 
 
 def posed(tree: BoneTree, channels: tuple[str, ...], values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`bone_ends` of frames (n_frames, n_channels) already checked against ``tree``."""
     local, root = _rotations(tree, channels, values)
-    position = _root_position(channels, values)
+    position = _root_position(tree.root, channels, values)
     names = {"root": -1} | {bone.name: b for b, bone in enumerate(tree.bones)}
     world = np.empty_like(local)
     ends = np.empty((values.shape[0], len(tree.bones), 3))
@@ -83,7 +84,9 @@ def bone_ends(tree: BoneTree, motion: Motion) -> tuple[np.ndarray, np.ndarray, n
     ----------
     tree : BoneTree
     motion : Motion
-        Acclaim angles in degrees; channels ``"<bone> <dof>"`` (a bone's missing dofs are 0).
+        Angles in degrees in the skeleton's convention (Acclaim for ASF skeletons, BVH for
+        :func:`~primitives.kinematics.skeleton.bvh_tree`'s); channels ``"<bone> <dof>"`` (a
+        bone's missing dofs are 0).
 
     Returns
     -------
@@ -94,10 +97,12 @@ def bone_ends(tree: BoneTree, motion: Motion) -> tuple[np.ndarray, np.ndarray, n
     Raises
     ------
     ValueError
-        The motion has channels of bones the skeleton lacks, or is not in Acclaim's convention.
+        The motion has channels of bones the skeleton lacks, or is not in the skeleton's convention.
     """
-    if motion.euler != "acclaim":
-        raise ValueError(f"bone_ends takes Acclaim (ASF/AMC) angles, got a motion in the {motion.euler!r} convention")
+    if motion.euler != tree.euler:
+        raise ValueError(
+            f"the skeleton {tree.name!r} poses {tree.euler!r} angles, got a motion in the {motion.euler!r} convention"
+        )
     tree.check_channels(motion.channels)
     return posed(tree, motion.channels, np.asarray(motion.values, dtype=np.float64))
 

@@ -16,14 +16,16 @@ reading an AMC file needs).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
 from primitives.errors import MotionFormatError
 
-__all__ = ["Bone", "BoneTree", "read_bone_tree"]
+__all__ = ["Bone", "BoneTree", "BvhJoint", "bvh_tree", "read_bone_tree"]
 
 _DOFS = ("rx", "ry", "rz")
 
@@ -64,12 +66,19 @@ class BoneTree:
     name : str
     bones : tuple of Bone
     root_dofs : tuple of str
-        The root's AMC order (``tx ty tz rx ry rz``).
+        The root's AMC order (``tx ty tz rx ry rz``), in the order its angles compose as
+        Acclaim's (first listed applied first).
+    root : str, default="root"
+        The joint name of the root's channels (``"root tx"``; a BVH file's root joint, e.g. ``"Hips"``).
+    euler : {"acclaim", "bvh"}, default="acclaim"
+        The Euler convention of the motions it poses (:func:`bvh_tree`'s trees: ``"bvh"``).
     """
 
     name: str
     bones: tuple[Bone, ...]
     root_dofs: tuple[str, ...] = ("tx", "ty", "tz", "rx", "ry", "rz")
+    root: str = "root"
+    euler: Literal["acclaim", "bvh"] = "acclaim"
 
     def __post_init__(self) -> None:
         seen = {"root"}
@@ -99,13 +108,42 @@ class BoneTree:
         raise KeyError(f"no bone {name!r} in skeleton {self.name!r}")
 
     def leg_length(self) -> float:
-        """Femur plus tibia (the mean of both sides where both exist): the unit of retargeted positions."""
+        """The unit of posed positions: femur plus tibia (the mean of both sides where both
+        exist); for a BVH skeleton or one without them, the rest pose's height of the root above
+        its lowest point (1 if that is not positive)."""
         legs = [
             sum(self.bone(f"{side}{part}").length for part in ("femur", "tibia"))
             for side in "lr"
             if f"{side}femur" in self.names and f"{side}tibia" in self.names
         ]
-        return float(np.mean(legs)) if legs else 1.0
+        if legs and self.euler == "acclaim":
+            return float(np.mean(legs))
+        # At rest every C M C^T is the identity: an end is its start plus length times direction.
+        height: dict[str, float] = {"root": 0.0}
+        for bone in self.bones:
+            height[bone.name] = height[bone.parent] + bone.length * bone.direction[1]
+        drop = -min(height.values())
+        return drop if drop > 0 else 1.0
+
+    def points(self, group: Sequence[str]) -> tuple[tuple[str, ...], str]:
+        """The bones whose ends give a substructure's positions, and the bone whose end is their
+        base (``"root"``: the root's position).
+
+        For an ASF skeleton, the group's own bones (the root aside) and the parent of the first;
+        for a BVH skeleton, the offsets of length > 0 that hang from the group's joints (the
+        positions those joints' rotations move), based at the joint of the first.
+        """
+        bones = [self.root_bone(b) for b in group]
+        if self.euler == "acclaim":
+            own = tuple(b for b in bones if b != "root")
+            return own, (self.bone(own[0]).parent if own else "root")
+        moved = set(bones)
+        hanging = tuple(b.name for b in self.bones if b.parent in moved and not b.dofs and b.length > 0)
+        return hanging, (self.bone(hanging[0]).parent if hanging else "root")
+
+    def root_bone(self, joint: str) -> str:
+        """``"root"`` for the root's joint name (:attr:`root`), else ``joint``."""
+        return "root" if joint == self.root else joint
 
     def retargeted(self, lengths: BoneTree) -> BoneTree:
         """This skeleton with the bone lengths of ``lengths`` (scaled to this one's leg length), so
@@ -115,10 +153,72 @@ class BoneTree:
 
     def check_channels(self, channels: tuple[str, ...]) -> None:
         """Raises ``ValueError`` naming the joints of ``channels`` this skeleton lacks."""
-        names = set(self.names) | {"root"}
+        names = set(self.names) | {self.root}
         missing = sorted({c.split()[0] for c in channels} - names)
         if missing:
             raise ValueError(f"the skeleton {self.name!r} has no bone(s) {missing} of the motion's channels")
+
+
+@dataclass(frozen=True)
+class BvhJoint:
+    """One joint of a BVH ``HIERARCHY``.
+
+    Attributes
+    ----------
+    name : str
+    parent : str
+        ``""`` for the root.
+    offset : tuple of float
+        From the parent joint, in the parent's frame (``OFFSET``).
+    rotations : tuple of str
+        Its rotation channels as dofs (``"rz"``, ``"rx"``, ...), in the file's order.
+    end : tuple of float or None
+        The offset of its ``End Site``, if it has one.
+    """
+
+    name: str
+    parent: str
+    offset: tuple[float, float, float]
+    rotations: tuple[str, ...] = ()
+    end: tuple[float, float, float] | None = None
+
+
+def _segment(name: str, parent: str, offset: tuple[float, float, float]) -> Bone:
+    length = float(np.linalg.norm(offset))
+    direction = tuple(float(v) / length for v in offset) if length > 0 else (0.0, 1.0, 0.0)
+    return Bone(name, parent, direction, length)  # type: ignore[arg-type]
+
+
+def bvh_tree(name: str, joints: Sequence[BvhJoint]) -> BoneTree:
+    """A BVH hierarchy as a :class:`BoneTree` (the module docstring says how), parents first.
+
+    Parameters
+    ----------
+    name : str
+    joints : sequence of BvhJoint
+        The root first, every joint after its parent (a BVH file's order).
+
+    Raises
+    ------
+    ValueError
+        Naming the joint, when the first is not the only root, a parent comes later, or a
+        rotation is not ``rx``/``ry``/``rz``.
+    """
+    if not joints or joints[0].parent:
+        raise ValueError("joints must start with the root (a joint without a parent)")
+    root = joints[0]
+    bones: list[Bone] = []
+    for joint in joints[1:]:
+        if not joint.parent:
+            raise ValueError(f"joint {joint.name!r} is a second root")
+        parent = "root" if joint.parent == root.name else joint.parent
+        bones.append(_segment(f"{joint.name}.offset", parent, joint.offset))
+        bones.append(Bone(joint.name, f"{joint.name}.offset", (0.0, 1.0, 0.0), 0.0, dofs=joint.rotations[::-1]))
+    for joint in joints:
+        if joint.end is not None:
+            bones.append(_segment(f"{joint.name}.end", "root" if joint is root else joint.name, joint.end))
+    dofs = ("tx", "ty", "tz", *root.rotations[::-1])
+    return BoneTree(name, tuple(bones), dofs, root=root.name, euler="bvh")
 
 
 def read_bone_tree(path: str | Path) -> BoneTree:

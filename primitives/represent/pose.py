@@ -1,8 +1,10 @@
 """Pose features: the positions of a substructure's joints in the heading-free body frame.
 
 The alternative to :class:`~primitives.represent.features.FeatureLayout`'s per-bone rotations
-(``TrainerConfig.features = "positions"``). Every frame is posed on the canonical skeleton
-(:data:`~primitives.kinematics.CANONICAL`, the same for every performer) by forward kinematics;
+(``TrainerConfig.features = "positions"``). Every frame is posed on one skeleton by forward
+kinematics: the canonical one (:data:`~primitives.kinematics.CANONICAL`, the same for every
+performer) for Acclaim angles (ASF/AMC, CSV, ROS 2), and for BVH motions the first training
+motion's own, which the vocabulary records (:func:`pose_skeleton`);
 each substructure's features are the end points of its bones relative to the end of its first
 bone's parent (the thorax for an arm, the hip for a leg, the root for the torso), in the body
 frame (root position subtracted, heading undone) and in leg lengths; a substructure holding the
@@ -17,13 +19,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from primitives.data.motion import Motion
 from primitives.errors import TrainingDataError
 from primitives.kinematics.canonical import CANONICAL
 from primitives.kinematics.forward import ROTATION_AXES, body_frame, joint_frames, posed
 from primitives.kinematics.skeleton import BoneTree
 from primitives.represent.features import UP_AXIS, FeatureLayout
 
-__all__ = ["FrameLayout", "PoseLayout", "frame_layouts"]
+__all__ = ["FrameLayout", "PoseLayout", "frame_layouts", "motion_layouts", "pose_skeleton"]
 
 
 @dataclass(frozen=True)
@@ -34,7 +37,7 @@ class PoseLayout:
     ----------
     channels : tuple of str
     convention : str
-        Always ``"acclaim"`` (the canonical skeleton is an ASF skeleton).
+        The motions' Euler convention, the tree's (``"acclaim"`` for the canonical skeleton).
     groups : tuple of tuple of str
         Each substructure's bones, in order.
     tree : BoneTree
@@ -47,30 +50,35 @@ class PoseLayout:
     _index: list[tuple[np.ndarray, int, bool]] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if self.convention != "acclaim":
+        if self.convention != self.tree.euler:
             raise ValueError(
-                f"features 'positions' pose motions on an ASF skeleton; this motion is in the {self.convention!r} "
-                "Euler convention (use features 'rotations')"
+                f"the skeleton {self.tree.name!r} poses {self.tree.euler!r} angles; this motion is in the "
+                f"{self.convention!r} Euler convention (a BVH motion is posed on its own skeleton)"
             )
         self.tree.check_channels(self.channels)
         names = {"root": -1} | {b.name: i for i, b in enumerate(self.tree.bones)}
         index = []
         for group in self.groups:
-            unknown = [b for b in group if b not in names]
+            unknown = [b for b in group if self.tree.root_bone(b) not in names]
             if unknown:
                 raise ValueError(f"the skeleton {self.tree.name!r} has no bone(s) {unknown}")
-            bones = [b for b in group if b != "root"]
-            first = bones[0] if bones else None
-            base = names[self.tree.bone(first).parent] if first is not None else -1
-            index.append((np.array([names[b] for b in bones], dtype=np.int64), base, "root" in group))
+            points, base = self.tree.points(group)
+            has_root = any(self.tree.root_bone(b) == "root" for b in group)
+            if not points and not has_root:
+                raise ValueError(f"the bones {list(group)} move no point of the skeleton {self.tree.name!r}")
+            index.append((np.array([names[b] for b in points], dtype=np.int64), names[base], has_root))
         object.__setattr__(self, "_index", index)
 
     @classmethod
     def for_substructures(
-        cls, channels: tuple[str, ...], groups: Sequence[Sequence[str]], convention: str = "acclaim"
+        cls,
+        channels: tuple[str, ...],
+        groups: Sequence[Sequence[str]],
+        convention: str = "acclaim",
+        tree: BoneTree = CANONICAL,
     ) -> list[PoseLayout]:
         """One layout per substructure (each of one group), over the same channels."""
-        return [cls(tuple(channels), convention, (tuple(g),)) for g in groups]
+        return [cls(tuple(channels), convention, (tuple(g),), tree) for g in groups]
 
     @classmethod
     def combine(cls, layouts: Sequence[PoseLayout]) -> PoseLayout:
@@ -119,10 +127,10 @@ class PoseLayout:
             for k, d in enumerate(present):
                 cols[b, k], axes[b, k] = index[f"{bone.name} {d}"], ROTATION_AXES[d]
         rcols, raxes = np.full(3, -1, dtype=np.int64), np.full(3, -1, dtype=np.int64)
-        rotations = [d for d in tree.root_dofs if d in ROTATION_AXES and f"root {d}" in index]
+        rotations = [d for d in tree.root_dofs if d in ROTATION_AXES and f"{tree.root} {d}" in index]
         for k, d in enumerate(rotations):
-            rcols[k], raxes[k] = index[f"root {d}"], ROTATION_AXES[d]
-        pcols = np.array([index.get(f"root {d}", -1) for d in ("tx", "ty", "tz")], dtype=np.int64)
+            rcols[k], raxes[k] = index[f"{tree.root} {d}"], ROTATION_AXES[d]
+        pcols = np.array([index.get(f"{tree.root} {d}", -1) for d in ("tx", "ty", "tz")], dtype=np.int64)
         spec = []
         for bones, base, has_root in self._index:
             if has_root:
@@ -161,18 +169,59 @@ FrameLayout = FeatureLayout | PoseLayout
 
 
 def frame_layouts(
-    channels: tuple[str, ...], groups: Sequence[Sequence[str]], euler: str, features: str = "rotations"
+    channels: tuple[str, ...],
+    groups: Sequence[Sequence[str]],
+    euler: str,
+    features: str = "rotations",
+    tree: BoneTree | None = None,
 ) -> list[FrameLayout]:
-    """One feature layout per substructure: rotations, or positions on the canonical skeleton.
+    """One feature layout per substructure: rotations, or positions posed on ``tree``.
+
+    Parameters
+    ----------
+    channels : tuple of str
+    groups : sequence of sequence of str
+        Each substructure's bones.
+    euler : {"acclaim", "bvh"}
+    features : {"rotations", "positions"}, default="rotations"
+    tree : BoneTree, optional
+        The skeleton positions are posed on (:func:`pose_skeleton`); default: the canonical one.
 
     Raises
     ------
     TrainingDataError
-        Positions of a motion the canonical skeleton cannot pose (not Acclaim, or bones it lacks).
+        Positions of a motion the skeleton cannot pose (another convention, or bones it lacks).
     """
     if features == "rotations":
         return [FeatureLayout.from_channels(channels, tuple(g), euler) for g in groups]
     try:
-        return list(PoseLayout.for_substructures(channels, groups, euler))
+        return list(PoseLayout.for_substructures(channels, groups, euler, tree or CANONICAL))
     except ValueError as error:
         raise TrainingDataError(f"features 'positions': {error}") from None
+
+
+def pose_skeleton(motion: Motion) -> BoneTree:
+    """The skeleton positions pose ``motion``'s frames on: its own for a BVH motion (all
+    training motions and the live frames are posed on the first's, as Acclaim motions all are
+    on the canonical skeleton), the canonical one otherwise.
+
+    Raises
+    ------
+    TrainingDataError
+        A BVH motion without its skeleton (one not read from a BVH file).
+    """
+    if motion.euler == "acclaim":
+        return CANONICAL
+    if motion.skeleton is None:
+        raise TrainingDataError(
+            f"features 'positions': motion {motion.name!r} has BVH angles but no skeleton "
+            "(positions of BVH motions need the file's HIERARCHY; use features 'rotations')"
+        )
+    return motion.skeleton
+
+
+def motion_layouts(motion: Motion, groups: Sequence[Sequence[str]], features: str) -> list[FrameLayout]:
+    """:func:`frame_layouts` of ``motion``'s channels and convention, positions posed on
+    :func:`pose_skeleton`'s skeleton."""
+    tree = pose_skeleton(motion) if features == "positions" else None
+    return frame_layouts(motion.channels, groups, motion.euler, features, tree)

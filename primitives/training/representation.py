@@ -11,7 +11,7 @@ import numpy as np
 from primitives.data.motion import Motion
 from primitives.errors import TrainingDataError
 from primitives.recognize.kernels import features_of
-from primitives.represent.pose import FrameLayout, frame_layouts
+from primitives.represent.pose import FrameLayout, motion_layouts
 from primitives.represent.substructures import Substructure, default_substructures, parse_substructures, resolve
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress
@@ -68,7 +68,7 @@ def represent(motions: Sequence[Motion], config: TrainerConfig, report: Progress
         raise ValueError("features 'auto' is resolved by train() before the motions are represented")
     first = motions[0]
     substructures = substructures_of(first, config)
-    layouts = frame_layouts(first.channels, [s.bones for s in substructures], first.euler, config.features)
+    layouts = motion_layouts(first, [s.bones for s in substructures], config.features)
     report("features", 0.0)
     features = []
     for i, m in enumerate(motions):

@@ -17,6 +17,8 @@ from datetime import UTC, datetime
 import numpy as np
 
 from primitives.data.motion import Motion
+from primitives.kinematics.canonical import CANONICAL
+from primitives.represent.pose import pose_skeleton
 from primitives.segment.spans import TrainingRange
 from primitives.synthesis.action import ActionPrimitive
 from primitives.training import generalization
@@ -35,6 +37,7 @@ from primitives.vocab.manifest import (
     MotionEntry,
     RecognizerSettings,
     SelectionEntry,
+    SkeletonEntry,
 )
 from primitives.vocab.parts import BehaviorModel, TrainingPoints
 from primitives.vocab.vocabulary import Vocabulary
@@ -173,6 +176,7 @@ def assemble(
         fps=first.fps,
         channels=list(first.channels),
         euler=first.euler,
+        skeleton=_skeleton_entry(first, config),
         substructures=emb.entries,
         descriptor_samples=emb.spec.n_samples,
         descriptor_spread=emb.spec.spread_weight,
@@ -201,3 +205,11 @@ def assemble(
         units.point_labels,
     )
     return Vocabulary.assemble(manifest, Parts(emb.models, points, primitives, behaviors, calibration.stream))
+
+
+def _skeleton_entry(first: Motion, config: TrainerConfig) -> SkeletonEntry | None:
+    """The skeleton positions were posed on, where it is not the canonical one (BVH motions')."""
+    if config.features != "positions":
+        return None
+    tree = pose_skeleton(first)
+    return None if tree is CANONICAL else SkeletonEntry.of_tree(tree)

@@ -123,7 +123,8 @@ def _substructure(manifest: Manifest, index: int, arrays: dict[str, np.ndarray])
         centre=a["centre"],
         n_neighbors=entry.n_neighbors,
     )
-    (layout,) = frame_layouts(tuple(manifest.channels), [entry.bones], manifest.euler, manifest.training.features)
+    tree = manifest.skeleton.tree() if manifest.skeleton is not None else None
+    (layout,) = frame_layouts(tuple(manifest.channels), [entry.bones], manifest.euler, manifest.training.features, tree)
     if a["pca_components"].shape != (layout.size * (manifest.descriptor_samples + 1), entry.pca_components):
         raise ValueError(f"{entry.name}/pca_components has shape {a['pca_components'].shape}")
     n = manifest.n_points

@@ -10,6 +10,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from primitives.kinematics.skeleton import Bone, BoneTree
 from primitives.training.config import TrainerConfig
 
 __all__ = [
@@ -63,6 +64,47 @@ class SubstructureEntry(_Model):
     eigenvalues: list[float]
     scale: float = Field(gt=0)
     graph: dict[str, int]
+
+
+class BoneEntry(_Model):
+    """One bone of :class:`SkeletonEntry` (:class:`~primitives.kinematics.skeleton.Bone`)."""
+
+    name: str = Field(min_length=1, max_length=200)
+    parent: str = Field(min_length=1, max_length=200)
+    direction: tuple[float, float, float]
+    length: float = Field(ge=0, allow_inf_nan=False)
+    axis: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    dofs: list[Literal["rx", "ry", "rz"]] = Field(default_factory=list, max_length=3)
+
+
+class SkeletonEntry(_Model):
+    """The skeleton features ``positions`` pose frames on, where it is not the canonical one
+    (a BVH file's, :func:`~primitives.represent.pose.pose_skeleton`)."""
+
+    name: str = Field(max_length=200)
+    root: str = Field(min_length=1, max_length=200)
+    root_dofs: list[Literal["tx", "ty", "tz", "rx", "ry", "rz"]] = Field(max_length=6)
+    euler: Literal["acclaim", "bvh"]
+    bones: list[BoneEntry] = Field(min_length=1, max_length=4096)
+
+    @model_validator(mode="after")
+    def _is_a_tree(self) -> SkeletonEntry:
+        self.tree()  # parents first, unit directions: BoneTree's ValueError names the bone
+        return self
+
+    def tree(self) -> BoneTree:
+        """The :class:`~primitives.kinematics.skeleton.BoneTree` it records."""
+        bones = tuple(Bone(b.name, b.parent, b.direction, b.length, b.axis, tuple(b.dofs)) for b in self.bones)
+        return BoneTree(self.name, bones, tuple(self.root_dofs), self.root, self.euler)
+
+    @classmethod
+    def of_tree(cls, tree: BoneTree) -> SkeletonEntry:
+        """The entry of ``tree``."""
+        fields = ("name", "parent", "direction", "length", "axis", "dofs")
+        bones = [{f: getattr(b, f) for f in fields} for b in tree.bones]
+        return cls.model_validate(
+            {"name": tree.name, "root": tree.root, "root_dofs": tree.root_dofs, "euler": tree.euler, "bones": bones}
+        )
 
 
 class UnitEntry(_Model):
@@ -241,6 +283,10 @@ class Manifest(_Model):
     )
     behaviors: list[BehaviorEntry] = Field(default_factory=list)
     behavior_history: list[BehaviorStage] = Field(default_factory=list)
+    skeleton: SkeletonEntry | None = Field(
+        default=None,
+        description="features 'positions' of BVH motions: the skeleton frames are posed on (none: the canonical one)",
+    )
     novelty_source: Manifest | None = Field(
         default=None,
         description="novelty_features: the manifest of the second reference whose novelty decides unknown "
@@ -268,6 +314,17 @@ class Manifest(_Model):
                 f"max_speed_degrees must hold one non-negative speed per channel ({len(self.channels)}), "
                 f"got {len(speeds)}"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _skeleton_fits(self) -> Manifest:
+        if self.skeleton is not None:
+            if self.skeleton.euler != self.euler:
+                raise ValueError(f"skeleton poses {self.skeleton.euler!r} angles, the channels are {self.euler!r}")
+            try:
+                self.skeleton.tree().check_channels(tuple(self.channels))
+            except ValueError as error:
+                raise ValueError(f"skeleton: {error}") from None
         return self
 
     @model_validator(mode="after")

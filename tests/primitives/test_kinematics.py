@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from primitives.data.io.asf_amc import read_amc
+from primitives.data.io.bvh import read_bvh
 from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
 from primitives.kinematics import CANONICAL, BoneTree, body_frame, bone_ends, frame_bone_ends, read_bone_tree
-from tests.conftest import HDM05, need
+from tests.conftest import HDM05, need, write_bvh
 
 
 def _channels(tree: BoneTree) -> tuple[str, ...]:
@@ -84,7 +85,7 @@ def test_a_motion_with_joints_the_skeleton_lacks_is_refused_by_name() -> None:
     with pytest.raises(ValueError, match=r"has no bone\(s\) \['tail'\]"):
         bone_ends(CANONICAL, motion)
     bvh = Motion(np.zeros((2, 1)), ("lfemur rx",), 120.0, euler="bvh")
-    with pytest.raises(ValueError, match="takes Acclaim"):
+    with pytest.raises(ValueError, match=r"poses 'acclaim' angles, got a motion in the 'bvh' convention"):
         bone_ends(CANONICAL, bvh)
 
 
@@ -108,3 +109,106 @@ def test_real_skeletons_read_and_a_squat_keeps_the_feet_on_the_floor() -> None:
     hips = position[:, 1]
     # The body goes down and up while the toes stay where they stand.
     assert np.ptp(hips) > 4 * np.ptp(toes) and np.ptp(hips) > 0.25 * tree.leg_length()
+
+
+def _canonical_motion(n: int, seed: int) -> tuple[tuple[str, ...], np.ndarray]:
+    channels = _channels(CANONICAL)
+    rng = np.random.default_rng(seed)
+    values = rng.uniform(-120, 120, (n, len(channels)))
+    values[:, :3] = rng.normal(0, 1, (n, 3))
+    return channels, values
+
+
+def test_a_bvh_skeleton_puts_its_joints_where_the_same_poses_asf_bones_end(tmp_path: Path) -> None:
+    """The canonical skeleton's random poses written as BVH (joints at the bones' starts, each
+    turned by its bone's C M C^T as Z X Y angles) and read back: every joint, end site and the
+    root where the ASF forward kinematics put them, to rounding."""
+    channels, values = _canonical_motion(30, seed=4)
+    motion = read_bvh(write_bvh(tmp_path / "poses.bvh", CANONICAL, channels, values))
+    tree = motion.skeleton
+    assert tree is not None and tree.root == "Hips" and tree.euler == "bvh"
+    bvh_ends, bvh_root, bvh_rotation = bone_ends(tree, motion)
+    asf_ends, asf_root, asf_rotation = _posed(CANONICAL, values)
+    np.testing.assert_allclose(bvh_root, asf_root, atol=1e-12)
+    np.testing.assert_allclose(bvh_rotation, asf_rotation, atol=1e-9)
+    at = {b.name: i for i, b in enumerate(tree.bones)}
+    for b, bone in enumerate(CANONICAL.bones):
+        # Joint K sits where its parent bone ends; a leaf bone ends at its joint's end site.
+        if bone.parent != "root":
+            np.testing.assert_allclose(
+                bvh_ends[:, at[f"{bone.name}.offset"]], asf_ends[:, CANONICAL.names.index(bone.parent)], atol=1e-9
+            )
+        if f"{bone.name}.end" in at:
+            np.testing.assert_allclose(bvh_ends[:, at[f"{bone.name}.end"]], asf_ends[:, b], atol=1e-9)
+    body = body_frame(bvh_ends, bvh_root, bvh_rotation, tree.leg_length())
+    assert np.all(np.isfinite(body)) and tree.leg_length() > 0.8  # the rest pose's hips above its toes, metres
+
+
+ARM_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT LeftArm
+  {
+    OFFSET 1 0 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT LeftForeArm
+    {
+      OFFSET 2 0 0
+      CHANNELS 3 Zrotation Yrotation Xrotation
+      End Site
+      {
+        OFFSET 1.5 0 0
+      }
+    }
+  }
+  JOINT LeftUpLeg
+  {
+    OFFSET 0 -0.5 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 -3 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.1
+0 0 0 0 0 0 0 0 0 0 0 0 0 0 0
+5 0 0 0 0 0 90 0 0 0 90 0 0 0 0
+"""
+
+
+def test_bvh_angles_turn_the_children_composed_in_the_file_order(tmp_path: Path) -> None:
+    path = tmp_path / "arm.bvh"
+    path.write_text(ARM_BVH)
+    motion = read_bvh(path)
+    tree = motion.skeleton
+    assert tree is not None
+    ends, root, _ = bone_ends(tree, motion)
+    at = {b.name: ends[:, i] for i, b in enumerate(tree.bones)}
+    # At rest: the arm straight along x from (1, 0, 0), the leg straight down.
+    np.testing.assert_allclose(at["LeftArm.offset"][0], [1, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(at["LeftForeArm.offset"][0], [3, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(at["LeftForeArm.end"][0], [4.5, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(at["LeftUpLeg.end"][0], [0, -3.5, 0], atol=1e-12)
+    assert tree.leg_length() == pytest.approx(3.5)  # no femur or tibia: the rest height over the lowest point
+    # Frame 2: moved 5 along x; the shoulder turned 90 about z (the upper arm points up), the
+    # elbow's Z 0, Y 90, X 0 (R = Rz Ry Rx): the forearm turns about y to point along -z.
+    np.testing.assert_allclose(root[1], [5, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(at["LeftArm.offset"][1], [6, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(at["LeftForeArm.offset"][1], [6, 2, 0], atol=1e-12)
+    np.testing.assert_allclose(at["LeftForeArm.end"][1], [6, 2, -1.5], atol=1e-12)
+    np.testing.assert_allclose(at["LeftUpLeg.end"][1], [5, -3.5, 0], atol=1e-12)
+
+
+def test_a_bvh_hierarchy_that_is_no_skeleton_is_one_error_naming_the_line(tmp_path: Path) -> None:
+    path = tmp_path / "bad.bvh"
+    path.write_text(ARM_BVH.replace("OFFSET 2 0 0", "OFFSET 2 0"))
+    with pytest.raises(MotionFormatError, match=r"bad\.bvh, line 12: OFFSET needs three"):
+        read_bvh(path)
+    path.write_text(ARM_BVH.replace("JOINT LeftUpLeg", "JOINT LeftArm"))
+    with pytest.raises(MotionFormatError, match="joint 'LeftArm' is declared twice"):
+        read_bvh(path)

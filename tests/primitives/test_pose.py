@@ -9,17 +9,19 @@ import numpy as np
 import pytest
 
 from primitives.data.io.asf_amc import read_amc
+from primitives.data.io.bvh import read_bvh
 from primitives.data.loading import load_labeled
+from primitives.data.motion import Motion
 from primitives.data.synthetic import perform
 from primitives.errors import TrainingDataError
 from primitives.kinematics import CANONICAL, body_frame, bone_ends
 from primitives.recognize.kernels import features_of, pose_features, store_pose_features
 from primitives.recognize.streaming import WindowEncoder
-from primitives.represent.pose import PoseLayout
+from primitives.represent.pose import PoseLayout, frame_layouts, pose_skeleton
 from primitives.represent.substructures import PRESETS
 from primitives.training.trainer import TrainerConfig, train
 from primitives.vocab.vocabulary import Vocabulary
-from tests.conftest import CMU, need
+from tests.conftest import CMU, need, write_bvh
 
 ARMS_AND_LEGS = [s.bones for s in PRESETS["cmu"]]
 
@@ -177,3 +179,66 @@ def test_a_novelty_source_refuses_rules_chosen_without_it() -> None:
     p = perform(seed=1)
     with pytest.raises(SettingsError, match="novelty_features 'rotations' needs a named novelty rule"):
         train([p.motion], p.ranges(), TrainerConfig(novelty="auto", novelty_features="rotations"))
+
+
+def _canonical_channels() -> tuple[str, ...]:
+    return tuple(
+        [f"root {d}" for d in CANONICAL.root_dofs] + [f"{b.name} {d}" for b in CANONICAL.bones for d in b.dofs]
+    )
+
+
+def test_a_bvh_motion_is_posed_on_its_own_skeleton_as_the_asf_one_is(tmp_path: Path) -> None:
+    """The canonical skeleton's poses written as BVH: an arm's, a leg's and the root's positions
+    are the canonical layout's, in the BVH skeleton's unit, and the compiled path agrees."""
+    channels = _canonical_channels()
+    rng = np.random.default_rng(5)
+    values = rng.uniform(-90.0, 90.0, size=(60, len(channels)))
+    motion = read_bvh(write_bvh(tmp_path / "poses.bvh", CANONICAL, channels, values))
+    tree = pose_skeleton(motion)
+    assert tree is motion.skeleton
+    groups = [["lclavicle", "lhumerus", "lradius"], ["rfemur", "rtibia", "rfoot"], ["root", "lowerback"]]
+    bvh_groups = [[("Hips" if b == "root" else b) for b in g] for g in groups]
+    for group, bvh_group in zip(groups, bvh_groups, strict=True):
+        (asf,) = PoseLayout.for_substructures(channels, [group])
+        (bvh,) = frame_layouts(motion.channels, [bvh_group], "bvh", "positions", tree)
+        assert bvh.size == asf.size
+        # Points in each skeleton's leg lengths; the root's up row is a direction.
+        units = np.full(asf.size, tree.leg_length() / CANONICAL.leg_length())
+        units[: 3 if "root" in group else 0] = 1.0
+        np.testing.assert_allclose(bvh.transform(motion.values) * units, asf.transform(values), atol=1e-9)
+        np.testing.assert_allclose(pose_features(bvh, motion.values), bvh.transform(motion.values), atol=1e-12)
+    with pytest.raises(TrainingDataError, match="poses 'acclaim' angles; this motion is in the 'bvh'"):
+        frame_layouts(motion.channels, bvh_groups, "bvh", "positions")  # the canonical skeleton: not BVH's
+    without = Motion(motion.values, motion.channels, motion.fps, "no-hierarchy", euler="bvh")
+    with pytest.raises(TrainingDataError, match="'no-hierarchy' has BVH angles but no skeleton"):
+        pose_skeleton(without)
+
+
+@pytest.mark.mocap
+def test_a_positions_vocabulary_of_bvh_motions_keeps_their_skeleton_live_and_in_its_file(tmp_path: Path) -> None:
+    """CMU trials as BVH files (the canonical skeleton's poses): training poses them on their own
+    skeleton, the file records it, and the live window encoder gives the offline descriptors."""
+    data = load_labeled(need(CMU) / "segments.csv")
+    channels = _canonical_channels()
+    motions = [
+        read_bvh(write_bvh(tmp_path / f"{i}.bvh", CANONICAL, channels, m.select(channels).values[:1500]))
+        for i, m in enumerate(data.motions[:2])
+    ]
+    ranges = [r for r in data.ranges if r.motion in (0, 1) and r.stop <= 1500][:6]
+    config = TrainerConfig(features="positions", clustering="ward", behavior_iterations=0)
+    trained = train(motions, ranges, config)
+    skeleton = trained.manifest.skeleton
+    assert skeleton is not None and skeleton.root == "Hips" and skeleton.tree() == motions[0].skeleton
+    vocab = Vocabulary.load(trained.save(tmp_path / "bvh.vocab"))
+    assert vocab.manifest.skeleton == skeleton
+    values = motions[1].values[:400]
+    np.testing.assert_allclose(vocab.frame_features(values)[0], trained.frame_features(values)[0], atol=0)
+    feats, length = vocab.frame_features(values), vocab.manifest.window_frames
+    encoder = WindowEncoder(vocab)
+    for t, row in enumerate(values):
+        encoder.push(row)
+        if t % 12 == 11:
+            want = np.hstack(vocab.window_points(feats, np.array([t]), length))
+            np.testing.assert_allclose(np.hstack(encoder.points()), want, rtol=0, atol=1e-9)
+    rotations = train(motions, ranges, config.model_copy(update={"features": "rotations"}))
+    assert rotations.manifest.skeleton is None  # only positions pose on a skeleton

@@ -8,8 +8,11 @@ import numpy as np
 
 from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
+from primitives.kinematics.skeleton import BvhJoint, bvh_tree
 
 __all__ = ["read_bvh"]
+
+_END = "__end__"
 
 _CHANNEL_NAMES = {
     "xposition": "tx",
@@ -33,22 +36,28 @@ def read_bvh(path: str | Path) -> Motion:
     -------
     Motion
         Channels ``"<joint> <dof>"`` in file order; ``euler="bvh"`` (a joint's rotation is the
-        product of its rotation channels in the order listed).
+        product of its rotation channels in the order listed); ``skeleton`` the HIERARCHY's
+        joints, offsets and end sites (:func:`~primitives.kinematics.skeleton.bvh_tree`).
     """
     path = Path(path)
     try:
         lines = path.read_bytes().decode("latin-1").splitlines()
     except OSError as error:
         raise MotionFormatError(path, f"cannot be read ({error.strerror})") from None
-    channels, motion_at = _hierarchy(path, lines)
+    channels, joints, motion_at = _hierarchy(path, lines)
+    try:
+        skeleton = bvh_tree(path.stem, joints)
+    except ValueError as error:
+        raise MotionFormatError(path, f"the HIERARCHY is not a skeleton: {error}") from None
     n_frames, frame_time, row = _motion_header(path, lines, motion_at)
     values = _frames(path, lines, row, n_frames, len(channels))
-    return Motion(values, tuple(channels), 1.0 / frame_time, name=str(path), euler="bvh")
+    return Motion(values, tuple(channels), 1.0 / frame_time, name=str(path), euler="bvh", skeleton=skeleton)
 
 
-def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], int]:
-    """The channels the HIERARCHY declares, ``"<joint> <dof>"`` in order, and the MOTION line number."""
+def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], list[BvhJoint], int]:
+    """The channels the HIERARCHY declares (``"<joint> <dof>"`` in order), its joints, and the MOTION line number."""
     channels: list[str] = []
+    joints: dict[str, dict[str, object]] = {}
     joint_stack: list[str] = []
     pending: str | None = None
     number = 0
@@ -61,31 +70,36 @@ def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], int]:
         if key in ("ROOT", "JOINT"):
             if len(words) < 2:
                 raise MotionFormatError(path, f"{key} without a name", number)
+            if words[1] in joints:
+                raise MotionFormatError(path, f"joint {words[1]!r} is declared twice", number)
+            parent = next((j for j in reversed(joint_stack) if j != _END), "")
+            if (key == "ROOT") != (not parent):
+                raise MotionFormatError(path, f"{key} {words[1]} {'inside' if parent else 'outside'} a joint", number)
             pending = words[1]
+            joints[pending] = {"parent": parent, "offset": (0.0, 0.0, 0.0), "rotations": ()}
         elif key == "END":
-            pending = "__end__"
+            pending = _END
         elif key == "{":
-            joint_stack.append(pending if pending is not None else "__end__")
+            joint_stack.append(pending if pending is not None else _END)
             pending = None
         elif key == "}":
             if not joint_stack:
                 raise MotionFormatError(path, "unbalanced '}'", number)
             joint_stack.pop()
+        elif key == "OFFSET" and joint_stack:
+            offset = _offset(path, words, number)
+            if joint_stack[-1] == _END:
+                owner = next((j for j in reversed(joint_stack) if j != _END), None)
+                if owner is not None:
+                    joints[owner]["end"] = offset
+            else:
+                joints[joint_stack[-1]]["offset"] = offset
         elif key == "CHANNELS":
-            if not joint_stack or joint_stack[-1] == "__end__":
+            if not joint_stack or joint_stack[-1] == _END:
                 raise MotionFormatError(path, "CHANNELS outside a joint", number)
-            try:
-                count = int(words[1])
-            except (IndexError, ValueError):
-                raise MotionFormatError(path, "CHANNELS without a count", number) from None
-            names = words[2:]
-            if len(names) != count:
-                raise MotionFormatError(path, f"CHANNELS announces {count} channels but names {len(names)}", number)
-            for name in names:
-                dof = _CHANNEL_NAMES.get(name.lower())
-                if dof is None:
-                    raise MotionFormatError(path, f"unknown channel {name!r}", number)
-                channels.append(f"{joint_stack[-1]} {dof}")
+            dofs = _channels(path, words, number)
+            joints[joint_stack[-1]]["rotations"] = tuple(d for d in dofs if d.startswith("r"))
+            channels += [f"{joint_stack[-1]} {dof}" for dof in dofs]
         elif key == "MOTION":
             motion_at = number
             break
@@ -95,7 +109,35 @@ def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], int]:
         raise MotionFormatError(path, "hierarchy not closed before MOTION", motion_at)
     if not channels:
         raise MotionFormatError(path, "the hierarchy declares no channels", motion_at)
-    return channels, motion_at
+    return channels, [BvhJoint(name, **fields) for name, fields in joints.items()], motion_at  # type: ignore[arg-type]
+
+
+def _offset(path: Path, words: list[str], number: int) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(w) for w in words[1:4])
+    except ValueError:
+        raise MotionFormatError(path, "OFFSET needs three numbers", number) from None
+    if len(words) != 4 or not all(np.isfinite((x, y, z))):
+        raise MotionFormatError(path, "OFFSET needs three finite numbers", number)
+    return x, y, z
+
+
+def _channels(path: Path, words: list[str], number: int) -> list[str]:
+    """The dofs of a CHANNELS line (``"tx"``, ``"rz"``, ...), in its order."""
+    try:
+        count = int(words[1])
+    except (IndexError, ValueError):
+        raise MotionFormatError(path, "CHANNELS without a count", number) from None
+    names = words[2:]
+    if len(names) != count:
+        raise MotionFormatError(path, f"CHANNELS announces {count} channels but names {len(names)}", number)
+    dofs = []
+    for name in names:
+        dof = _CHANNEL_NAMES.get(name.lower())
+        if dof is None:
+            raise MotionFormatError(path, f"unknown channel {name!r}", number)
+        dofs.append(dof)
+    return dofs
 
 
 def _motion_header(path: Path, lines: list[str], motion_at: int) -> tuple[int, float, int]:
