@@ -141,6 +141,19 @@ class BoneTree:
         hanging = tuple(b.name for b in self.bones if b.parent in moved and not b.dofs and b.length > 0)
         return hanging, (self.bone(hanging[0]).parent if hanging else "root")
 
+    def joint_parents(self) -> dict[str, str]:
+        """Each joint's parent joint, ``""`` for the root (:attr:`root`), by the names its
+        channels use: an ASF skeleton's bones, a BVH skeleton's joints."""
+        out = {self.root: ""}
+        if self.euler == "acclaim":
+            return out | {b.name: (self.root if b.parent == "root" else b.parent) for b in self.bones}
+        offsets = {b.name: b.parent for b in self.bones if b.name.endswith(".offset")}
+        for bone in self.bones:
+            parent = offsets.get(f"{bone.name}.offset")
+            if parent is not None:
+                out[bone.name] = self.root if parent == "root" else parent
+        return out
+
     def root_bone(self, joint: str) -> str:
         """``"root"`` for the root's joint name (:attr:`root`), else ``joint``."""
         return "root" if joint == self.root else joint

@@ -57,8 +57,13 @@ def check_motions(motions: Sequence[Motion]) -> None:
 
 
 def substructures_of(first: Motion, config: TrainerConfig) -> tuple[Substructure, ...]:
-    """The kinematic substructures of ``first``'s skeleton: ``config``'s, else the skeleton's preset."""
-    named = parse_substructures(config.substructures) if config.substructures else default_substructures(first.bones)
+    """The kinematic substructures of ``first``'s skeleton: ``config``'s, else the skeleton's
+    preset, else (a BVH file's skeleton) its torso and limbs by shape."""
+    if config.substructures:
+        named = parse_substructures(config.substructures)
+    else:
+        parents = first.skeleton.joint_parents() if first.skeleton is not None else None
+        named = default_substructures(first.bones, parents)
     return tuple(resolve(named, first.bones))
 
 
