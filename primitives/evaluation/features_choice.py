@@ -1,37 +1,42 @@
 """Choosing what motions are compared by, rotations or positions, over the training groups (``--features auto``).
 
 The candidates are the two representations of ``TrainerConfig.features``: per-bone rotations
-(first: it wins a full tie) and joint positions on the canonical skeleton. They are scored as
-``--clustering auto`` scores its candidates (:func:`~primitives.evaluation.selection.score_folds`:
-leave one group out, ``accuracy_known`` streamed or segment ``accuracy``, the fewer units on
-equal means): new performers are what positions are for, and a held-out group is a new
-performer. Each candidate of a fold is trained as :func:`~primitives.training.trainer.train`
-would (its units chosen by ``clustering`` of the settings, ``auto`` included), without
-behaviors, which take no part in recognition. A representation that cannot describe the data
-(positions of a motion the canonical skeleton cannot pose) is no candidate; where one
-candidate is left, or the data give nothing to choose on, the choice falls back to the first
-possible one and says why.
+(first: it wins a full tie) and joint positions (:mod:`primitives.represent.pose`). They are
+scored as ``--clustering auto`` scores its candidates
+(:func:`~primitives.evaluation.selection.score_folds`: leave one group out, ``accuracy_known``
+streamed or segment ``accuracy``, the fewer units on equal means): new performers are what
+positions are for, and a held-out group is a new performer. With ``clustering: auto`` the unit
+derivation is chosen together with the features, flat: every representation with every
+derivation ``auto`` has (:func:`~primitives.evaluation.selection.candidates`) on the same folds,
+each representation's derivations of a fold sharing one embedding, so the choice costs about one
+unit selection per representation (choosing the derivation inside each fold again, nested, cost
+three to six times as much). A named derivation is scored as named. The candidates train
+without behaviors, which take no part in recognition. A representation that cannot describe the
+data (positions of a motion no skeleton can pose) is no candidate; where one candidate is left,
+or the data give nothing to choose on, the choice falls back to the first possible one and says
+why.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 from primitives.data.motion import Motion
 from primitives.errors import TrainingDataError
 from primitives.evaluation.choice import choose
-from primitives.evaluation.selection import ClusteringChoice, NoChoice, resolve_clustering, score_folds
+from primitives.evaluation.selection import ClusteringChoice, NoChoice, candidates, resolve_clustering, score_folds
 from primitives.represent.pose import motion_layouts
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
 from primitives.training.representation import substructures_of
-from primitives.training.stages import train_fixed
+from primitives.training.stages import iter_candidates, train_fixed
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
 
-__all__ = ["CANDIDATES", "choose_features", "resolve_features", "train_resolved"]
+__all__ = ["CANDIDATES", "FeaturesChoice", "choose_features", "resolve_features", "train_resolved"]
 
 Features = Literal["rotations", "positions"]
 #: The representations ``auto`` chooses among, the default first (it wins ties of score and size).
@@ -44,14 +49,16 @@ def train_resolved(
     config: TrainerConfig,
     recognizer: RecognizerSettings,
     progress: Progress | None = None,
+    clustering: ClusteringChoice | None = None,
 ) -> Vocabulary:
-    """A vocabulary of ``config`` whose features are named, ``clustering: auto`` resolved first."""
+    """A vocabulary of ``config`` whose features are named, ``clustering: auto`` resolved first
+    (or taken from ``clustering``, a choice already made on the same data)."""
     report = progress or silent
     if config.features == "auto":
         raise ValueError("features 'auto' is resolved before training (resolve_features)")
     selection = None
     if config.clustering == "auto" and config.units == "derived":
-        choice: ClusteringChoice = resolve_clustering(motions, ranges, config, recognizer, report)
+        choice = clustering or resolve_clustering(motions, ranges, config, recognizer, report)
         config = config.model_copy(update={"clustering": choice.method, "label_split": choice.label_split})
         selection = choice.entry()
     return train_fixed(motions, ranges, config, recognizer, report, selection)
@@ -73,20 +80,62 @@ def possible(motions: Sequence[Motion], config: TrainerConfig) -> tuple[list[Fea
     return able, why
 
 
+@dataclass(frozen=True)
+class FeaturesChoice:
+    """What :func:`choose_features` found.
+
+    Attributes
+    ----------
+    features : {"rotations", "positions"}
+    scores, units : dict of str to float
+        Each representation's mean criterion over the folds and mean unit count (with
+        ``clustering: auto``: those of its best unit derivation).
+    criterion : str
+    folds : int
+    clustering : ClusteringChoice or None
+        With ``clustering: auto``: the unit derivation chosen with the features, on the same
+        folds, and the chosen features' candidates' scores.
+    """
+
+    features: Features
+    scores: dict[str, float]
+    units: dict[str, float]
+    criterion: str
+    folds: int
+    clustering: ClusteringChoice | None = None
+
+
+def _candidates(config: TrainerConfig, able: Sequence[Features]) -> dict[str, TrainerConfig]:
+    """Every representation with every unit derivation ``config`` chooses among, as
+    ``"<features>/<candidate>"`` (rotations' first: they win full ties)."""
+    out: dict[str, TrainerConfig] = {}
+    for name in able:
+        each = config.model_copy(update={"features": name, "behavior_iterations": 0})
+        derived = config.units == "derived"
+        for candidate, derivation in (candidates(each) if derived else {"labels": each}).items():
+            out[f"{name}/{candidate}"] = derivation
+    return out
+
+
 def choose_features(
     motions: Sequence[Motion],
     ranges: Sequence[TrainingRange],
     config: TrainerConfig,
     recognizer: RecognizerSettings | None = None,
     progress: Progress | None = None,
-) -> tuple[Features, dict[str, float], dict[str, float], str, int]:
-    """The representation of :data:`CANDIDATES` that recognizes held-out groups best.
+) -> FeaturesChoice:
+    """The representation of :data:`CANDIDATES`, and its unit derivation, that recognize
+    held-out groups best.
+
+    Every representation with every candidate of ``clustering`` (all of ``auto``'s, or the one
+    named) is scored on the same folds, each representation's derivations sharing one
+    embedding per fold (:func:`~primitives.training.stages.iter_candidates`), so choosing both
+    costs one selection of the units per representation, not one per fold and representation.
 
     Returns
     -------
-    chosen, scores, units, criterion, folds
-        The best mean criterion (on equal means the fewer units, then the earlier candidate),
-        each candidate's mean criterion and unit count, the criterion and the folds scored.
+    FeaturesChoice
+        The best mean criterion (on equal means the fewer units, then the earlier candidate).
 
     Raises
     ------
@@ -98,18 +147,43 @@ def choose_features(
     if len(able) < 2:
         raise NoChoice(f"features 'auto': only {able[0] if able else 'none'} can describe the data ({'; '.join(why)})")
     settings = recognizer or RecognizerSettings()
+    configs = _candidates(config, able)
 
     def trained(train_motions: list[Motion], train_ranges: list[TrainingRange]) -> Iterator[tuple[str, Vocabulary]]:
         for name in able:
-            each = config.model_copy(update={"features": name, "behavior_iterations": 0})
-            yield name, train_resolved(train_motions, train_ranges, each, settings)
+            mine = {key.split("/", 1)[1]: c for key, c in configs.items() if key.startswith(f"{name}/")}
+            base = next(iter(mine.values()))
+            if config.units != "derived":  # units by label: nothing to derive, one vocabulary
+                yield f"{name}/labels", train_fixed(train_motions, train_ranges, base, settings)
+                continue
+            for candidate, vocab in iter_candidates(train_motions, train_ranges, base, mine, settings):
+                yield f"{name}/{candidate}", vocab
 
+    names = list(configs)
+    what, instead = "features 'auto'", "name the features"
     per_fold, sizes, criterion = score_folds(
-        motions, ranges, config.selection_folds, trained, list(able), "features 'auto'", progress, "name the features"
+        motions, ranges, config.selection_folds, trained, names, what, progress, instead
     )
     choice = choose(per_fold, {name: [float(n) for n in counts] for name, counts in sizes.items()})
-    chosen = next(name for name in able if name == choice.chosen)
-    return chosen, choice.means, choice.sizes, criterion, len(per_fold[able[0]])
+    features = next(name for name in able if choice.chosen.startswith(f"{name}/"))
+    best = {name: max((k for k in configs if k.startswith(f"{name}/")), key=lambda k: choice.means[k]) for name in able}
+    folds = len(per_fold[next(iter(configs))])
+    clustering = None
+    if config.clustering == "auto" and config.units == "derived":
+        chosen = configs[choice.chosen]
+        own = {k.split("/", 1)[1]: v for k, v in choice.means.items() if k.startswith(f"{features}/")}
+        units = {k.split("/", 1)[1]: v for k, v in choice.sizes.items() if k.startswith(f"{features}/")}
+        clustering = ClusteringChoice(
+            chosen.clustering, own, criterion, folds, units=units, label_split=chosen.label_split
+        )
+    return FeaturesChoice(
+        features,
+        {name: choice.means[best[name]] for name in able},
+        {name: choice.sizes[best[name]] for name in able},
+        criterion,
+        folds,
+        clustering,
+    )
 
 
 def resolve_features(
@@ -118,14 +192,17 @@ def resolve_features(
     config: TrainerConfig,
     recognizer: RecognizerSettings | None = None,
     progress: Progress | None = None,
-) -> tuple[Features, str]:
-    """:func:`choose_features`'s choice and a line saying how it was made (or why none was)."""
+) -> tuple[Features, str, ClusteringChoice | None]:
+    """:func:`choose_features`'s choice, a line saying how it was made (or why none was), and
+    the unit derivation chosen with it (None: choose it afterwards)."""
     try:
-        chosen, scores, units, criterion, folds = choose_features(motions, ranges, config, recognizer, progress)
+        found = choose_features(motions, ranges, config, recognizer, progress)
     except NoChoice as reason:
         able, _ = possible(motions, config)
         if not able:
             raise TrainingDataError(f"no features can describe the data: {reason}") from None
-        return able[0], f"{able[0]} (auto could not choose: {reason})"
-    shown = ", ".join(f"{name} {scores[name]:.3f} ({units[name]:.1f} units)" for name in scores)
-    return chosen, f"{chosen} (auto: mean {criterion} over {folds} held-out folds: {shown})"
+        return able[0], f"{able[0]} (auto could not choose: {reason})", None
+    shown = ", ".join(f"{name} {found.scores[name]:.3f} ({found.units[name]:.1f} units)" for name in found.scores)
+    where = f", with {found.clustering.name} units" if found.clustering is not None else ""
+    line = f"{found.features} (auto: mean {found.criterion} over {found.folds} held-out folds{where}: {shown})"
+    return found.features, line, found.clustering

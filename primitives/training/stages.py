@@ -28,7 +28,7 @@ from primitives.training.embedding import Embedding, embed
 from primitives.training.progress import Progress, silent
 from primitives.training.representation import Representation, check_motions, represent
 from primitives.training.segmentation import Segmentation, segment
-from primitives.training.units import UNIT_SETTINGS, Units, cluster, fixed_split
+from primitives.training.units import UNIT_SETTINGS, DerivedUnits, Units, cluster, fixed_split
 from primitives.vocab.arrays import Parts, behavior_entry
 from primitives.vocab.manifest import (
     FORMAT_VERSION,
@@ -130,8 +130,9 @@ def _iter_trained(
     rep = represent(motions, config, silent)
     seg = segment(motions, ranges, config, rep)
     emb = embed(rep, seg, config, silent)
+    memo: DerivedUnits = {}  # a candidate and its +split twin derive their units once
     for name, each in configs.items():
-        units = cluster(emb, seg, each, silent)
+        units = cluster(emb, seg, each, silent, memo)
         yield name, _after_units(motions, each, rep, seg, emb, units, recognizer, silent)
 
 

@@ -81,12 +81,12 @@ def train(
             "(novelty and decoder 'auto' choose on folds without the novelty source)"
         )
     ranges = list(ranges) if ranges is not None else [TrainingRange(i) for i in range(len(motions))]
-    reason = ""
+    reason, clustering = "", None
     novelty_auto = config.novelty == "auto"
     if config.features == "auto":
         # Chosen under the distance rule when the rule is chosen too (afterwards).
         base = config.model_copy(update={"novelty": "distance"}) if novelty_auto else config
-        chosen, reason = resolve_features(motions, ranges, base, recognizer, report)
+        chosen, reason, clustering = resolve_features(motions, ranges, base, recognizer, report)
         config = config.model_copy(update={"features": chosen})
     if novelty_auto:
         # Both rules' thresholds calibrated; the choice drops the other's.
@@ -95,7 +95,7 @@ def train(
     auto = given.decoder == "auto"
     # The decoder takes no part in training: trained with the default, chosen afterwards.
     stored = given.model_copy(update={"decoder": "majority"}) if auto else given
-    vocab = train_resolved(motions, ranges, config, stored, report)
+    vocab = train_resolved(motions, ranges, config, stored, report, clustering)
     if reason:
         vocab = replace(vocab, manifest=vocab.manifest.model_copy(update={"features_reason": reason[:1000]}))
     if novelty_auto:

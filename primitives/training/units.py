@@ -24,7 +24,7 @@ from primitives.units.merging import merge_across_groups
 from primitives.units.splitting import split_by_label
 from primitives.vocab.manifest import ClusteringEntry, UnitEntry
 
-__all__ = ["UNIT_SETTINGS", "Units", "cluster", "fixed_split", "median_run_frames"]
+__all__ = ["UNIT_SETTINGS", "DerivedUnits", "Units", "cluster", "fixed_split", "median_run_frames"]
 
 #: The ``TrainerConfig`` fields that only this stage reads: how the units are derived from the
 #: embedding. Candidates that differ only in these can share the stages before it.
@@ -66,12 +66,21 @@ class Units:
     point_labels: np.ndarray
 
 
-def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Progress) -> Units:
+#: Units derived from one embedding before their split by label, by the settings that derive
+#: them (:func:`cluster`'s ``memo``): a candidate and its ``+split`` twin derive them once.
+DerivedUnits = dict[str, tuple[np.ndarray, ClusteringEntry]]
+
+
+def cluster(
+    emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Progress, memo: DerivedUnits | None = None
+) -> Units:
     """Sweep-and-prune clustering of the body-level embedding (k-means or Ward when configured).
 
     Labels do not place the units: they name them afterwards, and their count is k-means' k
     and the fewest units Ward's silhouette may choose (left to itself it kept 2 units for 6
-    exercises on a CMU fold). With ``units="labels"`` the units are the labels.
+    exercises on a CMU fold). With ``units="labels"`` the units are the labels. ``memo``, kept
+    by the caller across candidates of one embedding, holds the units before their split by
+    label, so that splitting reuses them (the same units as deriving them again).
 
     Raises
     ------
@@ -85,6 +94,26 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
     labels = sorted({s.label for s in seg.segments if s.label is not None})
     index = {name: i for i, name in enumerate(labels)}
     point_labels = np.array([index[s.label] if s.label else -1 for s in seg.segments], dtype=np.int64)
+    key = config.model_copy(update={"label_split": "off"}).model_dump_json()
+    if memo is not None and key in memo:
+        of_point, info = memo[key][0].copy(), memo[key][1]
+    else:
+        of_point, info = _derive(emb, seg, config, labels, point_labels)
+        if memo is not None:
+            memo[key] = (of_point.copy(), info)
+    if config.units == "derived" and config.label_split == "on":
+        of_point = split_by_label(emb.body, of_point, point_labels, _min_size(n, config))
+        info = info.model_copy(update={"k_split": int(of_point.max()) + 1})
+    report("cluster", 1.0)
+    durations = median_run_frames(of_point, seg.segments, seg.sequence)
+    return Units(of_point, _name_units(of_point, seg.segments, durations), info, labels, point_labels)
+
+
+def _derive(
+    emb: Embedding, seg: Segmentation, config: TrainerConfig, labels: list[str], point_labels: np.ndarray
+) -> tuple[np.ndarray, ClusteringEntry]:
+    """The units of :func:`cluster` before their split by label, and how they were found."""
+    n = len(seg.segments)
     if config.units == "labels":
         unlabelled = int(np.sum(point_labels < 0))
         if unlabelled or not labels:
@@ -92,9 +121,8 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
                 f"units 'labels' needs a label on every training point: {unlabelled} of {n} have none "
                 "(train on a labels CSV, or use units 'derived')"
             )
-        of_point = relabel_by_size(point_labels)
-        info = ClusteringEntry(method="labels", k=len(labels))
-    elif config.clustering == "kmeans":
+        return relabel_by_size(point_labels), ClusteringEntry(method="labels", k=len(labels))
+    if config.clustering == "kmeans":
         k = config.n_clusters or len({s.label for s in seg.segments if s.label}) or 8
         of_point = relabel_by_size(kmeans(emb.body, min(k, n), seed=config.seed))
         info = ClusteringEntry(method="kmeans", k=int(k))
@@ -105,25 +133,18 @@ def cluster(emb: Embedding, seg: Segmentation, config: TrainerConfig, report: Pr
             min_size=_min_size(n, config),
             min_units=max(2, len(labels)),
         )
-        of_point = ward.labels
-        info = ClusteringEntry(method="ward", k=ward.k)
+        of_point, info = ward.labels, ClusteringEntry(method="ward", k=ward.k)
     else:
-        min_size = _min_size(n, config)
         result = sweep_and_prune_clusters(
-            emb.body, radius=config.cluster_radius, min_core=config.cluster_min_core, min_size=min_size
+            emb.body, radius=config.cluster_radius, min_core=config.cluster_min_core, min_size=_min_size(n, config)
         )
         of_point = result.labels
         info = ClusteringEntry(method="sweep-prune", radius=result.radius, min_core=result.min_core)
-    if config.units == "derived" and config.group_merge is not None:
+    if config.group_merge is not None:
         groups = seg.motion_groups[[s.motion for s in seg.segments]]
         of_point, merges = merge_across_groups(emb.body, of_point, groups, config.group_merge)
         info = info.model_copy(update={"merges": merges})
-    if config.units == "derived" and config.label_split == "on":
-        of_point = split_by_label(emb.body, of_point, point_labels, _min_size(n, config))
-        info = info.model_copy(update={"k_split": int(of_point.max()) + 1})
-    report("cluster", 1.0)
-    durations = median_run_frames(of_point, seg.segments, seg.sequence)
-    return Units(of_point, _name_units(of_point, seg.segments, durations), info, labels, point_labels)
+    return of_point, info
 
 
 def fixed_split(config: TrainerConfig) -> TrainerConfig:

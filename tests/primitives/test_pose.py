@@ -14,6 +14,7 @@ from primitives.data.loading import load_labeled
 from primitives.data.motion import Motion
 from primitives.data.synthetic import perform
 from primitives.errors import TrainingDataError
+from primitives.evaluation.selection import candidate_name, candidates, take
 from primitives.kinematics import CANONICAL, body_frame, bone_ends
 from primitives.recognize.kernels import features_of, pose_features, store_pose_features
 from primitives.recognize.streaming import WindowEncoder
@@ -122,6 +123,25 @@ def test_features_auto_scores_both_representations_on_held_out_trials() -> None:
     assert vocab.manifest.training.features in ("rotations", "positions")
     assert reason.startswith(f"{vocab.manifest.training.features} (auto: mean accuracy_known over 3 held-out folds")
     assert "rotations 0." in reason and "positions 0." in reason
+
+
+@pytest.mark.mocap
+def test_features_auto_chooses_the_units_with_the_features_on_the_same_folds() -> None:
+    data = load_labeled(need(CMU) / "segments.csv")
+    keep = [i for i, r in enumerate(data.rows) if not r.group.endswith("14_14.amc")]
+    training = data.subset(keep)
+    vocab = train(training.motions, training.ranges, TrainerConfig(features="auto", behavior_iterations=0))
+    chosen = vocab.manifest.training
+    selection = vocab.manifest.clustering.selection
+    assert selection is not None and list(selection.scores) == list(candidates(TrainerConfig()))
+    # The reason names the derivation chosen with the features; the scores are the chosen
+    # features' candidates', and the vocabulary is the one those settings train.
+    name = candidate_name(chosen)
+    assert f"with {name} units" in vocab.manifest.features_reason
+    assert take(selection.scores, selection.units) == name
+    assert f"{chosen.features} {selection.scores[name]:.3f}" in vocab.manifest.features_reason
+    direct = train(training.motions, training.ranges, chosen.model_copy(update={"behavior_iterations": 0}))
+    assert np.array_equal(vocab.units, direct.units)
 
 
 @pytest.fixture(scope="module")

@@ -49,6 +49,13 @@ def test_candidates_trained_together_equal_each_trained_alone(two_performances) 
         alone = train(motions, ranges, each)
         assert merged[name].manifest.clustering == alone.manifest.clustering
         assert np.array_equal(merged[name].units, alone.units)
+    # A derivation and its +split twin share one derivation of the units; each as trained alone.
+    twins = candidates(config)
+    paired = train_candidates(motions, ranges, config, twins)
+    for name, each in twins.items():
+        alone = train(motions, ranges, each)
+        assert paired[name].manifest.clustering == alone.manifest.clustering
+        assert np.array_equal(paired[name].units, alone.units)
     # A candidate may not change the stages before the units: they are shared.
     other = candidates(config)["ward"].model_copy(update={"n_neighbors": 5})
     with pytest.raises(ValueError, match=r"differs from config before the units: \['n_neighbors'\]"):
