@@ -147,3 +147,37 @@ def test_a_vocabulary_whose_novelty_source_decides_unknown_streams_as_evaluate_s
     assert first is not None
     by_onset = recognize(vocab, values).by_onset
     assert list(timeline[first:]) == [base_label(str(label)) for label in by_onset[first:]]
+
+
+@pytest.mark.mocap
+def test_a_vocabulary_of_bvh_files_streams_as_recognize_decides(tmp_path: Path) -> None:
+    """CMU trials written as BVH, positions posed on the files' own skeleton: the pipeline's
+    start events give the frames recognize() places by onset, after the vocabulary's file."""
+    from primitives.data.io.bvh import read_bvh
+    from primitives.data.loading import load_labeled
+    from primitives.kinematics import CANONICAL
+    from primitives.recognize.whole import recognize
+    from primitives.training.trainer import TrainerConfig, train
+    from tests.conftest import CMU, need, write_bvh
+
+    data = load_labeled(need(CMU) / "segments.csv")
+    channels = tuple(
+        [f"root {d}" for d in CANONICAL.root_dofs] + [f"{b.name} {d}" for b in CANONICAL.bones for d in b.dofs]
+    )
+    motions = [
+        read_bvh(write_bvh(tmp_path / f"{i}.bvh", CANONICAL, channels, data.motions[i].select(channels).values))
+        for i in (0, 3)
+    ]
+    some = [r for r in data.ranges if r.motion == 0][:6]
+    trained = train(motions[:1], some, TrainerConfig(features="positions", clustering="ward", behavior_iterations=0))
+    vocab = Vocabulary.load(trained.save(tmp_path / "bvh.vocab"))
+    assert vocab.manifest.skeleton is not None
+    values = motions[1].values[:2400]
+    events = _streamed_events(PerformerPipeline(vocab, "p", PipelineSettings()), values, motions[1].fps)
+    starts = [e for e in events if e.phase == "start"]
+    assert len(starts) > 2
+    timeline = _events_timeline(events, len(values))
+    first = starts[0].start_seq
+    assert first is not None
+    by_onset = recognize(vocab, values).by_onset
+    assert list(timeline[first:]) == [base_label(str(label)) for label in by_onset[first:]]
