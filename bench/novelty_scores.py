@@ -1,0 +1,143 @@
+"""Other novelty scores against the nearest distance: leave one trial and one class out, per window.
+
+Table 2b's protocol (``bench/compare.py``: the CMU exercises, for ArmCircle, Jog and Squat each
+trial that holds the class is the test, the other trials without the class the training): how
+well each score ranks the held-out class's windows above the known classes' (the AUROC over the
+test trial's labelled windows, a window every 12 frames). The vocabulary is trained with fixed
+units (``ward``, split by label) on the training part; the reference is its training motions'
+windows inside their labelled ranges, cut every 12 frames as the test's are (so the baseline,
+``nearest``, is the project's nearest distance up to the reference's spacing). The scores:
+
+- ``nearest``: the distance to the nearest reference window, all substructures side by side;
+- ``substructure max`` / ``substructure sum``: each substructure's own nearest distance over its
+  median between-motion nearest distance (each training motion's windows against the other
+  motions'), their maximum / sum of squares: novelty in one limb not diluted by the others;
+- ``chain K``: the mean distance of the test's last K windows to K consecutive windows of one
+  training range (the best such run): novelty as a trajectory no training motion follows;
+- ``rotations + positions min`` / ``sum``: the nearest distances of a rotations and a positions
+  vocabulary, each over its median between-motion distance.
+
+    python bench/novelty_scores.py [--json]
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from bench import harness
+from bench.common import cmu_class_folds, frame_labels, single_thread
+
+single_thread()
+
+from primitives.data.loading import LabeledData, load_labeled  # noqa: E402
+from primitives.evaluation.metrics import auroc  # noqa: E402
+from primitives.training.config import TrainerConfig  # noqa: E402
+from primitives.training.trainer import train  # noqa: E402
+from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
+
+HOP = 12
+CHAINS = (3, 6, 12)
+
+
+def distances(x: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Euclidean distances (m, n) between the rows of ``x`` and of ``reference``."""
+    d2 = np.einsum("ij,ij->i", x, x)[:, None] + np.einsum("ij,ij->i", reference, reference)[None] - 2 * x @ reference.T
+    return np.sqrt(np.maximum(d2, 0.0))
+
+
+def chain(d: np.ndarray, previous: np.ndarray, k: int) -> np.ndarray:
+    """Per test window, the least mean distance of its last ``k`` windows to ``k`` consecutive
+    reference windows (``previous[j]``: the window before ``j`` in its range, -1 at a start)."""
+    total = d.copy()
+    linked = previous >= 0
+    for _ in range(1, k):
+        before = np.full_like(total, np.inf)
+        before[1:, linked] = total[:-1][:, previous[linked]]
+        total = d + before
+    return total.min(axis=1) / k
+
+
+def reference(vocab: Vocabulary, data: LabeledData) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """The training windows per substructure, each one's predecessor in its range, and its motion."""
+    length = vocab.manifest.window_frames
+    blocks: list[list[np.ndarray]] = []
+    previous: list[int] = []
+    motion: list[int] = []
+    for i, m in enumerate(data.motions):
+        features = vocab.frame_features(m.values)
+        for r in (r for r in data.ranges if r.motion == i):
+            stop = m.n_frames if r.stop is None else r.stop
+            ends = np.arange((r.start or 0) + length - 1, stop, HOP)
+            if len(ends):
+                blocks.append(vocab.window_points(features, ends, length))
+                previous += [-1, *range(len(motion), len(motion) + len(ends) - 1)]
+                motion += [i] * len(ends)
+    parts = [np.vstack([b[s] for b in blocks]) for s in range(len(blocks[0]))]
+    return parts, np.array(previous), np.array(motion)
+
+
+def between_motions(points: np.ndarray, motion: np.ndarray) -> float:
+    """The median distance of a training window to the nearest window of another motion."""
+    nearest = [distances(points[motion == i], points[motion != i]).min(axis=1) for i in np.unique(motion)]
+    return float(np.median(np.concatenate(nearest)))
+
+
+def fold_scores(train_csv: object, test_csv: object) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """Every score of the test trial's windows, their labels and ends."""
+    data, test = load_labeled(train_csv), load_labeled(test_csv)  # type: ignore[arg-type]
+    values = test.motions[0].values
+    scores: dict[str, np.ndarray] = {}
+    scaled: dict[str, np.ndarray] = {}
+    ends = np.zeros(0, dtype=np.int64)
+    for features in ("rotations", "positions"):
+        config = TrainerConfig(features=features, clustering="ward", label_split="on", behavior_iterations=0)
+        vocab = train(data.motions, data.ranges, config)
+        parts, previous, motion = reference(vocab, data)
+        length = vocab.manifest.window_frames
+        ends = np.arange(length - 1, len(values), HOP)
+        test_parts = vocab.window_points(vocab.frame_features(values), ends, length)
+        body, test_body = np.hstack(parts), np.hstack(test_parts)
+        d = distances(test_body, body)
+        scaled[features] = d.min(axis=1) / between_motions(body, motion)
+        if features != "rotations":
+            continue
+        scores["nearest"] = d.min(axis=1)
+        own = np.stack(
+            [distances(t, p).min(axis=1) / between_motions(p, motion) for t, p in zip(test_parts, parts, strict=True)],
+            axis=1,
+        )
+        scores["substructure max"], scores["substructure sum"] = own.max(axis=1), (own**2).sum(axis=1)
+        for k in CHAINS:
+            scores[f"chain {k}"] = chain(d, previous, k)
+    scores["rotations + positions min"] = np.minimum(scaled["rotations"], scaled["positions"])
+    scores["rotations + positions sum"] = scaled["rotations"] + scaled["positions"]
+    return scores, frame_labels(test)[ends], ends
+
+
+def main() -> None:
+    parser = harness.parser(__doc__, mocap=True)
+    args = harness.parse(parser)
+    aurocs: dict[str, list[float]] = {}
+    runs = []
+    for held, trial, tr, te in cmu_class_folds(["ArmCircle", "Jog", "Squat"]):
+        scores, labels, _ = fold_scores(tr, te)
+        known = labels != ""
+        unseen = labels[known] == held
+        row = {name: auroc(score[known], unseen) for name, score in scores.items()}
+        for name, value in row.items():
+            if value is not None:
+                aurocs.setdefault(name, []).append(value)
+        runs.append({"held_out": held, "trial": trial, "auroc": row})
+        print(f"  {held} out, test {trial} done", file=sys.stderr, flush=True)
+    print("| score | AUROC mean | min-max over the 9 runs |")
+    print("| --- | --- | --- |")
+    for name, values in aurocs.items():
+        print(f"| {name} | {np.mean(values):.3f} | {min(values):.3f}-{max(values):.3f} |")
+    summary = {name: float(np.mean(values)) for name, values in aurocs.items()}
+    harness.finish(args, {"mean_auroc": summary, "runs": runs})
+
+
+if __name__ == "__main__":
+    main()
