@@ -73,6 +73,11 @@ def cmu_vocab():  # type: ignore[no-untyped-def]
     return data, train(data.motions, data.ranges)
 
 
+def channels_of(tree: BoneTree) -> tuple[str, ...]:
+    """Every dof of ``tree`` as channels, the root's first (``"root tx"``, ..., ``"lhumerus rx"``)."""
+    return tuple([f"root {d}" for d in tree.root_dofs] + [f"{b.name} {d}" for b in tree.bones for d in b.dofs])
+
+
 def write_bvh(path: Path, tree: BoneTree, channels: tuple[str, ...], values: np.ndarray, root: str = "Hips") -> Path:
     """Write Acclaim angles ``values`` (n, channels) on the ASF skeleton ``tree`` as the BVH file
     of the same poses, at 120 fps: a joint per bone at the bone's start, turned by the bone's

@@ -12,20 +12,15 @@ from primitives.data.io.bvh import read_bvh
 from primitives.data.motion import Motion
 from primitives.errors import MotionFormatError
 from primitives.kinematics import CANONICAL, BoneTree, body_frame, bone_ends, frame_bone_ends, read_bone_tree
-from tests.conftest import HDM05, need, write_bvh
-
-
-def _channels(tree: BoneTree) -> tuple[str, ...]:
-    bones = tuple(f"{b.name} {d}" for b in tree.bones for d in b.dofs)
-    return ("root tx", "root ty", "root tz", "root rx", "root ry", "root rz", *bones)
+from tests.conftest import HDM05, channels_of, need, write_bvh
 
 
 def _posed(tree: BoneTree, values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return bone_ends(tree, Motion(values, _channels(tree), 120.0))
+    return bone_ends(tree, Motion(values, channels_of(tree), 120.0))
 
 
 def test_every_pose_keeps_the_bone_lengths_and_the_one_frame_path_agrees() -> None:
-    channels = _channels(CANONICAL)
+    channels = channels_of(CANONICAL)
     rng = np.random.default_rng(0)
     values = rng.uniform(-170, 170, (20, len(channels)))
     values[:, :3] = rng.normal(0, 1, (20, 3))
@@ -39,7 +34,7 @@ def test_every_pose_keeps_the_bone_lengths_and_the_one_frame_path_agrees() -> No
 
 
 def test_the_rest_pose_and_a_bent_elbow_put_the_hand_where_the_geometry_says() -> None:
-    channels = _channels(CANONICAL)
+    channels = channels_of(CANONICAL)
     rest = np.zeros((1, len(channels)))
     ends, _, _ = _posed(CANONICAL, rest)
     at = {b.name: ends[0, i] for i, b in enumerate(CANONICAL.bones)}
@@ -60,7 +55,7 @@ def test_the_rest_pose_and_a_bent_elbow_put_the_hand_where_the_geometry_says() -
 
 
 def test_the_body_frame_forgets_where_the_performer_stands_and_faces() -> None:
-    channels = _channels(CANONICAL)
+    channels = channels_of(CANONICAL)
     rng = np.random.default_rng(1)
     values = rng.uniform(-40, 40, (5, len(channels)))
     values[:, [channels.index("root rx"), channels.index("root rz")]] = 0.0  # ry alone: a turn about the vertical
@@ -112,7 +107,7 @@ def test_real_skeletons_read_and_a_squat_keeps_the_feet_on_the_floor() -> None:
 
 
 def _canonical_motion(n: int, seed: int) -> tuple[tuple[str, ...], np.ndarray]:
-    channels = _channels(CANONICAL)
+    channels = channels_of(CANONICAL)
     rng = np.random.default_rng(seed)
     values = rng.uniform(-120, 120, (n, len(channels)))
     values[:, :3] = rng.normal(0, 1, (n, 3))

@@ -22,7 +22,7 @@ from primitives.represent.pose import PoseLayout, frame_layouts, pose_skeleton
 from primitives.represent.substructures import PRESETS
 from primitives.training.trainer import TrainerConfig, train
 from primitives.vocab.vocabulary import Vocabulary
-from tests.conftest import CMU, need, write_bvh
+from tests.conftest import CMU, channels_of, need, write_bvh
 
 ARMS_AND_LEGS = [s.bones for s in PRESETS["cmu"]]
 
@@ -77,9 +77,7 @@ def test_positions_need_an_asf_skeleton() -> None:
 
 def test_the_compiled_pose_features_equal_the_numpy_ones() -> None:
     # Every dof of the canonical skeleton at random angles, a root that moves and turns.
-    channels = tuple(
-        [f"root {d}" for d in CANONICAL.root_dofs] + [f"{b.name} {d}" for b in CANONICAL.bones for d in b.dofs]
-    )
+    channels = channels_of(CANONICAL)
     rng = np.random.default_rng(3)
     values = rng.uniform(-90.0, 90.0, size=(150, len(channels)))
     groups = [["root", "lowerback", "upperback"], ["lclavicle", "lhumerus", "lradius"], ["rfemur", "rtibia", "rfoot"]]
@@ -201,16 +199,10 @@ def test_a_novelty_source_refuses_rules_chosen_without_it() -> None:
         train([p.motion], p.ranges(), TrainerConfig(novelty="auto", novelty_features="rotations"))
 
 
-def _canonical_channels() -> tuple[str, ...]:
-    return tuple(
-        [f"root {d}" for d in CANONICAL.root_dofs] + [f"{b.name} {d}" for b in CANONICAL.bones for d in b.dofs]
-    )
-
-
 def test_a_bvh_motion_is_posed_on_its_own_skeleton_as_the_asf_one_is(tmp_path: Path) -> None:
     """The canonical skeleton's poses written as BVH: an arm's, a leg's and the root's positions
     are the canonical layout's, in the BVH skeleton's unit, and the compiled path agrees."""
-    channels = _canonical_channels()
+    channels = channels_of(CANONICAL)
     rng = np.random.default_rng(5)
     values = rng.uniform(-90.0, 90.0, size=(60, len(channels)))
     motion = read_bvh(write_bvh(tmp_path / "poses.bvh", CANONICAL, channels, values))
@@ -239,7 +231,7 @@ def test_a_positions_vocabulary_of_bvh_motions_keeps_their_skeleton_live_and_in_
     """CMU trials as BVH files (the canonical skeleton's poses): training poses them on their own
     skeleton, the file records it, and the live window encoder gives the offline descriptors."""
     data = load_labeled(need(CMU) / "segments.csv")
-    channels = _canonical_channels()
+    channels = channels_of(CANONICAL)
     motions = [
         read_bvh(write_bvh(tmp_path / f"{i}.bvh", CANONICAL, channels, m.select(channels).values[:1500]))
         for i, m in enumerate(data.motions[:2])

@@ -9,13 +9,11 @@ import numpy as np
 from primitives.data.io.bvh import read_bvh
 from primitives.kinematics import CANONICAL
 from primitives.represent.substructures import PRESETS, Substructure, default_substructures, symmetric_substructures
-from tests.conftest import write_bvh
+from tests.conftest import channels_of, write_bvh
 
 
 def test_a_bvh_skeleton_no_preset_names_gets_its_torso_and_limbs_by_shape(tmp_path: Path) -> None:
-    channels = tuple(
-        [f"root {d}" for d in CANONICAL.root_dofs] + [f"{b.name} {d}" for b in CANONICAL.bones for d in b.dofs]
-    )
+    channels = channels_of(CANONICAL)
     motion = read_bvh(write_bvh(tmp_path / "t.bvh", CANONICAL, channels, np.zeros((2, len(channels))), root="Hips"))
     assert motion.skeleton is not None
     found = default_substructures(motion.bones, motion.skeleton.joint_parents())

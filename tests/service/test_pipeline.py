@@ -158,12 +158,10 @@ def test_a_vocabulary_of_bvh_files_streams_as_recognize_decides(tmp_path: Path) 
     from primitives.kinematics import CANONICAL
     from primitives.recognize.whole import recognize
     from primitives.training.trainer import TrainerConfig, train
-    from tests.conftest import CMU, need, write_bvh
+    from tests.conftest import CMU, channels_of, need, write_bvh
 
     data = load_labeled(need(CMU) / "segments.csv")
-    channels = tuple(
-        [f"root {d}" for d in CANONICAL.root_dofs] + [f"{b.name} {d}" for b in CANONICAL.bones for d in b.dofs]
-    )
+    channels = channels_of(CANONICAL)
     motions = [
         read_bvh(write_bvh(tmp_path / f"{i}.bvh", CANONICAL, channels, data.motions[i].select(channels).values))
         for i in (0, 3)
