@@ -56,6 +56,12 @@ class PoseLayout:
                 f"{self.convention!r} Euler convention (a BVH motion is posed on its own skeleton)"
             )
         self.tree.check_channels(self.channels)
+        moved = sorted({c.split()[0] for c in self.channels if c.split()[1].startswith("t")} - {self.tree.root})
+        if moved:
+            raise ValueError(
+                f"joint(s) {moved[:5]} have translation channels, which forward kinematics does not pose "
+                "(only the root's position moves; use features 'rotations')"
+            )
         names = {"root": -1} | {b.name: i for i, b in enumerate(self.tree.bones)}
         index = []
         for group in self.groups:

@@ -221,6 +221,9 @@ def test_a_bvh_motion_is_posed_on_its_own_skeleton_as_the_asf_one_is(tmp_path: P
         np.testing.assert_allclose(pose_features(bvh, motion.values), bvh.transform(motion.values), atol=1e-12)
     with pytest.raises(TrainingDataError, match="poses 'acclaim' angles; this motion is in the 'bvh'"):
         frame_layouts(motion.channels, bvh_groups, "bvh", "positions")  # the canonical skeleton: not BVH's
+    moving = (*motion.channels, "lhumerus tx")
+    with pytest.raises(TrainingDataError, match=r"joint\(s\) \['lhumerus'\] have translation channels"):
+        frame_layouts(moving, bvh_groups, "bvh", "positions", tree)
     without = Motion(motion.values, motion.channels, motion.fps, "no-hierarchy", euler="bvh")
     with pytest.raises(TrainingDataError, match="'no-hierarchy' has BVH angles but no skeleton"):
         pose_skeleton(without)
