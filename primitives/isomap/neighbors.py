@@ -17,9 +17,12 @@ from __future__ import annotations
 
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+from primitives.compiled import compile_kernel
 
 __all__ = [
     "TREE_FROM",
@@ -146,8 +149,8 @@ def _tree_candidates(tree: cKDTree, x: np.ndarray, start: int, stop: int, m: int
     return np.take_along_axis(idx, keep, axis=1), np.square(np.take_along_axis(dist, keep, axis=1))
 
 
-def _pick(
-    i: int,
+def _pick_rows(
+    first: int,
     cand: np.ndarray,
     cand_d: np.ndarray,
     sequence: np.ndarray,
@@ -157,23 +160,44 @@ def _pick(
     distances: np.ndarray,
     k: int,
 ) -> None:
-    """Row ``i``'s first ``k`` candidates that are not trivial to it nor to one already taken."""
-    taken_seq: list[int] = [int(sequence[i])]
-    taken_pos: list[int] = [int(position[i])]
-    count = 0
-    for j, dj in zip(cand, cand_d, strict=True):
-        if not np.isfinite(dj):
-            break
-        sj, pj = int(sequence[j]), int(position[j])
-        if any(s == sj and abs(p - pj) <= window for s, p in zip(taken_seq, taken_pos, strict=True)):
-            continue
-        indices[i, count] = j
-        distances[i, count] = np.sqrt(dj)
-        taken_seq.append(sj)
-        taken_pos.append(pj)
-        count += 1
-        if count == k:
-            break
+    """For rows ``first ...`` of a block of candidates (nearest first): each row's first ``k``
+    candidates that are not trivial to it nor to one already taken (compiled: :func:`_picked`)."""
+    taken_seq = np.empty(k + 1, np.int64)
+    taken_pos = np.empty(k + 1, np.int64)
+    for r in range(cand.shape[0]):
+        i = first + r
+        taken_seq[0], taken_pos[0] = sequence[i], position[i]
+        count = 0
+        for c in range(cand.shape[1]):
+            j, dj = cand[r, c], cand_d[r, c]
+            if not np.isfinite(dj):
+                break
+            sj, pj = sequence[j], position[j]
+            trivial = False
+            for q in range(count + 1):
+                if taken_seq[q] == sj and abs(taken_pos[q] - pj) <= window:
+                    trivial = True
+                    break
+            if trivial:
+                continue
+            indices[i, count] = j
+            distances[i, count] = np.sqrt(dj)
+            count += 1
+            taken_seq[count], taken_pos[count] = sj, pj
+            if count == k:
+                break
+
+
+_picker: Any = None
+
+
+def _picked() -> Any:
+    """:func:`_pick_rows` compiled on first use (a Python loop per candidate cost a tenth of
+    training's time)."""
+    global _picker
+    if _picker is None:
+        _picker = compile_kernel(_pick_rows)
+    return _picker
 
 
 def nontrivial_knn(
@@ -258,6 +282,10 @@ def nontrivial_knn_and_nearest(
     near_distances = np.empty((n, n_near))
     x_sq = np.einsum("ij,ij->i", x, x)
     tree = cKDTree(x) if n >= TREE_FROM and m < n else None
+    if temporal:
+        assert sequence is not None and position is not None
+        seq_of = np.ascontiguousarray(sequence, dtype=np.int64)
+        pos_of = np.ascontiguousarray(position, dtype=np.int64)
 
     # Threads share the block's rows, so that the temporaries in memory stay at _BLOCK rows.
     threads = max(1, min(jobs, -(-n // _BLOCK)))
@@ -278,9 +306,7 @@ def nontrivial_knn_and_nearest(
             indices[start:stop, :k_eff] = cand[:, :k_eff]
             distances[start:stop, :k_eff] = np.sqrt(cand_d[:, :k_eff])
             return
-        assert sequence is not None and position is not None
-        for r in range(stop - start):
-            _pick(start + r, cand[r], cand_d[r], sequence, position, window, indices, distances, k_eff)
+        _picked()(start, cand, cand_d, seq_of, pos_of, window, indices, distances, k_eff)
 
     starts = list(range(0, n, rows))
     if threads == 1:

@@ -17,10 +17,13 @@ k-means (Lloyd, k-means++ start) is the standard alternative kept for comparison
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+
+from primitives.compiled import compile_kernel
 
 __all__ = [
     "Silhouettes",
@@ -147,24 +150,52 @@ def _spanning_tree(distance: np.ndarray, core: np.ndarray) -> tuple[np.ndarray, 
     n = len(core)
     if n < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
-    finite_max = np.finfo(np.float64).max
-    outside = np.ones(n, dtype=bool)
-    outside[0] = False
-    best = np.minimum(np.maximum(np.maximum(distance[0], core[0]), core), finite_max)
-    best[0] = np.inf
-    parent = np.zeros(n, dtype=np.int64)
     a, b, weight = np.empty(n - 1, np.int64), np.empty(n - 1, np.int64), np.empty(n - 1)
+    _prim()(np.ascontiguousarray(distance, dtype=np.float64), np.asarray(core, dtype=np.float64), a, b, weight)
+    return a, b, weight
+
+
+def _prim_edges(distance: np.ndarray, core: np.ndarray, a: np.ndarray, b: np.ndarray, weight: np.ndarray) -> None:
+    """:func:`_spanning_tree`'s edges into ``a``, ``b``, ``weight``, from point 0, the nearest
+    outside point first (the first of equals), as NumPy's ``argmin`` takes it."""
+    n = core.shape[0]
+    finite_max = np.finfo(np.float64).max
+    outside = np.ones(n, dtype=np.bool_)
+    outside[0] = False
+    best = np.empty(n)
+    parent = np.zeros(n, dtype=np.int64)
+    for v in range(n):
+        best[v] = min(max(max(distance[0, v], core[0]), core[v]), finite_max)
+    best[0] = np.inf
     for k in range(n - 1):
-        u = int(np.argmin(best))
+        u = 0
+        for v in range(1, n):
+            if best[v] < best[u]:
+                u = v
         a[k], b[k], weight[k] = parent[u], u, best[u]
         outside[u] = False
         best[u] = np.inf
-        row = np.minimum(np.maximum(np.maximum(distance[u], core[u]), core), finite_max)
-        closer = outside & (row < best)
-        best[closer] = row[closer]
-        parent[closer] = u
-    weight[weight >= finite_max] = np.inf
-    return a, b, weight
+        for v in range(n):
+            if outside[v]:
+                row = min(max(max(distance[u, v], core[u]), core[v]), finite_max)
+                if row < best[v]:
+                    best[v] = row
+                    parent[v] = u
+    for k in range(n - 1):
+        if weight[k] >= finite_max:
+            weight[k] = np.inf
+
+
+_kernel: Any = None
+
+
+def _prim() -> Any:
+    """:func:`_prim_edges` compiled on first use (its Python loop over the points was a tenth
+    of the training's time)."""
+    global _kernel
+    if _kernel is None:
+        _kernel = compile_kernel(_prim_edges)
+    return _kernel
 
 
 def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:

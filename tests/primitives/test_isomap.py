@@ -201,6 +201,37 @@ def test_validation_messages() -> None:
         STIsomap(n_components=2, n_neighbors=8).fit(x)  # a connected graph warns of nothing
 
 
+def _nontrivial_by_definition(
+    x: np.ndarray, k: int, sequence: np.ndarray, position: np.ndarray, window: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every other point by distance, each taken unless it lies within ``window`` of the row's
+    own point or of one taken, on the same sequence: the rule, one point at a time."""
+    d = np.sqrt(((x[:, None, :] - x[None, :, :]) ** 2).sum(axis=2))
+    indices, distances = np.full((len(x), k), -1), np.full((len(x), k), np.inf)
+    for i in range(len(x)):
+        taken = [i]
+        for j in np.argsort(d[i], kind="stable"):
+            if len(taken) > k:
+                break
+            if any(sequence[t] == sequence[j] and abs(position[t] - position[j]) <= window for t in taken):
+                continue
+            indices[i, len(taken) - 1], distances[i, len(taken) - 1] = j, d[i, j]
+            taken.append(int(j))
+    return indices, distances
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_nontrivial_neighbours_follow_the_rule_point_by_point(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(240, 3))  # distinct distances: one answer, whatever the search's order
+    sequence, position = np.repeat(np.arange(4), 60), np.tile(np.arange(60), 4)
+    for window, k in ((0, 5), (2, 5), (6, 8), (40, 6)):
+        idx, dist = nontrivial_knn(x, k, sequence, position, window)
+        want_idx, want_dist = _nontrivial_by_definition(x, k, sequence, position, window)
+        assert np.array_equal(idx, want_idx), (window, k)
+        np.testing.assert_allclose(dist, want_dist, rtol=1e-12)
+
+
 @pytest.mark.parametrize("window", [0, 3])
 def test_the_tree_search_finds_the_neighbours_of_the_exhaustive_one(
     monkeypatch: pytest.MonkeyPatch, window: int
