@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +60,15 @@ def test_train_inspect_plot_on_the_embedded_default(tmp_path: Path, capsys: pyte
     assert info["clustering"]["method"] + split == take(selection["scores"], selection["units"])
     assert main(["inspect", str(out)]) == 0
     assert "action units:" in capsys.readouterr().out
+    # Its reader gone (`primitives inspect v.vocab | head`), inspect stops quietly with the
+    # status of a closed pipe, not as an internal error.
+    command = [sys.executable, "-m", "primitives.cli", "inspect", str(out)]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as child:
+        assert child.stdout is not None and child.stderr is not None
+        child.stdout.close()
+        errors = child.stderr.read()
+        status = child.wait(timeout=120)
+    assert status == 141 and b"internal error" not in errors and b"Traceback" not in errors
     png = tmp_path / "v.png"
     assert main(["plot", str(out), "--out", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
