@@ -221,7 +221,8 @@ def pose_skeleton(motion: Motion) -> BoneTree:
     if motion.skeleton is None:
         raise TrainingDataError(
             f"features 'positions': motion {motion.name!r} has BVH angles but no skeleton "
-            "(positions of BVH motions need the file's HIERARCHY; use features 'rotations')"
+            "(positions of BVH motions need the file's HIERARCHY, one root with distinct joint names; "
+            "use features 'rotations')"
         )
     return motion.skeleton
 

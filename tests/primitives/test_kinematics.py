@@ -10,8 +10,9 @@ import pytest
 from primitives.data.io.asf_amc import read_amc
 from primitives.data.io.bvh import read_bvh
 from primitives.data.motion import Motion
-from primitives.errors import MotionFormatError
+from primitives.errors import MotionFormatError, TrainingDataError
 from primitives.kinematics import CANONICAL, BoneTree, body_frame, bone_ends, frame_bone_ends, read_bone_tree
+from primitives.represent.pose import pose_skeleton
 from tests.conftest import HDM05, channels_of, need, write_bvh
 
 
@@ -199,11 +200,20 @@ def test_bvh_angles_turn_the_children_composed_in_the_file_order(tmp_path: Path)
     np.testing.assert_allclose(at["LeftUpLeg.end"][1], [5, -3.5, 0], atol=1e-12)
 
 
-def test_a_bvh_hierarchy_that_is_no_skeleton_is_one_error_naming_the_line(tmp_path: Path) -> None:
+def test_a_broken_offset_is_an_error_and_a_hierarchy_of_no_one_skeleton_reads_without_it(tmp_path: Path) -> None:
     path = tmp_path / "bad.bvh"
     path.write_text(ARM_BVH.replace("OFFSET 2 0 0", "OFFSET 2 0"))
     with pytest.raises(MotionFormatError, match=r"bad\.bvh, line 12: OFFSET needs three"):
         read_bvh(path)
+    # A name used twice, or a second root: the channels read (rotations), but no skeleton.
     path.write_text(ARM_BVH.replace("JOINT LeftUpLeg", "JOINT LeftArm"))
-    with pytest.raises(MotionFormatError, match="joint 'LeftArm' is declared twice"):
-        read_bvh(path)
+    twice = read_bvh(path)
+    assert twice.skeleton is None and twice.channels.count("LeftArm rz") == 2
+    hierarchy, frames = ARM_BVH.split("MOTION\n")
+    prop = "ROOT Prop\n{\n  OFFSET 0 0 0\n  CHANNELS 1 Yrotation\n}\n"
+    rows = [line + " 7" if line[:1].isdigit() and "Frame" not in line else line for line in frames.splitlines()]
+    path.write_text(hierarchy + prop + "MOTION\n" + "\n".join(rows) + "\n")
+    two_roots = read_bvh(path)
+    assert two_roots.skeleton is None and two_roots.channels[-1] == "Prop ry"
+    with pytest.raises(TrainingDataError, match="has BVH angles but no skeleton"):
+        pose_skeleton(two_roots)

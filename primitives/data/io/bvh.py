@@ -46,22 +46,26 @@ def read_bvh(path: str | Path) -> Motion:
         raise MotionFormatError(path, f"cannot be read ({error.strerror})") from None
     channels, joints, motion_at = _hierarchy(path, lines)
     try:
-        skeleton = bvh_tree(path.stem, joints)
-    except ValueError as error:
-        raise MotionFormatError(path, f"the HIERARCHY is not a skeleton: {error}") from None
+        # A HIERARCHY that is no one skeleton (two roots, a name used twice) still gives its
+        # channels: such a motion has rotations, and no positions.
+        skeleton = bvh_tree(path.stem, joints) if joints is not None else None
+    except ValueError:
+        skeleton = None
     n_frames, frame_time, row = _motion_header(path, lines, motion_at)
     values = _frames(path, lines, row, n_frames, len(channels))
     return Motion(values, tuple(channels), 1.0 / frame_time, name=str(path), euler="bvh", skeleton=skeleton)
 
 
-def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], list[BvhJoint], int]:
-    """The channels the HIERARCHY declares (``"<joint> <dof>"`` in order), its joints, and the MOTION line number."""
+def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], list[BvhJoint] | None, int]:
+    """The channels the HIERARCHY declares (``"<joint> <dof>"`` in order), its joints (None
+    where a joint's name is declared twice), and the MOTION line number."""
     channels: list[str] = []
     joints: dict[str, dict[str, object]] = {}
     joint_stack: list[str] = []
     pending: str | None = None
     number = 0
     motion_at: int | None = None
+    twice = False
     for number, raw in enumerate(lines, start=1):
         words = raw.split()
         if not words:
@@ -70,12 +74,9 @@ def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], list[BvhJoint],
         if key in ("ROOT", "JOINT"):
             if len(words) < 2:
                 raise MotionFormatError(path, f"{key} without a name", number)
-            if words[1] in joints:
-                raise MotionFormatError(path, f"joint {words[1]!r} is declared twice", number)
-            parent = next((j for j in reversed(joint_stack) if j != _END), "")
-            if (key == "ROOT") != (not parent):
-                raise MotionFormatError(path, f"{key} {words[1]} {'inside' if parent else 'outside'} a joint", number)
+            twice = twice or words[1] in joints
             pending = words[1]
+            parent = next((j for j in reversed(joint_stack) if j != _END), "")
             joints[pending] = {"parent": parent, "offset": (0.0, 0.0, 0.0), "rotations": ()}
         elif key == "END":
             pending = _END
@@ -109,7 +110,8 @@ def _hierarchy(path: Path, lines: list[str]) -> tuple[list[str], list[BvhJoint],
         raise MotionFormatError(path, "hierarchy not closed before MOTION", motion_at)
     if not channels:
         raise MotionFormatError(path, "the hierarchy declares no channels", motion_at)
-    return channels, [BvhJoint(name, **fields) for name, fields in joints.items()], motion_at  # type: ignore[arg-type]
+    found = None if twice else [BvhJoint(name, **fields) for name, fields in joints.items()]  # type: ignore[arg-type]
+    return channels, found, motion_at
 
 
 def _offset(path: Path, words: list[str], number: int) -> tuple[float, float, float]:
