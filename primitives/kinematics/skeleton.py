@@ -118,12 +118,18 @@ class BoneTree:
         ]
         if legs and self.euler == "acclaim":
             return float(np.mean(legs))
-        # At rest every C M C^T is the identity: an end is its start plus length times direction.
-        height: dict[str, float] = {"root": 0.0}
-        for bone in self.bones:
-            height[bone.name] = height[bone.parent] + bone.length * bone.direction[1]
-        drop = -min(height.values())
+        drop = -float(self.rest_points()[:, 1].min())
         return drop if drop > 0 else 1.0
+
+    def rest_points(self) -> np.ndarray:
+        """The root (first row, the origin) and every bone's end in the rest pose, (n_bones + 1, 3).
+
+        At rest every ``C M C^T`` is the identity: an end is its start plus length times direction.
+        """
+        at = {"root": np.zeros(3)}
+        for bone in self.bones:
+            at[bone.name] = at[bone.parent] + bone.length * np.asarray(bone.direction)
+        return np.array(list(at.values()))
 
     def points(self, group: Sequence[str]) -> tuple[tuple[str, ...], str]:
         """The bones whose ends give a substructure's positions, and the bone whose end is their

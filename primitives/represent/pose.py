@@ -214,7 +214,9 @@ def pose_skeleton(motion: Motion) -> BoneTree:
     Raises
     ------
     TrainingDataError
-        A BVH motion without its skeleton (one not read from a BVH file).
+        A BVH motion without its skeleton (one not read from a BVH file), or one whose rest
+        pose is not y up (it reaches farther along z than along y: a z-up export), since the
+        body frame undoes the heading about y.
     """
     if motion.euler == "acclaim":
         return CANONICAL
@@ -223,6 +225,14 @@ def pose_skeleton(motion: Motion) -> BoneTree:
             f"features 'positions': motion {motion.name!r} has BVH angles but no skeleton "
             "(positions of BVH motions need the file's HIERARCHY, one root with distinct joint names; "
             "use features 'rotations')"
+        )
+    rest = motion.skeleton.rest_points()
+    extent = rest.max(axis=0) - rest.min(axis=0)
+    if extent[UP_AXIS] < extent[2]:
+        raise TrainingDataError(
+            f"features 'positions': the skeleton of {motion.name!r} spans {extent[2]:.3g} along z and "
+            f"{extent[UP_AXIS]:.3g} along y at rest; positions take y as up, as BVH does by convention "
+            "(export the file y up, or use features 'rotations')"
         )
     return motion.skeleton
 

@@ -217,3 +217,13 @@ def test_a_broken_offset_is_an_error_and_a_hierarchy_of_no_one_skeleton_reads_wi
     assert two_roots.skeleton is None and two_roots.channels[-1] == "Prop ry"
     with pytest.raises(TrainingDataError, match="has BVH angles but no skeleton"):
         pose_skeleton(two_roots)
+
+
+def test_positions_take_a_bvh_skeleton_only_y_up(tmp_path: Path) -> None:
+    path = tmp_path / "arm.bvh"
+    path.write_text(ARM_BVH)
+    assert pose_skeleton(read_bvh(path)) is not None
+    # The same arm exported z up: the leg hangs along -z.
+    path.write_text(ARM_BVH.replace("OFFSET 0 -0.5 0", "OFFSET 0 0 -0.5").replace("OFFSET 0 -3 0", "OFFSET 0 0 -3"))
+    with pytest.raises(TrainingDataError, match=r"spans 3.5 along z and 0 along y at rest; positions take y as up"):
+        pose_skeleton(read_bvh(path))
