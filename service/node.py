@@ -210,13 +210,16 @@ class ServiceNode:
         and counted as ``shutdown``), end open actions, undeclare and close the session.
 
         Every frame that arrives counts: the subscribers stay declared until the frames in flight
-        have arrived (no arrival for ``_QUIET`` seconds, ``drain_seconds`` at most), each refused as
-        ``shutdown``, so that ``frames`` and ``rejected`` add up to what was received.
+        have arrived (no arrival for ``_QUIET`` seconds since the stop began or the last arrival,
+        ``drain_seconds`` at most), each refused as ``shutdown``, so that ``frames`` and
+        ``rejected`` add up to what was received. Frames put just before the stop may not have
+        begun to arrive when it begins (on a loaded machine): they too get ``_QUIET`` seconds.
         """
         self._queue.close()
         self._stopping.set()
-        deadline = time.monotonic() + self.settings.drain_seconds
-        while time.monotonic() < deadline and time.monotonic() - self._last_arrival < _QUIET:
+        began = time.monotonic()
+        deadline = began + self.settings.drain_seconds
+        while time.monotonic() < deadline and time.monotonic() - max(self._last_arrival, began) < _QUIET:
             time.sleep(_QUIET / 5)
         for item in self._declared:
             try:

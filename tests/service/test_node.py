@@ -25,7 +25,7 @@ from service import keys
 from service.codec import MAX_PAYLOAD, encode, parse
 from service.node import ServiceNode
 from service.ros2 import JOINT_STATE_KEY, rmw_key
-from service.schemas import ActionEvent, ErrorReport, Frame, Status, layout_id
+from service.schemas import ActionEvent, ErrorReport, Frame, FrameBatch, Status, layout_id
 from service.settings import ServiceSettings
 from service.zconfig import zenoh_config
 from tests.service.conftest import wait_for_match
@@ -683,3 +683,23 @@ def test_frame_batches_are_taken_frame_by_frame(  # type: ignore[no-untyped-def]
         pub.undeclare()
     finally:
         node.stop()
+
+
+def test_frames_put_just_before_the_stop_still_count(synthetic_vocab: Vocabulary, endpoint: str, client) -> None:  # type: ignore[no-untyped-def]
+    """The stop begins before the frames put just before it have begun to arrive: they are
+    counted all the same (taken or refused as ``shutdown``), not lost with the subscribers."""
+    test = perform(seed=26).motion
+    node = start(synthetic_vocab, endpoint)
+    session = client()
+    pub = session.declare_publisher(keys.frame_batches(), congestion_control=zenoh.CongestionControl.BLOCK)
+    wait_for_match(pub)
+    lid = layout_id(list(test.channels))
+    sent = 200
+    frames = [
+        Frame(performer="p", seq=seq, t=seq / test.fps, values=values.tolist(), layout=lid)
+        for seq, values in enumerate(test.values[:sent])
+    ]
+    pub.put(encode(FrameBatch(frames=frames)))
+    node.stop()  # at once: the batch has most likely not arrived yet
+    status = node.status()
+    assert status.frames + sum(status.rejected.values()) == sent, (status.frames, status.rejected)
