@@ -514,6 +514,10 @@ def test_idle_performers_are_evicted_with_their_actions_ended(  # type: ignore[n
         assert actions.wait(lambda got: sum(a.phase == "start" for a in got) == sum(a.phase == "end" for a in got))
         status = node.status()
         assert status.performers_evicted == 1 and status.n_performers == 0 and status.frames == 300
+        # The eviction counts, publishes the end, then undeclares: the end can arrive first.
+        deadline = time.monotonic() + 10
+        while keys.actions(performer="p") in node._publishers and time.monotonic() < deadline:
+            time.sleep(0.01)
         assert keys.actions(performer="p") not in node._publishers  # undeclared
         sub.undeclare()
     finally:
