@@ -85,7 +85,8 @@ def assign(
         nn = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else np.argsort(d2, axis=1)
     nn_d = np.sqrt(np.take_along_axis(d2, nn, axis=1))
     threshold = reference.unknown_distance
-    wanted = per_unit or reference.relative_unknown is not None
+    # Each unit's distance for the relative novelty, unless the novelty source decides instead.
+    wanted = per_unit or (reference.relative_unknown is not None and novel is None)
     by_unit = np.sqrt(reference.nearest_by_unit(d2, vocab.n_units)) / threshold if wanted else None
     return _decisions(vocab, reduced, reference, nn, nn_d, by_unit, novel)
 
@@ -316,7 +317,9 @@ class OnlineRecognizer:
         else:
             self.decoder = MajorityDecoder(max(1, round(smooth_seconds * vocab.manifest.fps / self.every)))
         relative = vocab.runtime.reference(stream=True).relative_unknown is not None
-        self._per_unit = isinstance(self.decoder, EvidenceDecoder) or relative
+        # Each unit's distance: for the evidence decoders, and for the vocabulary's own relative
+        # novelty (not where a novelty source decides unknown instead).
+        self._per_unit = isinstance(self.decoder, EvidenceDecoder) or (relative and vocab.novelty_source is None)
         self._window = WindowEncoder(vocab, self.length)
         # The novelty source's own window over the same frames, when it decides unknown.
         source = vocab.novelty_source
