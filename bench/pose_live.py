@@ -54,7 +54,7 @@ def _push_times(vocab: Vocabulary, values: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def main() -> None:
-    parser = harness.parser(__doc__)
+    parser = harness.parser(__doc__, mocap=True)
     parser.add_argument("--trial", default="14_14", help="the CMU trial streamed (default 14_14)")
     parser.add_argument("--rounds", type=int, default=3, help="alternations of the two recognizers (default 3)")
     args = harness.parse(parser)
