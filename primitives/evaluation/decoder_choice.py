@@ -89,7 +89,7 @@ def resolve_decoder(
     try:
         per_fold, _, _ = score_folds(
             motions, ranges, config.selection_folds, trained, names, "decoder 'auto'", progress, "name the decoder",
-            _criterion,
+            _criterion, together=True,
         )  # fmt: skip
     except NoChoice as nothing:
         settings, why = by_durations(vocab)
@@ -103,6 +103,7 @@ def resolve_decoder(
 
 
 def _with(given: RecognizerSettings, candidate: RecognizerSettings) -> RecognizerSettings:
-    """``given`` with ``candidate``'s decoder and decoder settings."""
-    fields = ("decoder", "min_decisions", "duration_share", "max_decisions", "switch_cost", "revision_seconds")
-    return given.model_copy(update={f: getattr(candidate, f) for f in fields})
+    """``given`` with ``candidate``'s decoder and decoder settings (``given``'s reason kept)."""
+    update = candidate.decoding()
+    del update["decoder_reason"]
+    return given.model_copy(update=update)

@@ -18,11 +18,11 @@ from primitives.evaluation.metrics import auroc, macro_f1
 from primitives.evaluation.report import OpenSetScores, RangeScores
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores
 from primitives.recognize.recognizer import classify_segment
-from primitives.recognize.whole import recognize
+from primitives.recognize.whole import Recognition, recognize_each
 from primitives.segment.spans import TrainingRange
 from primitives.vocab.vocabulary import UNKNOWN, Vocabulary, base_label
 
-__all__ = ["score_ranges"]
+__all__ = ["score_ranges", "score_ranges_each"]
 
 
 def score_ranges(
@@ -34,6 +34,17 @@ def score_ranges(
     its labelled frames.
     """
     return _score_stream(vocab, motions, ranges) if stream else _score_segments(vocab, motions, ranges)
+
+
+def score_ranges_each(
+    vocabs: Sequence[Vocabulary], motions: Sequence[Motion], ranges: Sequence[TrainingRange], stream: bool = False
+) -> list[RangeScores]:
+    """:func:`score_ranges` of each of ``vocabs``, one vocabulary under several decoder settings
+    (:meth:`~primitives.vocab.vocabulary.Vocabulary.decoder_only_differs`): streamed, each
+    window is described once for all (:func:`~primitives.recognize.whole.recognize_each`)."""
+    if stream:
+        return _score_streams(vocabs, motions, ranges)
+    return [_score_segments(v, motions, ranges) for v in vocabs]
 
 
 def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, known: np.ndarray) -> OpenSetScores:
@@ -69,16 +80,34 @@ def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequen
 
 
 def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
+    return _score_streams([vocab], motions, ranges)[0]
+
+
+def _score_streams(
+    vocabs: Sequence[Vocabulary], motions: Sequence[Motion], ranges: Sequence[TrainingRange]
+) -> list[RangeScores]:
+    """:func:`_score_stream` of each of ``vocabs``, which differ in their decoders only."""
     labels_per_motion: dict[int, np.ndarray] = {}
     for r in ranges:
         m = motions[r.motion]
         lab = labels_per_motion.setdefault(r.motion, np.full(m.n_frames, "", dtype=object))
         lab[(r.start or 0) : (r.stop if r.stop is not None else m.n_frames)] = r.label
+    seen: list[list[Recognition]] = [[] for _ in vocabs]
+    for index in labels_per_motion:
+        for mine, recognized in zip(seen, recognize_each(vocabs, motions[index].values), strict=True):
+            mine.append(recognized)
+    truths = list(labels_per_motion.values())
+    return [_stream_scores(v, ranges, truths, mine) for v, mine in zip(vocabs, seen, strict=True)]
+
+
+def _stream_scores(
+    vocab: Vocabulary, ranges: Sequence[TrainingRange], truths: list[np.ndarray], seen_all: list[Recognition]
+) -> RangeScores:
+    """The stream scores of one vocabulary's recognitions of the motions labelled ``truths``."""
     truth, predicted, by_onset, distance, latencies, spans, onset_spans = [], [], [], [], [], [], []
     novelty: list[np.ndarray] = []
     lag = 0.0
-    for index, lab in labels_per_motion.items():
-        seen = recognize(vocab, motions[index].values)
+    for lab, seen in zip(truths, seen_all, strict=True):
         lag = seen.lag_seconds
         latencies.append(seen.seconds)
         labelled = lab != ""

@@ -28,7 +28,7 @@ is the inner loop of ``bench/units_choice.py --candidates sweep-prune ward``, so
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +37,7 @@ from primitives.data.loading import select_ranges
 from primitives.data.motion import Motion
 from primitives.evaluation.choice import choose, take
 from primitives.evaluation.report import RangeScores
-from primitives.evaluation.scoring import score_ranges
+from primitives.evaluation.scoring import score_ranges_each
 from primitives.segment.spans import TrainingRange
 from primitives.training.config import TrainerConfig
 from primitives.training.progress import Progress, silent
@@ -158,6 +158,7 @@ def score_folds(
     progress: Progress | None = None,
     instead: str = "name the setting",
     criterion_of: Callable[[RangeScores, bool], tuple[str, float | None]] | None = None,
+    together: bool = False,
 ) -> tuple[dict[str, list[float]], dict[str, list[int]], str]:
     """Each candidate's held-out score per fold, its unit count per fold, and the criterion.
 
@@ -165,7 +166,9 @@ def score_folds(
     ``trained(train_motions, train_ranges)`` gives the candidates' vocabularies of a fold's
     training part (one at a time), each scored on the held-out group's labelled ranges:
     ``accuracy_known`` streamed where its training points are windows, else ``accuracy``
-    (:func:`recognition`), or ``criterion_of(scores, streamed)``'s name and value.
+    (:func:`recognition`), or ``criterion_of(scores, streamed)``'s name and value. With
+    ``together``, a fold's consecutive candidates that differ in their decoder settings only are
+    held and scored at once (:func:`~primitives.evaluation.scoring.score_ranges_each`).
 
     Raises
     ------
@@ -200,15 +203,19 @@ def score_folds(
         known = {r.label for r in train_ranges if r.label is not None}
         if not test_ranges or not known & {r.label for r in test_ranges}:
             continue
-        # One vocabulary at a time, each dropped once it is scored.
-        for name, vocab in trained(train_motions, train_ranges):
-            stream = vocab.manifest.segmentation == "windows"
-            scored = score_ranges(vocab, test_motions, test_ranges, stream)
-            criterion, value = (criterion_of or recognition)(scored, stream)
-            # None: no held-out frame of a label the training part knows (the same for every candidate).
-            if value is not None:
-                per_fold[name].append(value)
-                sizes[name].append(vocab.n_units)
+        # One vocabulary at a time, each dropped once it is scored; with ``together``, a fold's
+        # vocabularies that differ in their decoders only are scored at once (each window described once).
+        named = trained(train_motions, train_ranges)
+        for batch in _decoder_batches(named) if together else ([one] for one in named):
+            vocabs = [vocab for _, vocab in batch]
+            stream = vocabs[0].manifest.segmentation == "windows"
+            scores = score_ranges_each(vocabs, test_motions, test_ranges, stream)
+            for (name, vocab), scored in zip(batch, scores, strict=True):
+                criterion, value = (criterion_of or recognition)(scored, stream)
+                # None: no held-out frame of a label the training part knows (the same for every candidate).
+                if value is not None:
+                    per_fold[name].append(value)
+                    sizes[name].append(vocab.n_units)
     report("select", 1.0)
     if not per_fold[names[0]]:
         raise NoChoice(
@@ -216,6 +223,18 @@ def score_folds(
             "nothing to score the candidates on"
         )
     return per_fold, sizes, criterion
+
+
+def _decoder_batches(named: Iterable[tuple[str, Vocabulary]]) -> Iterator[list[tuple[str, Vocabulary]]]:
+    """``named`` in runs of consecutive vocabularies that differ in their decoder settings only."""
+    batch: list[tuple[str, Vocabulary]] = []
+    for name, vocab in named:
+        if batch and not batch[0][1].decoder_only_differs(vocab):
+            yield batch
+            batch = []
+        batch.append((name, vocab))
+    if batch:
+        yield batch
 
 
 def resolve_clustering(

@@ -332,6 +332,7 @@ class OnlineRecognizer:
         self._decided: deque[int] = deque(maxlen=max(64, 2 * self.decoder.max_lag_decisions + 2, revisable))
         self._onset_frame = 0
         self._decisions = 0
+        self._newest: Decision | None = None
 
     def reset(self) -> None:
         """Forget the stream so far."""
@@ -344,6 +345,7 @@ class OnlineRecognizer:
         self._current = None
         self._decided.clear()
         self._onset_frame = 0
+        self._newest = None
 
     @property
     def max_lag_seconds(self) -> float:
@@ -364,6 +366,12 @@ class OnlineRecognizer:
         """The decoder's evidence for unseen motion now (:attr:`EvidenceDecoder.novelty`), for
         the evidence and segments decoders; ``None`` for the others."""
         return self.decoder.novelty if isinstance(self.decoder, EvidenceDecoder) else None
+
+    @property
+    def unit_distances(self) -> bool:
+        """Whether its window decisions carry each unit's distance (for its decoder or its
+        relative novelty)."""
+        return self._per_unit
 
     @property
     def revises(self) -> bool:
@@ -429,6 +437,30 @@ class OnlineRecognizer:
         it is kept without the copy and the scan for NaN (its shape is still checked).
         """
         return self._extend(self._owned(frames) if checked else self._checked(frames))
+
+    def follow(self, leader: OnlineRecognizer) -> Decision:
+        """Take the frame just pushed to ``leader``, a recognizer of this vocabulary under other
+        decoder settings (:meth:`Vocabulary.decoder_only_differs
+        <primitives.vocab.vocabulary.Vocabulary.decoder_only_differs>`), by decoding the window
+        decision it made there, if any, with this recognizer's own decoder; return the decision.
+
+        Equal to pushing the frame, without describing the window a second time. The leader must
+        carry each unit's distance (:attr:`unit_distances`) when this decoder weighs them, and
+        this recognizer must have followed it since both were new or reset.
+        """
+        if leader.every != self.every or leader.frames_seen != self._count + 1:
+            raise ValueError(
+                f"leader has seen {leader.frames_seen} frames every {leader.every}, "
+                f"the follower {self._count} every {self.every}: follow it from the first frame"
+            )
+        if self._per_unit and not leader._per_unit:
+            raise ValueError("leader's decisions lack each unit's distance, which this decoder weighs")
+        self._count += 1
+        if leader.decisions > self._decisions:
+            assert leader._newest is not None
+            self._settle(leader._newest)
+        assert self._current is not None  # the first frame decides
+        return self._current
 
     def _owned(self, frames: np.ndarray) -> np.ndarray:
         """``frames`` as handed over by a caller that checked them (``extend(checked=True)``)."""
@@ -501,6 +533,7 @@ class OnlineRecognizer:
 
     def _settle(self, newest: Decision) -> None:
         """The decoder takes the newest window's decision."""
+        self._newest = newest
         self._current = self.decoder.push(newest)
         self._decided.append(self._count)
         self._decisions += 1

@@ -10,6 +10,7 @@ service's action events place the start), and the distance behind ``unknown``.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,7 +21,7 @@ from primitives.recognize.recognizer import OnlineRecognizer
 from primitives.recognize.timeline import Timeline, revised_segments
 from primitives.vocab.vocabulary import Vocabulary, base_label
 
-__all__ = ["Recognition", "Run", "recognize"]
+__all__ = ["Recognition", "Run", "recognize", "recognize_each"]
 
 
 @dataclass(frozen=True)
@@ -103,41 +104,86 @@ def recognize(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> Recognitio
     >>> result = recognize(vocab, motion)               # doctest: +SKIP
     >>> [(s.label, s.start) for s in result.runs()]  # doctest: +SKIP
     """
-    values = _frames(vocabulary, motion)
-    recognizer = OnlineRecognizer(vocabulary)
-    n = len(values)
-    labels = np.empty(n, dtype=object)
-    distances = np.empty(n)
-    seconds = np.empty(n)
-    decisions: list[Decision] = []
-    timeline, reported, taken = Timeline(), None, 0
-    novelty = np.full(n, np.nan) if recognizer.novelty is not None else None
+    return recognize_each([vocabulary], motion)[0]
+
+
+def recognize_each(vocabularies: Sequence[Vocabulary], motion: Motion | np.ndarray) -> list[Recognition]:
+    """:func:`recognize` of ``motion`` by each of ``vocabularies``, one vocabulary under several
+    decoder settings (:meth:`Vocabulary.decoder_only_differs`), describing each window once.
+
+    The first recognizer that carries each unit's distance (or the first) describes the windows;
+    the others decode its window decisions (:meth:`OnlineRecognizer.follow`), so every result
+    equals :func:`recognize`'s but for ``seconds``, which for those is their decoding only.
+
+    Raises
+    ------
+    ValueError
+        No vocabulary, vocabularies that differ in more than their decoders, or frames as
+        :func:`recognize` refuses them.
+    """
+    if not vocabularies:
+        raise ValueError("vocabularies is empty: pass at least one")
+    first = vocabularies[0]
+    for i, other in enumerate(vocabularies[1:], 1):
+        if not first.decoder_only_differs(other):
+            raise ValueError(f"vocabularies[{i}] differs from vocabularies[0] in more than its decoder settings")
+    values = _frames(first, motion)
+    recognizers = [OnlineRecognizer(v) for v in vocabularies]
+    lead = next((i for i, r in enumerate(recognizers) if r.unit_distances), 0)
+    leader = recognizers[lead]
+    tapes = [_Tape(len(values), r) for r in recognizers]
     for t, frame in enumerate(values):
         began = time.perf_counter()
-        decision = recognizer.push(frame)
-        seconds[t] = time.perf_counter() - began
-        decisions.append(decision)
-        labels[t], distances[t] = base_label(decision.label), decision.distance
-        if decision.label != reported:
+        tapes[lead].take(t, leader.push(frame), began)
+        for tape, recognizer in zip(tapes, recognizers, strict=True):
+            if recognizer is not leader:
+                began = time.perf_counter()
+                tape.take(t, recognizer.follow(leader), began)
+    return [tape.result() for tape in tapes]
+
+
+class _Tape:
+    """What one recognizer reported of each frame, and where its events place the segments."""
+
+    def __init__(self, n: int, recognizer: OnlineRecognizer) -> None:
+        self.recognizer = recognizer
+        self.labels = np.empty(n, dtype=object)
+        self.distances = np.empty(n)
+        self.seconds = np.empty(n)
+        self.decisions: list[Decision] = []
+        self.timeline, self.taken = Timeline(), 0
+        self.reported: str | None = None
+        self.novelty = np.full(n, np.nan) if recognizer.novelty is not None else None
+
+    def take(self, t: int, decision: Decision, began: float) -> None:
+        """Frame ``t``'s decision, the push having begun at ``began`` (``perf_counter``)."""
+        recognizer = self.recognizer
+        self.seconds[t] = time.perf_counter() - began
+        self.decisions.append(decision)
+        self.labels[t], self.distances[t] = base_label(decision.label), decision.distance
+        if decision.label != self.reported:
             # Never before the start of the action it replaces (the service places it the same).
-            timeline.start(t - recognizer.onset_frames_ago, decision.label)
-            reported = decision.label
-        if novelty is not None:
-            novelty[t] = recognizer.novelty
-        if recognizer.revises and recognizer.decisions != taken:
+            self.timeline.start(t - recognizer.onset_frames_ago, decision.label)
+            self.reported = decision.label
+        if self.novelty is not None:
+            self.novelty[t] = recognizer.novelty
+        if recognizer.revises and recognizer.decisions != self.taken:
             # Only a decision changes the decoder's best path.
-            taken = recognizer.decisions
-            timeline.revise(revised_segments(recognizer.revised(), t), t)
-    return Recognition(
-        labels=labels.astype(str),
-        by_onset=timeline.labels(n).astype(str),
-        distances=distances,
-        decisions=decisions,
-        seconds=seconds,
-        lag_seconds=recognizer.max_lag_seconds,
-        fps=vocabulary.manifest.fps,
-        novelty=novelty,
-    )
+            self.taken = recognizer.decisions
+            self.timeline.revise(revised_segments(recognizer.revised(), t), t)
+
+    def result(self) -> Recognition:
+        n = self.labels.size
+        return Recognition(
+            labels=self.labels.astype(str),
+            by_onset=self.timeline.labels(n).astype(str),
+            distances=self.distances,
+            decisions=self.decisions,
+            seconds=self.seconds,
+            lag_seconds=self.recognizer.max_lag_seconds,
+            fps=self.recognizer.vocab.manifest.fps,
+            novelty=self.novelty,
+        )
 
 
 def _frames(vocabulary: Vocabulary, motion: Motion | np.ndarray) -> np.ndarray:

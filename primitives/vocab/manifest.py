@@ -14,6 +14,7 @@ from primitives.kinematics.skeleton import Bone, BoneTree
 from primitives.training.config import TrainerConfig
 
 __all__ = [
+    "DECODER_FIELDS",
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "TRAINING_VERSION",
@@ -191,6 +192,10 @@ class BehaviorStage(_Model):
 class RecognizerSettings(_Model):
     """How the recognizer decides with this vocabulary (run-time settings, not training ones)."""
 
+    def decoding(self) -> dict[str, object]:
+        """The fields that say how window decisions are decoded (:data:`DECODER_FIELDS`)."""
+        return {name: getattr(self, name) for name in DECODER_FIELDS}
+
     recognize_neighbors: int = Field(
         default=1, ge=1, le=1000, description="nearest reference points that vote for a unit"
     )
@@ -233,6 +238,18 @@ class RecognizerSettings(_Model):
         le=5,
         description="segments decoder: how far back the best path may still revise the reported segments",
     )
+
+
+#: The fields of :class:`RecognizerSettings` that change only how window decisions are decoded.
+DECODER_FIELDS = (
+    "decoder",
+    "decoder_reason",
+    "min_decisions",
+    "duration_share",
+    "max_decisions",
+    "switch_cost",
+    "revision_seconds",
+)
 
 
 class Manifest(_Model):

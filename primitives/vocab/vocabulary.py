@@ -9,7 +9,7 @@ derives from it (reference norms, encoder plans, fitted interpolants) is its
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -144,6 +144,17 @@ class Vocabulary:
     def with_recognizer(self, settings: RecognizerSettings) -> Vocabulary:
         """The same vocabulary with other recognizer settings (a new object with its own runtime)."""
         return replace(self, manifest=self.manifest.model_copy(update={"recognizer": settings}))
+
+    def decoder_only_differs(self, other: Vocabulary) -> bool:
+        """Whether ``other`` is this vocabulary under other decoder settings only (as
+        :meth:`with_recognizer` gives it): the same parts, the same manifest but for the fields
+        of :data:`~primitives.vocab.manifest.DECODER_FIELDS`. Such vocabularies make the same
+        window decisions (:meth:`OnlineRecognizer.follow
+        <primitives.recognize.recognizer.OnlineRecognizer.follow>`)."""
+        if any(getattr(self, f.name) is not getattr(other, f.name) for f in fields(self) if f.name != "manifest"):
+            return False
+        settings = other.recognizer.model_copy(update=self.recognizer.decoding())
+        return other.manifest.model_copy(update={"recognizer": settings}) == self.manifest
 
     @property
     def recognizer(self) -> RecognizerSettings:

@@ -11,7 +11,7 @@ import primitives
 from primitives.data.motion import Motion
 from primitives.data.synthetic import perform
 from primitives.recognize.recognizer import OnlineRecognizer
-from primitives.recognize.whole import recognize
+from primitives.recognize.whole import recognize, recognize_each
 from primitives.vocab.vocabulary import Vocabulary, base_label
 
 
@@ -49,3 +49,43 @@ def test_a_motion_is_taken_by_channel_name(synthetic_vocab: Vocabulary) -> None:
         recognize(synthetic_vocab, lacking)
     with pytest.raises(ValueError, match=r"motion must be \(n_frames, \d+\) .* got shape \(10, 3\)"):
         recognize(synthetic_vocab, np.zeros((10, 3)))
+
+
+def test_recognize_each_decodes_one_description_as_every_decoder_alone(synthetic_vocab: Vocabulary) -> None:
+    from primitives.evaluation.decoder_choice import CANDIDATES
+
+    motion = perform(seed=8).motion
+    # The majority filter first: the leader is then a later recognizer that carries unit distances.
+    vocabs = [synthetic_vocab.with_recognizer(settings) for settings in CANDIDATES.values()]
+    together = recognize_each(vocabs, motion)
+    for name, vocab, got in zip(CANDIDATES, vocabs, together, strict=True):
+        alone = recognize(vocab, motion)
+        assert list(got.labels) == list(alone.labels), name
+        assert list(got.by_onset) == list(alone.by_onset), name
+        np.testing.assert_array_equal(got.distances, alone.distances)
+        if alone.novelty is None:
+            assert got.novelty is None
+        else:
+            assert got.novelty is not None
+            np.testing.assert_allclose(got.novelty, alone.novelty, rtol=0, atol=1e-12)
+        assert got.lag_seconds == alone.lag_seconds
+    # The decoders do differ on this motion, so the equality above is not one answer for all.
+    assert len({tuple(r.by_onset) for r in together}) > 3
+
+
+def test_recognize_each_refuses_vocabularies_that_differ_in_more_than_the_decoder(
+    synthetic_vocab: Vocabulary,
+) -> None:
+    from primitives.vocab.manifest import RecognizerSettings
+
+    motion = perform(seed=8).motion
+    other = synthetic_vocab.with_recognizer(RecognizerSettings(recognize_neighbors=3))
+    with pytest.raises(ValueError, match=r"vocabularies\[1\] differs from vocabularies\[0\] in more than"):
+        recognize_each([synthetic_vocab, other], motion)
+    with pytest.raises(ValueError, match="vocabularies is empty"):
+        recognize_each([], motion)
+    follower, leader = OnlineRecognizer(synthetic_vocab), OnlineRecognizer(synthetic_vocab)
+    leader.push(motion.values[0])
+    leader.push(motion.values[1])
+    with pytest.raises(ValueError, match="follow it from the first frame"):
+        follower.follow(leader)
