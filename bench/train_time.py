@@ -1,7 +1,8 @@
 """Training on all of the CMU exercises end to end: wall time and peak memory.
 
 Reading the four AMC files, features, windows, ST-Isomap per substructure, units, primitives
-and behaviors, and writing the vocabulary file, with the default settings and one BLAS thread.
+and behaviors, the decoder's choice, and writing the vocabulary file, with the settings
+``primitives train`` takes by default (``--decoder auto``) and one BLAS thread.
 The targets: under 2 minutes on this 2-core machine, and under 30 s (speed and scale).
 
     python bench/train_time.py [--traced] [--json]
@@ -24,8 +25,10 @@ from bench.common import cmu_dir, need, single_thread
 
 single_thread()
 
+from primitives.cli.commands import COMMAND_DEFAULTS  # noqa: E402
 from primitives.data.loading import load_labeled  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
+from primitives.vocab.manifest import RecognizerSettings  # noqa: E402
 
 
 def main() -> None:
@@ -48,7 +51,8 @@ def main() -> None:
                 stages[current[0]] = stages.get(current[0], 0.0) + now - since[0]
             since[0], current[0] = now, name
 
-    vocab = train(data.motions, data.ranges, progress=progress)
+    recognizer = RecognizerSettings.model_validate(COMMAND_DEFAULTS)
+    vocab = train(data.motions, data.ranges, progress=progress, recognizer=recognizer)
     now = time.perf_counter()
     stages[current[0]] = stages.get(current[0], 0.0) + now - since[0]
     with tempfile.TemporaryDirectory() as folder:
@@ -62,7 +66,8 @@ def main() -> None:
     print("stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in stages.items()))
     print(
         f"{vocab.manifest.n_points} points, {vocab.n_units} units, {len(vocab.primitives)} primitives, "
-        f"{sum(b.coherent for b in vocab.behaviors)} behaviors; file {size / 1e6:.1f} MB"
+        f"{sum(b.coherent for b in vocab.behaviors)} behaviors, the {vocab.recognizer.decoder} decoder; "
+        f"file {size / 1e6:.1f} MB"
     )
     traced = f"{peak_traced:.0f} MB traced (numpy), " if peak_traced is not None else ""
     print(f"peak memory: {traced}{peak_rss:.0f} MB resident")
@@ -78,6 +83,7 @@ def main() -> None:
         "n_points": vocab.manifest.n_points,
         "n_units": vocab.n_units,
         "file_mb": size / 1e6,
+        "decoder": vocab.recognizer.decoder,
     }
     harness.finish(args, report)
 

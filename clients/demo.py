@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from primitives.cli.commands import COMMAND_DEFAULTS
 from primitives.cli.options import add_model_options, given_options, model_from_args
 from primitives.vocab.manifest import RecognizerSettings
 
@@ -462,8 +463,9 @@ def demo_command(parser: argparse.ArgumentParser) -> Any:
         help="serve the live browser view while the demo runs (the flag alone: 127.0.0.1:8050) and print its URL",
     )
     add_model_options(
-        parser, RecognizerSettings, "recognizer settings (default: the vocabulary's)", skip={"decoder_reason"}
-    )
+        parser, RecognizerSettings, "recognizer settings (default: the vocabulary's; the decoder chosen on its "
+        "training data)", skip={"decoder_reason"}, defaults=COMMAND_DEFAULTS,
+    )  # fmt: skip
 
     def run(args: argparse.Namespace) -> int:
         import json

@@ -25,15 +25,23 @@ from primitives.training.config import TrainerConfig
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
 
-__all__ = ["evaluate_command", "inspect_command", "plot_command", "train_command"]
+__all__ = ["COMMAND_DEFAULTS", "evaluate_command", "inspect_command", "plot_command", "train_command"]
+
+
+#: What the commands that train take where an option is left out, in place of the library's
+#: :class:`RecognizerSettings` default (the majority filter, with which any vocabulary can be
+#: served): the decoder chosen on the training data's groups
+#: (:mod:`primitives.evaluation.decoder_choice`).
+COMMAND_DEFAULTS = {"decoder": "auto"}
 
 
 def add_trainer_options(parser: argparse.ArgumentParser) -> None:
     """The trainer's and the recognizer's settings as options."""
     add_model_options(parser, TrainerConfig, "method settings (defaults are the documented choices)")
     add_model_options(
-        parser, RecognizerSettings, "recognizer settings (stored in the vocabulary)", skip={"decoder_reason"}
-    )
+        parser, RecognizerSettings, "recognizer settings (stored in the vocabulary)", skip={"decoder_reason"},
+        defaults=COMMAND_DEFAULTS,
+    )  # fmt: skip
 
 
 def trainer_config(args: argparse.Namespace) -> TrainerConfig:

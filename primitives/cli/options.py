@@ -56,10 +56,13 @@ def add_model_options(
     title: str,
     aliases: Mapping[str, Sequence[str]] | None = None,
     skip: Collection[str] = (),
+    defaults: Mapping[str, Any] | None = None,
 ) -> None:
     """Add one option per field of ``model`` (but those in ``skip``) to a new group of ``parser``.
 
     ``aliases`` gives further option strings of a field, e.g. ``{"connect": ["-e"]}``.
+    ``defaults`` gives a field the command's own default in place of the model's (an option
+    left out then gives it, see :func:`given_options`).
     """
     group = parser.add_argument_group(title)
     for name, field in model.model_fields.items():
@@ -83,6 +86,8 @@ def add_model_options(
                 group.add_argument(flag, *extra, dest=name, action="store_true", default=None, help=text)
             continue
         default = field.default_factory() if field.default_factory is not None else field.default  # type: ignore[call-arg]
+        own = (defaults or {}).get(name)
+        default = own if own is not None else default
         help_text = (text + "; " if text else "") + f"default: {default}"
         if get_origin(annotation) is list:
             (item,) = get_args(annotation) or (str,)
@@ -99,7 +104,7 @@ def add_model_options(
                 help=help_text,
             )  # fmt: skip
             continue
-        group.add_argument(flag, *extra, dest=name, type=kind, choices=choices, default=None, help=help_text)
+        group.add_argument(flag, *extra, dest=name, type=kind, choices=choices, default=own, help=help_text)
 
 
 def given_options(args: argparse.Namespace, model: type[BaseModel]) -> dict[str, Any]:

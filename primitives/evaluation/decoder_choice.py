@@ -5,9 +5,13 @@ with the settings ``bench/decoders.py`` compares: the majority filter (first: it
 tie), hysteresis with M = 2, 3, 5, 8, 12 decisions, the duration decoder at 0.1, 0.25 and 0.5
 of a unit's median training run, the evidence decoder with a change costing 1, 2 or 4, and the
 segments decoder (the evidence decoder revising its last 0.7 s) at the same three costs.
-The criterion, fixed before any run: the mean of ``accuracy_known`` and ``edit_score`` of the
-held-out group streamed frame by frame (frame accuracy and the order of the recognized actions
-count alike). The folds are those of ``--clustering auto``
+The criterion: the mean of ``accuracy_known`` and ``edit_score`` of the held-out group
+streamed frame by frame (frame accuracy and the order of the recognized actions count alike),
+of the frames as the action events place them (``*_by_onset``: each change at its onset, and
+with the segments decoder as revised), which is what a subscriber of the events ends up with.
+The mean itself was fixed before any run; reading it on the events' frames rather than on the
+frames as first reported was decided after held-out CMU figures of both had been seen
+(docs/decisions/2026-12-24-decoder-default.md). The folds are those of ``--clustering auto``
 (:func:`~primitives.evaluation.selection.score_folds`); each trains one vocabulary of the
 settings as resolved for all the training data (the features and the unit derivation already
 chosen), without behaviors, and decodes its held-out group with every candidate.
@@ -36,7 +40,7 @@ from primitives.training.stages import train_fixed
 from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
 
-__all__ = ["CANDIDATES", "CRITERION", "by_durations", "resolve_decoder"]
+__all__ = ["CANDIDATES", "CRITERION", "by_durations", "criterion", "resolve_decoder"]
 
 #: The candidates of ``auto``, by name, the default first.
 CANDIDATES: dict[str, RecognizerSettings] = {
@@ -46,11 +50,13 @@ CANDIDATES: dict[str, RecognizerSettings] = {
     **{f"evidence {c:g}": RecognizerSettings(decoder="evidence", switch_cost=c) for c in (1.0, 2.0, 4.0)},
     **{f"segments {c:g}": RecognizerSettings(decoder="segments", switch_cost=c) for c in (1.0, 2.0, 4.0)},
 }
-CRITERION = "mean of accuracy_known and edit_score"
+CRITERION = "mean of accuracy_known and edit_score as the events place the frames"
 
 
-def _criterion(scored: RangeScores, stream: bool) -> tuple[str, float | None]:
-    known, edit = scored.get("accuracy_known"), scored.get("edit_score")
+def criterion(scored: RangeScores, stream: bool) -> tuple[str, float | None]:
+    """:data:`CRITERION` of one held-out group's scores (``None`` unscored: not streamed, or no
+    frame of a known label)."""
+    known, edit = scored.get("accuracy_known_by_onset"), scored.get("edit_score_by_onset")
     if not stream or known is None or edit is None:
         return CRITERION, None
     return CRITERION, (known + edit) / 2
@@ -80,16 +86,28 @@ def resolve_decoder(
     other fields kept), with ``decoder_reason`` saying how it was chosen or why by durations."""
     config: TrainerConfig = vocab.manifest.training.model_copy(update={"behavior_iterations": 0})
     names = list(CANDIDATES)
+    source = vocab.novelty_source
 
     def trained(train_motions: list[Motion], train_ranges: list[TrainingRange]) -> Iterator[tuple[str, Vocabulary]]:
         fold = train_fixed(train_motions, train_ranges, config, _with(given, CANDIDATES[names[0]]), silent)
+        if source is not None:
+            # The fold's own novelty source, of the source's settings as resolved on all the data.
+            update = {"behavior_iterations": 0}
+            part = train_fixed(train_motions, train_ranges, source.manifest.training.model_copy(update=update),
+                               source.recognizer, silent)  # fmt: skip
+            fold = fold.with_novelty_source(part)
         for name in names:
             yield name, fold.with_recognizer(_with(given, CANDIDATES[name]))
 
+    if vocab.manifest.segmentation != "windows":
+        # Nothing is decoded: whole segments are classified one by one, not streamed.
+        settings, why = by_durations(vocab)
+        said = f"{why} (auto could not choose: a vocabulary of whole segments is not scored streamed)"
+        return _with(given, settings).model_copy(update={"decoder_reason": said[:1000]})
     try:
         per_fold, _, _ = score_folds(
             motions, ranges, config.selection_folds, trained, names, "decoder 'auto'", progress, "name the decoder",
-            _criterion, together=True,
+            criterion, together=True,
         )  # fmt: skip
     except NoChoice as nothing:
         settings, why = by_durations(vocab)

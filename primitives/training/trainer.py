@@ -74,11 +74,10 @@ def train(
     config = config or TrainerConfig()
     report = progress or silent
     check_motions(motions)
-    chosen_later = config.novelty == "auto" or (recognizer is not None and recognizer.decoder == "auto")
-    if config.novelty_features != "same" and chosen_later:
+    if config.novelty_features != "same" and config.novelty == "auto":
         raise SettingsError(
-            f"novelty_features {config.novelty_features!r} needs a named novelty rule and decoder "
-            "(novelty and decoder 'auto' choose on folds without the novelty source)"
+            f"novelty_features {config.novelty_features!r} needs a named novelty rule "
+            "(novelty 'auto' chooses on folds without the novelty source)"
         )
     ranges = list(ranges) if ranges is not None else [TrainingRange(i) for i in range(len(motions))]
     reason, clustering = "", None

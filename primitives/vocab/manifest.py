@@ -205,7 +205,8 @@ class RecognizerSettings(_Model):
         "duration (a unit's share of its median training duration in a row); evidence (online Viterbi over "
         "the distances to every unit, switch_cost per change); segments (evidence, and the best path of the "
         "last revision_seconds revises the segments reported); auto (training only): the decoder and setting "
-        "that recognize held-out groups of the training data best (mean of accuracy_known and edit_score)",
+        "that recognize held-out groups of the training data best (mean of accuracy_known and edit_score as the "
+        "action events place the frames)",
     )
     decoder_reason: str = Field(
         default="", max_length=1000, description="how decoder 'auto' chose the decoder, or why it could not"

@@ -320,3 +320,18 @@ def test_a_bug_is_reported_as_one_with_its_traceback_not_as_bad_input(
     assert "Traceback" in err and "internal error (a bug, not your input)" in err
     assert main(["inspect", str(tmp_path / "missing.vocab")]) == 2  # input errors stay one line
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_the_commands_that_train_choose_the_decoder_unless_one_is_named() -> None:
+    import argparse
+
+    from clients.demo import demo_command
+    from primitives.cli.commands import evaluate_command, recognizer_settings, train_command
+
+    for command in (train_command, evaluate_command, demo_command):
+        parser = argparse.ArgumentParser()
+        command(parser)
+        assert recognizer_settings(parser.parse_args([])).decoder == "auto", command.__name__
+        named = recognizer_settings(parser.parse_args(["--decoder", "majority", "--min-decisions", "4"]))
+        assert (named.decoder, named.min_decisions) == ("majority", 4)
+        assert "default: auto" in " ".join(parser.format_help().split())

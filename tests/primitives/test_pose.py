@@ -191,6 +191,31 @@ def test_a_novelty_source_decides_unknown_live_and_in_batch(positions_with_rotat
     assert whole.label == UNKNOWN or whole.label in {u.name for u in vocab.manifest.units}
 
 
+@pytest.mark.mocap
+def test_decoder_auto_decodes_its_folds_with_their_own_novelty_source(  # type: ignore[no-untyped-def]
+    positions_with_rotations_novelty, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import primitives.evaluation.decoder_choice as decoder_choice
+    import primitives.evaluation.selection as selection
+    from primitives.vocab.manifest import RecognizerSettings
+
+    vocab, data = positions_with_rotations_novelty
+    some = [r for r in data.ranges if r.motion in (0, 1)][:8]
+    sources: list[str | None] = []
+    real = selection.score_ranges_each
+
+    def recorded(vocabs, *args, **kwargs):  # type: ignore[no-untyped-def]
+        sources.extend(v.novelty_source and v.novelty_source.manifest.training.features for v in vocabs)
+        assert all(v.novelty_source is vocabs[0].novelty_source for v in vocabs)
+        return real(vocabs, *args, **kwargs)
+
+    monkeypatch.setattr(selection, "score_ranges_each", recorded)
+    settings = decoder_choice.resolve_decoder(data.motions, some, vocab, RecognizerSettings(decoder="auto"))
+    assert "over 2 held-out folds" in settings.decoder_reason and settings.decoder != "auto"
+    # Every candidate of both folds decoded with the fold's own rotations source deciding unknown.
+    assert sources == ["rotations"] * (2 * len(decoder_choice.CANDIDATES))
+
+
 def test_a_novelty_source_refuses_rules_chosen_without_it() -> None:
     from primitives.errors import SettingsError
 
