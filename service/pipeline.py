@@ -63,6 +63,10 @@ class PerformerPipeline:
         # The actions as published, by sequence number: what a revision is compared with.
         self._timeline = Timeline()
         self._revised_at = 0  # the recognizer's decisions when the decoder's revisions were last taken
+        # With a revising decoder behaviors follow the final segments: the newest one matched, and
+        # the unit each published segment start carries (its start or revise event's).
+        self._matched_seq = -1
+        self._units_at: dict[int, int] = {}
         self._behavior_start = 0.0
         self.last_t = 0.0
         self._pending_command: tuple[Decision, float] | None = None
@@ -136,8 +140,11 @@ class PerformerPipeline:
         for item in self.order.flush():
             out.extend(self._process(item.seq, item.t, item.values))
         self._catch_up()
+        seq = self.order.next_seq or 0
+        if self.recognizer.revises:  # every published segment is final now
+            out.extend(self._match_final(self.last_t, seq, seq + 1, ended=True))
         if self._current is not None:
-            out.append(self._action_event("end", self._current, self.last_t, self.order.next_seq or 0))
+            out.append(self._action_event("end", self._current, self.last_t, seq))
             self._current = None
         for match in self.matcher.push(-1):
             out.append(self._behavior_event(match, self.last_t))
@@ -224,12 +231,15 @@ class PerformerPipeline:
             out.append(self._action_event("end", self._current, t, seq, end=onset))
         self._current = decision
         self._started_at, self._started_seq = onset, onset_seq
-        if self.recognizer.revises:  # the published actions, for the decoder's revisions
-            self._timeline.start(onset_seq, decision.label)
         out.append(self._action_event("start", decision, t, seq))
         self.counts["actions"] += 1
-        for match in self.matcher.push(decision.unit if decision.label != UNKNOWN else -1):
-            out.append(self._behavior_event(match, t))
+        unit = decision.unit if decision.label != UNKNOWN else -1
+        if self.recognizer.revises:
+            # The published actions, for the decoder's revisions; behaviors once they are final.
+            self._units_at[self._timeline.start(onset_seq, decision.label)] = unit
+        else:
+            for match in self.matcher.push(unit):
+                out.append(self._behavior_event(match, t))
         if self._imitates(decision):
             self._pending_command = (decision, t)
             self._commanded_at = t
@@ -242,7 +252,6 @@ class PerformerPipeline:
             return []
         fps = self.vocab.manifest.fps
         changed = self._timeline.revise(revised_segments(revised, seq), seq)
-        self._timeline.forget_before(seq - revised[0][0] - 1)
         out: list[BaseModel] = []
         for segment in changed:
             current = segment.label == base_label(self._current.label)
@@ -254,11 +263,34 @@ class PerformerPipeline:
                 params=self._current_params if current else [],
             )  # fmt: skip
             out.append(event)
+            self._units_at[segment.start] = event.unit
         if changed:
             self.counts["revisions"] += len(changed)
             # The action in progress now starts where the revision places it.
             self._started_seq = self._timeline.current_start
             self._started_at = t - (seq - self._started_seq) / fps
+        # The frames before the oldest decision the decoder may still revise are final.
+        out.extend(self._match_final(t, seq, seq - revised[0][0]))
+        self._timeline.forget_before(seq - revised[0][0] - 1)
+        return out
+
+    def _match_final(self, t: float, seq: int, final: int, ended: bool = False) -> list[BaseModel]:
+        """Behavior events of the published segments not matched yet that are final, oldest first.
+
+        A segment is final once the next one starts before frame ``final``: no revision moves
+        or withdraws a start before that frame, and only the newest segment can still be
+        replaced, by a change whose onset reaches back to its start. ``ended``: the stream
+        ended, and every segment is final.
+        """
+        out: list[BaseModel] = []
+        fps = self.vocab.manifest.fps
+        segments = self._timeline.starting(self._matched_seq, final)
+        for segment in segments if ended else segments[:-1]:
+            unit = self._units_at.get(segment.start, self._unit_of(base_label(segment.label)))
+            for match in self.matcher.push(unit):
+                out.append(self._behavior_event(match, t, began=t - (seq - segment.start) / fps))
+            self._matched_seq = segment.start
+        self._units_at = {start: unit for start, unit in self._units_at.items() if start >= self._matched_seq}
         return out
 
     def _unit_of(self, label: str) -> int:
@@ -336,9 +368,11 @@ class PerformerPipeline:
             params=self._current_params,
         )
 
-    def _behavior_event(self, match: Match, t: float) -> BehaviorEvent:
+    def _behavior_event(self, match: Match, t: float, began: float | None = None) -> BehaviorEvent:
+        """The event of ``match`` at time ``t``; a behavior that starts began at ``began``
+        (default ``t``: where its action's start event was reported)."""
         if match.phase == "start":
-            self._behavior_start = t
+            self._behavior_start = t if began is None else began
             self.counts["behaviors"] += 1
         names = self.vocab.unit_names
         return BehaviorEvent(

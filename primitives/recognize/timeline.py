@@ -128,6 +128,12 @@ class Timeline:
             self._labels.append(s.label)
         return [head, *later]
 
+    def starting(self, after: int, before: int) -> list[Segment]:
+        """The segments that start after frame ``after`` and before frame ``before``, oldest first
+        (with the label as held: a unit's name from :meth:`start`, a base label from a revision)."""
+        first, stop = bisect.bisect_right(self._starts, after), bisect.bisect_left(self._starts, before)
+        return [Segment(self._starts[i], self._labels[i]) for i in range(first, stop)]
+
     def forget_before(self, frame: int) -> None:
         """Drop the breakpoints no frame from ``frame`` on needs (a live stream's old ones)."""
         keep = max(bisect.bisect_right(self._starts, frame) - 1, 0)

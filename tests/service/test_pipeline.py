@@ -179,3 +179,49 @@ def test_a_vocabulary_of_bvh_files_streams_as_recognize_decides(tmp_path: Path) 
     assert first is not None
     by_onset = recognize(vocab, values).by_onset
     assert list(timeline[first:]) == [base_label(str(label)) for label in by_onset[first:]]
+
+
+def _final_units(events: list[ActionEvent]) -> list[tuple[int, int]]:
+    """(start_seq, unit) of each segment as a subscriber finally has it: a start or revise event
+    places a segment from its frame, a revise withdrawing whatever was published from there on."""
+    segments: list[tuple[int, int]] = []
+    for event in events:
+        assert event.start_seq is not None
+        if event.phase == "end":
+            continue
+        if event.phase == "revise":
+            segments = [s for s in segments if s[0] < event.start_seq]
+        segments = [s for s in segments if s[0] != event.start_seq] + [(event.start_seq, event.unit)]
+    return segments
+
+
+@pytest.mark.parametrize("cost", [1.0, 4.0])
+def test_with_revisions_behaviors_follow_the_final_segments(synthetic_vocab: Vocabulary, cost: float) -> None:
+    from service.matching import BehaviorMatcher
+    from service.schemas import BehaviorEvent
+
+    vocab = synthetic_vocab.with_recognizer(RecognizerSettings(decoder="segments", switch_cost=cost))
+    motion = perform(seed=23).motion
+    pipeline = PerformerPipeline(vocab, "p", PipelineSettings())
+    events: list[object] = []
+    for seq, row in enumerate(motion.values):
+        out, errors = pipeline.push(seq, seq / motion.fps, row)
+        assert not errors
+        events += out
+    events += pipeline.flush()
+    actions = [e for e in events if isinstance(e, ActionEvent)]
+    behaviors = [e for e in events if isinstance(e, BehaviorEvent)]
+    assert any(e.phase == "revise" for e in actions) and any(e.phase == "start" for e in behaviors)
+    # The behavior events are the matcher's over the segments the action events finally give
+    # (each segment's unit as its last start or revise event says), not over every start.
+    matcher = BehaviorMatcher(vocab.behaviors)
+    final = _final_units(actions)
+    expected = [(m.phase, m.behavior.id) for _, unit in final for m in matcher.push(unit)]
+    expected += [(m.phase, m.behavior.id) for m in matcher.push(-1)]
+    assert [(e.phase, e.behavior) for e in behaviors] == expected
+    starts = [unit for e in actions if e.phase == "start" for unit in [e.unit]]
+    assert len(starts) > len(final)  # some starts were withdrawn: the two sequences differ
+    # A behavior starts when its first action began, not when the segment became final.
+    fps = motion.fps
+    began = {start / fps for start, _ in final}
+    assert all(min(abs(e.start - b) for b in began) < 1e-9 for e in behaviors if e.phase == "start")
