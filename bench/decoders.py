@@ -19,7 +19,8 @@ A second choice is made the same way with ``accuracy_known_by_onset`` in place o
 decoder's onset). That criterion was defined after the by-onset figures of three fixed
 settings had been seen on the outer folds (README), so its held-out figures carry that caveat.
 A third (``chosen_by_events``) takes both from the frames as the events place them
-(``accuracy_known_by_onset`` and ``edit_score_by_onset``); it was defined after the held-out
+(``accuracy_known_by_onset`` and ``edit_score_by_onset``), the criterion ``--decoder auto``
+uses (``primitives.evaluation.decoder_choice.CRITERION``); it was defined after the held-out
 figures of ``--decoder auto`` with the segments candidates had been seen, with the same caveat.
 
 ``--clustering`` derives the action units another way (``TrainerConfig.clustering``), so the

@@ -31,6 +31,12 @@ class Decision:
     unit_distances : ndarray of shape (n_units,), optional
         Distance to each unit's nearest reference point, in units of ``unknown_distance``
         (``inf`` for a unit without reference points); when the decoder asked for them.
+    novelty_ratio : float, optional
+        The window's novelty by the vocabulary's rule over that rule's threshold (above 1:
+        ``unknown``), where the rule is not the distance's (``--novelty relative``, a novelty
+        source); the evidence decoders weigh ``unknown`` by it (:class:`EvidenceDecoder
+        <primitives.recognize.decoding.EvidenceDecoder>`). ``None`` under the distance rule,
+        whose ratio is :attr:`distance`.
     """
 
     label: str
@@ -39,6 +45,7 @@ class Decision:
     distance: float
     source: np.ndarray | Callable[[], np.ndarray] = field(repr=False)
     unit_distances: np.ndarray | None = field(default=None, repr=False, compare=False)
+    novelty_ratio: float | None = field(default=None, repr=False, compare=False)
 
     @cached_property
     def embedding(self) -> np.ndarray:

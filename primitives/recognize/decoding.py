@@ -221,6 +221,16 @@ class DurationDecoder(HysteresisDecoder):
         return self.to_unknown if decision.unit < 0 else self.per_unit[decision.unit]
 
 
+def _as_novelty(unit_distances: np.ndarray, ratio: float) -> np.ndarray:
+    """The distances to every unit scaled so that the nearest is ``ratio``, the window's novelty
+    over its rule's threshold: ``unknown`` then wins a decision where the rule says so, and the
+    units keep their proportions. Unchanged where no unit has a finite, positive distance."""
+    nearest = float(unit_distances.min()) if unit_distances.size else math.inf
+    if not (0.0 < nearest < math.inf) or not math.isfinite(ratio):
+        return unit_distances
+    return unit_distances * (ratio / nearest)
+
+
 def state_scores(unit_distances: np.ndarray) -> np.ndarray:
     """One decision's evidence per state: ``-min(d_u, cap)**2`` for each unit ``u``, ``-1`` for
     ``unknown`` (last), so that the best state is the unit nearer than ``unknown_distance``, or
@@ -241,7 +251,10 @@ class EvidenceDecoder:
     onset is where that path entered the state. If the window decisions name another state
     ``max_decisions`` times in a row, it is reported then at the latest: the lag is bounded.
     A label's run is reported as one unit: the window's own when it named the label, else the
-    label's unit nearest the window.
+    label's unit nearest the window. Under a novelty rule other than the distance's (a
+    decision's :attr:`~primitives.recognize.decision.Decision.novelty_ratio`), a window's
+    distances are first scaled so that the nearest is its novelty ratio: ``unknown``'s
+    evidence is then the rule's, and the labels' proportions are kept.
 
     Parameters
     ----------
@@ -331,6 +344,8 @@ class EvidenceDecoder:
         first = self._state < 0
         back = np.empty(len(self._labels) + 1, dtype=np.int64)
         distances = np.ascontiguousarray(newest.unit_distances, dtype=np.float64)
+        if newest.novelty_ratio is not None:
+            distances = _as_novelty(distances, newest.novelty_ratio)
         viterbi_step(
             distances, self._label_of, DISTANCE_CAP, self.switch_cost, first, t, self._scores,
             self._entered, back,
@@ -368,10 +383,13 @@ class EvidenceDecoder:
         if newest.unit == self._unit:
             return newest
         if self._unit < 0:
-            return Decision(UNKNOWN, -1, 0.0, newest.distance, newest.source, newest.unit_distances)
+            return Decision(
+                UNKNOWN, -1, 0.0, newest.distance, newest.source, newest.unit_distances, newest.novelty_ratio
+            )
         others = np.delete(scores, self._state)
         margin = float(scores[self._state] - others.max()) if others.size else self.switch_cost
         confidence = min(1.0, margin / self.switch_cost)
         return Decision(
-            self.unit_names[self._unit], self._unit, confidence, newest.distance, newest.source, newest.unit_distances
-        )
+            self.unit_names[self._unit], self._unit, confidence, newest.distance, newest.source, newest.unit_distances,
+            newest.novelty_ratio,
+        )  # fmt: skip

@@ -117,6 +117,7 @@ def _decisions(
         confidence = votes[rows, winners] / votes.sum(axis=1)
     nearest = nn_d.min(axis=1) / threshold if given is None else given.distance
     novel = given.novel if given is not None else _novel(reference, by_unit)
+    ratio = given.ratio if given is not None else _novelty_ratio(reference, by_unit)
     projection = _Projection(vocab, reduced)
     names = vocab.unit_names
     return [
@@ -128,6 +129,7 @@ def _decisions(
             partial(projection.row, row),
             by_unit[row] if by_unit is not None else None,
             bool(novel[row]) if novel is not None else None,
+            float(ratio[row]) if ratio is not None else None,
         )
         for row in range(m)
     ]
@@ -143,6 +145,14 @@ def _novel(reference: Reference, by_unit: np.ndarray | None) -> np.ndarray | Non
     return relative_novelty(label_distances(by_unit, reference.label_of)) > reference.relative_unknown
 
 
+def _novelty_ratio(reference: Reference, by_unit: np.ndarray | None) -> np.ndarray | None:
+    """With the relative novelty, each row's score over its threshold (above 1: unknown);
+    ``None`` for the distance rule."""
+    if reference.relative_unknown is None or by_unit is None or reference.label_of is None:
+        return None
+    return relative_novelty(label_distances(by_unit, reference.label_of)) / reference.relative_unknown
+
+
 @dataclass(frozen=True)
 class SourceNovelty:
     """What a novelty source (``Vocabulary.novelty_source``) says of some points.
@@ -154,10 +164,14 @@ class SourceNovelty:
     distance : ndarray of shape (m,)
         Each one's distance to the source's nearest reference point, in units of its threshold
         (what the decisions then report as :attr:`Decision.distance`).
+    ratio : ndarray of shape (m,)
+        Each one's novelty by the source's rule over its threshold (above 1: unknown; the
+        distance under the distance rule): :attr:`Decision.novelty_ratio`.
     """
 
     novel: np.ndarray
     distance: np.ndarray
+    ratio: np.ndarray
 
 
 def source_novel(vocab: Vocabulary, values: np.ndarray, ends: np.ndarray | None = None) -> SourceNovelty | None:
@@ -175,21 +189,25 @@ def source_novel(vocab: Vocabulary, values: np.ndarray, ends: np.ndarray | None 
         points = source.window_points(source.frame_features(values), ends, vocab.manifest.window_frames)
         decisions = assign(source, points, stream=True)
     return SourceNovelty(
-        np.array([d.label == UNKNOWN for d in decisions]), np.array([d.distance for d in decisions], dtype=np.float64)
+        np.array([d.label == UNKNOWN for d in decisions]),
+        np.array([d.distance for d in decisions], dtype=np.float64),
+        np.array([d.distance if d.novelty_ratio is None else d.novelty_ratio for d in decisions], dtype=np.float64),
     )
 
 
-def _window_novel(vocab: Vocabulary, point: np.ndarray) -> tuple[bool, float]:
-    """Whether ``vocab``'s own rule calls one window's point (its encoder's) ``unknown``, and
-    its nearest distance in units of the threshold, through the compiled kernels."""
+def _window_novel(vocab: Vocabulary, point: np.ndarray) -> tuple[bool, float, float]:
+    """Whether ``vocab``'s own rule calls one window's point (its encoder's) ``unknown``, its
+    nearest distance in units of the threshold, and its novelty over the rule's threshold,
+    through the compiled kernels."""
     reference = vocab.runtime.reference(stream=True)
     if reference.relative_unknown is not None and reference.label_of is not None:
         _, d2, by_unit = nearest_with_units(point, reference.columns, reference.sq, reference.units, vocab.n_units, 1)
         score = relative_score(np.sqrt(by_unit) / reference.unknown_distance, reference.label_of)
-        return bool(score > reference.relative_unknown), math.sqrt(d2[0]) / reference.unknown_distance
+        distance = math.sqrt(d2[0]) / reference.unknown_distance
+        return bool(score > reference.relative_unknown), distance, score / reference.relative_unknown
     _, d2 = nearest(point, reference.columns, reference.sq, 1)
     distance = math.sqrt(d2[0]) / reference.unknown_distance
-    return distance > 1.0, distance
+    return distance > 1.0, distance, distance
 
 
 def _decision(
@@ -200,13 +218,14 @@ def _decision(
     source: Callable[[], np.ndarray],
     distances: np.ndarray | None = None,
     novel: bool | None = None,
+    ratio: float | None = None,
 ) -> Decision:
     """The winning ``unit``'s decision, or ``unknown`` when the nearest reference point lies beyond
     the threshold (``nearest``, in units of it, above 1), or with the relative novelty when
-    ``novel`` says so."""
+    ``novel`` says so; ``ratio``: :attr:`Decision.novelty_ratio`."""
     if (nearest > 1.0) if novel is None else novel:
-        return Decision(UNKNOWN, -1, 0.0, nearest, source, distances)
-    return Decision(names[unit], unit, confidence, nearest, source, distances)
+        return Decision(UNKNOWN, -1, 0.0, nearest, source, distances, ratio)
+    return Decision(names[unit], unit, confidence, nearest, source, distances, ratio)
 
 
 class _Projection:
@@ -515,7 +534,7 @@ class OnlineRecognizer:
             given = _window_novel(vocab.novelty_source, self._novelty_window.point())
         if index.size > 1:
             by_row = by_unit[None, :] if by_unit is not None else None
-            novel = SourceNovelty(np.array([given[0]]), np.array([given[1]])) if given is not None else None
+            novel = SourceNovelty(*(np.array([v]) for v in given)) if given is not None else None
             decided = _decisions(vocab, reduced, reference, index[None, :], np.sqrt(d2)[None, :], by_row, novel)
             self._settle(decided[0])
             return
@@ -523,13 +542,14 @@ class OnlineRecognizer:
         source = partial(_Projection(vocab, reduced).row, 0)
         unit = int(reference.units[index[0]])
         nearest_distance = math.sqrt(d2[0]) / reference.unknown_distance
-        flag = None
+        flag, ratio = None, None
         if given is not None:
-            flag, nearest_distance = given
+            flag, nearest_distance, ratio = given
         elif reference.relative_unknown is not None and by_unit is not None and reference.label_of is not None:
             # One window: the relative novelty in one compiled call (``_novel`` for many).
-            flag = relative_score(by_unit, reference.label_of) > reference.relative_unknown
-        self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit, flag))
+            score = relative_score(by_unit, reference.label_of)
+            flag, ratio = score > reference.relative_unknown, score / reference.relative_unknown
+        self._settle(_decision(vocab.unit_names, unit, 1.0, nearest_distance, source, by_unit, flag, ratio))
 
     def _settle(self, newest: Decision) -> None:
         """The decoder takes the newest window's decision."""

@@ -352,3 +352,24 @@ def test_the_decoders_novelty_sums_the_evidence_for_unseen_motion() -> None:
         decoder.push(_window(-1, far=3.0))
         leads.append(decoder.novelty)
     assert leads[0] > 0 and leads == sorted(leads) and decoder.tail()[-1] == "unknown"
+
+
+def test_the_evidence_decoders_unknown_follows_the_vocabularys_novelty_rule() -> None:
+    # Near unit a by distance (known by the distance rule) but novel by the rule's ratio, and
+    # far from every unit (unknown by distance) but clearly nearest b by the rule.
+    def window(unit: int, distances: list[float], ratio: float | None) -> Decision:
+        label = _NAMES[unit] if unit >= 0 else "unknown"
+        return Decision(label, unit, 1.0, min(distances), np.zeros(2), np.array(distances), ratio)
+
+    for lag in (0, 5):
+        decoder = EvidenceDecoder(_NAMES, switch_cost=1.0, max_decisions=None, lag=lag)
+        near = [0.5, 0.6, 0.6, 0.6]
+        assert [decoder.push(window(0, near, None)).label for _ in range(4)] == ["a"] * 4
+        reported = [decoder.push(window(-1, near, 1.6)).label for _ in range(6)]
+        assert reported[-1] == "unknown", reported
+        far = [1.9, 1.5, 1.9, 1.9]
+        reported = [decoder.push(window(1, far, 0.6)).label for _ in range(6)]
+        assert reported[-1] == "b", reported
+        # By the distance alone the same far windows are unknown.
+        alone = [decoder.push(window(-1, far, None)).label for _ in range(6)]
+        assert alone[-1] == "unknown", alone
