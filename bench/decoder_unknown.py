@@ -8,10 +8,13 @@ every decoder shares), of the decoder's own novelty where it has one
 (``unknown_auroc_decoder``: the evidence and segments decoders' lead of the best path ending
 in ``unknown`` over every label's), the recall of the unseen frames as ``unknown`` and the
 false unknowns on known ones at the vocabulary's threshold. Each figure is the mean over the
-runs, with the smallest and largest. The issue's targets: AUROC >= 0.92, recall >= 0.70 at
-false unknowns <= 0.05.
+runs, with the smallest and largest. ``auto`` is the decoder the default ``--decoder auto``
+chooses on each run's training trials (the vocabulary is trained with it; the others decode
+the same vocabulary). The issue's targets: AUROC >= 0.92, recall >= 0.70 at false unknowns
+<= 0.05.
 
-    python -m bench decoder_unknown [--json]
+    python -m bench decoder_unknown [--novelty relative] [--features positions]
+        [--novelty-features rotations] [--false-unknown RATE] [--json]
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from primitives.vocab.manifest import RecognizerSettings  # noqa: E402
 
 CLASSES = ["ArmCircle", "Jog", "Squat"]
 DECODERS = {
+    "auto": RecognizerSettings(decoder="auto"),
     "majority": RecognizerSettings(),
     "hysteresis M=5": RecognizerSettings(decoder="hysteresis", min_decisions=5),
     "evidence 2": RecognizerSettings(decoder="evidence", switch_cost=2.0),
@@ -49,6 +53,14 @@ def main() -> None:
     parser.add_argument(
         "--novelty", choices=["distance", "relative"], default="distance", help="the unknown rule (default distance)"
     )
+    parser.add_argument(
+        "--features", choices=["rotations", "positions"], default="rotations", help="recognition features"
+    )
+    parser.add_argument(
+        "--novelty-features", choices=["same", "rotations", "positions"], default="same",
+        help="the features whose novelty decides unknown (default: the recognition features')",
+    )  # fmt: skip
+    parser.add_argument("--false-unknown", type=float, help="the split-conformal false-unknown rate (default: none)")
     args = harness.parse(parser)
     need(cmu_dir())
     t0 = time.perf_counter()
@@ -56,10 +68,16 @@ def main() -> None:
     folds = []
     for held, trial, train_csv, test_csv in cmu_class_folds(CLASSES):
         training, test = load_labeled(train_csv), load_labeled(test_csv)
-        vocab = train(training.motions, training.ranges, TrainerConfig(novelty=args.novelty))
-        fold: dict[str, object] = {"held_out_class": held, "trial": trial}
+        config = TrainerConfig(
+            novelty=args.novelty, features=args.features, novelty_features=args.novelty_features,
+            false_unknown=args.false_unknown,
+        )  # fmt: skip
+        vocab = train(training.motions, training.ranges, config, recognizer=DECODERS["auto"])
+        chose = vocab.recognizer.decoder_reason
+        fold: dict[str, object] = {"held_out_class": held, "trial": trial, "auto_chose": chose}
         for name, settings in DECODERS.items():
-            scored = evaluate_vocabulary(vocab.with_recognizer(settings), test, stream=True)
+            decoding = vocab if name == "auto" else vocab.with_recognizer(settings)
+            scored = evaluate_vocabulary(decoding, test, stream=True)
             figures = {k: scored.get(k) for k in KEYS}
             fold[name] = figures
             for k, value in figures.items():
@@ -68,7 +86,10 @@ def main() -> None:
         folds.append(fold)
         print(f"  {held} out, test {trial} done", file=sys.stderr, flush=True)
     seconds = round(time.perf_counter() - t0, 1)
-    report: dict[str, object] = {"novelty": args.novelty, "runs": len(folds), "folds": folds, "seconds": seconds}
+    report: dict[str, object] = {
+        "novelty": args.novelty, "features": args.features, "novelty_features": args.novelty_features,
+        "false_unknown": args.false_unknown, "runs": len(folds), "folds": folds, "seconds": seconds,
+    }  # fmt: skip
     for name in DECODERS:
         summary = {
             k: {"mean": round(float(np.mean(v)), 3), "min": round(min(v), 3), "max": round(max(v), 3)}
