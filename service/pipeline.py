@@ -285,12 +285,14 @@ class PerformerPipeline:
         out: list[BaseModel] = []
         fps = self.vocab.manifest.fps
         segments = self._timeline.starting(self._matched_seq, final)
-        for segment in segments if ended else segments[:-1]:
+        final_ones = segments if ended else segments[:-1]
+        for segment in final_ones:
             unit = self._units_at.get(segment.start, self._unit_of(base_label(segment.label)))
             for match in self.matcher.push(unit):
                 out.append(self._behavior_event(match, t, began=t - (seq - segment.start) / fps))
             self._matched_seq = segment.start
-        self._units_at = {start: unit for start, unit in self._units_at.items() if start >= self._matched_seq}
+        if final_ones:
+            self._units_at = {start: unit for start, unit in self._units_at.items() if start >= self._matched_seq}
         return out
 
     def _unit_of(self, label: str) -> int:
