@@ -82,18 +82,19 @@ def train(
     ranges = list(ranges) if ranges is not None else [TrainingRange(i) for i in range(len(motions))]
     reason, clustering = "", None
     novelty_auto = config.novelty == "auto"
+    given = recognizer or RecognizerSettings()
+    auto = given.decoder == "auto"
+    # The decoder takes no part in training: trained with the default (and the features and
+    # units chosen with it), chosen afterwards.
+    stored = given.model_copy(update={"decoder": "majority"}) if auto else given
     if config.features == "auto":
         # Chosen under the distance rule when the rule is chosen too (afterwards).
         base = config.model_copy(update={"novelty": "distance"}) if novelty_auto else config
-        chosen, reason, clustering = resolve_features(motions, ranges, base, recognizer, report)
+        chosen, reason, clustering = resolve_features(motions, ranges, base, stored, report)
         config = config.model_copy(update={"features": chosen})
     if novelty_auto:
         # Both rules' thresholds calibrated; the choice drops the other's.
         config = config.model_copy(update={"novelty": "relative"})
-    given = recognizer or RecognizerSettings()
-    auto = given.decoder == "auto"
-    # The decoder takes no part in training: trained with the default, chosen afterwards.
-    stored = given.model_copy(update={"decoder": "majority"}) if auto else given
     vocab = train_resolved(motions, ranges, config, stored, report, clustering)
     if reason:
         vocab = replace(vocab, manifest=vocab.manifest.model_copy(update={"features_reason": reason[:1000]}))

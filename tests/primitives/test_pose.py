@@ -21,6 +21,7 @@ from primitives.recognize.streaming import WindowEncoder
 from primitives.represent.pose import PoseLayout, frame_layouts, pose_skeleton
 from primitives.represent.substructures import PRESETS
 from primitives.training.trainer import TrainerConfig, train
+from primitives.vocab.manifest import RecognizerSettings
 from primitives.vocab.vocabulary import Vocabulary
 from tests.conftest import CMU, channels_of, need, write_bvh
 
@@ -116,11 +117,14 @@ def test_features_auto_scores_both_representations_on_held_out_trials() -> None:
     keep = [i for i, r in enumerate(data.rows) if not r.group.endswith("14_14.amc")]
     training = data.subset(keep)  # three trials of one subject: three groups
     config = TrainerConfig(features="auto", units="labels", behavior_iterations=0)
-    vocab = train(training.motions, training.ranges, config)
+    # With the decoder chosen too, as the commands that train do by default: the features'
+    # folds are scored with a decoder that can be served, then the decoder is chosen.
+    vocab = train(training.motions, training.ranges, config, recognizer=RecognizerSettings(decoder="auto"))
     reason = vocab.manifest.features_reason
     assert vocab.manifest.training.features in ("rotations", "positions")
     assert reason.startswith(f"{vocab.manifest.training.features} (auto: mean accuracy_known over 3 held-out folds")
     assert "rotations 0." in reason and "positions 0." in reason
+    assert vocab.recognizer.decoder != "auto" and "over 3 held-out folds" in vocab.recognizer.decoder_reason
 
 
 @pytest.mark.mocap
