@@ -76,19 +76,26 @@ def test_action_events_start_at_the_decoders_onset_not_at_the_report(synthetic_v
     assert scored["accuracy_known_by_onset"] != scored["accuracy_known"]
 
 
-def _events_timeline(events: list[ActionEvent], n_frames: int) -> np.ndarray:
-    """Each frame's label as a subscriber rebuilds it: a start from its frame on, a revise
-    withdrawing whatever was published from its frame on."""
-    starts: list[tuple[int, str]] = []
+def _final_segments(events: list[ActionEvent]) -> list[tuple[int, str, int]]:
+    """(start_seq, label, unit) of each segment as a subscriber finally has it: a start or revise
+    event places a segment from its frame, a revise withdrawing whatever was published from there on."""
+    segments: list[tuple[int, str, int]] = []
     for event in events:
         assert event.start_seq is not None
         if event.phase == "end":
             continue
         if event.phase == "revise":
-            starts = [s for s in starts if s[0] < event.start_seq]
-        starts = [s for s in starts if s[0] != event.start_seq] + [(event.start_seq, base_label(event.label))]
+            segments = [s for s in segments if s[0] < event.start_seq]
+        segments = [s for s in segments if s[0] != event.start_seq]
+        segments.append((event.start_seq, base_label(event.label), event.unit))
+    return segments
+
+
+def _events_timeline(events: list[ActionEvent], n_frames: int) -> np.ndarray:
+    """Each frame's label as a subscriber rebuilds it from the events (:func:`_final_segments`)."""
+    starts = _final_segments(events)
     out = np.full(n_frames, "", dtype=object)
-    for (start, label), (stop, _) in zip(starts, [*starts[1:], (n_frames, "")], strict=True):
+    for (start, label, _), (stop, _, _) in zip(starts, [*starts[1:], (n_frames, "", -1)], strict=True):
         out[start:stop] = label
     return out
 
@@ -181,20 +188,6 @@ def test_a_vocabulary_of_bvh_files_streams_as_recognize_decides(tmp_path: Path) 
     assert list(timeline[first:]) == [base_label(str(label)) for label in by_onset[first:]]
 
 
-def _final_units(events: list[ActionEvent]) -> list[tuple[int, int]]:
-    """(start_seq, unit) of each segment as a subscriber finally has it: a start or revise event
-    places a segment from its frame, a revise withdrawing whatever was published from there on."""
-    segments: list[tuple[int, int]] = []
-    for event in events:
-        assert event.start_seq is not None
-        if event.phase == "end":
-            continue
-        if event.phase == "revise":
-            segments = [s for s in segments if s[0] < event.start_seq]
-        segments = [s for s in segments if s[0] != event.start_seq] + [(event.start_seq, event.unit)]
-    return segments
-
-
 @pytest.mark.parametrize("cost", [1.0, 4.0])
 def test_with_revisions_behaviors_follow_the_final_segments(synthetic_vocab: Vocabulary, cost: float) -> None:
     from service.matching import BehaviorMatcher
@@ -215,13 +208,13 @@ def test_with_revisions_behaviors_follow_the_final_segments(synthetic_vocab: Voc
     # The behavior events are the matcher's over the segments the action events finally give
     # (each segment's unit as its last start or revise event says), not over every start.
     matcher = BehaviorMatcher(vocab.behaviors)
-    final = _final_units(actions)
-    expected = [(m.phase, m.behavior.id) for _, unit in final for m in matcher.push(unit)]
+    final = _final_segments(actions)
+    expected = [(m.phase, m.behavior.id) for _, _, unit in final for m in matcher.push(unit)]
     expected += [(m.phase, m.behavior.id) for m in matcher.push(-1)]
     assert [(e.phase, e.behavior) for e in behaviors] == expected
     starts = [unit for e in actions if e.phase == "start" for unit in [e.unit]]
     assert len(starts) > len(final)  # some starts were withdrawn: the two sequences differ
     # A behavior starts when its first action began, not when the segment became final.
     fps = motion.fps
-    began = {start / fps for start, _ in final}
+    began = {start / fps for start, _, _ in final}
     assert all(min(abs(e.start - b) for b in began) < 1e-9 for e in behaviors if e.phase == "start")
