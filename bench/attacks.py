@@ -36,8 +36,9 @@ single_thread()
 import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
 
-from bench.soak import Service, free_port, status, wait_matched  # noqa: E402
+from bench.soak import Service, free_port, status  # noqa: E402
 from clients.fuzz import hostile_messages  # noqa: E402
+from clients.stream import wait_matched  # noqa: E402
 from primitives.data.synthetic import default_training_set  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
 from service import keys  # noqa: E402

@@ -39,6 +39,7 @@ import numpy as np  # noqa: E402
 import zenoh  # noqa: E402
 
 from clients.fuzz import KINDS, hostile_messages  # noqa: E402
+from clients.stream import wait_matched  # noqa: E402
 from primitives.data.synthetic import default_training_set, perform  # noqa: E402
 from primitives.segment.resampling import resample  # noqa: E402
 from primitives.training.trainer import train  # noqa: E402
@@ -90,17 +91,6 @@ class Service:
         self.process.wait(timeout=60)
         self.log.close()
         return Path(self.log.name).read_text(errors="replace")
-
-
-def wait_matched(publisher: zenoh.Publisher, seconds: float = 10.0) -> None:
-    """Wait until ``publisher`` has a matching subscriber (the service's), at most ``seconds``.
-
-    Frames put before the match reach no one and are counted nowhere; a fixed pause is too
-    short on a loaded machine.
-    """
-    deadline = time.monotonic() + seconds
-    while not publisher.matching_status.matching and time.monotonic() < deadline:  # type: ignore[attr-defined]
-        time.sleep(0.02)
 
 
 def status(session: zenoh.Session, query: str = "", tries: int = 100) -> tuple[Status, int]:

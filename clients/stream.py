@@ -23,7 +23,7 @@ from service.ros2 import JOINT_STATE_KEY, Attachment, rmw_key
 from service.schemas import Frame, layout_id
 from service.zconfig import add_zenoh_arguments, config_from_args, open_session, zenoh_settings
 
-__all__ = ["stream_command", "stream_joint_states", "stream_motion"]
+__all__ = ["stream_command", "stream_joint_states", "stream_motion", "wait_matched"]
 
 
 def stream_motion(
@@ -160,14 +160,27 @@ def stream_command(parser: argparse.ArgumentParser) -> Any:
     return run
 
 
+def wait_matched(publisher: Any, seconds: float = 10.0) -> bool:
+    """Wait until ``publisher`` has a matching subscriber (the service's), at most ``seconds``;
+    whether it has one.
+
+    Frames put before the match reach no one and are counted nowhere; a fixed pause is too
+    short on a loaded machine.
+    """
+    deadline = time.monotonic() + seconds
+    while not publisher.matching_status.matching:
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.02)
+    return True
+
+
 def _stream_file(session: Any, motion: Any, args: argparse.Namespace, ros2_key: str | None) -> dict[str, int]:
     """``args.loop`` plays of ``motion``, natively or as JointState on ``ros2_key``, once a
     subscriber matched (``args.wait`` seconds at most); the counts summed over the plays."""
     prefix = zenoh_settings(args).prefix
     probe = session.declare_publisher(ros2_key or keys.frames(prefix, args.performer))
-    deadline = time.monotonic() + args.wait
-    while not probe.matching_status.matching and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_matched(probe, args.wait)
     probe.undeclare()
     total = {"sent": 0, "dropped": 0, "unmatched": 0}
     channels = list(motion.channels)

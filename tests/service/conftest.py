@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterator
 import pytest
 import zenoh
 
+from clients.stream import wait_matched
 from service.zconfig import zenoh_config
 
 
@@ -63,12 +64,8 @@ class Collector:
 
 
 def wait_for_match(publisher: zenoh.Publisher, timeout: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if publisher.matching_status.matching:
-            return
-        time.sleep(0.01)
-    raise TimeoutError("no subscriber matched the publisher")
+    if not wait_matched(publisher, timeout):
+        raise TimeoutError("no subscriber matched the publisher")
 
 
 @pytest.fixture
