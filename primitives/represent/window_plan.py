@@ -10,7 +10,9 @@ the resampling is a fixed matrix ``R`` (n_samples, length), and all substructure
     reduced = vec(R @ X) @ T + std(X) @ S - b
 
 with ``T = C_traj / sqrt(n_samples)`` and ``S = spread * C_spread`` placed in the blocks of their
-substructures. (Folding ``R`` into ``T`` would save one product but multiply the matrix read per
+substructures. The velocity part (differences of consecutive samples) is linear in the samples
+too, so it folds into ``T``: sample ``s`` gains ``w (C_vel[s - 1] - C_vel[s]) / sqrt(n_samples -
+1)``. (Folding ``R`` into ``T`` would save one product but multiply the matrix read per
 decision by ``length / n_samples``; in a live service the caches are cold at every frame, so
 fewer bytes touched is faster.)
 """
@@ -106,7 +108,12 @@ class EncoderPlan:
         for (mean, c), fs, ps in zip(reductions, feature_slices, point_slices, strict=True):
             size = fs.stop - fs.start
             traj[:, fs, ps] = c[: ns * size].reshape(ns, size, -1) / np.sqrt(ns)
-            spread[fs, ps] = spec.spread_weight * c[ns * size :]
+            spread[fs, ps] = spec.spread_weight * c[ns * size : (ns + 1) * size]
+            if spec.velocity_weight > 0:
+                # The step from sample s to s + 1 adds to sample s + 1 and takes from sample s.
+                step = c[(ns + 1) * size :].reshape(ns - 1, size, -1) * (spec.velocity_weight / np.sqrt(ns - 1))
+                traj[1:, fs, ps] += step
+                traj[:-1, fs, ps] -= step
             bias[ps] = mean @ c
         return cls(
             layout,

@@ -50,6 +50,9 @@ class TrainerConfig(BaseModel):
     max_points: int = Field(default=6000, ge=10, description="the hop grows to stay below this")
     descriptor_samples: int = Field(default=8, ge=2)
     descriptor_spread: float = Field(default=8.0, ge=0)
+    descriptor_velocity: float = Field(
+        default=0.0, ge=0, description="weight of each window's sample-to-sample changes in its descriptor (0: none)"
+    )
     pca_components: int = Field(default=40, ge=1)
     pca_variance: float = Field(default=0.99, gt=0, le=1)
     n_components: int = Field(default=5, ge=1)

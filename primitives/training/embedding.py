@@ -44,7 +44,7 @@ class Embedding:
 
 def embed(rep: Representation, seg: Segmentation, config: TrainerConfig, report: Progress) -> Embedding:
     """ST-Isomap of each substructure's reduced descriptors (the paper's first embedding)."""
-    spec = DescriptorSpec(config.descriptor_samples, config.descriptor_spread)
+    spec = DescriptorSpec(config.descriptor_samples, config.descriptor_spread, config.descriptor_velocity)
     n = len(seg.segments)
     models, entries = [], []
     for k, (sub, layout) in enumerate(zip(rep.substructures, rep.layouts, strict=True)):

@@ -181,6 +181,7 @@ def assemble(
         substructures=emb.entries,
         descriptor_samples=emb.spec.n_samples,
         descriptor_spread=emb.spec.spread_weight,
+        descriptor_velocity=emb.spec.velocity_weight,
         segmentation=seg.mode,
         segmentation_reason=seg.reason,
         window_frames=seg.length,

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from primitives.isomap.projection import Projector
+from primitives.represent.descriptors import DescriptorSpec
 from primitives.represent.pose import frame_layouts
 from primitives.synthesis.action import ActionPrimitive
 from primitives.synthesis.behavior import BehaviorPrimitive
@@ -125,7 +126,8 @@ def _substructure(manifest: Manifest, index: int, arrays: dict[str, np.ndarray])
     )
     tree = manifest.skeleton.tree() if manifest.skeleton is not None else None
     (layout,) = frame_layouts(tuple(manifest.channels), [entry.bones], manifest.euler, manifest.training.features, tree)
-    if a["pca_components"].shape != (layout.size * (manifest.descriptor_samples + 1), entry.pca_components):
+    spec = DescriptorSpec(manifest.descriptor_samples, manifest.descriptor_spread, manifest.descriptor_velocity)
+    if a["pca_components"].shape != (spec.size(layout.size), entry.pca_components):
         raise ValueError(f"{entry.name}/pca_components has shape {a['pca_components'].shape}")
     n = manifest.n_points
     graph = sp.csr_matrix((a["graph_data"], a["graph_indices"], a["graph_indptr"]), shape=(n, n))

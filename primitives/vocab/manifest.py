@@ -268,6 +268,7 @@ class Manifest(_Model):
     substructures: list[SubstructureEntry] = Field(min_length=1)
     descriptor_samples: int = Field(ge=2, le=1000)
     descriptor_spread: float = Field(ge=0)
+    descriptor_velocity: float = Field(default=0.0, ge=0, description="0 in files from before it")
     segmentation: Literal["labels", "windows", "velocity"]
     segmentation_reason: str = Field(default="", max_length=500, description="why segmentation 'auto' took it")
     features_reason: str = Field(

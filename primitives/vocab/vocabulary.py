@@ -164,7 +164,8 @@ class Vocabulary:
     @property
     def descriptor(self) -> DescriptorSpec:
         """How segments become vectors."""
-        return DescriptorSpec(self.manifest.descriptor_samples, self.manifest.descriptor_spread)
+        m = self.manifest
+        return DescriptorSpec(m.descriptor_samples, m.descriptor_spread, m.descriptor_velocity)
 
     @property
     def behaviors(self) -> list[BehaviorPrimitive]:

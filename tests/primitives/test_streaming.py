@@ -64,6 +64,37 @@ def test_window_encoder_equals_the_batch_descriptors_frame_by_frame(vocab: Vocab
     assert np.allclose(np.hstack(encoder.points()), np.hstack(vocab.window_points(feats, np.array([0]), length)))
 
 
+def test_the_velocity_part_folds_into_the_live_products_exactly(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from primitives.represent.descriptors import DescriptorSpec, segment_descriptor, window_descriptors
+
+    p = perform(seed=0)
+    config = TrainerConfig(segmentation="windows", descriptor_velocity=4.0, behavior_iterations=0)
+    moving = train([p.motion], p.ranges(), config)
+    assert moving.manifest.descriptor_velocity == 4.0 and moving.descriptor.velocity_weight == 4.0
+    loaded = Vocabulary.load(moving.save(tmp_path / "moving.vocab"))
+    assert loaded.descriptor == moving.descriptor
+    values = perform(seed=5).motion.values[:160]
+    feats = moving.frame_features(values)
+    length = moving.manifest.window_frames
+    encoder = WindowEncoder(moving)
+    for t, row in enumerate(values):  # short windows first, then full and sliding
+        encoder.push(row)
+        got = np.hstack(encoder.points())
+        want = np.hstack(moving.window_points(feats, np.array([t]), length))
+        assert np.allclose(got, want, rtol=0, atol=1e-9), t
+    # The part itself: each sample's step to the next, weighted, after the spread.
+    x = np.random.default_rng(3).normal(size=(30, 4))
+    spec = DescriptorSpec(8, 2.0, 3.0)
+    samples = resample(x, 8)
+    tail = segment_descriptor(x, spec)[9 * 4 :]
+    assert tail.shape == (7 * 4,) and spec.size(4) == 16 * 4
+    np.testing.assert_allclose(tail, 3.0 * np.diff(samples, axis=0).ravel() / np.sqrt(7), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(window_descriptors(x, np.array([29]), 30, spec)[0], segment_descriptor(x, spec))
+    assert DescriptorSpec(8, 2.0).size(4) == 9 * 4
+    with pytest.raises(ValueError, match="velocity_weight must be >= 0"):
+        DescriptorSpec(8, 2.0, -1.0)
+
+
 def test_frames_read_at_any_interval_give_the_same_windows(vocab: Vocabulary) -> None:
     # Features are evaluated when a window is read, for every frame pushed since: reading after
     # 1, 5, or more than a window's worth of frames must give the frames' own features.
