@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from primitives.data.motion import Motion
 from primitives.recognize.decision import Decision
@@ -132,13 +133,15 @@ def recognize_each(vocabularies: Sequence[Vocabulary], motion: Motion | np.ndarr
     lead = next((i for i, r in enumerate(recognizers) if r.unit_distances), 0)
     leader = recognizers[lead]
     tapes = [_Tape(len(values), r) for r in recognizers]
-    for t, frame in enumerate(values):
-        began = time.perf_counter()
-        tapes[lead].take(t, leader.push(frame), began)
-        for tape, recognizer in zip(tapes, recognizers, strict=True):
-            if recognizer is not leader:
-                began = time.perf_counter()
-                tape.take(t, recognizer.follow(leader), began)
+    # One BLAS thread, as the service runs: a frame's products are too small to share.
+    with threadpool_limits(1, user_api="blas"):
+        for t, frame in enumerate(values):
+            began = time.perf_counter()
+            tapes[lead].take(t, leader.push(frame), began)
+            for tape, recognizer in zip(tapes, recognizers, strict=True):
+                if recognizer is not leader:
+                    began = time.perf_counter()
+                    tape.take(t, recognizer.follow(leader), began)
     return [tape.result() for tape in tapes]
 
 
