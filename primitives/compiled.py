@@ -9,10 +9,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["compile_kernel", "loaded"]
+__all__ = ["compile_kernel", "kernel_of", "loaded"]
 
 #: Every kernel made by :func:`compile_kernel` in this process, by its function's qualified name.
 _made: dict[str, Any] = {}
+#: The same kernels by function and ``release_gil``, so that a second call returns the first's.
+_by_function: dict[tuple[Callable[..., Any], bool], Any] = {}
 
 
 def compile_kernel(function: Callable[..., Any], release_gil: bool = True) -> Any:
@@ -34,6 +36,15 @@ def compile_kernel(function: Callable[..., Any], release_gil: bool = True) -> An
         kernel = numba.njit(nogil=release_gil)(function)
     _made[f"{function.__module__}.{function.__qualname__}"] = kernel
     return kernel
+
+
+def kernel_of(function: Callable[..., Any], release_gil: bool = True) -> Any:
+    """:func:`compile_kernel`'s kernel of ``function``, made once per process: a caller asks for
+    it where it runs it, with no module state of its own."""
+    made = _by_function.get((function, release_gil))
+    if made is None:
+        made = _by_function[(function, release_gil)] = compile_kernel(function, release_gil)
+    return made
 
 
 def loaded() -> dict[str, int]:

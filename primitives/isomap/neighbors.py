@@ -17,12 +17,11 @@ from __future__ import annotations
 
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from primitives.compiled import compile_kernel
+from primitives.compiled import kernel_of
 
 __all__ = [
     "TREE_FROM",
@@ -161,7 +160,8 @@ def _pick_rows(
     k: int,
 ) -> None:
     """For rows ``first ...`` of a block of candidates (nearest first): each row's first ``k``
-    candidates that are not trivial to it nor to one already taken (compiled: :func:`_picked`)."""
+    candidates that are not trivial to it nor to one already taken (compiled where it is run: a
+    Python loop per candidate cost a tenth of training's time)."""
     taken_seq = np.empty(k + 1, np.int64)
     taken_pos = np.empty(k + 1, np.int64)
     for r in range(cand.shape[0]):
@@ -186,18 +186,6 @@ def _pick_rows(
             taken_seq[count], taken_pos[count] = sj, pj
             if count == k:
                 break
-
-
-_picker: Any = None
-
-
-def _picked() -> Any:
-    """:func:`_pick_rows` compiled on first use (a Python loop per candidate cost a tenth of
-    training's time)."""
-    global _picker
-    if _picker is None:
-        _picker = compile_kernel(_pick_rows)
-    return _picker
 
 
 def nontrivial_knn(
@@ -286,6 +274,7 @@ def nontrivial_knn_and_nearest(
         assert sequence is not None and position is not None
         seq_of = np.ascontiguousarray(sequence, dtype=np.int64)
         pos_of = np.ascontiguousarray(position, dtype=np.int64)
+        pick = kernel_of(_pick_rows)  # before the threads share it
 
     # Threads share the block's rows, so that the temporaries in memory stay at _BLOCK rows.
     threads = max(1, min(jobs, -(-n // _BLOCK)))
@@ -306,7 +295,7 @@ def nontrivial_knn_and_nearest(
             indices[start:stop, :k_eff] = cand[:, :k_eff]
             distances[start:stop, :k_eff] = np.sqrt(cand_d[:, :k_eff])
             return
-        _picked()(start, cand, cand_d, seq_of, pos_of, window, indices, distances, k_eff)
+        pick(start, cand, cand_d, seq_of, pos_of, window, indices, distances, k_eff)
 
     starts = list(range(0, n, rows))
     if threads == 1:

@@ -17,13 +17,12 @@ k-means (Lloyd, k-means++ start) is the standard alternative kept for comparison
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from primitives.compiled import compile_kernel
+from primitives.compiled import kernel_of
 
 __all__ = [
     "Silhouettes",
@@ -151,7 +150,9 @@ def _spanning_tree(distance: np.ndarray, core: np.ndarray) -> tuple[np.ndarray, 
     if n < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
     a, b, weight = np.empty(n - 1, np.int64), np.empty(n - 1, np.int64), np.empty(n - 1)
-    _prim()(np.ascontiguousarray(distance, dtype=np.float64), np.asarray(core, dtype=np.float64), a, b, weight)
+    # Compiled: its Python loop over the points was a tenth of the training's time.
+    prim = kernel_of(_prim_edges)
+    prim(np.ascontiguousarray(distance, dtype=np.float64), np.asarray(core, dtype=np.float64), a, b, weight)
     return a, b, weight
 
 
@@ -184,18 +185,6 @@ def _prim_edges(distance: np.ndarray, core: np.ndarray, a: np.ndarray, b: np.nda
     for k in range(n - 1):
         if weight[k] >= finite_max:
             weight[k] = np.inf
-
-
-_kernel: Any = None
-
-
-def _prim() -> Any:
-    """:func:`_prim_edges` compiled on first use (its Python loop over the points was a tenth
-    of the training's time)."""
-    global _kernel
-    if _kernel is None:
-        _kernel = compile_kernel(_prim_edges)
-    return _kernel
 
 
 def _components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
