@@ -99,12 +99,10 @@ def resolve_decoder(
         for name in names:
             yield name, fold.with_recognizer(_with(given, CANDIDATES[name]))
 
-    if vocab.manifest.segmentation != "windows":
-        # Nothing is decoded: whole segments are classified one by one, not streamed.
-        settings, why = by_durations(vocab)
-        said = f"{why} (auto could not choose: a vocabulary of whole segments is not scored streamed)"
-        return _with(given, settings).model_copy(update={"decoder_reason": said[:1000]})
     try:
+        if vocab.manifest.segmentation != "windows":
+            # Nothing is decoded: whole segments are classified one by one, not streamed.
+            raise NoChoice("a vocabulary of whole segments is not scored streamed")
         per_fold, _, _ = score_folds(
             motions, ranges, config.selection_folds, trained, names, "decoder 'auto'", progress, "name the decoder",
             criterion, together=True,

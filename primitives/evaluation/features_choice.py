@@ -105,15 +105,13 @@ class FeaturesChoice:
     clustering: ClusteringChoice | None = None
 
 
-def _candidates(config: TrainerConfig, able: Sequence[Features]) -> dict[str, TrainerConfig]:
-    """Every representation with every unit derivation ``config`` chooses among, as
-    ``"<features>/<candidate>"`` (rotations' first: they win full ties)."""
-    out: dict[str, TrainerConfig] = {}
+def _candidates(config: TrainerConfig, able: Sequence[Features]) -> dict[Features, dict[str, TrainerConfig]]:
+    """Each representation's unit derivations ``config`` chooses among, by candidate name
+    (rotations first: they win full ties); with units by label, the one ``"labels"``."""
+    out: dict[Features, dict[str, TrainerConfig]] = {}
     for name in able:
         each = config.model_copy(update={"features": name, "behavior_iterations": 0})
-        derived = config.units == "derived"
-        for candidate, derivation in (candidates(each) if derived else {"labels": each}).items():
-            out[f"{name}/{candidate}"] = derivation
+        out[name] = candidates(each) if config.units == "derived" else {"labels": each}
     return out
 
 
@@ -147,11 +145,10 @@ def choose_features(
     if len(able) < 2:
         raise NoChoice(f"features 'auto': only {able[0] if able else 'none'} can describe the data ({'; '.join(why)})")
     settings = recognizer or RecognizerSettings()
-    configs = _candidates(config, able)
+    by_features = _candidates(config, able)
 
     def trained(train_motions: list[Motion], train_ranges: list[TrainingRange]) -> Iterator[tuple[str, Vocabulary]]:
-        for name in able:
-            mine = {key.split("/", 1)[1]: c for key, c in configs.items() if key.startswith(f"{name}/")}
+        for name, mine in by_features.items():
             base = next(iter(mine.values()))
             if config.units != "derived":  # units by label: nothing to derive, one vocabulary
                 yield f"{name}/labels", train_fixed(train_motions, train_ranges, base, settings)
@@ -159,27 +156,31 @@ def choose_features(
             for candidate, vocab in iter_candidates(train_motions, train_ranges, base, mine, settings):
                 yield f"{name}/{candidate}", vocab
 
-    names = list(configs)
+    names = [f"{name}/{candidate}" for name, mine in by_features.items() for candidate in mine]
     what, instead = "features 'auto'", "name the features"
     per_fold, sizes, criterion = score_folds(
         motions, ranges, config.selection_folds, trained, names, what, progress, instead
     )
     choice = choose(per_fold, {name: [float(n) for n in counts] for name, counts in sizes.items()})
-    features = next(name for name in able if choice.chosen.startswith(f"{name}/"))
-    best = {name: max((k for k in configs if k.startswith(f"{name}/")), key=lambda k: choice.means[k]) for name in able}
-    folds = len(per_fold[next(iter(configs))])
+    features, derivation = next((n, c) for n in able for c in by_features[n] if choice.chosen == f"{n}/{c}")
+
+    def of(name: Features, values: dict[str, float]) -> dict[str, float]:
+        """``values`` of ``name``'s derivations, by derivation."""
+        return {candidate: values[f"{name}/{candidate}"] for candidate in by_features[name]}
+
+    best = {name: max(by_features[name], key=lambda c: choice.means[f"{name}/{c}"]) for name in able}
+    folds = len(per_fold[names[0]])
     clustering = None
     if config.clustering == "auto" and config.units == "derived":
-        chosen = configs[choice.chosen]
-        own = {k.split("/", 1)[1]: v for k, v in choice.means.items() if k.startswith(f"{features}/")}
-        units = {k.split("/", 1)[1]: v for k, v in choice.sizes.items() if k.startswith(f"{features}/")}
+        chosen = by_features[features][derivation]
         clustering = ClusteringChoice(
-            chosen.clustering, own, criterion, folds, units=units, label_split=chosen.label_split
-        )
+            chosen.clustering, of(features, choice.means), criterion, folds, units=of(features, choice.sizes),
+            label_split=chosen.label_split,
+        )  # fmt: skip
     return FeaturesChoice(
         features,
-        {name: choice.means[best[name]] for name in able},
-        {name: choice.sizes[best[name]] for name in able},
+        {name: choice.means[f"{name}/{best[name]}"] for name in able},
+        {name: choice.sizes[f"{name}/{best[name]}"] for name in able},
         criterion,
         folds,
         clustering,

@@ -33,7 +33,7 @@ def score_ranges(
     Segment mode classifies each range; stream mode feeds each motion frame by frame and scores
     its labelled frames.
     """
-    return _score_stream(vocab, motions, ranges) if stream else _score_segments(vocab, motions, ranges)
+    return _score_streams([vocab], motions, ranges)[0] if stream else _score_segments(vocab, motions, ranges)
 
 
 def score_ranges_each(
@@ -79,14 +79,10 @@ def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequen
     }
 
 
-def _score_stream(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
-    return _score_streams([vocab], motions, ranges)[0]
-
-
 def _score_streams(
     vocabs: Sequence[Vocabulary], motions: Sequence[Motion], ranges: Sequence[TrainingRange]
 ) -> list[RangeScores]:
-    """:func:`_score_stream` of each of ``vocabs``, which differ in their decoders only."""
+    """The stream scores of each of ``vocabs``, which differ in their decoders only."""
     labels_per_motion: dict[int, np.ndarray] = {}
     for r in ranges:
         m = motions[r.motion]
