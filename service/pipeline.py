@@ -287,7 +287,9 @@ class PerformerPipeline:
         segments = self._timeline.starting(self._matched_seq, final)
         final_ones = segments if ended else segments[:-1]
         for segment in final_ones:
-            unit = self._units_at.get(segment.start, self._unit_of(base_label(segment.label)))
+            unit = self._units_at.get(segment.start)
+            if unit is None:  # no event gave this start a unit: its label's first
+                unit = self._unit_of(base_label(segment.label))
             for match in self.matcher.push(unit):
                 out.append(self._behavior_event(match, t, began=t - (seq - segment.start) / fps))
             self._matched_seq = segment.start
