@@ -113,15 +113,21 @@ def label_features(per_label: np.ndarray) -> np.ndarray:
 
 
 def learned(
-    body: np.ndarray, motion: np.ndarray, labels: np.ndarray, test_per_label: np.ndarray, names: list[str]
+    body: np.ndarray,
+    motion: np.ndarray,
+    labels: np.ndarray,
+    test_per_label: np.ndarray,
+    names: list[str],
+    scale: float,
 ) -> tuple[np.ndarray, float, float]:
     """The learned score of the test windows, its threshold, and the nearest distance's, both at
-    the 95% quantile of the training windows as known (each against the other motions')."""
+    the 95% quantile of the training windows as known (each against the other motions'), their
+    distances over ``scale`` as the test's are."""
     from sklearn.linear_model import LogisticRegression
 
     d = distances(body, body)
     d[motion[:, None] == motion[None, :]] = np.inf
-    known = by_label(d, labels, names) / between_motions(body, motion)
+    known = by_label(d, labels, names) / scale
     unseen = known.copy()
     unseen[np.arange(len(labels)), [names.index(label) for label in labels]] = np.inf
     rows = [r[np.isfinite(np.sort(r, axis=1)[:, 1])] for r in (known, unseen)]
@@ -165,11 +171,12 @@ def fold_scores(train_csv: object, test_csv: object) -> tuple[dict[str, np.ndarr
         test_parts = vocab.window_points(vocab.frame_features(values), ends, length)
         body, test_body = np.hstack(parts), np.hstack(test_parts)
         d = distances(test_body, body)
-        scaled[features] = d.min(axis=1) / between_motions(body, motion)
+        scale = between_motions(body, motion)
+        scaled[features] = d.min(axis=1) / scale
         if features != "rotations":
             continue
         names = sorted(set(labels.tolist()))
-        per_label = by_label(d, labels, names) / between_motions(body, motion)
+        per_label = by_label(d, labels, names) / scale
         scores["nearest"] = per_label.min(axis=1)  # d's nearest, over the between-motion median
         own = np.stack(
             [distances(t, p).min(axis=1) / between_motions(p, motion) for t, p in zip(test_parts, parts, strict=True)],
@@ -181,7 +188,7 @@ def fold_scores(train_csv: object, test_csv: object) -> tuple[dict[str, np.ndarr
         described = label_features(per_label)
         scores["relative"], scores["twice nearest minus second"] = described[:, 3], described[:, 5]
         scores["learned"], thresholds["learned"], thresholds["nearest"] = learned(
-            body, motion, labels, per_label, names
+            body, motion, labels, per_label, names, scale
         )
         scores["learned, last 4"] = trailing_mean(scores["learned"], 4)
     scores["rotations + positions min"] = np.minimum(scaled["rotations"], scaled["positions"])
