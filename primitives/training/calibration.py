@@ -10,7 +10,7 @@ their own. New open-set calibrations plug in here.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +30,7 @@ from primitives.training.units import Units
 from primitives.vocab.parts import StreamReference, SubstructureModel
 from primitives.vocab.vocabulary import base_label
 
-__all__ = ["Calibration", "calibrate", "conformal_threshold"]
+__all__ = ["Calibration", "calibrate", "conformal_threshold", "group_threshold"]
 
 
 @dataclass(frozen=True)
@@ -141,10 +141,10 @@ def _unknown_distance(
         dist = nearest_other_group(body, apart)
     else:
         dist = nontrivial_knn(body, 1, sequence, positions(sequence), window)[1][:, 0]
-    finite = dist[np.isfinite(dist)]
-    if finite.size == 0:
+    finite = np.isfinite(dist)
+    if not finite.any():
         return 1.0
-    return _threshold(finite, config)
+    return _threshold(dist[finite], groups[finite], config)
 
 
 def _relative_unknown(
@@ -167,10 +167,10 @@ def _relative_unknown(
         # One motion: five stretches of it, in order, stand in for other takes.
         apart = np.arange(points.shape[0]) * 5 // max(points.shape[0], 1)
     scores = relative_novelty(_other_group_label_distances(points, label_of[point_units], apart))
-    scores = scores[scores > 0]  # points with fewer than two labels of other groups say nothing
-    if scores.size == 0:
+    informative = scores > 0  # points with fewer than two labels of other groups say nothing
+    if not informative.any():
         raise SettingsError("novelty 'relative' needs at least two labels (or units) in other groups to compare")
-    return _threshold(scores, config)
+    return _threshold(scores[informative], groups[informative], config)
 
 
 def _other_group_label_distances(points: np.ndarray, point_labels: np.ndarray, groups: np.ndarray) -> np.ndarray:
@@ -189,14 +189,48 @@ def _other_group_label_distances(points: np.ndarray, point_labels: np.ndarray, g
     return np.sqrt(out)
 
 
-def _threshold(scores: np.ndarray, config: TrainerConfig) -> float:
+def _threshold(scores: np.ndarray, groups: np.ndarray, config: TrainerConfig) -> float:
     """``unknown_factor`` times the ``unknown_quantile`` of ``scores``, or with ``false_unknown``
-    set their split-conformal quantile (:func:`conformal_threshold`)."""
-    if config.false_unknown is not None:
-        level = conformal_threshold(scores, config.false_unknown)
+    set their split-conformal quantile (:func:`conformal_threshold`); with ``unknown_calibration:
+    groups`` and several groups (performers; not the motions of one), the largest of those levels
+    over the groups (:func:`group_threshold`)."""
+    if config.unknown_calibration == "groups" and len(np.unique(groups)) > 1:
+        level = group_threshold(scores, groups, lambda s: _level(s, config))
     else:
-        level = float(np.quantile(scores, config.unknown_quantile))
+        level = _level(scores, config)
     return float(max(level * config.unknown_factor, 1e-9))
+
+
+def _level(scores: np.ndarray, config: TrainerConfig) -> float:
+    if config.false_unknown is not None:
+        return conformal_threshold(scores, config.false_unknown)
+    return float(np.quantile(scores, config.unknown_quantile))
+
+
+def group_threshold(scores: np.ndarray, groups: np.ndarray, level: Callable[[np.ndarray], float]) -> float:
+    """The largest of each group's own threshold: no group exceeds its stated rate.
+
+    Pooling every point's score calibrates for a new window of the groups already seen. A new
+    performer is a new *group*: its windows share its body and style, so its scores shift
+    together. Taking each group's level and then the largest treats groups, not points, as the
+    exchangeable units (the two-layer setting of Dunn, Wasserman & Ramdas, 2022): a new group
+    exchangeable with the ``K`` seen needs a level above all ``K`` with probability at most
+    ``1 / (K + 1)``.
+
+    Parameters
+    ----------
+    scores : ndarray of shape (n,)
+        Finite scores, each of a point against the other groups.
+    groups : ndarray of shape (n,)
+        Each score's group.
+    level : callable
+        The threshold of one group's scores (a quantile, or the split-conformal threshold).
+    """
+    scores = np.asarray(scores, dtype=np.float64).ravel()
+    groups = np.asarray(groups).ravel()
+    if scores.shape != groups.shape or scores.size == 0:
+        raise ValueError(f"scores and groups must be non-empty and of one shape, got {scores.shape} and {groups.shape}")
+    return max(level(scores[groups == g]) for g in np.unique(groups))
 
 
 def conformal_threshold(scores: np.ndarray, rate: float) -> float:

@@ -118,6 +118,12 @@ class TrainerConfig(BaseModel):
         description="target share of known motion reported unknown: the threshold becomes the "
         "split-conformal quantile of the other-group distances (instead of unknown_quantile)",
     )
+    unknown_calibration: Literal["pooled", "groups"] = Field(
+        default="pooled",
+        description="how the unknown threshold is set from the training points' scores against other groups: "
+        "pooled (one quantile over all points); groups (with several groups: each group's own quantile, then the "
+        "largest, so that no training group held out is called unknown more often than stated)",
+    )
     unknown_factor: float = Field(default=1.0, gt=0)
     novelty: Literal["distance", "relative", "auto"] = Field(
         default="distance",

@@ -154,6 +154,41 @@ def test_the_conformal_threshold_keeps_new_known_motion_below_the_target_rate() 
         TrainerConfig(false_unknown=0.0)
 
 
+def test_group_calibration_keeps_every_training_group_below_the_stated_rate() -> None:
+    from primitives.training.calibration import _unknown_distance, conformal_threshold, group_threshold
+
+    # Three groups, one lying farther from the others (a performer unlike the rest): the pooled
+    # quantile calls a fifth of that group unknown; each group's own level, then the largest,
+    # keeps every group within the rate.
+    rng = np.random.default_rng(5)
+    groups = np.repeat(np.arange(3), 200)
+    scores = rng.gamma(4.0, size=600) * np.where(groups == 2, 1.6, 1.0)
+    pooled = float(np.quantile(scores, 0.95))
+    by_groups = group_threshold(scores, groups, lambda s: float(np.quantile(s, 0.95)))
+    assert np.mean(scores[groups == 2] > pooled) > 0.1
+    assert all(np.mean(scores[groups == g] > by_groups) <= 0.05 for g in range(3))
+    assert by_groups == float(np.quantile(scores[groups == 2], 0.95))
+    rate = 0.05
+    assert group_threshold(scores, groups, lambda s: conformal_threshold(s, rate)) == max(
+        conformal_threshold(scores[groups == g], rate) for g in range(3)
+    )
+    with pytest.raises(ValueError, match="one shape"):
+        group_threshold(scores, groups[:-1], np.max)
+    # Through the trainer's setting: the same points, a wider threshold; with one group (its
+    # motions held apart), the pooled threshold.
+    body = rng.normal(size=(300, 4)) * np.repeat([1.0, 1.0, 2.0], 100)[:, None]
+    three = np.repeat(np.arange(3), 100)
+    pooled_distance, group_distance = (
+        _unknown_distance(body, three, three, three, 0, TrainerConfig(unknown_calibration=way))
+        for way in ("pooled", "groups")
+    )
+    assert group_distance > pooled_distance
+    one = np.zeros(300, dtype=np.int64)
+    assert _unknown_distance(body, one, three, three, 0, TrainerConfig(unknown_calibration="groups")) == (
+        _unknown_distance(body, one, three, three, 0, TrainerConfig())
+    )
+
+
 def test_labelled_units_are_the_labels(performance) -> None:  # type: ignore[no-untyped-def]
     from primitives.data.labels import LabelRow
     from primitives.data.loading import LabeledData
