@@ -4,7 +4,8 @@ Table 2b's protocol (``bench/compare.py``): leave one trial *and* one class out 
 exercises (ArmCircle, Jog, Squat: 9 runs); train on the other trials without the class and
 stream the whole held-out trial, so the class's frames there are unseen motion. For every
 decoder, on the same vocabulary: the AUROC of the nearest distance (``unknown_auroc``, what
-every decoder shares), of the decoder's own novelty where it has one
+every decoder shares), of the novelty the rule decides by (``unknown_auroc_rule``: under
+``--novelty relative`` or a novelty source that score, else the distance), of the decoder's own novelty where it has one
 (``unknown_auroc_decoder``: the evidence and segments decoders' lead of the best path ending
 in ``unknown`` over every label's), the recall of the unseen frames as ``unknown`` and the
 false unknowns on known ones at the vocabulary's threshold. Each figure is the mean over the
@@ -14,7 +15,7 @@ the same vocabulary). The issue's targets: AUROC >= 0.92, recall >= 0.70 at fals
 <= 0.05.
 
     python -m bench decoder_unknown [--novelty relative] [--features positions]
-        [--novelty-features rotations] [--false-unknown RATE] [--json]
+        [--novelty-features rotations] [--false-unknown RATE] [--unknown-calibration groups] [--json]
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ DECODERS = {
     "segments 2": RecognizerSettings(decoder="segments", switch_cost=2.0),
     "segments 4": RecognizerSettings(decoder="segments", switch_cost=4.0),
 }
-KEYS = ("unknown_auroc", "unknown_auroc_decoder", "unknown_recall", "false_unknown_rate")
+KEYS = ("unknown_auroc", "unknown_auroc_rule", "unknown_auroc_decoder", "unknown_recall", "false_unknown_rate")
 
 
 def main() -> None:
@@ -61,6 +62,10 @@ def main() -> None:
         help="the features whose novelty decides unknown (default: the recognition features')",
     )  # fmt: skip
     parser.add_argument("--false-unknown", type=float, help="the split-conformal false-unknown rate (default: none)")
+    parser.add_argument(
+        "--unknown-calibration", choices=["pooled", "groups"], default="pooled",
+        help="the threshold from all training points' scores, or each group's and then the largest (default pooled)",
+    )  # fmt: skip
     args = harness.parse(parser)
     need(cmu_dir())
     t0 = time.perf_counter()
@@ -70,7 +75,7 @@ def main() -> None:
         training, test = load_labeled(train_csv), load_labeled(test_csv)
         config = TrainerConfig(
             novelty=args.novelty, features=args.features, novelty_features=args.novelty_features,
-            false_unknown=args.false_unknown,
+            false_unknown=args.false_unknown, unknown_calibration=args.unknown_calibration,
         )  # fmt: skip
         vocab = train(training.motions, training.ranges, config, recognizer=DECODERS["auto"])
         chose = vocab.recognizer.decoder_reason
@@ -88,7 +93,8 @@ def main() -> None:
     seconds = round(time.perf_counter() - t0, 1)
     report: dict[str, object] = {
         "novelty": args.novelty, "features": args.features, "novelty_features": args.novelty_features,
-        "false_unknown": args.false_unknown, "runs": len(folds), "folds": folds, "seconds": seconds,
+        "false_unknown": args.false_unknown, "unknown_calibration": args.unknown_calibration,
+        "runs": len(folds), "folds": folds, "seconds": seconds,
     }  # fmt: skip
     for name in DECODERS:
         summary = {

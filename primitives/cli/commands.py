@@ -169,7 +169,10 @@ def inspect_command(parser: argparse.ArgumentParser) -> Any:
             f"at {info['fps']:g} fps) from {len(info['motions'])} motions, {info['channels']} channels"
         )
         posed = f", posed on the {info['skeleton']} skeleton" if info["skeleton"] else ""
-        print(f"  features: {info['features']}, novelty decided on {info['novelty_features']}{posed}")
+        print(
+            f"  features: {info['features']}, novelty {info['novelty']} decided on {info['novelty_features']}"
+            f" (threshold {info['unknown_calibration']}){posed}"
+        )
         for s in info["substructures"]:
             print(f"  substructure {s['name']:<10} {len(s['bones'])} bones, PCA {s['pca']}, graph {s['graph']}")
         print(f"  clustering: {info['clustering']}")

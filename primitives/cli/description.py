@@ -58,6 +58,7 @@ class Description(TypedDict):
     novelty: str
     novelty_reason: str
     novelty_features: str
+    unknown_calibration: str
     skeleton: str
     window_frames: int | None
     points: int
@@ -84,6 +85,7 @@ def describe(vocab: Vocabulary) -> Description:
         "novelty": m.training.novelty,
         "novelty_reason": m.novelty_reason,
         "novelty_features": m.novelty_source.training.features if m.novelty_source is not None else m.training.features,
+        "unknown_calibration": m.training.unknown_calibration,
         "skeleton": _skeleton(m),
         "window_frames": m.window_frames,
         "points": m.n_points,

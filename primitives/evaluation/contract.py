@@ -83,7 +83,8 @@ def evaluate_vocabulary(
     ``features: auto`` chose them, ``features_reason`` (the candidates' inner means, or why no
     choice was made); ``novelty`` (the unknown rule) and, where ``novelty: auto`` chose it,
     ``novelty_reason``; ``novelty_features`` (the features of the novelty source that decides
-    ``unknown``, or ``same``); with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
+    ``unknown``, or ``same``); ``unknown_calibration`` (``pooled`` or ``groups``, how its
+    threshold was set); with ``stream`` and ``decoder: auto``, ``decoder_reason`` likewise;
     ``clustering``, how the vocabulary's units were derived, and ``label_split``, whether
     they were split by label; for ``auto``
     either ``clustering_scores``, ``clustering_criterion`` and ``clustering_units``
@@ -96,6 +97,7 @@ def evaluate_vocabulary(
         "features": vocab.manifest.training.features,
         "novelty": vocab.manifest.training.novelty,
         "novelty_features": source.training.features if (source := vocab.manifest.novelty_source) else "same",
+        "unknown_calibration": vocab.manifest.training.unknown_calibration,
         **_selection(vocab),
         **score_ranges(vocab, test.motions, test.ranges, stream),
     }

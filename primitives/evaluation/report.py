@@ -38,6 +38,7 @@ class OpenSetScores(TypedDict):
     unknown_recall: float | None
     false_unknown_rate: float | None
     unknown_auroc: float | None
+    unknown_auroc_rule: float | None
 
 
 class SegmentationScores(TypedDict):
@@ -100,6 +101,7 @@ class VocabularyScores(RangeScores):
     novelty: NotRequired[str]
     novelty_reason: NotRequired[str]
     novelty_features: NotRequired[str]
+    unknown_calibration: NotRequired[str]
     decoder_reason: NotRequired[str]
     clustering_scores: NotRequired[dict[str, float]]
     clustering_criterion: NotRequired[str | None]

@@ -17,6 +17,7 @@ from primitives.data.motion import Motion
 from primitives.evaluation.metrics import auroc, macro_f1
 from primitives.evaluation.report import OpenSetScores, RangeScores
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores
+from primitives.recognize.decision import Decision
 from primitives.recognize.recognizer import classify_segment
 from primitives.recognize.whole import Recognition, recognize_each
 from primitives.segment.spans import TrainingRange
@@ -47,17 +48,26 @@ def score_ranges_each(
     return [_score_segments(v, motions, ranges) for v in vocabs]
 
 
-def _open_set(truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, known: np.ndarray) -> OpenSetScores:
-    """Unknown detection: recall on unseen labels, false unknowns on known ones, AUROC of the distance."""
+def _open_set(
+    truth: np.ndarray, predicted: np.ndarray, distance: np.ndarray, ratio: np.ndarray, known: np.ndarray
+) -> OpenSetScores:
+    """Unknown detection: recall on unseen labels, false unknowns on known ones, AUROC of the
+    distance and of the novelty that the vocabulary's rule decides by (``ratio``)."""
     return {
         "unknown_recall": float(np.mean(predicted[~known] == UNKNOWN)) if (~known).any() else None,
         "false_unknown_rate": float(np.mean(predicted[known] == UNKNOWN)) if known.any() else None,
         "unknown_auroc": auroc(distance, ~known),
+        "unknown_auroc_rule": auroc(ratio, ~known),
     }
 
 
+def _rule_ratio(decision: Decision) -> float:
+    """The decision's novelty by its vocabulary's rule over the rule's threshold."""
+    return decision.distance if decision.novelty_ratio is None else decision.novelty_ratio
+
+
 def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
-    truth, predicted, distance, seconds = [], [], [], []
+    truth, predicted, distance, ratio, seconds = [], [], [], [], []
     for r in ranges:
         m = motions[r.motion]
         start, stop = r.start or 0, r.stop if r.stop is not None else m.n_frames
@@ -67,6 +77,7 @@ def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequen
         truth.append(str(r.label))
         predicted.append(base_label(decision.label))
         distance.append(decision.distance)
+        ratio.append(_rule_ratio(decision))
     truth_a, pred_a = np.array(truth), np.array(predicted)
     known = np.isin(truth_a, vocab.manifest.labels)
     return {
@@ -75,7 +86,7 @@ def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequen
         "accuracy": float(np.mean(truth_a == pred_a)),
         "macro_f1": macro_f1(truth, predicted),
         "predict_ms_per_segment": 1000.0 * float(np.mean(seconds)),
-        **_open_set(truth_a, pred_a, np.array(distance), known),
+        **_open_set(truth_a, pred_a, np.array(distance), np.array(ratio), known),
     }
 
 
@@ -100,7 +111,7 @@ def _stream_scores(
     vocab: Vocabulary, ranges: Sequence[TrainingRange], truths: list[np.ndarray], seen_all: list[Recognition]
 ) -> RangeScores:
     """The stream scores of one vocabulary's recognitions of the motions labelled ``truths``."""
-    truth, predicted, by_onset, distance, latencies, spans, onset_spans = [], [], [], [], [], [], []
+    truth, predicted, by_onset, distance, ratio, latencies, spans, onset_spans = [], [], [], [], [], [], [], []
     novelty: list[np.ndarray] = []
     lag = 0.0
     for lab, seen in zip(truths, seen_all, strict=True):
@@ -111,6 +122,7 @@ def _stream_scores(
         predicted.append(seen.labels[labelled])
         by_onset.append(seen.by_onset[labelled])
         distance.append(seen.distances[labelled])
+        ratio.append(np.array([_rule_ratio(d) for d in seen.decisions])[labelled])
         if seen.novelty is not None:
             novelty.append(seen.novelty[labelled])
         spans += [(lab[a:b], seen.labels[a:b]) for a, b in labelled_spans(labelled)]
@@ -126,7 +138,7 @@ def _stream_scores(
         "accuracy": float(np.mean(truth_a == pred_a)),
         "accuracy_known": float(np.mean(truth_a[known] == pred_a[known])) if known.any() else None,
         "accuracy_known_by_onset": float(np.mean(truth_a[known] == onset_a[known])) if known.any() else None,
-        **_open_set(truth_a, pred_a, np.concatenate(distance), known),
+        **_open_set(truth_a, pred_a, np.concatenate(distance), np.concatenate(ratio), known),
         "macro_f1": macro_f1(list(truth_a), list(pred_a)),
         **segmentation_scores(spans, set(vocab.manifest.labels)),
         # The frames as the action events place them (with a revising decoder: as revised).

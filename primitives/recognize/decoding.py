@@ -77,8 +77,11 @@ class Decoder(Protocol):
 
 
 def _held(label_of: Decision, newest: Decision, confidence: float) -> Decision:
-    """``label_of``'s label and unit, with the newest window's distance and embedding (not computed yet)."""
-    return Decision(label_of.label, label_of.unit, confidence, newest.distance, newest.source)
+    """``label_of``'s label and unit, with the newest window's distance, novelty and embedding
+    (not computed yet)."""
+    return Decision(
+        label_of.label, label_of.unit, confidence, newest.distance, newest.source, novelty_ratio=newest.novelty_ratio
+    )
 
 
 class MajorityDecoder:

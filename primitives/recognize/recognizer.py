@@ -265,12 +265,14 @@ def classify_segment(vocab: Vocabulary, values: np.ndarray) -> Decision:
     counts = Counter(d.label for d in decisions)
     label, count = counts.most_common(1)[0]
     chosen = [d for d in decisions if d.label == label]
+    ratios = [d.novelty_ratio for d in decisions if d.novelty_ratio is not None]
     return Decision(
         label,
         chosen[0].unit,
         count / len(decisions),
         float(np.median([d.distance for d in decisions])),
         np.mean([d.embedding for d in chosen], axis=0),
+        novelty_ratio=float(np.median(ratios)) if ratios else None,
     )
 
 

@@ -58,8 +58,10 @@ def test_train_inspect_plot_on_the_embedded_default(tmp_path: Path, capsys: pyte
     selection = info["clustering"]["selection"]
     split = "+split" if "k_split" in info["clustering"] else ""
     assert info["clustering"]["method"] + split == take(selection["scores"], selection["units"])
+    assert info["unknown_calibration"] == "pooled"
     assert main(["inspect", str(out)]) == 0
-    assert "action units:" in capsys.readouterr().out
+    shown = capsys.readouterr().out
+    assert "action units:" in shown and "novelty distance decided on rotations (threshold pooled)" in shown
     # Its reader gone (`primitives inspect v.vocab | head`), inspect stops quietly with the
     # status of a closed pipe, not as an internal error.
     command = [sys.executable, "-m", "primitives.cli", "inspect", str(out)]

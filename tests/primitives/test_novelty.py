@@ -103,3 +103,22 @@ def test_one_windows_compiled_score_is_the_batch_one(row: list[float], seed: int
     assert relative_score(by_unit, label_of) == pytest.approx(want, rel=1e-12, abs=1e-12)
     with pytest.raises(ValueError, match="must be"):
         relative_score(by_unit, label_of.astype(np.int32))
+
+
+def test_the_rules_own_auroc_is_reported_beside_the_distances() -> None:
+    from primitives.data.synthetic import default_training_set, perform
+    from primitives.evaluation.scoring import score_ranges
+    from primitives.training.trainer import TrainerConfig, train
+
+    motions, ranges = default_training_set()
+    seen = [r for r in ranges if not str(r.label).startswith("dance")]  # the dance is unseen
+    test = perform(seed=5)
+    scores = {}
+    for rule in ("distance", "relative"):
+        vocab = train(motions, seen, TrainerConfig(behavior_iterations=0, novelty=rule))
+        scores[rule] = score_ranges(vocab, [test.motion], test.ranges(), stream=True)
+    assert scores["distance"]["unknown_auroc_rule"] == scores["distance"]["unknown_auroc"]
+    relative = scores["relative"]
+    assert relative["unknown_auroc_rule"] is not None and relative["unknown_auroc"] is not None
+    assert relative["unknown_auroc_rule"] != relative["unknown_auroc"]
+    assert relative["unknown_auroc_rule"] > 0.5  # the relative score tells dance from the rest
