@@ -1,8 +1,10 @@
 """The live recognizer's cost with pose features against rotation features, side by side.
 
 A vocabulary of each representation (``--features rotations`` and ``positions``, every other
-setting the default), and one of positions whose novelty is decided by rotations
-(``--features positions --novelty relative --novelty-features rotations``), is trained on three
+setting the default), one of positions whose novelty is decided by rotations
+(``--features positions --novelty relative --novelty-features rotations``) and one of the pose
+settings the README gives for new performers (``--features positions --novelty relative
+--unknown-calibration groups --false-unknown 0.02``) is trained on three
 CMU trials, and the fourth (``--trial``, default 14_14) is pushed frame by frame through an
 :class:`~primitives.recognize.recognizer.OnlineRecognizer` of each, alternating ``--rounds``
 times in one process. Reported per vocabulary: the median time of a push that makes a decision
@@ -35,8 +37,11 @@ from primitives.vocab.vocabulary import Vocabulary  # noqa: E402
 FEATURES: tuple[Literal["rotations", "positions"], ...] = ("rotations", "positions")
 #: The vocabulary of positions whose unknown is decided by a rotations novelty source.
 SOURCED = "positions, rotations novelty"
+#: The pose settings for new performers (README, "Limits").
+POSED = "positions, relative, groups"
 CONFIGS: dict[str, TrainerConfig] = {name: TrainerConfig(features=name) for name in FEATURES} | {
-    SOURCED: TrainerConfig(features="positions", novelty="relative", novelty_features="rotations")
+    SOURCED: TrainerConfig(features="positions", novelty="relative", novelty_features="rotations"),
+    POSED: TrainerConfig(features="positions", novelty="relative", unknown_calibration="groups", false_unknown=0.02),
 }
 
 
@@ -83,13 +88,14 @@ def main() -> None:
             "units": vocabs[name].n_units,
         }
         print(f"{name}: {report[name]}")
-    rot, pos, sourced = report["rotations"], report["positions"], report[SOURCED]
-    assert isinstance(rot, dict) and isinstance(pos, dict) and isinstance(sourced, dict)
+    rot = report["rotations"]
+    assert isinstance(rot, dict)
     keys = ("decision_us_p50", "decision_us_p99")
-    report["decision_ratio_positions_to_rotations"] = {k: round(pos[k] / rot[k], 3) for k in keys}
-    report["decision_ratio_sourced_to_rotations"] = {k: round(sourced[k] / rot[k], 3) for k in keys}
-    print(f"positions / rotations: {report['decision_ratio_positions_to_rotations']}")
-    print(f"{SOURCED} / rotations: {report['decision_ratio_sourced_to_rotations']}")
+    for name, key in (("positions", "positions"), (SOURCED, "sourced"), (POSED, "posed")):
+        other = report[name]
+        assert isinstance(other, dict)
+        ratio = report[f"decision_ratio_{key}_to_rotations"] = {k: round(other[k] / rot[k], 3) for k in keys}
+        print(f"{name} / rotations: {ratio}")
     harness.finish(args, report)
 
 
