@@ -189,6 +189,26 @@ def test_group_calibration_keeps_every_training_group_below_the_stated_rate() ->
     )
 
 
+def test_a_vocabulary_calibrated_by_group_keeps_its_setting_and_a_wider_threshold(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from primitives.data.synthetic import default_training_set
+    from primitives.vocab.vocabulary import Vocabulary
+
+    motions, ranges = default_training_set()  # two performances, each its own group
+    trained = {
+        way: train(motions, ranges, TrainerConfig(behavior_iterations=0, novelty="relative", unknown_calibration=way))
+        for way in ("pooled", "groups")
+    }
+    pooled, groups = (trained[way].manifest for way in ("pooled", "groups"))
+    # The largest group's level is never below the pooled one (a mixture's quantile lies
+    # within its parts'), and above it where the groups differ.
+    for name in ("unknown_distance", "stream_unknown_distance", "relative_unknown", "stream_relative_unknown"):
+        assert getattr(groups, name) > getattr(pooled, name), name  # the performances differ
+    assert groups.training.unknown_calibration == "groups"
+    loaded = Vocabulary.load(trained["groups"].save(tmp_path / "v.vocab"))
+    assert loaded.manifest.training.unknown_calibration == "groups"
+    assert loaded.manifest.stream_relative_unknown == groups.stream_relative_unknown
+
+
 def test_labelled_units_are_the_labels(performance) -> None:  # type: ignore[no-untyped-def]
     from primitives.data.labels import LabelRow
     from primitives.data.loading import LabeledData
