@@ -17,7 +17,6 @@ from primitives.data.motion import Motion
 from primitives.evaluation.metrics import auroc, macro_f1
 from primitives.evaluation.report import OpenSetScores, RangeScores
 from primitives.evaluation.segmental import labelled_spans, segmentation_scores
-from primitives.recognize.decision import Decision
 from primitives.recognize.recognizer import classify_segment
 from primitives.recognize.whole import Recognition, recognize_each
 from primitives.segment.spans import TrainingRange
@@ -61,11 +60,6 @@ def _open_set(
     }
 
 
-def _rule_ratio(decision: Decision) -> float:
-    """The decision's novelty by its vocabulary's rule over the rule's threshold."""
-    return decision.distance if decision.novelty_ratio is None else decision.novelty_ratio
-
-
 def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequence[TrainingRange]) -> RangeScores:
     truth, predicted, distance, ratio, seconds = [], [], [], [], []
     for r in ranges:
@@ -77,7 +71,7 @@ def _score_segments(vocab: Vocabulary, motions: Sequence[Motion], ranges: Sequen
         truth.append(str(r.label))
         predicted.append(base_label(decision.label))
         distance.append(decision.distance)
-        ratio.append(_rule_ratio(decision))
+        ratio.append(decision.rule_novelty)
     truth_a, pred_a = np.array(truth), np.array(predicted)
     known = np.isin(truth_a, vocab.manifest.labels)
     return {
@@ -122,7 +116,7 @@ def _stream_scores(
         predicted.append(seen.labels[labelled])
         by_onset.append(seen.by_onset[labelled])
         distance.append(seen.distances[labelled])
-        ratio.append(np.array([_rule_ratio(d) for d in seen.decisions])[labelled])
+        ratio.append(np.array([d.rule_novelty for d in seen.decisions])[labelled])
         if seen.novelty is not None:
             novelty.append(seen.novelty[labelled])
         spans += [(lab[a:b], seen.labels[a:b]) for a, b in labelled_spans(labelled)]

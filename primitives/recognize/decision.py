@@ -51,3 +51,9 @@ class Decision:
     def embedding(self) -> np.ndarray:
         """Out-of-sample projection, body level, shape (n_substructures * n_components,)."""
         return self.source() if callable(self.source) else self.source
+
+    @property
+    def rule_novelty(self) -> float:
+        """The window's novelty over its rule's threshold, whatever the rule (above 1:
+        ``unknown``): :attr:`novelty_ratio`, or under the distance rule :attr:`distance`."""
+        return self.distance if self.novelty_ratio is None else self.novelty_ratio

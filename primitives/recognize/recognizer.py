@@ -191,7 +191,7 @@ def source_novel(vocab: Vocabulary, values: np.ndarray, ends: np.ndarray | None 
     return SourceNovelty(
         np.array([d.label == UNKNOWN for d in decisions]),
         np.array([d.distance for d in decisions], dtype=np.float64),
-        np.array([d.distance if d.novelty_ratio is None else d.novelty_ratio for d in decisions], dtype=np.float64),
+        np.array([d.rule_novelty for d in decisions], dtype=np.float64),
     )
 
 
